@@ -1,0 +1,15 @@
+// Per-frame parameters of march.comp (std140). Mirrors render::march::Params.
+layout(std140, set = 0, binding = 5) uniform Params {
+    vec4 eye;        // xyz: ray origin at the image centre
+    vec4 origin_dx;  // xyz: origin offset per unit of normalised x (orthographic)
+    vec4 origin_dy;
+    vec4 dir;        // xyz: direction at the image centre (not normalised)
+    vec4 dir_dx;     // xyz: direction change per unit of normalised x (perspective)
+    vec4 dir_dy;
+    vec4 box;        // xyz: box size in world units; w: world step
+    vec4 light;      // xyz: unit vector toward the light
+    vec4 material;   // ambient, diffuse, specular, shininess
+    vec4 tf_map;     // exact table coordinate u = q*x + y; sampler coordinate = q*z + w
+    vec4 surface;    // x: iso value (normalised); y: early-exit opacity
+    uvec4 image;     // width, height, bisection steps, table size
+} P;

@@ -1,0 +1,29 @@
+// Ray set-up shared by the marchers: camera rays and box clipping.
+
+// The ray through the centre of pixel `px` (row 0 at the top).
+void camera_ray(uvec2 px, out vec3 origin, out vec3 dir) {
+    vec2 ndc = vec2(2.0 * (float(px.x) + 0.5) / float(P.image.x) - 1.0,
+                    1.0 - 2.0 * (float(px.y) + 0.5) / float(P.image.y));
+    origin = P.eye.xyz + ndc.x * P.origin_dx.xyz + ndc.y * P.origin_dy.xyz;
+    dir = normalize(P.dir.xyz + ndc.x * P.dir_dx.xyz + ndc.y * P.dir_dy.xyz);
+}
+
+// Slab test against [0, size]; t clipped to >= 0. Zero direction components
+// become 1e-30 so axis-parallel rays get finite slabs, never NaN.
+vec2 clip_to_box(vec3 origin, vec3 dir, vec3 size) {
+    vec3 safe_dir = mix(dir, vec3(1e-30), equal(dir, vec3(0.0)));
+    vec3 inv = 1.0 / safe_dir;
+    vec3 t0 = -origin * inv;
+    vec3 t1 = (size - origin) * inv;
+    vec3 lo = min(t0, t1);
+    vec3 hi = max(t0, t1);
+    float near = max(max(max(lo.x, lo.y), lo.z), 0.0);
+    float far = min(min(hi.x, hi.y), hi.z);
+    return vec2(near, far);
+}
+
+// Samples at t_k = near + (k + 1/2) * step that lie inside (near, far).
+uint sample_count(vec2 span, float step) {
+    float length = span.y - span.x;
+    return length > 0.0 ? uint(max(ceil(length / step - 0.5), 0.0)) : 0u;
+}

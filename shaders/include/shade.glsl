@@ -1,0 +1,12 @@
+// Blinn-Phong with a gradient normal, two-sided. A zero gradient (flat
+// region) faces the viewer: ambient + diffuse, never a NaN.
+vec3 shade(vec3 color, vec3 gradient, vec3 to_eye) {
+    float len = length(gradient);
+    vec3 n = len > 1e-12 ? -gradient / len : to_eye;
+    n = dot(n, to_eye) < 0.0 ? -n : n;
+    vec3 to_light = P.light.xyz;
+    vec3 halfway = normalize(to_light + to_eye);
+    float diffuse = max(dot(n, to_light), 0.0);
+    float specular = pow(max(dot(n, halfway), 0.0), P.material.w);
+    return color * (P.material.x + P.material.y * diffuse) + P.material.z * specular;
+}

@@ -1,0 +1,154 @@
+#version 450
+#extension GL_GOOGLE_include_directive : require
+// The ray marcher: one invocation per pixel, tiles of LOCAL_X x LOCAL_Y.
+// The ray function and shading are specialization constants, so each
+// pipeline holds only its own loop (lavapipe runs untaken branches masked).
+
+layout(local_size_x_id = 0, local_size_y_id = 1) in;
+layout(constant_id = 2) const int MODE = 0;
+layout(constant_id = 3) const bool SHADING = false;
+
+const int COMPOSITE = 0;
+const int MIP = 1;
+const int MINIP = 2;
+const int AVERAGE = 3;
+const int DISTANCE = 4;
+const int ISO = 5;
+
+layout(set = 0, binding = 0) uniform sampler3D u_value;
+// RGBA16F (gradient, value) when the scene needs normals; otherwise the value
+// texture again, which no specialised loop reads.
+layout(set = 0, binding = 1) uniform sampler3D u_gradient;
+layout(set = 0, binding = 2) uniform sampler1D u_tf;
+layout(set = 0, binding = 3, rgba32f) uniform writeonly image2D u_out;
+layout(set = 0, binding = 4) buffer Counters { uint samples_per_row[]; };
+
+#include "params.glsl"
+#include "ray.glsl"
+#include "shade.glsl"
+#include "tf.glsl"
+
+// Texture coordinate of the ray at parameter t: origin_tc + t * dir_tc.
+vec3 g_origin_tc;
+vec3 g_dir_tc;
+
+float value_at(float t) {
+    return textureLod(u_value, g_origin_tc + t * g_dir_tc, 0.0).r;
+}
+
+// Front-to-back emission-absorption with the "under" operator. The table
+// holds opacity already corrected for the step, so no pow per sample.
+vec4 march_composite(float t0, float dt, uint n, vec3 to_eye, out uint taken) {
+    vec4 acc = vec4(0.0);
+    float stop = P.surface.y;
+    vec3 tc = g_origin_tc + (t0 + 0.5 * dt) * g_dir_tc;
+    vec3 dtc = dt * g_dir_tc;
+    uint k = 0u;
+    for (; k < n; ++k) {
+        vec3 p = tc + float(k) * dtc;
+        vec4 c;
+        if (SHADING) {
+            vec4 gv = textureLod(u_gradient, p, 0.0);
+            c = tf_sample(gv.a);
+            c.rgb = shade(c.rgb, gv.rgb, to_eye);
+        } else {
+            c = tf_sample(textureLod(u_value, p, 0.0).r);
+        }
+        acc += (1.0 - acc.a) * vec4(c.rgb * c.a, c.a);
+        if (acc.a >= stop) {
+            k += 1u;
+            break;
+        }
+    }
+    taken = k;
+    return acc;
+}
+
+// Max, min or mean of the samples; the table maps the result once.
+vec4 march_reduce(float t0, float dt, uint n) {
+    vec3 tc = g_origin_tc + (t0 + 0.5 * dt) * g_dir_tc;
+    vec3 dtc = dt * g_dir_tc;
+    float r = MODE == MIP ? -1.0 : (MODE == MINIP ? 2.0 : 0.0);
+    for (uint k = 0u; k < n; ++k) {
+        float s = textureLod(u_value, tc + float(k) * dtc, 0.0).r;
+        if (MODE == MIP) {
+            r = max(r, s);
+        } else if (MODE == MINIP) {
+            r = min(r, s);
+        } else {
+            r += s;
+        }
+    }
+    if (MODE == AVERAGE) {
+        r /= float(n);
+    }
+    return vec4(tf_exact(r).rgb, 1.0);
+}
+
+// The first t where s >= sigma, refined by bisection inside the bracketing
+// step; -1 when the ray never reaches sigma.
+float first_hit(float t0, float dt, uint n, float sigma, out uint taken) {
+    float below = t0;
+    for (uint k = 0u; k < n; ++k) {
+        float t = t0 + (float(k) + 0.5) * dt;
+        if (value_at(t) >= sigma) {
+            taken = k + 1u;
+            if (value_at(below) >= sigma) {
+                return below; // already inside at the entry point
+            }
+            float lo = below;
+            float hi = t;
+            for (uint i = 0u; i < P.image.z; ++i) {
+                float mid = 0.5 * (lo + hi);
+                bool inside = value_at(mid) >= sigma;
+                lo = inside ? lo : mid;
+                hi = inside ? mid : hi;
+            }
+            return 0.5 * (lo + hi);
+        }
+        below = t;
+    }
+    taken = n;
+    return -1.0;
+}
+
+void main() {
+    uvec2 px = gl_GlobalInvocationID.xy;
+    if (px.x >= P.image.x || px.y >= P.image.y) {
+        return;
+    }
+    vec3 origin;
+    vec3 dir;
+    camera_ray(px, origin, dir);
+    vec3 inv_box = 1.0 / P.box.xyz;
+    g_origin_tc = origin * inv_box;
+    g_dir_tc = dir * inv_box;
+    vec2 span = clip_to_box(origin, dir, P.box.xyz);
+    float dt = P.box.w;
+    uint n = sample_count(span, dt);
+
+    vec4 result = vec4(0.0);
+    uint taken = n;
+    if (n > 0u) {
+        if (MODE == COMPOSITE) {
+            result = march_composite(span.x, dt, n, -dir, taken);
+        } else if (MODE == MIP || MODE == MINIP || MODE == AVERAGE) {
+            result = march_reduce(span.x, dt, n);
+        } else {
+            float t = first_hit(span.x, dt, n, P.surface.x, taken);
+            if (t >= 0.0) {
+                if (MODE == DISTANCE) {
+                    result = vec4(tf_exact(t - span.x).rgb, 1.0);
+                } else {
+                    vec3 rgb = tf_exact(P.surface.x).rgb;
+                    if (SHADING) {
+                        rgb = shade(rgb, textureLod(u_gradient, g_origin_tc + t * g_dir_tc, 0.0).rgb, -dir);
+                    }
+                    result = vec4(rgb, 1.0);
+                }
+            }
+        }
+    }
+    imageStore(u_out, ivec2(px), result);
+    atomicAdd(samples_per_row[px.y], taken);
+}

@@ -1,0 +1,176 @@
+//! The command line: `voxray render | info | devices`.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "voxray",
+    version,
+    about = "Headless direct volume rendering in Vulkan compute"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Render a volume (or the built-in head) to a PNG or EXR image.
+    Render(Box<RenderArgs>),
+    /// Print a volume's geometry and value range as one JSON object.
+    Info {
+        volume: PathBuf,
+        #[command(flatten)]
+        raw: RawArgs,
+    },
+    /// List the Vulkan devices.
+    Devices,
+}
+
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OnOff {
+    On,
+    Off,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct RawArgs {
+    /// Raw volume: dimensions X,Y,Z.
+    #[arg(long, value_parser = parse_u32x3)]
+    pub dims: Option<[u32; 3]>,
+    /// Raw volume: element type (u8 i8 u16 i16 u32 i32 f32 f64).
+    #[arg(long)]
+    pub dtype: Option<String>,
+    /// Voxel spacing SX,SY,SZ (raw volumes; default 1,1,1).
+    #[arg(long, value_parser = parse_f64x3)]
+    pub spacing: Option<[f64; 3]>,
+    /// Raw volume: bytes to skip before the data.
+    #[arg(long, default_value_t = 0)]
+    pub header_bytes: u64,
+    /// Raw volume: big-endian elements.
+    #[arg(long)]
+    pub big_endian: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct RenderArgs {
+    /// Volume file (.nrrd, .nhdr, or .raw with --dims/--dtype). None: the built-in head.
+    pub volume: Option<PathBuf>,
+    /// Output image, .png (8-bit over the background) or .exr (linear RGBA32F).
+    #[arg(short, long, default_value = "voxray.png")]
+    pub output: PathBuf,
+    /// Image size WxH.
+    #[arg(long, default_value = "512x512", value_parser = parse_size)]
+    pub size: (u32, u32),
+    /// Ray function.
+    #[arg(long, default_value = "composite", value_parser = ["composite", "mip", "minip", "average", "distance", "iso"])]
+    pub mode: String,
+    /// Transfer function: a preset name or a JSON file.
+    #[arg(long)]
+    pub tf: Option<String>,
+    /// Window LO,HI of the gray preset (data units; world units in distance mode).
+    #[arg(long, value_parser = parse_f64x2, allow_hyphen_values = true)]
+    pub window: Option<[f64; 2]>,
+    /// Isovalue σ for distance and iso (data units).
+    #[arg(long, allow_hyphen_values = true)]
+    pub iso: Option<f64>,
+    /// Ray step in voxels (of the smallest spacing).
+    #[arg(long, default_value_t = 0.5)]
+    pub step: f64,
+    /// Gradient-normal shading (composite and iso).
+    #[arg(long, value_enum, default_value = "on")]
+    pub shading: OnOff,
+    #[arg(long, default_value_t = 30.0, allow_hyphen_values = true)]
+    pub azimuth: f64,
+    #[arg(long, default_value_t = 20.0, allow_hyphen_values = true)]
+    pub elevation: f64,
+    #[arg(long, default_value_t = 1.0)]
+    pub zoom: f64,
+    /// Vertical field of view of the perspective camera, degrees.
+    #[arg(long, default_value_t = 30.0)]
+    pub fov: f64,
+    /// Orthographic instead of perspective.
+    #[arg(long)]
+    pub ortho: bool,
+    /// Axis view framing one face exactly (orthographic): x, -x, y, -y, z, -z.
+    #[arg(long, allow_hyphen_values = true)]
+    pub view: Option<String>,
+    /// Background R,G,B in [0, 1] for PNG output.
+    #[arg(long, default_value = "0,0,0", value_parser = parse_f64x3)]
+    pub background: [f64; 3],
+    /// Composite stops at this accumulated opacity; 1 disables early termination.
+    #[arg(long, default_value_t = 0.99)]
+    pub early_exit: f64,
+    /// Print timing and memory as JSON, or write it to FILE.
+    #[arg(long, num_args = 0..=1)]
+    pub stats: Option<Option<PathBuf>>,
+    /// Enable the Khronos validation layer; any message fails the run.
+    #[arg(long)]
+    pub validate: bool,
+    /// Device index or name fragment (see `voxray devices`).
+    #[arg(long)]
+    pub device: Option<String>,
+    /// Render a phantom: head, marschner-lobb, blob, sphere, slab.
+    #[arg(long)]
+    pub phantom: Option<String>,
+    /// Phantom edge length in voxels.
+    #[arg(long)]
+    pub phantom_size: Option<u32>,
+    /// Texel format on the device: r32f (exact) or r16 (half the memory). Default: by memory budget.
+    #[arg(long)]
+    pub format: Option<String>,
+    #[command(flatten)]
+    pub raw: RawArgs,
+}
+
+fn numbers<const N: usize>(s: &str, sep: char) -> Result<[f64; N], String> {
+    let parts: Vec<&str> = s.split(sep).collect();
+    if parts.len() != N {
+        return Err(format!(
+            "expected {N} values separated by '{sep}', got '{s}'"
+        ));
+    }
+    let mut out = [0.0; N];
+    for (o, p) in out.iter_mut().zip(parts) {
+        *o = p
+            .trim()
+            .parse::<f64>()
+            .map_err(|_| format!("'{p}' is not a number"))?;
+        if !o.is_finite() {
+            return Err(format!("'{p}' is not finite"));
+        }
+    }
+    Ok(out)
+}
+
+fn parse_f64x3(s: &str) -> Result<[f64; 3], String> {
+    numbers::<3>(s, ',')
+}
+
+fn parse_f64x2(s: &str) -> Result<[f64; 2], String> {
+    numbers::<2>(s, ',')
+}
+
+fn parse_u32x3(s: &str) -> Result<[u32; 3], String> {
+    let v = numbers::<3>(s, ',')?;
+    if v.iter()
+        .any(|x| *x < 0.0 || x.fract() != 0.0 || *x > u32::MAX as f64)
+    {
+        return Err(format!("dims '{s}' must be whole non-negative numbers"));
+    }
+    Ok(v.map(|x| x as u32))
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let v = numbers::<2>(&s.to_lowercase(), 'x')?;
+    if v.iter()
+        .any(|x| *x < 1.0 || x.fract() != 0.0 || *x > u32::MAX as f64)
+    {
+        return Err(format!(
+            "size '{s}' must be WxH with whole positive numbers"
+        ));
+    }
+    Ok((v[0] as u32, v[1] as u32))
+}

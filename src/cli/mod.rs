@@ -1,0 +1,213 @@
+//! The `voxray` binary's commands.
+
+mod args;
+
+use std::path::Path;
+
+use anyhow::{bail, Context, Result};
+use serde_json::json;
+
+pub use args::{Cli, Command, OnOff, RawArgs, RenderArgs};
+use voxray::render::{
+    Camera, Gpu, Lighting, Mode, OutputKind, Renderer, Scene, TexelFormat, TransferFunction,
+    ViewAxis,
+};
+use voxray::volume::{DType, Phantom, RawLayout, Volume};
+
+pub fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Render(args) => render(&args),
+        Command::Info { volume, raw } => info(&volume, &raw),
+        Command::Devices => devices(),
+    }
+}
+
+fn raw_layout(raw: &RawArgs) -> Result<Option<RawLayout>> {
+    match (raw.dims, &raw.dtype) {
+        (None, None) => Ok(None),
+        (Some(dims), Some(dtype)) => Ok(Some(RawLayout {
+            dims,
+            dtype: DType::parse(dtype).with_context(|| {
+                format!("unknown --dtype '{dtype}' (u8 i8 u16 i16 u32 i32 f32 f64)")
+            })?,
+            spacing: raw.spacing.unwrap_or([1.0; 3]),
+            header_bytes: raw.header_bytes,
+            big_endian: raw.big_endian,
+        })),
+        _ => bail!("--dims and --dtype go together"),
+    }
+}
+
+fn read_volume(path: &Path, raw: &RawArgs) -> Result<Volume> {
+    let layout = raw_layout(raw)?;
+    let mut volume = Volume::read(path, layout.as_ref())?;
+    if let (Some(spacing), None) = (raw.spacing, layout) {
+        volume.spacing = spacing;
+    }
+    Ok(volume)
+}
+
+fn load(args: &RenderArgs) -> Result<(Volume, Option<Phantom>)> {
+    if let Some(path) = &args.volume {
+        if args.phantom.is_some() {
+            bail!("give either a VOLUME file or --phantom, not both");
+        }
+        return Ok((read_volume(path, &args.raw)?, None));
+    }
+    let name = args.phantom.as_deref().unwrap_or("head");
+    let phantom = Phantom::parse(name).with_context(|| {
+        let names: Vec<_> = Phantom::ALL.iter().map(|p| p.name()).collect();
+        format!("unknown --phantom '{name}' (one of {})", names.join(", "))
+    })?;
+    let n = args.phantom_size.unwrap_or(phantom.default_size());
+    Ok((phantom.generate(n)?, Some(phantom)))
+}
+
+fn transfer_function(
+    args: &RenderArgs,
+    mode: Mode,
+    volume: &Volume,
+    phantom: Option<Phantom>,
+) -> Result<TransferFunction> {
+    let window = match (args.window, mode) {
+        (Some([lo, hi]), _) => {
+            if hi <= lo {
+                bail!("--window {lo},{hi}: HI must exceed LO");
+            }
+            (lo, hi)
+        }
+        (None, Mode::Distance) => {
+            let e = volume.extent();
+            (0.0, (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt())
+        }
+        (None, _) => volume.value_range(),
+    };
+    let default = match (mode, phantom) {
+        (Mode::Iso, _) => "white",
+        (Mode::Composite, Some(Phantom::Head)) => "head",
+        _ => "gray",
+    };
+    let name = args.tf.as_deref().unwrap_or(default);
+    if let Some(tf) = TransferFunction::preset(name, window) {
+        return Ok(tf);
+    }
+    let path = Path::new(name);
+    if path.extension().is_some_and(|e| e == "json") || path.exists() {
+        return Ok(TransferFunction::load(path)?);
+    }
+    let names: Vec<_> = voxray::render::transfer::PRESETS
+        .iter()
+        .map(|p| p.0)
+        .collect();
+    bail!(
+        "--tf '{name}' is neither a preset ({}) nor a JSON file",
+        names.join(", ")
+    )
+}
+
+fn camera(args: &RenderArgs) -> Result<Camera> {
+    let view = match &args.view {
+        Some(v) => Some(
+            ViewAxis::parse(v)
+                .with_context(|| format!("--view '{v}' must be x, -x, y, -y, z or -z"))?,
+        ),
+        None => None,
+    };
+    if !(args.zoom.is_finite() && args.zoom > 0.0) {
+        bail!("--zoom must be positive");
+    }
+    if !(args.fov > 0.0 && args.fov < 180.0) {
+        bail!("--fov must be in (0, 180) degrees");
+    }
+    Ok(Camera {
+        azimuth: args.azimuth,
+        elevation: args.elevation,
+        zoom: args.zoom,
+        fov: args.fov,
+        orthographic: args.ortho,
+        view,
+    })
+}
+
+fn render(args: &RenderArgs) -> Result<()> {
+    // Everything the user can get wrong is checked before the GPU is touched.
+    OutputKind::of(&args.output)?;
+    let mode = Mode::parse(&args.mode).context("unknown --mode")?;
+    let camera = camera(args)?;
+    let format = match &args.format {
+        Some(f) => Some(
+            TexelFormat::parse(f).with_context(|| format!("--format '{f}' must be r32f or r16"))?,
+        ),
+        None => None,
+    };
+    let (volume, phantom) = load(args)?;
+    let tf = transfer_function(args, mode, &volume, phantom)?;
+    let iso = args.iso.or(volume.natural_iso).unwrap_or_else(|| {
+        let (lo, hi) = volume.value_range();
+        (lo + hi) / 2.0
+    });
+    let scene = Scene {
+        mode,
+        tf,
+        step: args.step,
+        iso,
+        shading: args.shading == OnOff::On,
+        lighting: Lighting::default(),
+        early_exit: args.early_exit,
+    };
+    let validate = args.validate || std::env::var("VOXRAY_VALIDATE").is_ok_and(|v| v == "1");
+    let gpu = Gpu::new(validate, args.device.as_deref())?;
+    let log = gpu.message_log();
+    let mut renderer = Renderer::new(&gpu, &volume, format)?;
+    let (frame, stats) = renderer.render(&scene, &camera, args.size.0, args.size.1)?;
+    Gpu::check_validation(&log)?;
+    let bg = args.background.map(|c| c as f32);
+    frame.save(&args.output, bg)?;
+    drop(renderer);
+    drop(gpu);
+    if let Err(e) = Gpu::check_validation(&log) {
+        let _ = std::fs::remove_file(&args.output);
+        return Err(e.into());
+    }
+    if let Some(target) = &args.stats {
+        let text = serde_json::to_string_pretty(&stats)?;
+        match target {
+            Some(path) => std::fs::write(path, text + "\n")
+                .with_context(|| format!("writing stats to {}", path.display()))?,
+            None => println!("{text}"),
+        }
+    }
+    Ok(())
+}
+
+fn info(path: &Path, raw: &RawArgs) -> Result<()> {
+    let volume = read_volume(path, raw)?;
+    let (lo, hi) = volume.value_range();
+    let out = json!({
+        "path": path.display().to_string(),
+        "dims": volume.dims,
+        "dtype": volume.dtype.name(),
+        "spacing": volume.spacing,
+        "extent": volume.extent(),
+        "value_range": [lo, hi],
+        "voxels": volume.voxels(),
+        "bytes": volume.voxels() * volume.dtype.bytes() as u64,
+    });
+    println!("{}", serde_json::to_string_pretty(&out)?);
+    Ok(())
+}
+
+fn devices() -> Result<()> {
+    for d in Gpu::devices()? {
+        println!(
+            "{}: {} [{}] Vulkan {}, maxImageDimension3D {}, device-local heap {:.1} GiB",
+            d.index,
+            d.name,
+            d.kind,
+            d.api_version,
+            d.max_image_dimension_3d,
+            d.device_local_heap_bytes as f64 / (1u64 << 30) as f64
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,13 @@
+//! voxray: headless direct volume rendering by ray casting in Vulkan compute.
+//!
+//! A [`volume::Volume`] is uploaded once into a [`render::Renderer`]; each
+//! [`render::Scene`] (ray function, transfer function, step) seen by a
+//! [`render::Camera`] renders to a [`render::Frame`]. [`render::reference`]
+//! is the f64 CPU marcher the tests hold the GPU to.
+
+pub mod error;
+pub mod render;
+pub mod vk;
+pub mod volume;
+
+pub use error::{Error, Result};

@@ -1,0 +1,178 @@
+//! Cameras: an orbit around the volume's centre, or an axis view that frames
+//! one face of the box exactly. Both reduce to a `RayFrame`.
+
+use glam::DVec3;
+
+/// Which face an axis view looks at: `Z` sits on the +z side looking down −z.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ViewAxis {
+    X,
+    NegX,
+    Y,
+    NegY,
+    Z,
+    NegZ,
+}
+
+impl ViewAxis {
+    pub fn parse(s: &str) -> Option<ViewAxis> {
+        Some(match s {
+            "x" | "+x" => ViewAxis::X,
+            "-x" => ViewAxis::NegX,
+            "y" | "+y" => ViewAxis::Y,
+            "-y" => ViewAxis::NegY,
+            "z" | "+z" => ViewAxis::Z,
+            "-z" => ViewAxis::NegZ,
+            _ => return None,
+        })
+    }
+
+    /// (forward, image up). Image right is forward × up.
+    fn basis(self) -> (DVec3, DVec3) {
+        match self {
+            ViewAxis::X => (DVec3::NEG_X, DVec3::Z),
+            ViewAxis::NegX => (DVec3::X, DVec3::Z),
+            ViewAxis::Y => (DVec3::NEG_Y, DVec3::Z),
+            ViewAxis::NegY => (DVec3::Y, DVec3::Z),
+            ViewAxis::Z => (DVec3::NEG_Z, DVec3::Y),
+            ViewAxis::NegZ => (DVec3::Z, DVec3::Y),
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Camera {
+    /// Degrees about +z; 0 looks along +y (at a patient's face in LPS data).
+    pub azimuth: f64,
+    /// Degrees above the xy plane.
+    pub elevation: f64,
+    /// > 1 moves closer (perspective) or narrows the view (orthographic).
+    pub zoom: f64,
+    /// Vertical field of view of the perspective camera, degrees.
+    pub fov: f64,
+    pub orthographic: bool,
+    /// An axis view replaces the orbit: orthographic, framing the box face.
+    pub view: Option<ViewAxis>,
+}
+
+impl Default for Camera {
+    fn default() -> Self {
+        Camera {
+            azimuth: 30.0,
+            elevation: 20.0,
+            zoom: 1.0,
+            fov: 30.0,
+            orthographic: false,
+            view: None,
+        }
+    }
+}
+
+/// Rays in world space: pixel centre at normalised coordinates (x, y) ∈ [−1, 1]²
+/// (y up) starts at `eye + x·origin_dx + y·origin_dy` and heads along
+/// `normalize(dir + x·dir_dx + y·dir_dy)`. Perspective has zero origin terms,
+/// orthographic zero direction terms: one formula, no branch in the shader.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RayFrame {
+    pub eye: DVec3,
+    pub origin_dx: DVec3,
+    pub origin_dy: DVec3,
+    pub dir: DVec3,
+    pub dir_dx: DVec3,
+    pub dir_dy: DVec3,
+}
+
+impl RayFrame {
+    /// The ray through pixel (px, py) of a width × height image, row 0 at the top.
+    pub fn ray(&self, px: u32, py: u32, width: u32, height: u32) -> (DVec3, DVec3) {
+        let x = 2.0 * (px as f64 + 0.5) / width as f64 - 1.0;
+        let y = 1.0 - 2.0 * (py as f64 + 0.5) / height as f64;
+        let origin = self.eye + x * self.origin_dx + y * self.origin_dy;
+        let dir = (self.dir + x * self.dir_dx + y * self.dir_dy).normalize();
+        (origin, dir)
+    }
+
+    /// The direction the camera looks (for the headlight).
+    pub fn forward(&self) -> DVec3 {
+        self.dir.normalize()
+    }
+}
+
+impl Camera {
+    /// The rays for a box `[0, extent]` seen in a `width` × `height` image.
+    pub fn frame(&self, extent: [f64; 3], width: u32, height: u32) -> RayFrame {
+        let size = DVec3::from_array(extent);
+        let centre = size / 2.0;
+        let radius = size.length() / 2.0;
+        let aspect = width as f64 / height.max(1) as f64;
+        if let Some(axis) = self.view {
+            let (forward, up) = axis.basis();
+            let right = forward.cross(up);
+            // Half the box along each image axis: the face fills the image exactly.
+            let half_w = (right.abs() * size).element_sum() / 2.0;
+            let half_h = (up.abs() * size).element_sum() / 2.0;
+            let depth = (forward.abs() * size).element_sum();
+            return RayFrame {
+                eye: centre - forward * (depth / 2.0 + 1.0),
+                origin_dx: right * half_w,
+                origin_dy: up * half_h,
+                dir: forward,
+                dir_dx: DVec3::ZERO,
+                dir_dy: DVec3::ZERO,
+            };
+        }
+        let (az, el) = (self.azimuth.to_radians(), self.elevation.to_radians());
+        let offset = DVec3::new(az.sin() * el.cos(), -az.cos() * el.cos(), el.sin());
+        let forward = -offset;
+        // Looking straight up or down, +y stands in for the vertical.
+        let up_hint = if forward.cross(DVec3::Z).length() < 1e-6 {
+            DVec3::Y
+        } else {
+            DVec3::Z
+        };
+        let right = forward.cross(up_hint).normalize();
+        let up = right.cross(forward);
+        let zoom = self.zoom.max(1e-6);
+        if self.orthographic {
+            let half_h = radius / zoom;
+            RayFrame {
+                eye: centre - forward * (2.0 * radius + 1.0),
+                origin_dx: right * half_h * aspect,
+                origin_dy: up * half_h,
+                dir: forward,
+                dir_dx: DVec3::ZERO,
+                dir_dy: DVec3::ZERO,
+            }
+        } else {
+            let half_angle = (self.fov.clamp(1.0, 170.0) / 2.0).to_radians();
+            let distance = radius / half_angle.sin() / zoom;
+            let t = half_angle.tan();
+            RayFrame {
+                eye: centre - forward * distance,
+                origin_dx: DVec3::ZERO,
+                origin_dy: DVec3::ZERO,
+                dir: forward,
+                dir_dx: right * t * aspect,
+                dir_dy: up * t,
+            }
+        }
+    }
+}
+
+/// Entry and exit of a ray with the box `[0, size]`, clipped to t ≥ 0 (a
+/// camera inside the box starts at its eye). Zero direction components are
+/// nudged to ±1e-30 so axis-parallel rays give finite slabs, never NaN.
+pub fn clip_to_box(origin: DVec3, dir: DVec3, size: DVec3) -> Option<(f64, f64)> {
+    let safe = |d: f64| if d == 0.0 { 1e-30 } else { d };
+    let inv = DVec3::new(1.0 / safe(dir.x), 1.0 / safe(dir.y), 1.0 / safe(dir.z));
+    let t0 = (DVec3::ZERO - origin) * inv;
+    let t1 = (size - origin) * inv;
+    let near = t0.min(t1).max_element().max(0.0);
+    let far = t0.max(t1).min_element();
+    (far > near).then_some((near, far))
+}
+
+/// Samples at t_k = entry + (k + ½)·step strictly inside [entry, exit].
+pub fn sample_count(length: f64, step: f64) -> u32 {
+    (length / step - 0.5).ceil().max(0.0) as u32
+}

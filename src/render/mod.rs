@@ -1,0 +1,21 @@
+//! Rendering: scene description, camera, transfer function, and the passes.
+
+pub mod camera;
+mod frame;
+mod gpu;
+pub mod gradient;
+pub mod march;
+pub mod reference;
+mod renderer;
+pub mod scene;
+pub mod texels;
+pub mod transfer;
+mod upload;
+
+pub use camera::{Camera, RayFrame, ViewAxis};
+pub use frame::{Frame, OutputKind};
+pub use gpu::Gpu;
+pub use renderer::{FrameStats, MemoryUse, PassTimes, Renderer, MAX_IMAGE_SIDE};
+pub use scene::{Lighting, Mode, Scene};
+pub use texels::{Normalization, TexelFormat};
+pub use transfer::{ControlPoint, TransferFunction};

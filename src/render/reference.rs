@@ -1,0 +1,259 @@
+//! The CPU reference marcher, in f64: the same rays, sample positions,
+//! stored texel values and table as the GPU, so any difference is the GPU's
+//! arithmetic (f32, filtering), not the algorithm.
+
+use glam::DVec3;
+use half::f16;
+
+use super::camera::{clip_to_box, sample_count, Camera};
+use super::gradient::central_difference;
+use super::march::MarchParams;
+use super::scene::{Mode, Scene};
+use super::texels::{Normalization, TexelFormat};
+use super::transfer::lookup;
+use crate::volume::Volume;
+
+/// The volume as the device stores it: quantised values and, if needed,
+/// the RGBA16F (gradient, value) texels.
+pub struct ReferenceVolume {
+    dims: [usize; 3],
+    extent: [f64; 3],
+    min_spacing: f64,
+    values: Vec<f64>,
+    gradient: Option<Vec<[f64; 4]>>,
+    pub norm: Normalization,
+}
+
+/// f32 → f16 as lavapipe's `imageStore` to RGBA16F does it: toward zero.
+/// (Measured: with round-to-nearest the shaded images differ by 1.5e-3, with
+/// truncation by < 1e-4.) Sign-magnitude bits: one step down is toward zero.
+fn round_f16(v: f64) -> f64 {
+    let h = f16::from_f64(v);
+    if h.to_f64().abs() > v.abs() {
+        f16::from_bits(h.to_bits() - 1).to_f64()
+    } else {
+        h.to_f64()
+    }
+}
+
+impl ReferenceVolume {
+    pub fn new(volume: &Volume, format: TexelFormat, with_gradient: bool) -> ReferenceVolume {
+        let norm = Normalization::of(volume);
+        let values: Vec<f64> = volume
+            .data
+            .iter()
+            .map(|&v| norm.stored(v, format))
+            .collect();
+        let d = volume.dims.map(|d| d as usize);
+        let gradient = with_gradient.then(|| {
+            let mut out = Vec::with_capacity(values.len());
+            for k in 0..d[2] {
+                for j in 0..d[1] {
+                    for i in 0..d[0] {
+                        let g = central_difference(&values, volume.dims, volume.spacing, [i, j, k]);
+                        let s = values[(k * d[1] + j) * d[0] + i];
+                        out.push([g[0], g[1], g[2], s].map(round_f16));
+                    }
+                }
+            }
+            out
+        });
+        ReferenceVolume {
+            dims: d,
+            extent: volume.extent(),
+            min_spacing: volume.min_spacing(),
+            values,
+            gradient,
+            norm,
+        }
+    }
+
+    /// Trilinear interpolation at normalised texture coordinate `tc`, clamped to the edge.
+    fn filter<const C: usize>(&self, tc: DVec3, texel: impl Fn(usize) -> [f64; C]) -> [f64; C] {
+        let mut idx = [[0usize; 2]; 3];
+        let mut frac = [0.0; 3];
+        for a in 0..3 {
+            let n = self.dims[a];
+            let u = (tc[a] * n as f64 - 0.5).clamp(0.0, (n - 1) as f64);
+            let i0 = (u.floor() as usize).min(n - 1);
+            idx[a] = [i0, (i0 + 1).min(n - 1)];
+            frac[a] = u - i0 as f64;
+        }
+        let mut out = [0.0; C];
+        for (corner, weight) in (0..8).map(|c| {
+            let bit = |a: usize| (c >> a) & 1;
+            let w: f64 = (0..3)
+                .map(|a| if bit(a) == 1 { frac[a] } else { 1.0 - frac[a] })
+                .product();
+            ((idx[0][bit(0)], idx[1][bit(1)], idx[2][bit(2)]), w)
+        }) {
+            let (i, j, k) = corner;
+            let t = texel((k * self.dims[1] + j) * self.dims[0] + i);
+            for c in 0..C {
+                out[c] += weight * t[c];
+            }
+        }
+        out
+    }
+
+    pub fn value(&self, tc: DVec3) -> f64 {
+        self.filter(tc, |i| [self.values[i]])[0]
+    }
+
+    fn gradient_value(&self, tc: DVec3) -> [f64; 4] {
+        match &self.gradient {
+            Some(g) => self.filter(tc, |i| g[i]),
+            None => [0.0, 0.0, 0.0, self.value(tc)],
+        }
+    }
+}
+
+fn shade(p: &MarchParams, color: [f64; 3], gradient: [f64; 3], to_eye: DVec3) -> [f64; 3] {
+    let g = DVec3::from_array(gradient);
+    let len = g.length();
+    let mut n = if len > 1e-12 { -g / len } else { to_eye };
+    if n.dot(to_eye) < 0.0 {
+        n = -n;
+    }
+    let halfway = (p.light + to_eye).normalize();
+    let diffuse = n.dot(p.light).max(0.0);
+    let specular = n.dot(halfway).max(0.0).powf(p.material[3]);
+    color.map(|c| c * (p.material[0] + p.material[1] * diffuse) + p.material[2] * specular)
+}
+
+/// Renders `scene` on the CPU. `table` is the scene's baked transfer function
+/// (`scene.tf.bake(...)` exactly as the renderer bakes it).
+pub fn render(
+    rv: &ReferenceVolume,
+    scene: &Scene,
+    camera: &Camera,
+    width: u32,
+    height: u32,
+) -> Vec<[f64; 4]> {
+    let frame = camera.frame(rv.extent, width, height);
+    let p = MarchParams::new(
+        scene,
+        frame,
+        rv.extent,
+        rv.min_spacing,
+        &rv.norm,
+        (width, height),
+    );
+    let correction = (scene.mode == Mode::Composite).then_some(scene.step);
+    let table = scene.tf.bake(correction);
+    let tf = |q: f64| lookup(&table, q * p.tf_map[0] + p.tf_map[1]);
+    let size = p.extent;
+    let shading = scene.needs_gradients();
+    let mut out = Vec::with_capacity((width * height) as usize);
+    for py in 0..height {
+        for px in 0..width {
+            let (origin, dir) = frame.ray(px, py, width, height);
+            let (o_tc, d_tc) = (origin / size, dir / size);
+            let at = |t: f64| o_tc + t * d_tc;
+            let Some((t0, t1)) = clip_to_box(origin, dir, size) else {
+                out.push([0.0; 4]);
+                continue;
+            };
+            let dt = p.world_step;
+            let n = sample_count(t1 - t0, dt);
+            if n == 0 {
+                out.push([0.0; 4]);
+                continue;
+            }
+            let t_k = |k: u32| t0 + (k as f64 + 0.5) * dt;
+            let pixel = match scene.mode {
+                Mode::Composite => {
+                    let mut acc = [0.0f64; 4];
+                    for k in 0..n {
+                        let tc = at(t_k(k));
+                        let (s, g) = if shading {
+                            let gv = rv.gradient_value(tc);
+                            (gv[3], [gv[0], gv[1], gv[2]])
+                        } else {
+                            (rv.value(tc), [0.0; 3])
+                        };
+                        let c = tf(s);
+                        let rgb = if shading {
+                            shade(&p, [c[0], c[1], c[2]], g, -dir)
+                        } else {
+                            [c[0], c[1], c[2]]
+                        };
+                        let w = (1.0 - acc[3]) * c[3];
+                        for ch in 0..3 {
+                            acc[ch] += w * rgb[ch];
+                        }
+                        acc[3] += w;
+                        if acc[3] >= p.surface[1] {
+                            break;
+                        }
+                    }
+                    acc
+                }
+                Mode::Mip | Mode::Minip | Mode::Average => {
+                    let samples = (0..n).map(|k| rv.value(at(t_k(k))));
+                    let r = match scene.mode {
+                        Mode::Mip => samples.fold(f64::NEG_INFINITY, f64::max),
+                        Mode::Minip => samples.fold(f64::INFINITY, f64::min),
+                        _ => samples.sum::<f64>() / n as f64,
+                    };
+                    let c = tf(r);
+                    [c[0], c[1], c[2], 1.0]
+                }
+                Mode::Distance | Mode::Iso => {
+                    let sigma = p.surface[0];
+                    match first_hit(|t| rv.value(at(t)), t0, dt, n, sigma, p.refine_iterations) {
+                        None => [0.0; 4],
+                        Some(t) if scene.mode == Mode::Distance => {
+                            let c = tf(t - t0);
+                            [c[0], c[1], c[2], 1.0]
+                        }
+                        Some(t) => {
+                            let c = tf(sigma);
+                            let mut rgb = [c[0], c[1], c[2]];
+                            if shading {
+                                let gv = rv.gradient_value(at(t));
+                                rgb = shade(&p, rgb, [gv[0], gv[1], gv[2]], -dir);
+                            }
+                            [rgb[0], rgb[1], rgb[2], 1.0]
+                        }
+                    }
+                }
+            };
+            out.push(pixel);
+        }
+    }
+    out
+}
+
+/// The first t with value ≥ σ on the sample lattice, refined by bisection
+/// inside the bracketing step, as march.comp does it.
+pub fn first_hit(
+    value: impl Fn(f64) -> f64,
+    t0: f64,
+    dt: f64,
+    n: u32,
+    sigma: f64,
+    iterations: u32,
+) -> Option<f64> {
+    let mut below = t0;
+    for k in 0..n {
+        let t = t0 + (k as f64 + 0.5) * dt;
+        if value(t) >= sigma {
+            if value(below) >= sigma {
+                return Some(below);
+            }
+            let (mut lo, mut hi) = (below, t);
+            for _ in 0..iterations {
+                let mid = 0.5 * (lo + hi);
+                if value(mid) >= sigma {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            return Some(0.5 * (lo + hi));
+        }
+        below = t;
+    }
+    None
+}

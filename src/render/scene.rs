@@ -1,0 +1,104 @@
+//! What to render: the ray function and its parameters.
+
+use super::transfer::TransferFunction;
+
+/// The ray function that reduces the samples along each ray.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Mode {
+    /// Emission–absorption, front to back.
+    Composite,
+    /// Maximum intensity projection.
+    Mip,
+    /// Minimum intensity projection.
+    Minip,
+    /// Mean of the samples (X-ray / DRR look).
+    Average,
+    /// Distance from the ray's entry to the first s ≥ σ.
+    Distance,
+    /// First hit of s ≥ σ, shaded.
+    Iso,
+}
+
+impl Mode {
+    pub const ALL: [Mode; 6] = [
+        Mode::Composite,
+        Mode::Mip,
+        Mode::Minip,
+        Mode::Average,
+        Mode::Distance,
+        Mode::Iso,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::Composite => "composite",
+            Mode::Mip => "mip",
+            Mode::Minip => "minip",
+            Mode::Average => "average",
+            Mode::Distance => "distance",
+            Mode::Iso => "iso",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<Mode> {
+        Mode::ALL.into_iter().find(|m| m.name() == s)
+    }
+
+    /// The specialization constant selecting the ray function in march.comp.
+    pub fn shader_id(self) -> u32 {
+        self as u32
+    }
+
+    /// Whether the mode looks for the first s ≥ σ.
+    pub fn finds_surface(self) -> bool {
+        matches!(self, Mode::Distance | Mode::Iso)
+    }
+}
+
+/// Blinn–Phong coefficients; the light is a headlight along the view direction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Lighting {
+    pub ambient: f32,
+    pub diffuse: f32,
+    pub specular: f32,
+    pub shininess: f32,
+}
+
+impl Default for Lighting {
+    fn default() -> Self {
+        Lighting {
+            ambient: 0.2,
+            diffuse: 0.8,
+            specular: 0.3,
+            shininess: 24.0,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scene {
+    pub mode: Mode,
+    /// Data units for composite/mip/minip/average/iso; world distance for `distance`.
+    pub tf: TransferFunction,
+    /// Ray step in units of the smallest voxel spacing.
+    pub step: f64,
+    /// σ for distance and iso, in data units.
+    pub iso: f64,
+    /// Gradient-normal Blinn–Phong shading (composite and iso).
+    pub shading: bool,
+    pub lighting: Lighting,
+    /// Composite stops once accumulated opacity reaches this; ≥ 1 never stops.
+    pub early_exit: f64,
+}
+
+impl Scene {
+    /// Whether the scene needs the gradient texture (normals).
+    pub fn needs_gradients(&self) -> bool {
+        self.shading && matches!(self.mode, Mode::Composite | Mode::Iso)
+    }
+
+    /// Bisection steps that shrink the bracket (one step, δ voxels) below 1e-4 voxel.
+    pub fn refine_iterations(&self) -> u32 {
+        (self.step / 1e-4).log2().ceil().max(0.0) as u32
+    }
+}

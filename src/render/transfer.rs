@@ -1,0 +1,279 @@
+//! Transfer functions: piecewise-linear RGBA over data values, presets, and
+//! the lookup table the shaders sample.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+
+/// Entries in the baked lookup table (the guaranteed maxImageDimension1D).
+pub const LUT_SIZE: usize = 4096;
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ControlPoint {
+    pub value: f64,
+    /// Linear colour, and opacity per voxel length δ₀.
+    pub rgba: [f64; 4],
+}
+
+/// Control points with ascending values; constant beyond both ends.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TransferFunction {
+    pub points: Vec<ControlPoint>,
+}
+
+/// The presets, with where their numbers came from. Slicer's are copied from
+/// Modules/Loadable/VolumeRendering/Resources/presets.xml (Slicer/Slicer).
+pub const PRESETS: [(&str, &str); 7] = [
+    (
+        "gray",
+        "linear ramp of colour and opacity over --window (default: the data range)",
+    ),
+    ("white", "constant white, opaque: iso-surfaces"),
+    ("ct-bone", "3D Slicer presets.xml 'CT-Bone'"),
+    ("ct-muscle", "3D Slicer presets.xml 'CT-Muscle'"),
+    (
+        "ct-skin",
+        "3D Slicer presets.xml 'CT-Soft-Tissue' (opaque from -160 HU: the skin)",
+    ),
+    ("mr-default", "3D Slicer presets.xml 'MR-Default'"),
+    (
+        "head",
+        "voxray's own preset for the built-in head: skin veil over bone",
+    ),
+];
+
+/// Builds points from Slicer's flat lists: opacity `x a …`, colour `x r g b …`.
+fn slicer(opacity: &[f64], color: &[f64]) -> TransferFunction {
+    let mut values: Vec<f64> = opacity
+        .chunks(2)
+        .map(|c| c[0])
+        .chain(color.chunks(4).map(|c| c[0]))
+        .collect();
+    values.sort_by(f64::total_cmp);
+    values.dedup();
+    let lerp_table = |table: &[f64], stride: usize, v: f64, k: usize| -> f64 {
+        let rows: Vec<&[f64]> = table.chunks(stride).collect();
+        piecewise(rows.len(), |i| rows[i][0], |i| rows[i][1 + k], v)
+    };
+    let points = values
+        .into_iter()
+        .map(|v| ControlPoint {
+            value: v,
+            rgba: [
+                lerp_table(color, 4, v, 0),
+                lerp_table(color, 4, v, 1),
+                lerp_table(color, 4, v, 2),
+                lerp_table(opacity, 2, v, 0),
+            ],
+        })
+        .collect();
+    TransferFunction { points }
+}
+
+/// Piecewise-linear interpolation over `n` knots, constant beyond the ends.
+fn piecewise(n: usize, x: impl Fn(usize) -> f64, y: impl Fn(usize) -> f64, v: f64) -> f64 {
+    if n == 0 {
+        return 0.0;
+    }
+    if v <= x(0) {
+        return y(0);
+    }
+    for i in 1..n {
+        if v <= x(i) {
+            let (x0, x1) = (x(i - 1), x(i));
+            let f = if x1 > x0 { (v - x0) / (x1 - x0) } else { 1.0 };
+            return y(i - 1) + (y(i) - y(i - 1)) * f;
+        }
+    }
+    y(n - 1)
+}
+
+impl TransferFunction {
+    /// A linear ramp of grey and opacity from 0 at `lo` to 1 at `hi`.
+    pub fn gray(lo: f64, hi: f64) -> TransferFunction {
+        TransferFunction {
+            points: vec![
+                ControlPoint {
+                    value: lo,
+                    rgba: [0.0; 4],
+                },
+                ControlPoint {
+                    value: hi,
+                    rgba: [1.0; 4],
+                },
+            ],
+        }
+    }
+
+    /// A named preset; `window` sets the ramp of `gray`.
+    pub fn preset(name: &str, window: (f64, f64)) -> Option<TransferFunction> {
+        Some(match name {
+            "gray" | "grey" => TransferFunction::gray(window.0, window.1),
+            "white" => TransferFunction {
+                points: vec![ControlPoint {
+                    value: 0.0,
+                    rgba: [1.0; 4],
+                }],
+            },
+            "ct-bone" => slicer(
+                &[
+                    -3024.0, 0.0, -16.4458, 0.0, 641.385, 0.715686, 3071.0, 0.705882,
+                ],
+                &[
+                    -3024.0, 0.0, 0.0, 0.0, -16.4458, 0.729412, 0.254902, 0.301961, 641.385,
+                    0.905882, 0.815686, 0.552941, 3071.0, 1.0, 1.0, 1.0,
+                ],
+            ),
+            "ct-muscle" => slicer(
+                &[
+                    -3024.0, 0.0, -155.407, 0.0, 217.641, 0.676471, 419.736, 0.833333, 3071.0,
+                    0.803922,
+                ],
+                &[
+                    -3024.0, 0.0, 0.0, 0.0, -155.407, 0.54902, 0.25098, 0.14902, 217.641, 0.882353,
+                    0.603922, 0.290196, 419.736, 1.0, 0.937033, 0.954531, 3071.0, 0.827451,
+                    0.658824, 1.0,
+                ],
+            ),
+            "ct-skin" => slicer(
+                &[
+                    -2048.0, 0.0, -167.01, 0.0, -160.0, 1.0, 240.0, 1.0, 3661.0, 1.0,
+                ],
+                &[
+                    -2048.0, 0.0, 0.0, 0.0, -167.01, 0.0, 0.0, 0.0, -160.0, 0.0556356, 0.0556356,
+                    0.0556356, 240.0, 1.0, 1.0, 1.0, 3661.0, 1.0, 1.0, 1.0,
+                ],
+            ),
+            "mr-default" => slicer(
+                &[
+                    0.0, 0.0, 20.0, 0.0, 40.0, 0.15, 120.0, 0.3, 220.0, 0.375, 1024.0, 0.5,
+                ],
+                &[
+                    0.0, 0.0, 0.0, 0.0, 20.0, 0.168627, 0.0, 0.0, 40.0, 0.403922, 0.145098,
+                    0.0784314, 120.0, 0.780392, 0.607843, 0.380392, 220.0, 0.847059, 0.835294,
+                    0.788235, 1024.0, 1.0, 1.0, 1.0,
+                ],
+            ),
+            "head" => TransferFunction {
+                points: vec![
+                    cp(-1000.0, [0.0, 0.0, 0.0, 0.0]),
+                    cp(-300.0, [0.9, 0.65, 0.55, 0.0]),
+                    cp(-80.0, [0.9, 0.65, 0.55, 0.04]),
+                    cp(0.0, [0.9, 0.65, 0.55, 0.0]),
+                    cp(70.0, [0.9, 0.2, 0.15, 0.0]),
+                    cp(90.0, [0.9, 0.2, 0.15, 0.5]),
+                    cp(110.0, [0.9, 0.2, 0.15, 0.0]),
+                    cp(300.0, [0.95, 0.9, 0.8, 0.0]),
+                    cp(1000.0, [1.0, 0.97, 0.9, 0.12]),
+                ],
+            },
+            _ => return None,
+        })
+    }
+
+    /// Parses the JSON file format and checks it.
+    pub fn from_json(text: &str) -> Result<TransferFunction> {
+        let tf: TransferFunction =
+            serde_json::from_str(text).map_err(|e| Error::TransferFunction(e.to_string()))?;
+        tf.validate()?;
+        Ok(tf)
+    }
+
+    pub fn load(path: &Path) -> Result<TransferFunction> {
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        TransferFunction::from_json(&text).map_err(|e| {
+            Error::TransferFunction(format!(
+                "{}: {}",
+                path.display(),
+                e.to_string().trim_start_matches("transfer function: ")
+            ))
+        })
+    }
+
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).unwrap_or_default()
+    }
+
+    pub fn validate(&self) -> Result<()> {
+        if self.points.is_empty() {
+            return Err(Error::TransferFunction("no control points".into()));
+        }
+        for p in &self.points {
+            if !p.value.is_finite() || p.rgba.iter().any(|c| !c.is_finite() || *c < 0.0) {
+                return Err(Error::TransferFunction(format!(
+                    "point at {} has a non-finite value or negative colour",
+                    p.value
+                )));
+            }
+            if p.rgba[3] > 1.0 {
+                return Err(Error::TransferFunction(format!(
+                    "opacity {} at {} is over 1",
+                    p.rgba[3], p.value
+                )));
+            }
+        }
+        for w in self.points.windows(2) {
+            if w[1].value < w[0].value {
+                return Err(Error::TransferFunction(format!(
+                    "values must ascend ({} then {})",
+                    w[0].value, w[1].value
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// The exact RGBA at data value `v`.
+    pub fn eval(&self, v: f64) -> [f64; 4] {
+        let p = &self.points;
+        [0, 1, 2, 3].map(|k| piecewise(p.len(), |i| p[i].value, |i| p[i].rgba[k], v))
+    }
+
+    /// The data values the table spans: first to last control point, widened
+    /// to a unit span when they coincide.
+    pub fn domain(&self) -> (f64, f64) {
+        let lo = self.points.first().map_or(0.0, |p| p.value);
+        let hi = self.points.last().map_or(1.0, |p| p.value);
+        if hi > lo {
+            (lo, hi)
+        } else {
+            (lo, lo + 1.0)
+        }
+    }
+
+    /// The lookup table: `LUT_SIZE` entries spanning `domain()` end to end.
+    /// With `step` (in voxels) the opacity is corrected for that step,
+    /// α' = 1 − (1 − α)^step, so the shader needs no `pow` per sample.
+    pub fn bake(&self, step: Option<f64>) -> Vec<[f64; 4]> {
+        let (lo, hi) = self.domain();
+        (0..LUT_SIZE)
+            .map(|i| {
+                let v = lo + (hi - lo) * i as f64 / (LUT_SIZE - 1) as f64;
+                let mut c = self.eval(v);
+                if let Some(step) = step {
+                    c[3] = 1.0 - (1.0 - c[3].min(1.0)).powf(step);
+                }
+                c
+            })
+            .collect()
+    }
+}
+
+fn cp(value: f64, rgba: [f64; 4]) -> ControlPoint {
+    ControlPoint { value, rgba }
+}
+
+/// Linear interpolation in a baked table at table coordinate `u` ∈ [0, 1],
+/// as the shader's exact lookup does it.
+pub fn lookup(table: &[[f64; 4]], u: f64) -> [f64; 4] {
+    let x = u.clamp(0.0, 1.0) * (table.len() - 1) as f64;
+    let i = (x.floor() as usize).min(table.len() - 1);
+    let j = (i + 1).min(table.len() - 1);
+    let f = x - i as f64;
+    [0, 1, 2, 3].map(|k| table[i][k] + (table[j][k] - table[i][k]) * f)
+}

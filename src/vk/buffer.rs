@@ -1,0 +1,100 @@
+//! Host-visible buffers: staging, readback, uniforms and counters.
+
+use std::sync::Arc;
+
+use ash::vk;
+
+use super::device::Device;
+use super::memory::Memory;
+use crate::error::{Error, Result};
+
+pub struct Buffer {
+    device: Arc<Device>,
+    pub(crate) raw: vk::Buffer,
+    pub(crate) size: u64,
+    // Declared after `raw`: freed after the buffer is destroyed.
+    memory: Memory,
+}
+
+impl Buffer {
+    /// A host-visible, coherent buffer of `size` bytes.
+    pub fn host(
+        device: &Arc<Device>,
+        size: u64,
+        usage: vk::BufferUsageFlags,
+        what: &str,
+    ) -> Result<Buffer> {
+        let info = vk::BufferCreateInfo::default()
+            .size(size.max(4))
+            .usage(usage)
+            .sharing_mode(vk::SharingMode::EXCLUSIVE);
+        // SAFETY: valid create info on a live device.
+        let raw = unsafe { device.raw.create_buffer(&info, None) }
+            .map_err(Error::vk("vkCreateBuffer"))?;
+        // SAFETY: `raw` was just created from this device.
+        let requirements = unsafe { device.raw.get_buffer_memory_requirements(raw) };
+        let memory = Memory::allocate(
+            device,
+            requirements,
+            vk::MemoryPropertyFlags::HOST_VISIBLE | vk::MemoryPropertyFlags::HOST_COHERENT,
+            vk::MemoryPropertyFlags::HOST_CACHED,
+            what,
+        );
+        let memory = match memory {
+            Ok(m) => m,
+            Err(e) => {
+                // SAFETY: the buffer is unbound and unused.
+                unsafe { device.raw.destroy_buffer(raw, None) };
+                return Err(e);
+            }
+        };
+        // SAFETY: fresh buffer, memory sized from its requirements.
+        unsafe { device.raw.bind_buffer_memory(raw, memory.raw, 0) }
+            .map_err(Error::vk("vkBindBufferMemory"))?;
+        Ok(Buffer {
+            device: Arc::clone(device),
+            raw,
+            size,
+            memory,
+        })
+    }
+
+    fn bytes_mut(&mut self) -> &mut [u8] {
+        match self.memory.mapped {
+            // SAFETY: host-visible memory mapped over at least `size` bytes for the buffer's life.
+            Some(ptr) => unsafe { std::slice::from_raw_parts_mut(ptr, self.size as usize) },
+            None => &mut [],
+        }
+    }
+
+    /// Copies `data` to the start of the buffer.
+    pub fn write(&mut self, data: &[u8]) {
+        let n = data.len().min(self.size as usize);
+        self.bytes_mut()[..n].copy_from_slice(&data[..n]);
+    }
+
+    /// The mapped contents, for the host to fill in place.
+    pub fn contents_mut(&mut self) -> &mut [u8] {
+        self.bytes_mut()
+    }
+
+    /// The buffer's contents, after the GPU work that wrote them has finished.
+    pub fn read(&self) -> &[u8] {
+        match self.memory.mapped {
+            // SAFETY: as in `bytes_mut`; the caller has waited for the writing submission.
+            Some(ptr) => unsafe { std::slice::from_raw_parts(ptr, self.size as usize) },
+            None => &[],
+        }
+    }
+
+    pub fn size(&self) -> u64 {
+        self.size
+    }
+}
+
+impl Drop for Buffer {
+    fn drop(&mut self) {
+        // SAFETY: submissions using the buffer were waited for by its users.
+        unsafe { self.device.raw.destroy_buffer(self.raw, None) };
+    }
+}

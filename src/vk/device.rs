@@ -1,0 +1,263 @@
+//! Physical device choice, the logical device, its compute queue and command pool.
+
+use std::sync::Arc;
+
+use ash::vk;
+
+use super::instance::Instance;
+use crate::error::{Error, Result};
+
+/// What `voxray devices` lists, and what device choice ranks by.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct DeviceInfo {
+    pub index: usize,
+    pub name: String,
+    pub kind: String,
+    pub api_version: String,
+    pub max_image_dimension_3d: u32,
+    pub device_local_heap_bytes: u64,
+}
+
+fn kind_name(t: vk::PhysicalDeviceType) -> &'static str {
+    match t {
+        vk::PhysicalDeviceType::DISCRETE_GPU => "discrete GPU",
+        vk::PhysicalDeviceType::INTEGRATED_GPU => "integrated GPU",
+        vk::PhysicalDeviceType::VIRTUAL_GPU => "virtual GPU",
+        vk::PhysicalDeviceType::CPU => "CPU",
+        _ => "other",
+    }
+}
+
+/// Discrete GPU > integrated > virtual > CPU (lavapipe) > anything else.
+fn preference(t: vk::PhysicalDeviceType) -> u32 {
+    match t {
+        vk::PhysicalDeviceType::DISCRETE_GPU => 4,
+        vk::PhysicalDeviceType::INTEGRATED_GPU => 3,
+        vk::PhysicalDeviceType::VIRTUAL_GPU => 2,
+        vk::PhysicalDeviceType::CPU => 1,
+        _ => 0,
+    }
+}
+
+/// The limits voxray checks itself, because lavapipe does not enforce them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Limits {
+    pub max_image_dimension_1d: u32,
+    pub max_image_dimension_2d: u32,
+    pub max_image_dimension_3d: u32,
+    pub max_allocation_bytes: u64,
+    pub device_local_heap_bytes: u64,
+    pub max_push_constants_bytes: u32,
+    pub timestamp_period_ns: u32,
+    pub timestamps: bool,
+}
+
+pub struct Device {
+    pub(crate) raw: ash::Device,
+    pub(crate) physical: vk::PhysicalDevice,
+    pub(crate) queue: vk::Queue,
+    pub(crate) command_pool: vk::CommandPool,
+    pub(crate) memory_properties: vk::PhysicalDeviceMemoryProperties,
+    pub info: DeviceInfo,
+    pub limits: Limits,
+    timestamp_period: f32,
+    // Declared last: dropped after the device that depends on it.
+    pub(crate) instance: Arc<Instance>,
+}
+
+struct Candidate {
+    physical: vk::PhysicalDevice,
+    properties: vk::PhysicalDeviceProperties,
+    queue_family: Option<(u32, u32)>,
+    heap_bytes: u64,
+}
+
+fn candidates(instance: &Instance) -> Result<Vec<Candidate>> {
+    // SAFETY: enumeration and property queries on a live instance.
+    let physicals = unsafe { instance.raw.enumerate_physical_devices() }
+        .map_err(Error::vk("vkEnumeratePhysicalDevices"))?;
+    let mut out = Vec::new();
+    for physical in physicals {
+        // SAFETY: `physical` was just enumerated from this instance.
+        let (properties, families, memory) = unsafe {
+            (
+                instance.raw.get_physical_device_properties(physical),
+                instance
+                    .raw
+                    .get_physical_device_queue_family_properties(physical),
+                instance.raw.get_physical_device_memory_properties(physical),
+            )
+        };
+        let queue_family = families
+            .iter()
+            .position(|f| f.queue_flags.contains(vk::QueueFlags::COMPUTE))
+            .map(|i| (i as u32, families[i].timestamp_valid_bits));
+        let heap_bytes = memory.memory_heaps[..memory.memory_heap_count as usize]
+            .iter()
+            .filter(|h| h.flags.contains(vk::MemoryHeapFlags::DEVICE_LOCAL))
+            .map(|h| h.size)
+            .max()
+            .unwrap_or(0);
+        out.push(Candidate {
+            physical,
+            properties,
+            queue_family,
+            heap_bytes,
+        });
+    }
+    Ok(out)
+}
+
+fn describe(index: usize, c: &Candidate) -> DeviceInfo {
+    let v = c.properties.api_version;
+    DeviceInfo {
+        index,
+        name: c
+            .properties
+            .device_name_as_c_str()
+            .map(|n| n.to_string_lossy().into_owned())
+            .unwrap_or_default(),
+        kind: kind_name(c.properties.device_type).to_string(),
+        api_version: format!(
+            "{}.{}.{}",
+            vk::api_version_major(v),
+            vk::api_version_minor(v),
+            vk::api_version_patch(v)
+        ),
+        max_image_dimension_3d: c.properties.limits.max_image_dimension3_d,
+        device_local_heap_bytes: c.heap_bytes,
+    }
+}
+
+/// Every device the loader offers, in enumeration order.
+pub fn list_devices(instance: &Instance) -> Result<Vec<DeviceInfo>> {
+    Ok(candidates(instance)?
+        .iter()
+        .enumerate()
+        .map(|(i, c)| describe(i, c))
+        .collect())
+}
+
+impl Device {
+    /// Opens the device named by `selector` (an index or a case-insensitive
+    /// name fragment), or the most capable one when `selector` is `None`.
+    pub fn new(instance: Arc<Instance>, selector: Option<&str>) -> Result<Arc<Self>> {
+        let all = candidates(&instance)?;
+        let usable: Vec<(usize, &Candidate)> = all
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| c.queue_family.is_some())
+            .collect();
+        let chosen = match selector {
+            Some(sel) => {
+                let lower = sel.to_lowercase();
+                usable
+                    .iter()
+                    .find(|(i, c)| {
+                        sel.parse::<usize>().ok() == Some(*i)
+                            || describe(*i, c).name.to_lowercase().contains(&lower)
+                    })
+                    .ok_or_else(|| Error::DeviceNotFound(sel.to_string()))?
+            }
+            None => usable
+                .iter()
+                .max_by_key(|(i, c)| (preference(c.properties.device_type), usize::MAX - i))
+                .ok_or(Error::NoDevice)?,
+        };
+        let (index, c) = (chosen.0, chosen.1);
+        let (queue_family, timestamp_bits) = c.queue_family.ok_or(Error::NoDevice)?;
+
+        let mut maintenance3 = vk::PhysicalDeviceMaintenance3Properties::default();
+        let mut props2 = vk::PhysicalDeviceProperties2::default().push_next(&mut maintenance3);
+        // SAFETY: Vulkan 1.1 query into structs that live across the call.
+        unsafe {
+            instance
+                .raw
+                .get_physical_device_properties2(c.physical, &mut props2)
+        };
+        let max_allocation_bytes = maintenance3.max_memory_allocation_size;
+        let l = &c.properties.limits;
+        let limits = Limits {
+            max_image_dimension_1d: l.max_image_dimension1_d,
+            max_image_dimension_2d: l.max_image_dimension2_d,
+            max_image_dimension_3d: l.max_image_dimension3_d,
+            max_allocation_bytes,
+            device_local_heap_bytes: c.heap_bytes,
+            max_push_constants_bytes: l.max_push_constants_size,
+            timestamp_period_ns: l.timestamp_period.ceil() as u32,
+            timestamps: timestamp_bits > 0 && l.timestamp_period > 0.0,
+        };
+
+        let priorities = [1.0f32];
+        let queue_info = [vk::DeviceQueueCreateInfo::default()
+            .queue_family_index(queue_family)
+            .queue_priorities(&priorities)];
+        let info = vk::DeviceCreateInfo::default().queue_create_infos(&queue_info);
+        // SAFETY: `info` outlives the call; the physical device belongs to `instance`.
+        let raw = unsafe { instance.raw.create_device(c.physical, &info, None) }
+            .map_err(Error::vk("vkCreateDevice"))?;
+        // SAFETY: queue 0 of a family we asked for exists.
+        let queue = unsafe { raw.get_device_queue(queue_family, 0) };
+        let pool_info = vk::CommandPoolCreateInfo::default()
+            .queue_family_index(queue_family)
+            .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
+        // SAFETY: valid device and create info.
+        let command_pool = match unsafe { raw.create_command_pool(&pool_info, None) } {
+            Ok(p) => p,
+            Err(e) => {
+                // SAFETY: nothing else was created from the device yet.
+                unsafe { raw.destroy_device(None) };
+                return Err(Error::vk("vkCreateCommandPool")(e));
+            }
+        };
+        // SAFETY: property query on a live physical device.
+        let memory_properties = unsafe {
+            instance
+                .raw
+                .get_physical_device_memory_properties(c.physical)
+        };
+        Ok(Arc::new(Device {
+            raw,
+            physical: c.physical,
+            queue,
+            command_pool,
+            memory_properties,
+            info: describe(index, c),
+            limits,
+            timestamp_period: l.timestamp_period,
+            instance,
+        }))
+    }
+
+    /// Nanoseconds per timestamp tick.
+    pub fn timestamp_period(&self) -> f32 {
+        self.timestamp_period
+    }
+
+    /// The format features of `format` for optimally tiled images.
+    pub fn format_features(&self, format: vk::Format) -> vk::FormatFeatureFlags {
+        // SAFETY: property query on a live physical device.
+        unsafe {
+            self.instance
+                .raw
+                .get_physical_device_format_properties(self.physical, format)
+        }
+        .optimal_tiling_features
+    }
+
+    /// The device name, for messages and `--stats`.
+    pub fn name(&self) -> &str {
+        &self.info.name
+    }
+}
+
+impl Drop for Device {
+    fn drop(&mut self) {
+        // SAFETY: all resources holding an Arc<Device> are gone; wait for the queue, then destroy.
+        unsafe {
+            let _ = self.raw.device_wait_idle();
+            self.raw.destroy_command_pool(self.command_pool, None);
+            self.raw.destroy_device(None);
+        }
+    }
+}

@@ -1,0 +1,132 @@
+//! Scalar volumes on a regular grid: the data, its readers and the phantoms.
+
+mod nrrd;
+mod phantom;
+mod raw;
+
+use std::path::Path;
+
+pub use phantom::Phantom;
+pub use raw::{DType, RawLayout};
+
+use crate::error::{Error, Result};
+
+/// Refuse volumes over this many voxels before allocating (2^34 ≈ 17 G voxels).
+pub const MAX_VOXELS: u64 = 1 << 34;
+
+/// A scalar field sampled at voxel centres `(i + ½, j + ½, k + ½) · spacing`,
+/// x fastest. Values are the file's, converted to f32.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Volume {
+    pub dims: [u32; 3],
+    pub spacing: [f64; 3],
+    pub dtype: DType,
+    pub data: Vec<f32>,
+    /// The value the phantom's surface sits at, when it has one.
+    pub natural_iso: Option<f64>,
+}
+
+impl Volume {
+    /// Builds a volume after checking that dims, spacing and data agree.
+    pub fn new(dims: [u32; 3], spacing: [f64; 3], dtype: DType, data: Vec<f32>) -> Result<Self> {
+        check_geometry(dims, spacing)?;
+        let expected = voxel_count(dims)?;
+        if data.len() as u64 != expected {
+            return Err(Error::InvalidVolume(format!(
+                "{} values for dims {dims:?} ({expected} voxels)",
+                data.len()
+            )));
+        }
+        if let Some(bad) = data.iter().position(|v| !v.is_finite()) {
+            let count = data.iter().filter(|v| !v.is_finite()).count();
+            return Err(Error::InvalidVolume(format!(
+                "{count} NaN/Inf voxel(s), the first at index {bad}"
+            )));
+        }
+        Ok(Volume {
+            dims,
+            spacing,
+            dtype,
+            data,
+            natural_iso: None,
+        })
+    }
+
+    /// Reads a volume by extension: `.nrrd`/`.nhdr`, or `.raw` with `layout`.
+    pub fn read(path: &Path, layout: Option<&RawLayout>) -> Result<Volume> {
+        let ext = path
+            .extension()
+            .map(|e| e.to_string_lossy().to_lowercase())
+            .unwrap_or_default();
+        if !path.exists() {
+            return Err(Error::volume(path, "no such file"));
+        }
+        match (ext.as_str(), layout) {
+            (_, Some(layout)) => raw::read(path, layout),
+            ("nrrd" | "nhdr", None) => nrrd::read(path),
+            ("raw", None) => Err(Error::volume(
+                path,
+                "a .raw volume needs --dims X,Y,Z and --dtype (and --spacing if not 1,1,1)",
+            )),
+            _ => Err(Error::volume(
+                path,
+                "unknown volume format (expected .nrrd, .nhdr, or .raw with --dims/--dtype)",
+            )),
+        }
+    }
+
+    /// Smallest and largest value.
+    pub fn value_range(&self) -> (f64, f64) {
+        let (lo, hi) = self
+            .data
+            .iter()
+            .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), &v| {
+                (lo.min(v), hi.max(v))
+            });
+        (lo as f64, hi as f64)
+    }
+
+    /// The box the volume fills in world space: `[0, dims · spacing]`.
+    pub fn extent(&self) -> [f64; 3] {
+        [0, 1, 2].map(|a| self.dims[a] as f64 * self.spacing[a])
+    }
+
+    /// The smallest voxel spacing: the unit of the ray step.
+    pub fn min_spacing(&self) -> f64 {
+        self.spacing.iter().copied().fold(f64::INFINITY, f64::min)
+    }
+
+    pub fn voxels(&self) -> u64 {
+        self.data.len() as u64
+    }
+
+    /// The value at voxel (i, j, k).
+    pub fn at(&self, i: usize, j: usize, k: usize) -> f32 {
+        let [nx, ny, _] = self.dims.map(|d| d as usize);
+        self.data[(k * ny + j) * nx + i]
+    }
+}
+
+/// Voxel count with overflow and sanity checks.
+pub fn voxel_count(dims: [u32; 3]) -> Result<u64> {
+    if dims.contains(&0) {
+        return Err(Error::InvalidVolume(format!("zero dimension in {dims:?}")));
+    }
+    let n = dims.iter().map(|&d| d as u64).product::<u64>();
+    if n > MAX_VOXELS {
+        return Err(Error::InvalidVolume(format!(
+            "dims {dims:?} give {n} voxels, over the {MAX_VOXELS} voxray reads"
+        )));
+    }
+    Ok(n)
+}
+
+fn check_geometry(dims: [u32; 3], spacing: [f64; 3]) -> Result<()> {
+    voxel_count(dims)?;
+    if spacing.iter().any(|s| !s.is_finite() || *s <= 0.0) {
+        return Err(Error::InvalidVolume(format!(
+            "spacing {spacing:?} must be positive and finite"
+        )));
+    }
+    Ok(())
+}

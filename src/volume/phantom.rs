@@ -1,0 +1,216 @@
+//! Procedural volumes: the built-in head and the analytic test fields.
+
+use std::f64::consts::PI;
+
+use super::{DType, Volume};
+use crate::error::{Error, Result};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Phantom {
+    /// CT-like head: 3D Shepp–Logan ellipsoids inside a skull shell, in HU.
+    Head,
+    /// Marschner–Lobb (fM = 6, α = 0.25) on [−1, 1]³; 0.5 is the classic isovalue.
+    MarschnerLobb,
+    /// Gaussian blob, σ = N/6, peak 1 at the centre.
+    Blob,
+    /// Signed distance to a sphere of radius 0.375·N voxels (positive inside).
+    Sphere,
+    /// Homogeneous slab: 1 for x in [N/4, 3N/4), 0 elsewhere.
+    Slab,
+}
+
+impl Phantom {
+    pub const ALL: [Phantom; 5] = [
+        Phantom::Head,
+        Phantom::MarschnerLobb,
+        Phantom::Blob,
+        Phantom::Sphere,
+        Phantom::Slab,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Phantom::Head => "head",
+            Phantom::MarschnerLobb => "marschner-lobb",
+            Phantom::Blob => "blob",
+            Phantom::Sphere => "sphere",
+            Phantom::Slab => "slab",
+        }
+    }
+
+    pub fn parse(name: &str) -> Option<Phantom> {
+        Phantom::ALL.into_iter().find(|p| p.name() == name)
+    }
+
+    /// The size used when none is given.
+    pub fn default_size(self) -> u32 {
+        match self {
+            Phantom::Head => 256,
+            Phantom::MarschnerLobb => 41,
+            _ => 64,
+        }
+    }
+
+    /// The surface value of the field, the default `--iso`.
+    pub fn natural_iso(self) -> f64 {
+        match self {
+            Phantom::Head => 500.0,
+            Phantom::MarschnerLobb | Phantom::Blob | Phantom::Slab => 0.5,
+            Phantom::Sphere => 0.0,
+        }
+    }
+
+    /// Generates an n³ volume with unit spacing.
+    pub fn generate(self, n: u32) -> Result<Volume> {
+        if !(2..=1024).contains(&n) {
+            return Err(Error::InvalidVolume(format!(
+                "phantom size {n} must be in 2..=1024"
+            )));
+        }
+        let data = match self {
+            Phantom::Head => head(n),
+            _ => fill(n, |p| self.value(n, p)),
+        };
+        let mut v = Volume::new([n; 3], [1.0; 3], DType::F32, data)?;
+        v.natural_iso = Some(self.natural_iso());
+        Ok(v)
+    }
+
+    /// The analytic field at voxel coordinates `p` (voxel centres at i + ½).
+    pub fn value(self, n: u32, p: [f64; 3]) -> f64 {
+        let n = n as f64;
+        let c = n / 2.0;
+        match self {
+            Phantom::MarschnerLobb => {
+                // Voxel centres map onto the 41-point lattice −1, …, 1 inclusive.
+                let q = p.map(|x| (x - 0.5) * 2.0 / (n - 1.0) - 1.0);
+                marschner_lobb(q)
+            }
+            Phantom::Blob => {
+                let s = n / 6.0;
+                let r2: f64 = p.iter().map(|x| (x - c) * (x - c)).sum();
+                (-r2 / (2.0 * s * s)).exp()
+            }
+            Phantom::Sphere => {
+                let r: f64 = p.iter().map(|x| (x - c) * (x - c)).sum::<f64>().sqrt();
+                0.375 * n - r
+            }
+            Phantom::Slab => {
+                if p[0] >= n / 4.0 && p[0] < 3.0 * n / 4.0 {
+                    1.0
+                } else {
+                    0.0
+                }
+            }
+            Phantom::Head => 0.0,
+        }
+    }
+}
+
+/// The Marschner–Lobb test signal (1994), fM = 6, α = 0.25, on [−1, 1]³.
+pub fn marschner_lobb(q: [f64; 3]) -> f64 {
+    const FM: f64 = 6.0;
+    const ALPHA: f64 = 0.25;
+    let r = (q[0] * q[0] + q[1] * q[1]).sqrt();
+    let rho_r = (2.0 * PI * FM * (PI * r / 2.0).cos()).cos();
+    (1.0 - (PI * q[2] / 2.0).sin() + ALPHA * (1.0 + rho_r)) / (2.0 * (1.0 + ALPHA))
+}
+
+/// Evaluates `f` at every voxel centre, slices split over the available cores.
+fn fill(n: u32, f: impl Fn([f64; 3]) -> f64 + Sync) -> Vec<f32> {
+    let n = n as usize;
+    let mut data = vec![0f32; n * n * n];
+    let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
+    let slices_per = n.div_ceil(threads);
+    std::thread::scope(|s| {
+        for (chunk_index, chunk) in data.chunks_mut(slices_per * n * n).enumerate() {
+            let f = &f;
+            s.spawn(move || {
+                for (i, v) in chunk.iter_mut().enumerate() {
+                    let x = i % n;
+                    let y = (i / n) % n;
+                    let z = chunk_index * slices_per + i / (n * n);
+                    *v = f([x as f64 + 0.5, y as f64 + 0.5, z as f64 + 0.5]) as f32;
+                }
+            });
+        }
+    });
+    data
+}
+
+/// One ellipsoid of the head: centre and semi-axes in [−1, 1] units, a
+/// rotation about z in degrees, and the HU it adds.
+struct Ellipsoid {
+    centre: [f64; 3],
+    axes: [f64; 3],
+    phi_deg: f64,
+    hu: f64,
+}
+
+const fn e(centre: [f64; 3], axes: [f64; 3], phi_deg: f64, hu: f64) -> Ellipsoid {
+    Ellipsoid {
+        centre,
+        axes,
+        phi_deg,
+        hu,
+    }
+}
+
+/// The 3D Shepp–Logan ellipsoids (Kak & Slaney's table, Toft's contrasts)
+/// with x = left–right, y = front–back, z = up, turned into HU: air −1000,
+/// scalp −80 (fatty soft tissue), skull 1000 (the shell between the first
+/// two), brain 30 with ventricles (5) and lesions (50, 90) as offsets.
+const HEAD: [Ellipsoid; 11] = [
+    e([0.0, 0.0, 0.0], [0.72, 0.95, 0.84], 0.0, 920.0), // scalp: air → soft tissue
+    e([0.0, 0.0, 0.0], [0.69, 0.92, 0.81], 0.0, 1080.0), // skull: → bone
+    e([0.0, -0.0184, 0.0], [0.6624, 0.874, 0.78], 0.0, -970.0), // brain
+    e([0.22, 0.0, 0.0], [0.11, 0.31, 0.22], -18.0, -25.0), // ventricles
+    e([-0.22, 0.0, 0.0], [0.16, 0.41, 0.28], 18.0, -25.0),
+    e([0.0, 0.35, -0.15], [0.21, 0.25, 0.41], 0.0, 20.0),
+    e([0.0, 0.1, 0.25], [0.046, 0.046, 0.05], 0.0, 60.0),
+    e([0.0, -0.1, 0.25], [0.046, 0.046, 0.05], 0.0, 60.0),
+    e([-0.08, -0.605, 0.0], [0.046, 0.023, 0.05], 0.0, 60.0),
+    e([0.0, -0.606, 0.0], [0.023, 0.023, 0.02], 0.0, 60.0),
+    e([0.06, -0.605, 0.0], [0.023, 0.046, 0.02], 0.0, 60.0),
+];
+
+fn head(n: u32) -> Vec<f32> {
+    let to_unit = |i: usize| (i as f64 + 0.5) / n as f64 * 2.0 - 1.0;
+    let nn = n as usize;
+    let mut data = vec![-1000f32; nn * nn * nn];
+    // Each ellipsoid only visits its bounding box, so 256³ takes well under a
+    // second. Edges are anti-aliased over one voxel (coverage from the
+    // approximate distance to the surface), so gradients are smooth.
+    let voxel = 2.0 / n as f64;
+    for el in &HEAD {
+        let (s, c) = el.phi_deg.to_radians().sin_cos();
+        let reach = el.axes[0].max(el.axes[1]) + voxel;
+        let mean_axis = (el.axes[0] + el.axes[1] + el.axes[2]) / 3.0;
+        let lo =
+            |centre: f64, r: f64| (((centre - r + 1.0) / 2.0 * n as f64).floor().max(0.0)) as usize;
+        let hi =
+            |centre: f64, r: f64| (((centre + r + 1.0) / 2.0 * n as f64).ceil() as usize).min(nn);
+        let (x0, x1) = (lo(el.centre[0], reach), hi(el.centre[0], reach));
+        let (y0, y1) = (lo(el.centre[1], reach), hi(el.centre[1], reach));
+        let (z0, z1) = (
+            lo(el.centre[2], el.axes[2] + voxel),
+            hi(el.centre[2], el.axes[2] + voxel),
+        );
+        for k in z0..z1 {
+            let dz = (to_unit(k) - el.centre[2]) / el.axes[2];
+            for j in y0..y1 {
+                let dy = to_unit(j) - el.centre[1];
+                let row = (k * nn + j) * nn;
+                for i in x0..x1 {
+                    let dx = to_unit(i) - el.centre[0];
+                    let u = (c * dx + s * dy) / el.axes[0];
+                    let v = (-s * dx + c * dy) / el.axes[1];
+                    let r = (u * u + v * v + dz * dz).sqrt();
+                    let coverage = ((1.0 - r) * mean_axis / voxel + 0.5).clamp(0.0, 1.0);
+                    data[row + i] += (el.hu * coverage) as f32;
+                }
+            }
+        }
+    }
+    data
+}

@@ -1,0 +1,180 @@
+//! Raw voxel arrays: element types, byte order, and decoding to f32.
+
+use std::io::Read;
+use std::path::Path;
+
+use super::{voxel_count, Volume};
+use crate::error::{Error, Result};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum DType {
+    U8,
+    I8,
+    U16,
+    I16,
+    U32,
+    I32,
+    F32,
+    F64,
+}
+
+impl DType {
+    pub fn bytes(self) -> usize {
+        match self {
+            DType::U8 | DType::I8 => 1,
+            DType::U16 | DType::I16 => 2,
+            DType::U32 | DType::I32 | DType::F32 => 4,
+            DType::F64 => 8,
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            DType::U8 => "u8",
+            DType::I8 => "i8",
+            DType::U16 => "u16",
+            DType::I16 => "i16",
+            DType::U32 => "u32",
+            DType::I32 => "i32",
+            DType::F32 => "f32",
+            DType::F64 => "f64",
+        }
+    }
+
+    /// Parses voxray's names (`u8`…`f64`) and the common long ones (`uint8`, `float32`, `short`…).
+    pub fn parse(name: &str) -> Option<DType> {
+        Some(match name.trim().to_lowercase().as_str() {
+            "u8" | "uint8" | "uchar" | "unsigned char" | "uint8_t" => DType::U8,
+            "i8" | "int8" | "signed char" | "int8_t" | "char" => DType::I8,
+            "u16" | "uint16" | "ushort" | "unsigned short" | "unsigned short int" | "uint16_t" => {
+                DType::U16
+            }
+            "i16" | "int16" | "short" | "short int" | "signed short" | "signed short int"
+            | "int16_t" => DType::I16,
+            "u32" | "uint32" | "uint" | "unsigned int" | "uint32_t" => DType::U32,
+            "i32" | "int32" | "int" | "signed int" | "int32_t" => DType::I32,
+            "f32" | "float32" | "float" => DType::F32,
+            "f64" | "float64" | "double" => DType::F64,
+            _ => return None,
+        })
+    }
+
+    /// Decodes `bytes` (a whole number of elements) to f32 values.
+    pub fn decode(self, bytes: &[u8], big_endian: bool, out: &mut Vec<f32>) {
+        macro_rules! each {
+            ($t:ty, $n:expr) => {
+                out.extend(bytes.chunks_exact($n).map(|c| {
+                    let a: [u8; $n] = c.try_into().unwrap_or([0; $n]);
+                    (if big_endian {
+                        <$t>::from_be_bytes(a)
+                    } else {
+                        <$t>::from_le_bytes(a)
+                    }) as f32
+                }))
+            };
+        }
+        match self {
+            DType::U8 => out.extend(bytes.iter().map(|&b| b as f32)),
+            DType::I8 => out.extend(bytes.iter().map(|&b| b as i8 as f32)),
+            DType::U16 => each!(u16, 2),
+            DType::I16 => each!(i16, 2),
+            DType::U32 => each!(u32, 4),
+            DType::I32 => each!(i32, 4),
+            DType::F32 => each!(f32, 4),
+            DType::F64 => each!(f64, 8),
+        }
+    }
+}
+
+/// How a headerless file is laid out (the `--dims/--dtype/...` flags).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RawLayout {
+    pub dims: [u32; 3],
+    pub dtype: DType,
+    pub spacing: [f64; 3],
+    pub header_bytes: u64,
+    pub big_endian: bool,
+}
+
+impl RawLayout {
+    /// Bytes of voxel data the layout implies.
+    pub fn data_bytes(&self) -> Result<u64> {
+        let n = voxel_count(self.dims)?;
+        n.checked_mul(self.dtype.bytes() as u64)
+            .ok_or_else(|| Error::InvalidVolume(format!("dims {:?} overflow", self.dims)))
+    }
+}
+
+/// Decodes exactly `count` elements from `reader`, in chunks so no second
+/// whole-volume byte buffer is ever held.
+pub(crate) fn decode_stream(
+    reader: &mut dyn Read,
+    dtype: DType,
+    big_endian: bool,
+    count: u64,
+    path: &Path,
+) -> Result<Vec<f32>> {
+    const CHUNK: usize = 1 << 20;
+    let elem = dtype.bytes();
+    let mut out = Vec::new();
+    out.try_reserve_exact(count as usize).map_err(|_| {
+        Error::volume(
+            path,
+            format!("cannot allocate {count} voxels in host memory"),
+        )
+    })?;
+    let mut buf = vec![0u8; CHUNK * elem];
+    let mut left = count as usize;
+    while left > 0 {
+        let n = left.min(CHUNK);
+        let bytes = &mut buf[..n * elem];
+        reader.read_exact(bytes).map_err(|e| {
+            let got = count as usize - left;
+            Error::volume(
+                path,
+                format!("data ends early: {e} after {got} of {count} voxels"),
+            )
+        })?;
+        dtype.decode(bytes, big_endian, &mut out);
+        left -= n;
+    }
+    Ok(out)
+}
+
+pub(crate) fn read(path: &Path, layout: &RawLayout) -> Result<Volume> {
+    let wanted = layout.data_bytes()?;
+    let size = std::fs::metadata(path)
+        .map_err(|e| Error::volume(path, e.to_string()))?
+        .len();
+    let expected = wanted + layout.header_bytes;
+    if size != expected {
+        return Err(Error::volume(
+            path,
+            format!(
+                "file has {size} bytes, but dims {:?} × {} ({} bytes each) + {} header bytes need {expected}",
+                layout.dims,
+                layout.dtype.name(),
+                layout.dtype.bytes(),
+                layout.header_bytes
+            ),
+        ));
+    }
+    let file = std::fs::File::open(path).map_err(|e| Error::volume(path, e.to_string()))?;
+    let mut reader = std::io::BufReader::new(file);
+    std::io::copy(
+        &mut (&mut reader).take(layout.header_bytes),
+        &mut std::io::sink(),
+    )
+    .map_err(|e| Error::volume(path, e.to_string()))?;
+    let data = decode_stream(
+        &mut reader,
+        layout.dtype,
+        layout.big_endian,
+        wanted / layout.dtype.bytes() as u64,
+        path,
+    )?;
+    Volume::new(layout.dims, layout.spacing, layout.dtype, data).map_err(|e| match e {
+        Error::InvalidVolume(m) => Error::volume(path, m),
+        other => other,
+    })
+}

@@ -1,0 +1,180 @@
+//! The binary: outputs, `info`, `devices`, and every bad input giving one
+//! clear line, a non-zero exit and no output file.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn voxray(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_voxray"))
+        .args(args)
+        .output()
+        .expect("the voxray binary runs")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("voxray-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(name);
+    let _ = std::fs::remove_file(&path);
+    path
+}
+
+/// Validation is on where the layer exists (always in CI).
+fn validation_flag() -> Option<&'static str> {
+    let has_layer = Path::new("/usr/share/vulkan/explicit_layer.d/VkLayer_khronos_validation.json").exists();
+    if has_layer || std::env::var_os("CI").is_some() {
+        Some("--validate")
+    } else {
+        eprintln!("note: no validation layer; CLI renders run unvalidated (outside CI only)");
+        None
+    }
+}
+
+fn render_ok(extra: &[&str], out: &Path) {
+    let out_s = out.to_str().unwrap();
+    let mut args = vec!["render", "-o", out_s, "--size", "32x24"];
+    args.extend(extra);
+    args.extend(validation_flag());
+    let o = voxray(&args);
+    assert!(
+        o.status.success(),
+        "voxray {args:?} failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(out.exists(), "{} not written", out.display());
+}
+
+fn assert_fails(args: &[&str], out: &Path, expect_in_message: &str) {
+    let o = voxray(args);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "voxray {args:?} should fail");
+    assert_eq!(stderr.trim().lines().count(), 1, "one line, got:\n{stderr}");
+    assert!(
+        stderr.contains(expect_in_message),
+        "'{expect_in_message}' not in: {stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(!out.exists(), "{} must not be written", out.display());
+}
+
+#[test]
+fn every_mode_renders_png_and_exr_with_validation() {
+    for mode in ["composite", "mip", "minip", "average", "distance", "iso"] {
+        for ext in ["png", "exr"] {
+            let out = scratch(&format!("{mode}.{ext}"));
+            render_ok(&["--mode", mode, "--phantom", "blob", "--phantom-size", "16"], &out);
+            let img = image::open(&out).unwrap();
+            assert_eq!((img.width(), img.height()), (32, 24));
+        }
+    }
+}
+
+#[test]
+fn exr_holds_the_gray_value_and_hit_alpha() {
+    // MIP of the blob with gray over its range: centre pixel is the peak (1.0).
+    let out = scratch("mip_gray.exr");
+    render_ok(
+        &["--mode", "mip", "--phantom", "blob", "--phantom-size", "17", "--view", "z", "--step", "1"],
+        &out,
+    );
+    let img = image::open(&out).unwrap().to_rgba32f();
+    let centre = img.get_pixel(16, 12).0;
+    assert!(centre[3] == 1.0 && centre[0] > 0.9, "centre {centre:?}");
+    let corner = img.get_pixel(0, 0).0;
+    assert!(corner[0] < 0.05, "corner {corner:?}");
+}
+
+#[test]
+fn raw_volume_and_info() {
+    let raw = scratch("ramp.raw");
+    let (nx, ny, nz) = (8u32, 6u32, 4u32);
+    let bytes: Vec<u8> = (0..nx * ny * nz).flat_map(|i| (i as u16).to_be_bytes()).collect();
+    std::fs::write(&raw, &bytes).unwrap();
+    let raw_s = raw.to_str().unwrap();
+    let flags = ["--dims", "8,6,4", "--dtype", "u16", "--spacing", "1,1,2", "--big-endian"];
+    let mut args = vec!["info", raw_s];
+    args.extend(flags);
+    let o = voxray(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let info: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(info["dims"], serde_json::json!([8, 6, 4]));
+    assert_eq!(info["spacing"], serde_json::json!([1.0, 1.0, 2.0]));
+    assert_eq!(info["value_range"], serde_json::json!([0.0, 191.0]));
+    assert_eq!(info["bytes"], 384);
+    let out = scratch("ramp.png");
+    let mut args = vec![raw_s, "--mode", "mip"];
+    args.extend(flags);
+    render_ok(&args, &out);
+}
+
+#[test]
+fn stats_report_passes_and_memory() {
+    let out = scratch("stats.png");
+    let stats = scratch("stats.json");
+    render_ok(
+        &["--mode", "mip", "--phantom", "sphere", "--phantom-size", "16", "--stats", stats.to_str().unwrap()],
+        &out,
+    );
+    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+    assert_eq!(s["mode"], "mip");
+    assert_eq!(s["memory"]["gradient_texture"], 0, "MIP allocates no gradient texture");
+    assert_eq!(s["bytes_per_voxel"], 4.0);
+    assert!(s["samples"].as_u64().unwrap() > 0);
+    assert!(s["gpu"]["march_ms"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn devices_lists_at_least_one() {
+    let o = voxray(&["devices"]);
+    assert!(o.status.success());
+    assert!(String::from_utf8_lossy(&o.stdout).starts_with("0: "));
+}
+
+#[test]
+fn bad_inputs_fail_cleanly_without_output() {
+    let out = scratch("bad.png");
+    let o = out.to_str().unwrap();
+    let missing = scratch("missing.nrrd");
+    assert_fails(&["render", missing.to_str().unwrap(), "-o", o], &out, "no such file");
+
+    let short = scratch("short.raw");
+    std::fs::write(&short, vec![0u8; 100]).unwrap();
+    let s = short.to_str().unwrap();
+    assert_fails(
+        &["render", s, "-o", o, "--dims", "10,10,10", "--dtype", "u8"],
+        &out,
+        "file has 100 bytes",
+    );
+    assert_fails(
+        &["render", s, "-o", o, "--dims", "0,10,10", "--dtype", "u8"],
+        &out,
+        "zero dimension",
+    );
+    assert_fails(
+        &["render", s, "-o", o, "--dims", "4000000,4000000,4000000", "--dtype", "u8"],
+        &out,
+        "voxels",
+    );
+    assert_fails(
+        &["render", s, "-o", o, "--dims", "10,10,1", "--dtype", "u9"],
+        &out,
+        "unknown --dtype",
+    );
+    assert_fails(&["render", s, "-o", o], &out, "needs --dims");
+    // A volume over the device's maxImageDimension3D (lavapipe: 4096) is refused before allocation.
+    let long = scratch("long.raw");
+    std::fs::write(&long, vec![0u8; 5000]).unwrap();
+    assert_fails(
+        &["render", long.to_str().unwrap(), "-o", o, "--dims", "5000,1,1", "--dtype", "u8"],
+        &out,
+        "maxImageDimension3D",
+    );
+    let not_nrrd = scratch("fake.nrrd");
+    std::fs::write(&not_nrrd, b"hello\n\n").unwrap();
+    assert_fails(&["render", not_nrrd.to_str().unwrap(), "-o", o], &out, "not a NRRD file");
+    assert_fails(&["render", "--phantom", "teapot", "-o", o], &out, "unknown --phantom");
+    assert_fails(&["render", "--tf", "nope", "-o", o], &out, "neither a preset");
+    assert_fails(&["render", "--step", "0", "-o", o, "--phantom-size", "8"], &out, "step");
+    let bad_out = scratch("bad.tiff");
+    assert_fails(&["render", "-o", bad_out.to_str().unwrap()], &bad_out, ".png or .exr");
+}
