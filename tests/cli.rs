@@ -21,7 +21,8 @@ fn scratch(name: &str) -> PathBuf {
 
 /// Validation is on where the layer exists (always in CI).
 fn validation_flag() -> Option<&'static str> {
-    let has_layer = Path::new("/usr/share/vulkan/explicit_layer.d/VkLayer_khronos_validation.json").exists();
+    let has_layer =
+        Path::new("/usr/share/vulkan/explicit_layer.d/VkLayer_khronos_validation.json").exists();
     if has_layer || std::env::var_os("CI").is_some() {
         Some("--validate")
     } else {
@@ -62,7 +63,10 @@ fn every_mode_renders_png_and_exr_with_validation() {
     for mode in ["composite", "mip", "minip", "average", "distance", "iso"] {
         for ext in ["png", "exr"] {
             let out = scratch(&format!("{mode}.{ext}"));
-            render_ok(&["--mode", mode, "--phantom", "blob", "--phantom-size", "16"], &out);
+            render_ok(
+                &["--mode", mode, "--phantom", "blob", "--phantom-size", "16"],
+                &out,
+            );
             let img = image::open(&out).unwrap();
             assert_eq!((img.width(), img.height()), (32, 24));
         }
@@ -74,7 +78,18 @@ fn exr_holds_the_gray_value_and_hit_alpha() {
     // MIP of the blob with gray over its range: centre pixel is the peak (1.0).
     let out = scratch("mip_gray.exr");
     render_ok(
-        &["--mode", "mip", "--phantom", "blob", "--phantom-size", "17", "--view", "z", "--step", "1"],
+        &[
+            "--mode",
+            "mip",
+            "--phantom",
+            "blob",
+            "--phantom-size",
+            "17",
+            "--view",
+            "z",
+            "--step",
+            "1",
+        ],
         &out,
     );
     let img = image::open(&out).unwrap().to_rgba32f();
@@ -88,10 +103,20 @@ fn exr_holds_the_gray_value_and_hit_alpha() {
 fn raw_volume_and_info() {
     let raw = scratch("ramp.raw");
     let (nx, ny, nz) = (8u32, 6u32, 4u32);
-    let bytes: Vec<u8> = (0..nx * ny * nz).flat_map(|i| (i as u16).to_be_bytes()).collect();
+    let bytes: Vec<u8> = (0..nx * ny * nz)
+        .flat_map(|i| (i as u16).to_be_bytes())
+        .collect();
     std::fs::write(&raw, &bytes).unwrap();
     let raw_s = raw.to_str().unwrap();
-    let flags = ["--dims", "8,6,4", "--dtype", "u16", "--spacing", "1,1,2", "--big-endian"];
+    let flags = [
+        "--dims",
+        "8,6,4",
+        "--dtype",
+        "u16",
+        "--spacing",
+        "1,1,2",
+        "--big-endian",
+    ];
     let mut args = vec!["info", raw_s];
     args.extend(flags);
     let o = voxray(&args);
@@ -112,12 +137,25 @@ fn stats_report_passes_and_memory() {
     let out = scratch("stats.png");
     let stats = scratch("stats.json");
     render_ok(
-        &["--mode", "mip", "--phantom", "sphere", "--phantom-size", "16", "--stats", stats.to_str().unwrap()],
+        &[
+            "--mode",
+            "mip",
+            "--phantom",
+            "sphere",
+            "--phantom-size",
+            "16",
+            "--stats",
+            stats.to_str().unwrap(),
+        ],
         &out,
     );
-    let s: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
     assert_eq!(s["mode"], "mip");
-    assert_eq!(s["memory"]["gradient_texture"], 0, "MIP allocates no gradient texture");
+    assert_eq!(
+        s["memory"]["gradient_texture"], 0,
+        "MIP allocates no gradient texture"
+    );
     assert_eq!(s["bytes_per_voxel"], 4.0);
     assert!(s["samples"].as_u64().unwrap() > 0);
     assert!(s["gpu"]["march_ms"].as_f64().unwrap() > 0.0);
@@ -135,7 +173,11 @@ fn bad_inputs_fail_cleanly_without_output() {
     let out = scratch("bad.png");
     let o = out.to_str().unwrap();
     let missing = scratch("missing.nrrd");
-    assert_fails(&["render", missing.to_str().unwrap(), "-o", o], &out, "no such file");
+    assert_fails(
+        &["render", missing.to_str().unwrap(), "-o", o],
+        &out,
+        "no such file",
+    );
 
     let short = scratch("short.raw");
     std::fs::write(&short, vec![0u8; 100]).unwrap();
@@ -151,7 +193,16 @@ fn bad_inputs_fail_cleanly_without_output() {
         "zero dimension",
     );
     assert_fails(
-        &["render", s, "-o", o, "--dims", "4000000,4000000,4000000", "--dtype", "u8"],
+        &[
+            "render",
+            s,
+            "-o",
+            o,
+            "--dims",
+            "4000000,4000000,4000000",
+            "--dtype",
+            "u8",
+        ],
         &out,
         "voxels",
     );
@@ -165,16 +216,45 @@ fn bad_inputs_fail_cleanly_without_output() {
     let long = scratch("long.raw");
     std::fs::write(&long, vec![0u8; 5000]).unwrap();
     assert_fails(
-        &["render", long.to_str().unwrap(), "-o", o, "--dims", "5000,1,1", "--dtype", "u8"],
+        &[
+            "render",
+            long.to_str().unwrap(),
+            "-o",
+            o,
+            "--dims",
+            "5000,1,1",
+            "--dtype",
+            "u8",
+        ],
         &out,
         "maxImageDimension3D",
     );
     let not_nrrd = scratch("fake.nrrd");
     std::fs::write(&not_nrrd, b"hello\n\n").unwrap();
-    assert_fails(&["render", not_nrrd.to_str().unwrap(), "-o", o], &out, "not a NRRD file");
-    assert_fails(&["render", "--phantom", "teapot", "-o", o], &out, "unknown --phantom");
-    assert_fails(&["render", "--tf", "nope", "-o", o], &out, "neither a preset");
-    assert_fails(&["render", "--step", "0", "-o", o, "--phantom-size", "8"], &out, "step");
+    assert_fails(
+        &["render", not_nrrd.to_str().unwrap(), "-o", o],
+        &out,
+        "not a NRRD file",
+    );
+    assert_fails(
+        &["render", "--phantom", "teapot", "-o", o],
+        &out,
+        "unknown --phantom",
+    );
+    assert_fails(
+        &["render", "--tf", "nope", "-o", o],
+        &out,
+        "neither a preset",
+    );
+    assert_fails(
+        &["render", "--step", "0", "-o", o, "--phantom-size", "8"],
+        &out,
+        "step",
+    );
     let bad_out = scratch("bad.tiff");
-    assert_fails(&["render", "-o", bad_out.to_str().unwrap()], &bad_out, ".png or .exr");
+    assert_fails(
+        &["render", "-o", bad_out.to_str().unwrap()],
+        &bad_out,
+        ".png or .exr",
+    );
 }

@@ -84,7 +84,8 @@ fn piecewise(n: usize, x: impl Fn(usize) -> f64, y: impl Fn(usize) -> f64, v: f6
         if v <= x(i) {
             let (x0, x1) = (x(i - 1), x(i));
             let f = if x1 > x0 { (v - x0) / (x1 - x0) } else { 1.0 };
-            return y(i - 1) + (y(i) - y(i - 1)) * f;
+            // This form returns the knots' values exactly at f = 0 and f = 1.
+            return y(i - 1) * (1.0 - f) + y(i) * f;
         }
     }
     y(n - 1)
@@ -275,5 +276,5 @@ pub fn lookup(table: &[[f64; 4]], u: f64) -> [f64; 4] {
     let i = (x.floor() as usize).min(table.len() - 1);
     let j = (i + 1).min(table.len() - 1);
     let f = x - i as f64;
-    [0, 1, 2, 3].map(|k| table[i][k] + (table[j][k] - table[i][k]) * f)
+    [0, 1, 2, 3].map(|k| table[i][k] * (1.0 - f) + table[j][k] * f)
 }

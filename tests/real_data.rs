@@ -1,0 +1,124 @@
+//! The real volumes in ../shared/data: each loads with the geometry and value
+//! range its JSON sidecar states, and renders in every mode with validation.
+//! Skipped, with the reason printed, only where that folder is absent.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+
+use serde_json::Value;
+use voxray::render::{Camera, Mode, Renderer, TransferFunction};
+use voxray::volume::{DType, RawLayout, Volume};
+
+fn data_dir() -> Option<PathBuf> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
+    if dir.is_dir() {
+        Some(dir)
+    } else {
+        eprintln!("skipping: {} is absent", dir.display());
+        None
+    }
+}
+
+fn sidecar(dir: &Path, id: &str) -> Value {
+    let text = std::fs::read_to_string(dir.join(id).join(format!("{id}.json"))).unwrap();
+    serde_json::from_str(&text).unwrap()
+}
+
+fn triple<T: Copy>(v: &Value, f: impl Fn(&Value) -> Option<T>) -> Option<[T; 3]> {
+    let a = v.as_array()?;
+    Some([f(&a[0])?, f(&a[1])?, f(&a[2])?])
+}
+
+fn check_against_sidecar(volume: &Volume, meta: &Value) {
+    let dims = triple(&meta["dims_xyz"], |x| x.as_u64().map(|d| d as u32)).unwrap();
+    assert_eq!(volume.dims, dims);
+    if let Some(spacing) = triple(&meta["spacing_xyz"], Value::as_f64) {
+        for a in 0..3 {
+            assert!(
+                (volume.spacing[a] - spacing[a]).abs() < 1e-9,
+                "{:?} vs {spacing:?}",
+                volume.spacing
+            );
+        }
+    }
+    let range = [
+        meta["value_range"][0].as_f64().unwrap(),
+        meta["value_range"][1].as_f64().unwrap(),
+    ];
+    let (lo, hi) = volume.value_range();
+    assert!(
+        (lo - range[0]).abs() < 1e-5 && (hi - range[1]).abs() < 1e-4,
+        "range {lo}..{hi} vs {range:?}"
+    );
+}
+
+fn render_every_mode(volume: &Volume) {
+    let (gpu, log) = common::gpu();
+    let mut renderer = Renderer::new(&gpu, volume, None).unwrap();
+    let (lo, hi) = volume.value_range();
+    for mode in Mode::ALL {
+        let e = volume.extent();
+        let tf = match mode {
+            Mode::Distance => {
+                TransferFunction::gray(0.0, (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt())
+            }
+            _ => TransferFunction::gray(lo, hi),
+        };
+        let scene = common::scene(mode, tf, 1.0, lo + 0.3 * (hi - lo), true);
+        let (frame, _) = renderer.render(&scene, &Camera::default(), 32, 32).unwrap();
+        assert!(
+            frame.pixels.iter().flatten().all(|v| v.is_finite()),
+            "{mode:?}"
+        );
+        assert!(
+            frame.pixels.iter().any(|p| p[3] > 0.0),
+            "{mode:?} drew nothing"
+        );
+    }
+    drop(renderer);
+    drop(gpu);
+    common::assert_clean(&log);
+}
+
+#[test]
+fn ct_lung_nrrd_matches_its_sidecar_and_renders() {
+    let Some(dir) = data_dir() else { return };
+    let id = "ct_lung1_pyradiomics";
+    let volume = Volume::read(&dir.join(id).join("lung1_image.nrrd"), None).unwrap();
+    check_against_sidecar(&volume, &sidecar(&dir, id));
+    assert_eq!(volume.dtype, DType::I16);
+    render_every_mode(&volume);
+}
+
+#[test]
+fn raw_volumes_match_their_sidecars_and_render() {
+    let Some(dir) = data_dir() else { return };
+    let mut seen = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let folder = entry.unwrap().path();
+        let Some(id) = folder.file_name().map(|n| n.to_string_lossy().into_owned()) else {
+            continue;
+        };
+        if !folder.join(format!("{id}.json")).exists() {
+            continue;
+        }
+        let meta = sidecar(&dir, &id);
+        let raw = folder.join(meta["raw_file"].as_str().unwrap_or_default());
+        if !raw.exists() {
+            continue; // this volume ships only in its native format
+        }
+        let layout = RawLayout {
+            dims: triple(&meta["dims_xyz"], |x| x.as_u64().map(|d| d as u32)).unwrap(),
+            dtype: DType::parse(meta["dtype"].as_str().unwrap()).unwrap(),
+            spacing: triple(&meta["spacing_xyz"], Value::as_f64).unwrap_or([1.0; 3]),
+            header_bytes: 0,
+            big_endian: meta["byte_order"] == "big",
+        };
+        let volume = Volume::read(&raw, Some(&layout)).unwrap();
+        check_against_sidecar(&volume, &meta);
+        render_every_mode(&volume);
+        seen += 1;
+    }
+    assert!(seen >= 3, "only {seen} raw volumes found");
+}
