@@ -12,16 +12,27 @@ SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 # Decided after `setup`, which may have just installed it.
 PIN_LAVAPIPE = $$( [ -f $(LVP_ICD) ] && echo VK_DRIVER_FILES=$(LVP_ICD) )
 
-.PHONY: setup build run test bench lint fmt clean
+.PHONY: setup setup-test build run test bench lint fmt clean
 
+# Install Debian packages by name if missing (sudo when not root).
+define apt_install
+	echo "installing: $(1)"; \
+	$(SUDO) apt-get update -qq && \
+	DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq $(1)
+endef
+
+# A Vulkan loader and at least one driver; lavapipe if there is none.
 setup:
+	@if ! ldconfig -p | grep -q 'libvulkan\.so\.1' || \
+	    ! ls /usr/share/vulkan/icd.d/*.json /etc/vulkan/icd.d/*.json 2>/dev/null | grep -q .; then \
+		$(call apt_install,mesa-vulkan-drivers libvulkan1); \
+	fi
+
+# Tests also need lavapipe itself (they pin it) and the validation layer.
+setup-test: setup
 	@missing=""; \
 	for p in $(APT_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
-	if [ -n "$$missing" ]; then \
-		echo "installing:$$missing"; \
-		$(SUDO) apt-get update -qq && \
-		DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq $$missing; \
-	fi
+	if [ -n "$$missing" ]; then $(call apt_install,$$missing); fi
 
 build: setup
 	$(CARGO) build --release
@@ -30,10 +41,10 @@ run: build
 	./target/release/voxray render -o voxray.png --zoom 1.5
 	@echo "wrote voxray.png"
 
-test: setup
+test: setup-test
 	env $(PIN_LAVAPIPE) $(CARGO) test --release
 
-bench: setup
+bench: setup-test
 	env $(PIN_LAVAPIPE) $(CARGO) bench
 
 lint:

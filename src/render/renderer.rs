@@ -30,6 +30,8 @@ pub const MAX_IMAGE_SIDE: u32 = 16384;
 #[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
 pub struct MemoryUse {
     pub value_texture: u64,
+    /// Transient: freed once the upload finished (0 when written in place).
+    pub upload_staging: u64,
     pub gradient_texture: u64,
     pub transfer_function: u64,
     pub output_image: u64,
@@ -72,6 +74,8 @@ pub struct Renderer {
     norm: Normalization,
     format: TexelFormat,
     upload_ms: f64,
+    /// Staging memory the volume upload took (0 when written in place).
+    staging_bytes: u64,
     pipelines: HashMap<[u32; 4], ComputePipeline>,
     gradient_pipeline: Option<ComputePipeline>,
     gradient_ms: f64,
@@ -120,27 +124,32 @@ impl Renderer {
         };
         let norm = Normalization::of(volume);
         let desc = ImageDesc::volume(volume.dims, format.vk(), ImageUsageFlags::SAMPLED);
-        let (value, staging) =
-            upload::staged_image(&device, desc, "value texture", |bytes| match format {
+        let row_len = volume.dims[0] as usize;
+        let upload = upload::volume_image(&device, desc, "value texture", |row, bytes| {
+            let values = &volume.data[row * row_len..(row + 1) * row_len];
+            match format {
                 TexelFormat::R32F => {
-                    for (dst, &v) in bytes.chunks_exact_mut(4).zip(&volume.data) {
+                    for (dst, &v) in bytes.chunks_exact_mut(4).zip(values) {
                         dst.copy_from_slice(&norm.r32(v).to_le_bytes());
                     }
                 }
                 TexelFormat::R16 => {
-                    for (dst, &v) in bytes.chunks_exact_mut(2).zip(&volume.data) {
+                    for (dst, &v) in bytes.chunks_exact_mut(2).zip(values) {
                         dst.copy_from_slice(&norm.r16(v).to_le_bytes());
                     }
                 }
-            })?;
+            }
+        })?;
         let queries = QueryPool::timestamps(&device, 2)?;
         let mut rec = Recorder::begin(&device)?;
         rec.reset_queries(&queries);
         rec.timestamp(&queries, 0);
-        upload::record_upload(&mut rec, &staging, &value);
+        upload.record(&mut rec);
         rec.timestamp(&queries, 1);
         rec.submit()?;
         let upload_ms = timestamps_ms(&queries)?.first().copied().unwrap_or(0.0);
+        let staging_bytes = upload.staging_bytes();
+        let value = upload.into_image();
         Ok(Renderer {
             sampler: Sampler::new(&device, true)?,
             device,
@@ -149,6 +158,7 @@ impl Renderer {
             norm,
             format,
             upload_ms,
+            staging_bytes,
             pipelines: HashMap::new(),
             gradient_pipeline: None,
             gradient_ms: 0.0,
@@ -189,6 +199,18 @@ impl Renderer {
             Format::R16G16B16A16_SFLOAT,
             ImageUsageFlags::STORAGE | ImageUsageFlags::SAMPLED,
         );
+        // Lavapipe accepts allocations past its heap: check the sum ourselves.
+        let heap = device.limits.device_local_heap_bytes;
+        let total = self.value.allocated_bytes + desc.bytes();
+        if total > heap {
+            return Err(Error::DeviceLimit {
+                what: "gradient texture".into(),
+                detail: format!(
+                    "value + gradient textures need {total} bytes, the device-local heap holds {heap}; \
+                     try --shading off or --format r16"
+                ),
+            });
+        }
         let image = Image::new(device, desc, "gradient texture")?;
         if self.gradient_pipeline.is_none() {
             self.gradient_pipeline = Some(ComputePipeline::new(
@@ -441,6 +463,7 @@ impl Renderer {
         let voxels: u64 = self.dims.iter().map(|&d| d as u64).product();
         let memory = MemoryUse {
             value_texture: self.value.allocated_bytes,
+            upload_staging: self.staging_bytes,
             gradient_texture: if scene.needs_gradients() {
                 self.gradient.as_ref().map_or(0, |g| g.allocated_bytes)
             } else {

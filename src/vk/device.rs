@@ -245,6 +245,12 @@ impl Device {
         .optimal_tiling_features
     }
 
+    /// CPU drivers and integrated GPUs share memory with the host: writing
+    /// device images in place beats a staging copy there.
+    pub fn unified_memory(&self) -> bool {
+        self.info.kind == "CPU" || self.info.kind == "integrated GPU"
+    }
+
     /// The device name, for messages and `--stats`.
     pub fn name(&self) -> &str {
         &self.info.name

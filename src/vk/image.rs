@@ -83,6 +83,69 @@ pub struct Image {
 impl Image {
     /// A device-local, optimally tiled image with a view over all of it.
     pub fn new(device: &Arc<Device>, desc: ImageDesc, what: &str) -> Result<Image> {
+        Image::create(
+            device,
+            desc,
+            what,
+            vk::ImageTiling::OPTIMAL,
+            vk::MemoryPropertyFlags::DEVICE_LOCAL,
+        )
+    }
+
+    /// A linearly tiled image in memory that is both device-local and
+    /// host-visible (lavapipe, integrated GPUs), in PREINITIALIZED layout,
+    /// for the host to write in place with `write_rows`: no staging copy.
+    /// `None` where the device offers no such image.
+    pub fn new_host_written(
+        device: &Arc<Device>,
+        desc: ImageDesc,
+        what: &str,
+    ) -> Result<Option<Image>> {
+        let (image_type, _) = desc.kinds();
+        // SAFETY: property query on a live physical device.
+        let props = unsafe {
+            device
+                .instance
+                .raw
+                .get_physical_device_image_format_properties(
+                    device.physical,
+                    desc.format,
+                    image_type,
+                    vk::ImageTiling::LINEAR,
+                    desc.usage,
+                    vk::ImageCreateFlags::empty(),
+                )
+        };
+        let fits = props.is_ok_and(|p| {
+            p.max_extent.width >= desc.extent[0]
+                && p.max_extent.height >= desc.extent[1]
+                && p.max_extent.depth >= desc.extent[2]
+        });
+        let mapped = vk::MemoryPropertyFlags::DEVICE_LOCAL
+            | vk::MemoryPropertyFlags::HOST_VISIBLE
+            | vk::MemoryPropertyFlags::HOST_COHERENT;
+        let has_memory = (0..device.memory_properties.memory_type_count).any(|i| {
+            device.memory_properties.memory_types[i as usize]
+                .property_flags
+                .contains(mapped)
+        });
+        if !fits || !has_memory {
+            return Ok(None);
+        }
+        match Image::create(device, desc, what, vk::ImageTiling::LINEAR, mapped) {
+            Ok(image) => Ok(Some(image)),
+            Err(Error::Unsupported(_)) => Ok(None),
+            Err(e) => Err(e),
+        }
+    }
+
+    fn create(
+        device: &Arc<Device>,
+        desc: ImageDesc,
+        what: &str,
+        tiling: vk::ImageTiling,
+        memory_flags: vk::MemoryPropertyFlags,
+    ) -> Result<Image> {
         let limits = device.limits;
         let max_dim = match desc.dimensions {
             1 => limits.max_image_dimension_1d,
@@ -99,6 +162,11 @@ impl Image {
             });
         }
         let (image_type, view_type) = desc.kinds();
+        let initial_layout = if tiling == vk::ImageTiling::LINEAR {
+            vk::ImageLayout::PREINITIALIZED
+        } else {
+            vk::ImageLayout::UNDEFINED
+        };
         let info = vk::ImageCreateInfo::default()
             .image_type(image_type)
             .format(desc.format)
@@ -110,10 +178,10 @@ impl Image {
             .mip_levels(1)
             .array_layers(1)
             .samples(vk::SampleCountFlags::TYPE_1)
-            .tiling(vk::ImageTiling::OPTIMAL)
+            .tiling(tiling)
             .usage(desc.usage)
             .sharing_mode(vk::SharingMode::EXCLUSIVE)
-            .initial_layout(vk::ImageLayout::UNDEFINED);
+            .initial_layout(initial_layout);
         // SAFETY: valid create info on a live device.
         let raw =
             unsafe { device.raw.create_image(&info, None) }.map_err(Error::vk("vkCreateImage"))?;
@@ -122,7 +190,7 @@ impl Image {
         let memory = match Memory::allocate(
             device,
             requirements,
-            vk::MemoryPropertyFlags::DEVICE_LOCAL,
+            memory_flags,
             vk::MemoryPropertyFlags::empty(),
             what,
         ) {
@@ -161,6 +229,38 @@ impl Image {
             allocated_bytes: memory.size,
             memory,
         })
+    }
+
+    /// Fills a host-written image row by row: `fill(row, bytes)` gets row
+    /// `row = z · height + y` as `width · texel_bytes` bytes. Returns false
+    /// (writing nothing) for an image whose memory the host cannot see.
+    pub fn write_rows(&mut self, mut fill: impl FnMut(usize, &mut [u8])) -> bool {
+        let Some(base) = self.memory.mapped else {
+            return false;
+        };
+        let sub = vk::ImageSubresource {
+            aspect_mask: vk::ImageAspectFlags::COLOR,
+            mip_level: 0,
+            array_layer: 0,
+        };
+        // SAFETY: a linear image created by `new_host_written`.
+        let layout = unsafe { self.device.raw.get_image_subresource_layout(self.raw, sub) };
+        let [w, h, d] = self.desc.extent.map(|e| e as usize);
+        let row_bytes = w * self.desc.texel_bytes() as usize;
+        for z in 0..d {
+            for y in 0..h {
+                let offset = layout.offset as usize
+                    + z * layout.depth_pitch as usize
+                    + y * layout.row_pitch as usize;
+                if offset + row_bytes > self.memory.size as usize {
+                    return false;
+                }
+                // SAFETY: the row lies inside the mapped allocation (checked above).
+                let row = unsafe { std::slice::from_raw_parts_mut(base.add(offset), row_bytes) };
+                fill(z * h + y, row);
+            }
+        }
+        true
     }
 
     /// Whether the image's memory is visible to the host (lavapipe, integrated GPUs).
