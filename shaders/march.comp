@@ -86,30 +86,32 @@ vec4 march_reduce(float t0, float dt, uint n) {
 }
 
 // The first t where s >= sigma, refined by bisection inside the bracketing
-// step; -1 when the ray never reaches sigma.
+// step; -1 when the ray never reaches sigma. The loop only finds the step:
+// lavapipe runs an if-body's fetches under a mask even when no lane takes it,
+// so the bisection stays outside the loop.
 float first_hit(float t0, float dt, uint n, float sigma, out uint taken) {
-    float below = t0;
-    for (uint k = 0u; k < n; ++k) {
-        float t = t0 + (float(k) + 0.5) * dt;
-        if (value_at(t) >= sigma) {
-            taken = k + 1u;
-            if (value_at(below) >= sigma) {
-                return below; // already inside at the entry point
-            }
-            float lo = below;
-            float hi = t;
-            for (uint i = 0u; i < P.image.z; ++i) {
-                float mid = 0.5 * (lo + hi);
-                bool inside = value_at(mid) >= sigma;
-                lo = inside ? lo : mid;
-                hi = inside ? mid : hi;
-            }
-            return 0.5 * (lo + hi);
+    uint k = 0u;
+    for (; k < n; ++k) {
+        if (value_at(t0 + (float(k) + 0.5) * dt) >= sigma) {
+            break;
         }
-        below = t;
     }
-    taken = n;
-    return -1.0;
+    taken = min(k + 1u, n);
+    if (k == n) {
+        return -1.0;
+    }
+    float lo = k == 0u ? t0 : t0 + (float(k) - 0.5) * dt;
+    float hi = t0 + (float(k) + 0.5) * dt;
+    if (value_at(lo) >= sigma) {
+        return lo; // already inside at the entry point
+    }
+    for (uint i = 0u; i < P.image.z; ++i) {
+        float mid = 0.5 * (lo + hi);
+        bool inside = value_at(mid) >= sigma;
+        lo = inside ? lo : mid;
+        hi = inside ? mid : hi;
+    }
+    return 0.5 * (lo + hi);
 }
 
 void main() {

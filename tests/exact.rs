@@ -243,3 +243,46 @@ fn distance_to_sphere_matches_analytic_depth() {
     drop(gpu);
     common::assert_clean(&log);
 }
+
+/// Sub-voxel filtering precision: a linear ramp v_i = i sampled between voxel
+/// centres must come back as x − ½ exactly (to f32), not in 1/256 steps as
+/// 8-bit filter weights would give. `--view -y` of a 64×1×1 volume at 10
+/// pixels per voxel puts samples at every tenth of a voxel.
+#[test]
+fn trilinear_weights_are_full_precision() {
+    let (gpu, log) = common::gpu();
+    let n = 64u32;
+    let data: Vec<f32> = (0..n).map(|i| i as f32).collect();
+    let volume = Volume::new([n, 1, 1], [1.0; 3], voxray::volume::DType::F32, data).unwrap();
+    let camera = voxray::render::Camera {
+        view: Some(voxray::render::ViewAxis::NegY),
+        ..Default::default()
+    };
+    let scene = common::scene(
+        Mode::Mip,
+        TransferFunction::gray(0.0, 63.0),
+        1.0,
+        0.0,
+        false,
+    );
+    let frame = common::render(
+        &gpu,
+        &volume,
+        TexelFormat::R32F,
+        &scene,
+        &camera,
+        (10 * n, 1),
+    );
+    let mut worst = 0.0f64;
+    for px in 0..10 * n {
+        let x = (px as f64 + 0.5) / 10.0;
+        let expected = (x - 0.5).clamp(0.0, 63.0) / 63.0;
+        worst = worst.max((frame.pixel(px, 0)[0] as f64 - expected).abs());
+    }
+    assert!(
+        worst < 1e-5,
+        "filtering error {worst} (8-bit weights would give ~2e-3/63)"
+    );
+    drop(gpu);
+    common::assert_clean(&log);
+}

@@ -18,7 +18,7 @@ fn constant_tf(rgb: [f64; 3], alpha: f64) -> TransferFunction {
 
 /// A constant volume has zero gradient everywhere: the normal faces the
 /// viewer, so on an axis view (headlight along the ray) every sample is lit
-/// c·(ambient + diffuse) + specular = c·1.0 + 0.3, and A = 1 − (1 − α)^L.
+/// c·(ambient + diffuse) + specular (n·h = 1), and A = 1 − (1 − α)^L.
 #[test]
 fn flat_field_shades_as_facing_the_viewer() {
     let (gpu, log) = common::gpu();
@@ -39,7 +39,8 @@ fn flat_field_shades_as_facing_the_viewer() {
     for p in &frame.pixels {
         assert!((p[3] as f64 - a).abs() < 1e-4, "alpha {} vs {a}", p[3]);
         for ch in 0..3 {
-            let expected = a * (c[ch] + 0.3);
+            let l = scene.lighting;
+            let expected = a * (c[ch] * (l.ambient + l.diffuse) as f64 + l.specular as f64);
             assert!((p[ch] as f64 - expected).abs() < 1e-4, "{p:?}");
         }
     }

@@ -67,9 +67,9 @@ pub struct Lighting {
 impl Default for Lighting {
     fn default() -> Self {
         Lighting {
-            ambient: 0.2,
-            diffuse: 0.8,
-            specular: 0.3,
+            ambient: 0.15,
+            diffuse: 0.7,
+            specular: 0.25,
             shininess: 24.0,
         }
     }

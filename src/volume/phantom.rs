@@ -179,12 +179,13 @@ fn head(n: u32) -> Vec<f32> {
     let nn = n as usize;
     let mut data = vec![-1000f32; nn * nn * nn];
     // Each ellipsoid only visits its bounding box, so 256³ takes well under a
-    // second. Edges are anti-aliased over one voxel (coverage from the
+    // second. Edges are anti-aliased over two voxels (coverage from the
     // approximate distance to the surface), so gradients are smooth.
     let voxel = 2.0 / n as f64;
+    let ramp = 2.0 * voxel;
     for el in &HEAD {
         let (s, c) = el.phi_deg.to_radians().sin_cos();
-        let reach = el.axes[0].max(el.axes[1]) + voxel;
+        let reach = el.axes[0].max(el.axes[1]) + ramp;
         let mean_axis = (el.axes[0] + el.axes[1] + el.axes[2]) / 3.0;
         let lo =
             |centre: f64, r: f64| (((centre - r + 1.0) / 2.0 * n as f64).floor().max(0.0)) as usize;
@@ -193,8 +194,8 @@ fn head(n: u32) -> Vec<f32> {
         let (x0, x1) = (lo(el.centre[0], reach), hi(el.centre[0], reach));
         let (y0, y1) = (lo(el.centre[1], reach), hi(el.centre[1], reach));
         let (z0, z1) = (
-            lo(el.centre[2], el.axes[2] + voxel),
-            hi(el.centre[2], el.axes[2] + voxel),
+            lo(el.centre[2], el.axes[2] + ramp),
+            hi(el.centre[2], el.axes[2] + ramp),
         );
         for k in z0..z1 {
             let dz = (to_unit(k) - el.centre[2]) / el.axes[2];
@@ -206,11 +207,39 @@ fn head(n: u32) -> Vec<f32> {
                     let u = (c * dx + s * dy) / el.axes[0];
                     let v = (-s * dx + c * dy) / el.axes[1];
                     let r = (u * u + v * v + dz * dz).sqrt();
-                    let coverage = ((1.0 - r) * mean_axis / voxel + 0.5).clamp(0.0, 1.0);
+                    let coverage = ((1.0 - r) * mean_axis / ramp + 0.5).clamp(0.0, 1.0);
                     data[row + i] += (el.hu * coverage) as f32;
                 }
             }
         }
     }
+    // A scanner's point-spread function, roughly: without it the thin scalp
+    // and skull shells show voxel terraces under trilinear interpolation.
+    for axis in 0..3 {
+        smooth_axis(&mut data, nn, axis);
+    }
     data
+}
+
+/// One pass of the [1, 2, 1] / 4 filter along `axis` of an n³ volume, edges clamped.
+fn smooth_axis(data: &mut [f32], n: usize, axis: usize) {
+    let stride = [1, n, n * n][axis];
+    let mut line = vec![0f32; n];
+    for start in 0..n * n {
+        // Enumerate the n² lines along `axis` by their first voxel.
+        let (a, b) = (start % n, start / n);
+        let base = match axis {
+            0 => a * n + b * n * n,
+            1 => a + b * n * n,
+            _ => a + b * n,
+        };
+        for (t, v) in line.iter_mut().enumerate() {
+            *v = data[base + t * stride];
+        }
+        for t in 0..n {
+            let prev = line[t.saturating_sub(1)];
+            let next = line[(t + 1).min(n - 1)];
+            data[base + t * stride] = 0.25 * prev + 0.5 * line[t] + 0.25 * next;
+        }
+    }
 }
