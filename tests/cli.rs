@@ -258,3 +258,21 @@ fn bad_inputs_fail_cleanly_without_output() {
         ".png or .exr",
     );
 }
+
+/// `voxray tf` writes the file format back; rendering with the written file
+/// gives the same bytes as rendering with the preset.
+#[test]
+fn tf_written_back_renders_identically() {
+    let json = scratch("bone.json");
+    let o = voxray(&["tf", "ct-bone", "-o", json.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let a = scratch("bone_preset.png");
+    let b = scratch("bone_file.png");
+    let common = ["--phantom", "head", "--phantom-size", "24"];
+    render_ok(&[&common[..], &["--tf", "ct-bone"]].concat(), &a);
+    render_ok(
+        &[&common[..], &["--tf", json.to_str().unwrap()]].concat(),
+        &b,
+    );
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+}

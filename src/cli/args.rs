@@ -27,6 +27,17 @@ pub enum Command {
     },
     /// List the Vulkan devices.
     Devices,
+    /// Resolve a transfer function (preset or file) and write it as JSON.
+    Tf {
+        /// A preset name or a JSON file.
+        tf: String,
+        /// Window LO,HI of the gray preset.
+        #[arg(long, value_parser = parse_f64x2, allow_hyphen_values = true)]
+        window: Option<[f64; 2]>,
+        /// Output JSON file; standard output when absent.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+    },
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]

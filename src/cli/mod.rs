@@ -19,6 +19,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Render(args) => render(&args),
         Command::Info { volume, raw } => info(&volume, &raw),
         Command::Devices => devices(),
+        Command::Tf { tf, window, output } => write_tf(&tf, window, output.as_deref()),
     }
 }
 
@@ -87,7 +88,11 @@ fn transfer_function(
         (Mode::Composite, Some(Phantom::Head)) => "head",
         _ => "gray",
     };
-    let name = args.tf.as_deref().unwrap_or(default);
+    resolve_tf(args.tf.as_deref().unwrap_or(default), window)
+}
+
+/// A preset by name, else a JSON file.
+fn resolve_tf(name: &str, window: (f64, f64)) -> Result<TransferFunction> {
     if let Some(tf) = TransferFunction::preset(name, window) {
         return Ok(tf);
     }
@@ -194,6 +199,18 @@ fn info(path: &Path, raw: &RawArgs) -> Result<()> {
         "bytes": volume.voxels() * volume.dtype.bytes() as u64,
     });
     println!("{}", serde_json::to_string_pretty(&out)?);
+    Ok(())
+}
+
+fn write_tf(name: &str, window: Option<[f64; 2]>, output: Option<&Path>) -> Result<()> {
+    let window = window.map_or((0.0, 1.0), |[lo, hi]| (lo, hi));
+    let text = resolve_tf(name, window)?.to_json() + "\n";
+    match output {
+        Some(path) => {
+            std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))?
+        }
+        None => print!("{text}"),
+    }
     Ok(())
 }
 

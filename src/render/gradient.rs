@@ -1,6 +1,12 @@
 //! The gradient pass: (∇s, s) per voxel into an RGBA16F volume.
 
-use crate::vk::DescriptorType;
+use std::sync::Arc;
+
+use crate::error::Result;
+use crate::vk::{
+    AccessFlags, Binding, ComputePipeline, DescriptorSet, DescriptorType, Device, Image,
+    ImageLayout, PipelineStageFlags, QueryPool, Recorder, Sampler, Transition,
+};
 
 pub const SPIRV: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/gradient.spv"));
 
@@ -26,6 +32,48 @@ pub fn push_constants(dims: [u32; 3], spacing: [f64; 3]) -> Vec<u8> {
             .flat_map(|s| (*s as f32).to_le_bytes()),
     );
     bytes
+}
+
+/// Runs the pass from `value` into `gradient` (left in GENERAL layout);
+/// returns its GPU time in milliseconds.
+pub fn run(
+    device: &Arc<Device>,
+    pipeline: &ComputePipeline,
+    value: &Image,
+    sampler: &Sampler,
+    gradient: &Image,
+    spacing: [f64; 3],
+) -> Result<f64> {
+    let dims = gradient.desc.extent;
+    let set = DescriptorSet::new(
+        device,
+        pipeline,
+        &[
+            Binding::Sampled(value, sampler, ImageLayout::SHADER_READ_ONLY_OPTIMAL),
+            Binding::Storage(gradient),
+        ],
+    )?;
+    let queries = QueryPool::timestamps(device, 2)?;
+    let mut rec = Recorder::begin(device)?;
+    rec.reset_queries(&queries);
+    rec.transition(gradient, Transition::TO_STORAGE_WRITE);
+    rec.timestamp(&queries, 0);
+    rec.dispatch(
+        pipeline,
+        &set,
+        &push_constants(dims, spacing),
+        dims.map(|d| d.div_ceil(GROUP)),
+    );
+    rec.timestamp(&queries, 1);
+    rec.memory_barrier(
+        (
+            PipelineStageFlags::COMPUTE_SHADER,
+            AccessFlags::SHADER_WRITE,
+        ),
+        (PipelineStageFlags::COMPUTE_SHADER, AccessFlags::SHADER_READ),
+    );
+    rec.submit()?;
+    Ok(queries.elapsed_ms()?.first().copied().unwrap_or(0.0))
 }
 
 /// The gradient the pass computes at voxel (i, j, k) of `values` (x fastest),

@@ -1,12 +1,18 @@
 //! The march pass: its bindings, specialization and per-frame parameters.
 
+use std::sync::Arc;
+
 use glam::DVec3;
 
 use super::camera::RayFrame;
 use super::scene::{Mode, Scene};
 use super::texels::Normalization;
 use super::transfer::LUT_SIZE;
-use crate::vk::DescriptorType;
+use crate::error::Result;
+use crate::vk::{
+    AccessFlags, Buffer, BufferUsageFlags, DescriptorType, Device, Format, Image, ImageDesc,
+    ImageLayout, ImageUsageFlags, PipelineStageFlags, Recorder, Transition,
+};
 
 pub const SPIRV: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/march.spv"));
 
@@ -125,5 +131,100 @@ impl MarchParams {
         ];
         bytes.extend(uints.iter().flat_map(|u| u.to_le_bytes()));
         bytes
+    }
+}
+
+/// What one frame writes: the RGBA32F image, its readback buffer, the
+/// per-row sample counters and the parameter block.
+pub struct Targets {
+    pub output: Image,
+    pub readback: Buffer,
+    pub counters: Buffer,
+    pub params: Buffer,
+}
+
+impl Targets {
+    pub fn new(device: &Arc<Device>, params: &MarchParams) -> Result<Targets> {
+        let desc = ImageDesc::plane(
+            params.width,
+            params.height,
+            Format::R32G32B32A32_SFLOAT,
+            ImageUsageFlags::STORAGE | ImageUsageFlags::TRANSFER_SRC,
+        );
+        let bytes = params.to_std140();
+        let mut block = Buffer::host(
+            device,
+            bytes.len() as u64,
+            BufferUsageFlags::UNIFORM_BUFFER,
+            "parameters",
+        )?;
+        block.write(&bytes);
+        Ok(Targets {
+            output: Image::new(device, desc, "output image")?,
+            readback: Buffer::host(
+                device,
+                desc.bytes(),
+                BufferUsageFlags::TRANSFER_DST,
+                "readback buffer",
+            )?,
+            counters: Buffer::host(
+                device,
+                params.height as u64 * 4,
+                BufferUsageFlags::STORAGE_BUFFER | BufferUsageFlags::TRANSFER_DST,
+                "sample counters",
+            )?,
+            params: block,
+        })
+    }
+
+    /// Zeroes the counters and readies the output for the shader's writes.
+    pub fn record_clear(&self, rec: &mut Recorder) {
+        rec.fill_buffer(&self.counters, 0);
+        rec.transition(&self.output, Transition::TO_STORAGE_WRITE);
+    }
+
+    /// Copies the finished image to the readback buffer, visible to the host.
+    pub fn record_readback(&self, rec: &mut Recorder) {
+        rec.transition(
+            &self.output,
+            Transition {
+                old: ImageLayout::GENERAL,
+                new: ImageLayout::TRANSFER_SRC_OPTIMAL,
+                src_stage: PipelineStageFlags::COMPUTE_SHADER,
+                src_access: AccessFlags::SHADER_WRITE,
+                dst_stage: PipelineStageFlags::TRANSFER,
+                dst_access: AccessFlags::TRANSFER_READ,
+            },
+        );
+        rec.copy_image_to_buffer(
+            &self.output,
+            ImageLayout::TRANSFER_SRC_OPTIMAL,
+            &self.readback,
+        );
+        rec.memory_barrier(
+            (PipelineStageFlags::TRANSFER, AccessFlags::TRANSFER_WRITE),
+            (PipelineStageFlags::HOST, AccessFlags::HOST_READ),
+        );
+    }
+
+    /// The image, row 0 at the top, after the frame's submission finished.
+    pub fn pixels(&self) -> Vec<[f32; 4]> {
+        self.readback
+            .read()
+            .chunks_exact(16)
+            .map(|c| {
+                let f = |i: usize| f32::from_le_bytes([c[i], c[i + 1], c[i + 2], c[i + 3]]);
+                [f(0), f(4), f(8), f(12)]
+            })
+            .collect()
+    }
+
+    /// Samples the march took, summed over the rows.
+    pub fn samples(&self) -> u64 {
+        self.counters
+            .read()
+            .chunks_exact(4)
+            .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]) as u64)
+            .sum()
     }
 }

@@ -5,67 +5,24 @@ use std::collections::HashMap;
 use std::sync::Arc;
 use std::time::Instant;
 
-use serde::Serialize;
-
 use super::camera::Camera;
 use super::frame::Frame;
 use super::gpu::Gpu;
 use super::march::{self, MarchParams};
 use super::scene::{Mode, Scene};
+use super::stats::{FrameStats, MemoryUse, PassTimes};
 use super::texels::{Normalization, TexelFormat, GRADIENT_TEXEL_BYTES};
-use super::transfer::LUT_SIZE;
 use super::{gradient, upload};
 use crate::error::{Error, Result};
 use crate::vk::{
-    AccessFlags, Binding, Buffer, BufferUsageFlags, ComputePipeline, DescriptorSet, Device, Format,
-    FormatFeatureFlags, Image, ImageDesc, ImageLayout, ImageUsageFlags, PipelineDesc,
-    PipelineStageFlags, QueryPool, Recorder, Sampler, Transition,
+    AccessFlags, Binding, ComputePipeline, DescriptorSet, Device, Format, FormatFeatureFlags,
+    Image, ImageDesc, ImageLayout, ImageUsageFlags, PipelineDesc, PipelineStageFlags, QueryPool,
+    Recorder, Sampler,
 };
 use crate::volume::Volume;
 
 /// Largest image side voxray renders.
 pub const MAX_IMAGE_SIDE: u32 = 16384;
-
-/// Device memory per resource, in bytes.
-#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
-pub struct MemoryUse {
-    pub value_texture: u64,
-    /// Transient: freed once the upload finished (0 when written in place).
-    pub upload_staging: u64,
-    pub gradient_texture: u64,
-    pub transfer_function: u64,
-    pub output_image: u64,
-    pub readback_buffer: u64,
-}
-
-/// GPU times from timestamp queries, in milliseconds.
-#[derive(Debug, Clone, Default, PartialEq, Serialize)]
-pub struct PassTimes {
-    pub upload_ms: f64,
-    pub gradient_ms: f64,
-    pub tf_upload_ms: f64,
-    pub march_ms: f64,
-    pub readback_ms: f64,
-}
-
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct FrameStats {
-    pub device: String,
-    pub dims: [u32; 3],
-    pub spacing: [f64; 3],
-    pub texel_format: &'static str,
-    pub mode: &'static str,
-    pub shading: bool,
-    pub step: f64,
-    pub image: [u32; 2],
-    pub gpu: PassTimes,
-    pub wall_ms: f64,
-    pub samples: u64,
-    pub samples_per_second: f64,
-    pub memory: MemoryUse,
-    /// Bytes of device memory per voxel for this mode's textures.
-    pub bytes_per_voxel: f64,
-}
 
 pub struct Renderer {
     device: Arc<Device>,
@@ -83,14 +40,6 @@ pub struct Renderer {
     gradient: Option<Image>,
     value: Image,
     sampler: Sampler,
-}
-
-fn timestamps_ms(queries: &QueryPool) -> Result<Vec<f64>> {
-    let ns = queries.read_ns()?;
-    Ok(ns
-        .windows(2)
-        .map(|w| (w[1] - w[0]).max(0.0) / 1e6)
-        .collect())
 }
 
 impl Renderer {
@@ -147,7 +96,7 @@ impl Renderer {
         upload.record(&mut rec);
         rec.timestamp(&queries, 1);
         rec.submit()?;
-        let upload_ms = timestamps_ms(&queries)?.first().copied().unwrap_or(0.0);
+        let upload_ms = queries.elapsed_ms()?.first().copied().unwrap_or(0.0);
         let staging_bytes = upload.staging_bytes();
         let value = upload.into_image();
         Ok(Renderer {
@@ -226,50 +175,14 @@ impl Renderer {
         let Some(pipeline) = self.gradient_pipeline.as_ref() else {
             return Ok(());
         };
-        let set = DescriptorSet::new(
+        self.gradient_ms = gradient::run(
             device,
             pipeline,
-            &[
-                Binding::Sampled(
-                    &self.value,
-                    &self.sampler,
-                    ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-                ),
-                Binding::Storage(&image),
-            ],
-        )?;
-        let queries = QueryPool::timestamps(device, 2)?;
-        let mut rec = Recorder::begin(device)?;
-        rec.reset_queries(&queries);
-        rec.transition(
+            &self.value,
+            &self.sampler,
             &image,
-            Transition {
-                old: ImageLayout::UNDEFINED,
-                new: ImageLayout::GENERAL,
-                src_stage: PipelineStageFlags::TOP_OF_PIPE,
-                src_access: AccessFlags::empty(),
-                dst_stage: PipelineStageFlags::COMPUTE_SHADER,
-                dst_access: AccessFlags::SHADER_WRITE,
-            },
-        );
-        rec.timestamp(&queries, 0);
-        let groups = self.dims.map(|d| d.div_ceil(gradient::GROUP));
-        rec.dispatch(
-            pipeline,
-            &set,
-            &gradient::push_constants(self.dims, self.spacing),
-            groups,
-        );
-        rec.timestamp(&queries, 1);
-        rec.memory_barrier(
-            (
-                PipelineStageFlags::COMPUTE_SHADER,
-                AccessFlags::SHADER_WRITE,
-            ),
-            (PipelineStageFlags::COMPUTE_SHADER, AccessFlags::SHADER_READ),
-        );
-        rec.submit()?;
-        self.gradient_ms = timestamps_ms(&queries)?.first().copied().unwrap_or(0.0);
+            self.spacing,
+        )?;
         self.gradient = Some(image);
         Ok(())
     }
@@ -302,7 +215,8 @@ impl Renderer {
         height: u32,
     ) -> Result<(Frame, FrameStats)> {
         let wall = Instant::now();
-        check_scene(scene, width, height)?;
+        scene.validate()?;
+        check_size(width, height)?;
         let built_gradient = scene.needs_gradients() && self.gradient.is_none();
         if scene.needs_gradients() {
             self.ensure_gradient()?;
@@ -321,45 +235,8 @@ impl Renderer {
         // The table: opacity corrected for the step in composite mode only.
         let correction = (scene.mode == Mode::Composite).then_some(scene.step);
         let table = scene.tf.bake(correction);
-        let lut_desc = ImageDesc::table(
-            LUT_SIZE as u32,
-            Format::R32G32B32A32_SFLOAT,
-            ImageUsageFlags::SAMPLED,
-        );
-        let (lut, lut_staging) =
-            upload::staged_image(&device, lut_desc, "transfer-function table", |bytes| {
-                for (dst, v) in bytes.chunks_exact_mut(4).zip(table.iter().flatten()) {
-                    dst.copy_from_slice(&(*v as f32).to_le_bytes());
-                }
-            })?;
-
-        let out_desc = ImageDesc::plane(
-            width,
-            height,
-            Format::R32G32B32A32_SFLOAT,
-            ImageUsageFlags::STORAGE | ImageUsageFlags::TRANSFER_SRC,
-        );
-        let output = Image::new(&device, out_desc, "output image")?;
-        let readback = Buffer::host(
-            &device,
-            out_desc.bytes(),
-            BufferUsageFlags::TRANSFER_DST,
-            "readback buffer",
-        )?;
-        let counters = Buffer::host(
-            &device,
-            height as u64 * 4,
-            BufferUsageFlags::STORAGE_BUFFER | BufferUsageFlags::TRANSFER_DST,
-            "sample counters",
-        )?;
-        let ubo_bytes = params.to_std140();
-        let mut ubo = Buffer::host(
-            &device,
-            ubo_bytes.len() as u64,
-            BufferUsageFlags::UNIFORM_BUFFER,
-            "parameters",
-        )?;
-        ubo.write(&ubo_bytes);
+        let (lut, lut_staging) = upload::table_image(&device, &table)?;
+        let targets = march::Targets::new(&device, &params)?;
 
         let gradient_layout = if self.gradient.is_some() && scene.needs_gradients() {
             ImageLayout::GENERAL
@@ -388,9 +265,9 @@ impl Renderer {
                 ),
                 Binding::Sampled(gradient_view, &self.sampler, gradient_layout),
                 Binding::Sampled(&lut, &self.sampler, ImageLayout::SHADER_READ_ONLY_OPTIMAL),
-                Binding::Storage(&output),
-                Binding::StorageBuffer(&counters),
-                Binding::Uniform(&ubo),
+                Binding::Storage(&targets.output),
+                Binding::StorageBuffer(&targets.counters),
+                Binding::Uniform(&targets.params),
             ],
         )?;
 
@@ -399,18 +276,7 @@ impl Renderer {
         rec.reset_queries(&queries);
         rec.timestamp(&queries, 0);
         upload::record_upload(&mut rec, &lut_staging, &lut);
-        rec.fill_buffer(&counters, 0);
-        rec.transition(
-            &output,
-            Transition {
-                old: ImageLayout::UNDEFINED,
-                new: ImageLayout::GENERAL,
-                src_stage: PipelineStageFlags::TOP_OF_PIPE,
-                src_access: AccessFlags::empty(),
-                dst_stage: PipelineStageFlags::COMPUTE_SHADER,
-                dst_access: AccessFlags::SHADER_WRITE,
-            },
-        );
+        targets.record_clear(&mut rec);
         rec.memory_barrier(
             (PipelineStageFlags::TRANSFER, AccessFlags::TRANSFER_WRITE),
             (
@@ -426,39 +292,13 @@ impl Renderer {
         ];
         rec.dispatch(pipeline, &set, &[], groups);
         rec.timestamp(&queries, 2);
-        rec.transition(
-            &output,
-            Transition {
-                old: ImageLayout::GENERAL,
-                new: ImageLayout::TRANSFER_SRC_OPTIMAL,
-                src_stage: PipelineStageFlags::COMPUTE_SHADER,
-                src_access: AccessFlags::SHADER_WRITE,
-                dst_stage: PipelineStageFlags::TRANSFER,
-                dst_access: AccessFlags::TRANSFER_READ,
-            },
-        );
-        rec.copy_image_to_buffer(&output, ImageLayout::TRANSFER_SRC_OPTIMAL, &readback);
-        rec.memory_barrier(
-            (PipelineStageFlags::TRANSFER, AccessFlags::TRANSFER_WRITE),
-            (PipelineStageFlags::HOST, AccessFlags::HOST_READ),
-        );
+        targets.record_readback(&mut rec);
         rec.timestamp(&queries, 3);
         rec.submit()?;
-        let times = timestamps_ms(&queries)?;
+        let times = queries.elapsed_ms()?;
 
-        let pixels: Vec<[f32; 4]> = readback
-            .read()
-            .chunks_exact(16)
-            .map(|c| {
-                let f = |i: usize| f32::from_le_bytes([c[i], c[i + 1], c[i + 2], c[i + 3]]);
-                [f(0), f(4), f(8), f(12)]
-            })
-            .collect();
-        let samples: u64 = counters
-            .read()
-            .chunks_exact(4)
-            .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]) as u64)
-            .sum();
+        let pixels = targets.pixels();
+        let samples = targets.samples();
 
         let voxels: u64 = self.dims.iter().map(|&d| d as u64).product();
         let memory = MemoryUse {
@@ -470,8 +310,8 @@ impl Renderer {
                 0
             },
             transfer_function: lut.allocated_bytes,
-            output_image: output.allocated_bytes,
-            readback_buffer: readback.size(),
+            output_image: targets.output.allocated_bytes,
+            readback_buffer: targets.readback.size(),
         };
         let march_ms = times.get(1).copied().unwrap_or(0.0);
         let stats = FrameStats {
@@ -516,27 +356,11 @@ impl Renderer {
     }
 }
 
-fn check_scene(scene: &Scene, width: u32, height: u32) -> Result<()> {
+fn check_size(width: u32, height: u32) -> Result<()> {
     if !(1..=MAX_IMAGE_SIDE).contains(&width) || !(1..=MAX_IMAGE_SIDE).contains(&height) {
         return Err(Error::Scene(format!(
             "image size {width}x{height}: each side must be 1..={MAX_IMAGE_SIDE}"
         )));
     }
-    if !(scene.step.is_finite() && (1e-3..=64.0).contains(&scene.step)) {
-        return Err(Error::Scene(format!(
-            "step {} voxels: must be in [0.001, 64]",
-            scene.step
-        )));
-    }
-    if !scene.iso.is_finite() {
-        return Err(Error::Scene("iso value must be finite".into()));
-    }
-    if !(scene.early_exit.is_finite() && scene.early_exit > 0.0) {
-        return Err(Error::Scene("early-exit opacity must be in (0, 1]".into()));
-    }
-    let l = scene.lighting;
-    if !(l.shininess > 0.0 && l.shininess.is_finite()) {
-        return Err(Error::Scene("shininess must be positive".into()));
-    }
-    scene.tf.validate()
+    Ok(())
 }

@@ -1,6 +1,7 @@
 //! What to render: the ray function and its parameters.
 
 use super::transfer::TransferFunction;
+use crate::error::{Error, Result};
 
 /// The ray function that reduces the samples along each ray.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -95,6 +96,27 @@ impl Scene {
     /// Whether the scene needs the gradient texture (normals).
     pub fn needs_gradients(&self) -> bool {
         self.shading && matches!(self.mode, Mode::Composite | Mode::Iso)
+    }
+
+    /// Checks the parameters a user can get wrong.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.step.is_finite() && (1e-3..=64.0).contains(&self.step)) {
+            return Err(Error::Scene(format!(
+                "step {} voxels: must be in [0.001, 64]",
+                self.step
+            )));
+        }
+        if !self.iso.is_finite() {
+            return Err(Error::Scene("iso value must be finite".into()));
+        }
+        if !(self.early_exit.is_finite() && self.early_exit > 0.0) {
+            return Err(Error::Scene("early-exit opacity must be in (0, 1]".into()));
+        }
+        let l = self.lighting;
+        if !(l.shininess > 0.0 && l.shininess.is_finite()) {
+            return Err(Error::Scene("shininess must be positive".into()));
+        }
+        self.tf.validate()
     }
 
     /// Bisection steps that shrink the bracket (one step, δ voxels) below 1e-4 voxel.

@@ -4,8 +4,8 @@ use std::sync::Arc;
 
 use crate::error::Result;
 use crate::vk::{
-    AccessFlags, Buffer, BufferUsageFlags, Device, Image, ImageDesc, ImageLayout, ImageUsageFlags,
-    PipelineStageFlags, Recorder, Transition,
+    AccessFlags, Buffer, BufferUsageFlags, Device, Format, Image, ImageDesc, ImageLayout,
+    ImageUsageFlags, PipelineStageFlags, Recorder, Transition,
 };
 
 /// Records the copy of `staging` into `image` and leaves it ready for shader reads.
@@ -127,4 +127,18 @@ pub fn staged_image(
     )?;
     fill(staging.contents_mut());
     Ok((image, staging))
+}
+
+/// The transfer-function table as a 1D RGBA32F image, staged.
+pub fn table_image(device: &Arc<Device>, table: &[[f64; 4]]) -> Result<(Image, Buffer)> {
+    let desc = ImageDesc::table(
+        table.len() as u32,
+        Format::R32G32B32A32_SFLOAT,
+        ImageUsageFlags::SAMPLED,
+    );
+    staged_image(device, desc, "transfer-function table", |bytes| {
+        for (dst, v) in bytes.chunks_exact_mut(4).zip(table.iter().flatten()) {
+            dst.copy_from_slice(&(*v as f32).to_le_bytes());
+        }
+    })
 }

@@ -22,6 +22,18 @@ pub struct Transition {
     pub dst_access: vk::AccessFlags,
 }
 
+impl Transition {
+    /// A fresh image (contents discarded) to GENERAL, for compute-shader writes.
+    pub const TO_STORAGE_WRITE: Transition = Transition {
+        old: vk::ImageLayout::UNDEFINED,
+        new: vk::ImageLayout::GENERAL,
+        src_stage: vk::PipelineStageFlags::TOP_OF_PIPE,
+        src_access: vk::AccessFlags::empty(),
+        dst_stage: vk::PipelineStageFlags::COMPUTE_SHADER,
+        dst_access: vk::AccessFlags::SHADER_WRITE,
+    };
+}
+
 /// A primary command buffer being recorded; `submit` runs it and waits.
 pub struct Recorder {
     device: Arc<Device>,
@@ -292,6 +304,17 @@ impl QueryPool {
         .map_err(Error::vk("vkGetQueryPoolResults"))?;
         let period = self.device.timestamp_period() as f64;
         Ok(ticks.iter().map(|&t| t as f64 * period).collect())
+    }
+}
+
+impl QueryPool {
+    /// Milliseconds between consecutive timestamps.
+    pub fn elapsed_ms(&self) -> Result<Vec<f64>> {
+        let ns = self.read_ns()?;
+        Ok(ns
+            .windows(2)
+            .map(|w| (w[1] - w[0]).max(0.0) / 1e6)
+            .collect())
     }
 }
 

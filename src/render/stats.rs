@@ -1,0 +1,44 @@
+//! What `--stats` reports about a frame.
+
+use serde::Serialize;
+
+/// Device memory per resource, in bytes.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
+pub struct MemoryUse {
+    pub value_texture: u64,
+    /// Transient: freed once the upload finished (0 when written in place).
+    pub upload_staging: u64,
+    pub gradient_texture: u64,
+    pub transfer_function: u64,
+    pub output_image: u64,
+    pub readback_buffer: u64,
+}
+
+/// GPU times from timestamp queries, in milliseconds.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct PassTimes {
+    pub upload_ms: f64,
+    pub gradient_ms: f64,
+    pub tf_upload_ms: f64,
+    pub march_ms: f64,
+    pub readback_ms: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FrameStats {
+    pub device: String,
+    pub dims: [u32; 3],
+    pub spacing: [f64; 3],
+    pub texel_format: &'static str,
+    pub mode: &'static str,
+    pub shading: bool,
+    pub step: f64,
+    pub image: [u32; 2],
+    pub gpu: PassTimes,
+    pub wall_ms: f64,
+    pub samples: u64,
+    pub samples_per_second: f64,
+    pub memory: MemoryUse,
+    /// Bytes of device memory per voxel for this mode's textures.
+    pub bytes_per_voxel: f64,
+}
