@@ -276,3 +276,27 @@ fn tf_written_back_renders_identically() {
     );
     assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
 }
+
+/// With no usable driver the run fails with one line, not a crash.
+#[test]
+fn missing_driver_is_a_clean_error() {
+    let out = scratch("nodriver.png");
+    let o = Command::new(env!("CARGO_BIN_EXE_voxray"))
+        .args([
+            "render",
+            "-o",
+            out.to_str().unwrap(),
+            "--phantom",
+            "blob",
+            "--phantom-size",
+            "8",
+        ])
+        .env("VK_DRIVER_FILES", "/nonexistent/icd.json")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+    assert!(stderr.contains("Vulkan"), "{stderr}");
+    assert!(!out.exists());
+}
