@@ -47,6 +47,8 @@ fn march(c: &mut Criterion) {
                 shading: mode != Mode::Mip,
                 lighting: Lighting::default(),
                 early_exit: 0.99,
+                skip: true,
+                brick: 8,
             };
             group.bench_with_input(BenchmarkId::new(mode.name(), step), &scene, |b, scene| {
                 b.iter(|| {

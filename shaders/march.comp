@@ -7,6 +7,7 @@
 layout(local_size_x_id = 0, local_size_y_id = 1) in;
 layout(constant_id = 2) const int MODE = 0;
 layout(constant_id = 3) const bool SHADING = false;
+layout(constant_id = 4) const bool SKIP = false;
 
 const int COMPOSITE = 0;
 const int MIP = 1;
@@ -21,12 +22,29 @@ layout(set = 0, binding = 0) uniform sampler3D u_value;
 layout(set = 0, binding = 1) uniform sampler3D u_gradient;
 layout(set = 0, binding = 2) uniform sampler1D u_tf;
 layout(set = 0, binding = 3, rgba32f) uniform writeonly image2D u_out;
-layout(set = 0, binding = 4) buffer Counters { uint samples_per_row[]; };
+// Per image row: samples taken, bricks visited, bricks skipped.
+layout(set = 0, binding = 4) buffer Counters { uint row_counters[]; };
+// Brick map (stored-value min, max per brick) and this scene's occupancy.
+layout(set = 0, binding = 6) readonly buffer Ranges { vec2 brick_range[]; };
+layout(set = 0, binding = 7) readonly buffer Occupancy { uint brick_active[]; };
 
 #include "params.glsl"
 #include "ray.glsl"
 #include "shade.glsl"
 #include "tf.glsl"
+
+// Whether a brick can change the ray's result: static occupancy, except
+// MIP (brick max above the running max r) and MinIP (brick min below it).
+bool brick_useful(uint brick, float r) {
+    if (MODE == MIP) {
+        return brick_range[brick].y > r;
+    } else if (MODE == MINIP) {
+        return brick_range[brick].x < r;
+    }
+    return brick_active[brick] != 0u;
+}
+
+#include "bricks.glsl"
 
 // Texture coordinate of the ray at parameter t: origin_tc + t * dir_tc.
 vec3 g_origin_tc;
@@ -38,45 +56,70 @@ float value_at(float t) {
 
 // Front-to-back emission-absorption with the "under" operator. The table
 // holds opacity already corrected for the step, so no pow per sample.
-vec4 march_composite(float t0, float dt, uint n, vec3 to_eye, out uint taken) {
+// With SKIP the loop runs brick by brick; an empty brick's span is jumped.
+vec4 march_composite(vec3 origin, vec3 dir, float t0, float dt, uint n, out uint taken) {
     vec4 acc = vec4(0.0);
     float stop = P.surface.y;
     vec3 tc = g_origin_tc + (t0 + 0.5 * dt) * g_dir_tc;
     vec3 dtc = dt * g_dir_tc;
+    vec3 to_eye = -dir;
+    taken = 0u;
     uint k = 0u;
-    for (; k < n; ++k) {
-        vec3 p = tc + float(k) * dtc;
-        vec4 c;
-        if (SHADING) {
-            vec4 gv = textureLod(u_gradient, p, 0.0);
-            c = tf_sample(gv.a);
-            c.rgb = shade(c.rgb, gv.rgb, to_eye);
-        } else {
-            c = tf_sample(textureLod(u_value, p, 0.0).r);
+    uint end = SKIP ? 0u : n;
+    // One flat loop over samples; entering a new brick, jump every empty
+    // brick ahead in a fetch-free inner loop. (Nested brick/sample loops
+    // cost more on lavapipe: every lane waits for the longest span of each
+    // brick.)
+    while (k < n) {
+        if (SKIP && k >= end) {
+            k = next_useful_span(t0, dt, k, n, 0.0, end);
         }
-        acc += (1.0 - acc.a) * vec4(c.rgb * c.a, c.a);
-        if (acc.a >= stop) {
+        if (k < n) {
+            vec3 p = tc + float(k) * dtc;
+            vec4 c;
+            if (SHADING) {
+                vec4 gv = textureLod(u_gradient, p, 0.0);
+                c = tf_sample(gv.a);
+                c.rgb = shade(c.rgb, gv.rgb, to_eye);
+            } else {
+                c = tf_sample(textureLod(u_value, p, 0.0).r);
+            }
+            acc += (1.0 - acc.a) * vec4(c.rgb * c.a, c.a);
+            taken += 1u;
             k += 1u;
-            break;
+            if (acc.a >= stop) {
+                break;
+            }
         }
     }
-    taken = k;
     return acc;
 }
 
-// Max, min or mean of the samples; the table maps the result once.
-vec4 march_reduce(float t0, float dt, uint n) {
+// Max, min or mean of the samples; the table maps the result once. With
+// SKIP, MIP jumps bricks whose max cannot raise the running maximum (MinIP:
+// lower the minimum) and the mean jumps bricks holding only zeros.
+vec4 march_reduce(vec3 origin, vec3 dir, float t0, float dt, uint n, out uint taken) {
     vec3 tc = g_origin_tc + (t0 + 0.5 * dt) * g_dir_tc;
     vec3 dtc = dt * g_dir_tc;
     float r = MODE == MIP ? -1.0 : (MODE == MINIP ? 2.0 : 0.0);
-    for (uint k = 0u; k < n; ++k) {
-        float s = textureLod(u_value, tc + float(k) * dtc, 0.0).r;
-        if (MODE == MIP) {
-            r = max(r, s);
-        } else if (MODE == MINIP) {
-            r = min(r, s);
-        } else {
-            r += s;
+    taken = 0u;
+    uint k = 0u;
+    uint end = SKIP ? 0u : n;
+    while (k < n) {
+        if (SKIP && k >= end) {
+            k = next_useful_span(t0, dt, k, n, r, end);
+        }
+        if (k < n) {
+            float s = textureLod(u_value, tc + float(k) * dtc, 0.0).r;
+            if (MODE == MIP) {
+                r = max(r, s);
+            } else if (MODE == MINIP) {
+                r = min(r, s);
+            } else {
+                r += s;
+            }
+            taken += 1u;
+            k += 1u;
         }
     }
     if (MODE == AVERAGE) {
@@ -89,15 +132,25 @@ vec4 march_reduce(float t0, float dt, uint n) {
 // step; -1 when the ray never reaches sigma. The loop only finds the step:
 // lavapipe runs an if-body's fetches under a mask even when no lane takes it,
 // so the bisection stays outside the loop.
-float first_hit(float t0, float dt, uint n, float sigma, out uint taken) {
+float first_hit(vec3 origin, vec3 dir, float t0, float dt, uint n, float sigma, out uint taken) {
     uint k = 0u;
-    for (; k < n; ++k) {
-        if (value_at(t0 + (float(k) + 0.5) * dt) >= sigma) {
-            break;
+    uint end = SKIP ? 0u : n;
+    bool found = false;
+    taken = 0u;
+    while (k < n) {
+        if (SKIP && k >= end) {
+            k = next_useful_span(t0, dt, k, n, 0.0, end);
+        }
+        if (k < n) {
+            taken += 1u;
+            if (value_at(t0 + (float(k) + 0.5) * dt) >= sigma) {
+                found = true;
+                break;
+            }
+            k += 1u;
         }
     }
-    taken = min(k + 1u, n);
-    if (k == n) {
+    if (!found) {
         return -1.0;
     }
     float lo = k == 0u ? t0 : t0 + (float(k) - 0.5) * dt;
@@ -126,18 +179,21 @@ void main() {
     g_origin_tc = origin * inv_box;
     g_dir_tc = dir * inv_box;
     vec2 span = clip_to_box(origin, dir, P.box.xyz);
+    if (SKIP) {
+        brick_walk_begin(origin, dir);
+    }
     float dt = P.box.w;
     uint n = sample_count(span, dt);
 
     vec4 result = vec4(0.0);
-    uint taken = n;
+    uint taken = 0u;
     if (n > 0u) {
         if (MODE == COMPOSITE) {
-            result = march_composite(span.x, dt, n, -dir, taken);
+            result = march_composite(origin, dir, span.x, dt, n, taken);
         } else if (MODE == MIP || MODE == MINIP || MODE == AVERAGE) {
-            result = march_reduce(span.x, dt, n);
+            result = march_reduce(origin, dir, span.x, dt, n, taken);
         } else {
-            float t = first_hit(span.x, dt, n, P.surface.x, taken);
+            float t = first_hit(origin, dir, span.x, dt, n, P.surface.x, taken);
             if (t >= 0.0) {
                 if (MODE == DISTANCE) {
                     result = vec4(tf_exact(t - span.x).rgb, 1.0);
@@ -152,5 +208,9 @@ void main() {
         }
     }
     imageStore(u_out, ivec2(px), result);
-    atomicAdd(samples_per_row[px.y], taken);
+    atomicAdd(row_counters[3u * px.y], taken);
+    if (SKIP) {
+        atomicAdd(row_counters[3u * px.y + 1u], g_bricks_visited);
+        atomicAdd(row_counters[3u * px.y + 2u], g_bricks_skipped);
+    }
 }

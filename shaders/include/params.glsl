@@ -12,4 +12,6 @@ layout(std140, set = 0, binding = 5) uniform Params {
     vec4 tf_map;     // exact table coordinate u = q*x + y; sampler coordinate = q*z + w
     vec4 surface;    // x: iso value (normalised); y: early-exit opacity
     uvec4 image;     // width, height, bisection steps, table size
+    vec4 voxel;      // xyz: voxels per world unit (1/spacing); w: brick edge in voxels
+    uvec4 grid;      // xyz: bricks per axis
 } P;

@@ -19,6 +19,8 @@ pub struct Cli {
 pub enum Command {
     /// Render a volume (or the built-in head) to a PNG or EXR image.
     Render(Box<RenderArgs>),
+    /// Time a scene over ray steps, with and without empty-space skipping.
+    Bench(Box<BenchArgs>),
     /// Print a volume's geometry and value range as one JSON object.
     Info {
         volume: PathBuf,
@@ -65,13 +67,46 @@ pub struct RawArgs {
     pub big_endian: bool,
 }
 
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Skip {
+    /// On where it pays on lavapipe (composite, iso, distance, average).
+    Auto,
+    On,
+    Off,
+}
+
 #[derive(Args, Debug)]
 pub struct RenderArgs {
-    /// Volume file (.nrrd, .nhdr, or .raw with --dims/--dtype). None: the built-in head.
-    pub volume: Option<PathBuf>,
+    #[command(flatten)]
+    pub scene: SceneArgs,
     /// Output image, .png (8-bit over the background) or .exr (linear RGBA32F).
     #[arg(short, long, default_value = "voxray.png")]
     pub output: PathBuf,
+    /// Print timing and memory as JSON, or write it to FILE.
+    #[arg(long, num_args = 0..=1)]
+    pub stats: Option<Option<PathBuf>>,
+}
+
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    /// Timed renders per configuration, after one warm-up.
+    #[arg(long, default_value_t = 5)]
+    pub repeat: u32,
+    /// Ray steps (voxels) to time, comma separated.
+    #[arg(long, default_value = "0.25,0.5,1,2", value_delimiter = ',')]
+    pub steps: Vec<f64>,
+    /// Also write the results as JSON.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+}
+
+/// What to render and how: shared by `render` and `bench`.
+#[derive(Args, Debug)]
+pub struct SceneArgs {
+    /// Volume file (.nrrd, .nhdr, or .raw with --dims/--dtype). None: the built-in head.
+    pub volume: Option<PathBuf>,
     /// Image size WxH.
     #[arg(long, default_value = "512x512", value_parser = parse_size)]
     pub size: (u32, u32),
@@ -114,9 +149,12 @@ pub struct RenderArgs {
     /// Composite stops at this accumulated opacity; 1 disables early termination.
     #[arg(long, default_value_t = 0.99)]
     pub early_exit: f64,
-    /// Print timing and memory as JSON, or write it to FILE.
-    #[arg(long, num_args = 0..=1)]
-    pub stats: Option<Option<PathBuf>>,
+    /// Empty-space skipping over a min/max brick map (never moves a sample).
+    #[arg(long, value_enum, default_value = "auto")]
+    pub skip: Skip,
+    /// Brick edge in voxels for skipping: 4, 8 or 16.
+    #[arg(long, default_value_t = 8)]
+    pub brick: u32,
     /// Enable the Khronos validation layer; any message fails the run.
     #[arg(long)]
     pub validate: bool,

@@ -7,7 +7,9 @@ use std::path::Path;
 use anyhow::{bail, Context, Result};
 use serde_json::json;
 
-pub use args::{Cli, Command, OnOff, RawArgs, RenderArgs};
+mod bench;
+
+pub use args::{BenchArgs, Cli, Command, OnOff, RawArgs, RenderArgs, SceneArgs, Skip};
 use voxray::render::{
     Camera, Gpu, Lighting, Mode, OutputKind, Renderer, Scene, TexelFormat, TransferFunction,
     ViewAxis,
@@ -17,6 +19,7 @@ use voxray::volume::{DType, Phantom, RawLayout, Volume};
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Render(args) => render(&args),
+        Command::Bench(args) => bench::run(&args),
         Command::Info { volume, raw } => info(&volume, &raw),
         Command::Devices => devices(),
         Command::Tf { tf, window, output } => write_tf(&tf, window, output.as_deref()),
@@ -48,7 +51,7 @@ fn read_volume(path: &Path, raw: &RawArgs) -> Result<Volume> {
     Ok(volume)
 }
 
-fn load(args: &RenderArgs) -> Result<(Volume, Option<Phantom>)> {
+fn load(args: &SceneArgs) -> Result<(Volume, Option<Phantom>)> {
     if let Some(path) = &args.volume {
         if args.phantom.is_some() {
             bail!("give either a VOLUME file or --phantom, not both");
@@ -65,7 +68,7 @@ fn load(args: &RenderArgs) -> Result<(Volume, Option<Phantom>)> {
 }
 
 fn transfer_function(
-    args: &RenderArgs,
+    args: &SceneArgs,
     mode: Mode,
     volume: &Volume,
     phantom: Option<Phantom>,
@@ -110,7 +113,7 @@ fn resolve_tf(name: &str, window: (f64, f64)) -> Result<TransferFunction> {
     )
 }
 
-fn camera(args: &RenderArgs) -> Result<Camera> {
+fn camera(args: &SceneArgs) -> Result<Camera> {
     let view = match &args.view {
         Some(v) => Some(
             ViewAxis::parse(v)
@@ -134,9 +137,18 @@ fn camera(args: &RenderArgs) -> Result<Camera> {
     })
 }
 
-fn render(args: &RenderArgs) -> Result<()> {
-    // Everything the user can get wrong is checked before the GPU is touched.
-    OutputKind::of(&args.output)?;
+/// A scene ready to render: everything a user can get wrong is checked
+/// here, before the GPU is touched.
+pub struct Prepared {
+    pub volume: Volume,
+    pub scene: Scene,
+    pub camera: Camera,
+    pub size: (u32, u32),
+    pub format: Option<TexelFormat>,
+    pub validate: bool,
+}
+
+pub fn prepare(args: &SceneArgs) -> Result<Prepared> {
     let mode = Mode::parse(&args.mode).context("unknown --mode")?;
     let camera = camera(args)?;
     let format = match &args.format {
@@ -151,6 +163,14 @@ fn render(args: &RenderArgs) -> Result<()> {
         let (lo, hi) = volume.value_range();
         (lo + hi) / 2.0
     });
+    // Measured on lavapipe: skipping pays where empty bricks are static
+    // (composite, iso, distance, average); for MIP/MinIP the per-brick
+    // bookkeeping cost more than the samples it saved (README, performance).
+    let skip = match args.skip {
+        Skip::On => true,
+        Skip::Off => false,
+        Skip::Auto => !matches!(mode, Mode::Mip | Mode::Minip),
+    };
     let scene = Scene {
         mode,
         tf,
@@ -159,14 +179,29 @@ fn render(args: &RenderArgs) -> Result<()> {
         shading: args.shading == OnOff::On,
         lighting: Lighting::default(),
         early_exit: args.early_exit,
+        skip,
+        brick: args.brick,
     };
-    let validate = args.validate || std::env::var("VOXRAY_VALIDATE").is_ok_and(|v| v == "1");
-    let gpu = Gpu::new(validate, args.device.as_deref())?;
+    scene.validate()?;
+    Ok(Prepared {
+        volume,
+        scene,
+        camera,
+        size: args.size,
+        format,
+        validate: args.validate || std::env::var("VOXRAY_VALIDATE").is_ok_and(|v| v == "1"),
+    })
+}
+
+fn render(args: &RenderArgs) -> Result<()> {
+    OutputKind::of(&args.output)?;
+    let p = prepare(&args.scene)?;
+    let gpu = Gpu::new(p.validate, args.scene.device.as_deref())?;
     let log = gpu.message_log();
-    let mut renderer = Renderer::new(&gpu, &volume, format)?;
-    let (frame, stats) = renderer.render(&scene, &camera, args.size.0, args.size.1)?;
+    let mut renderer = Renderer::new(&gpu, &p.volume, p.format)?;
+    let (frame, stats) = renderer.render(&p.scene, &p.camera, p.size.0, p.size.1)?;
     Gpu::check_validation(&log)?;
-    let bg = args.background.map(|c| c as f32);
+    let bg = args.scene.background.map(|c| c as f32);
     frame.save(&args.output, bg)?;
     drop(renderer);
     drop(gpu);

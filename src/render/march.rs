@@ -19,22 +19,28 @@ pub const SPIRV: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/march.spv"));
 /// Tile (workgroup) size: 8×8 pixels, one ray each.
 pub const TILE: [u32; 2] = [8, 8];
 
-pub const BINDINGS: [DescriptorType; 6] = [
+pub const BINDINGS: [DescriptorType; 8] = [
     DescriptorType::COMBINED_IMAGE_SAMPLER, // value
     DescriptorType::COMBINED_IMAGE_SAMPLER, // gradient + value (or value again)
     DescriptorType::COMBINED_IMAGE_SAMPLER, // transfer-function table
     DescriptorType::STORAGE_IMAGE,          // output RGBA32F
     DescriptorType::STORAGE_BUFFER,         // samples per image row
     DescriptorType::UNIFORM_BUFFER,         // Params
+    DescriptorType::STORAGE_BUFFER,         // brick ranges
+    DescriptorType::STORAGE_BUFFER,         // brick occupancy
 ];
 
-/// Specialization constants: tile size, ray function, shading.
-pub fn specialization(scene: &Scene) -> [u32; 4] {
+/// Counters per image row: samples, bricks visited, bricks skipped.
+pub const ROW_COUNTERS: u64 = 3;
+
+/// Specialization constants: tile size, ray function, shading, skipping.
+pub fn specialization(scene: &Scene) -> [u32; 5] {
     [
         TILE[0],
         TILE[1],
         scene.mode.shader_id(),
         scene.needs_gradients() as u32,
+        scene.skip as u32,
     ]
 }
 
@@ -68,18 +74,24 @@ pub struct MarchParams {
     pub width: u32,
     pub height: u32,
     pub refine_iterations: u32,
+    /// Voxels per world unit along each axis.
+    pub to_voxel: [f64; 3],
+    pub brick: u32,
+    /// Bricks per axis.
+    pub grid: [u32; 3],
 }
 
 impl MarchParams {
     pub fn new(
         scene: &Scene,
         frame: RayFrame,
-        extent: [f64; 3],
-        min_spacing: f64,
+        (dims, spacing): ([u32; 3], [f64; 3]),
         norm: &Normalization,
         size: (u32, u32),
     ) -> MarchParams {
         let l = scene.lighting;
+        let extent = [0, 1, 2].map(|a| dims[a] as f64 * spacing[a]);
+        let min_spacing = spacing.iter().copied().fold(f64::INFINITY, f64::min);
         MarchParams {
             frame,
             extent: DVec3::from_array(extent),
@@ -98,6 +110,9 @@ impl MarchParams {
             width: size.0,
             height: size.1,
             refine_iterations: scene.refine_iterations(),
+            to_voxel: spacing.map(|s| 1.0 / s),
+            brick: scene.brick,
+            grid: dims.map(|d| d.div_ceil(scene.brick)),
         }
     }
 
@@ -130,6 +145,17 @@ impl MarchParams {
             LUT_SIZE as u32,
         ];
         bytes.extend(uints.iter().flat_map(|u| u.to_le_bytes()));
+        let v = self.to_voxel;
+        bytes.extend(
+            [v[0], v[1], v[2], self.brick as f64]
+                .iter()
+                .flat_map(|x| (*x as f32).to_le_bytes()),
+        );
+        bytes.extend(
+            [self.grid[0], self.grid[1], self.grid[2], 0]
+                .iter()
+                .flat_map(|u| u.to_le_bytes()),
+        );
         bytes
     }
 }
@@ -169,7 +195,7 @@ impl Targets {
             )?,
             counters: Buffer::host(
                 device,
-                params.height as u64 * 4,
+                params.height as u64 * 4 * ROW_COUNTERS,
                 BufferUsageFlags::STORAGE_BUFFER | BufferUsageFlags::TRANSFER_DST,
                 "sample counters",
             )?,
@@ -219,12 +245,12 @@ impl Targets {
             .collect()
     }
 
-    /// Samples the march took, summed over the rows.
-    pub fn samples(&self) -> u64 {
-        self.counters
-            .read()
-            .chunks_exact(4)
-            .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]) as u64)
-            .sum()
+    /// Samples taken, bricks visited and bricks skipped, summed over the rows.
+    pub fn counts(&self) -> [u64; 3] {
+        let mut total = [0u64; 3];
+        for (i, c) in self.counters.read().chunks_exact(4).enumerate() {
+            total[i % 3] += u32::from_le_bytes([c[0], c[1], c[2], c[3]]) as u64;
+        }
+        total
     }
 }

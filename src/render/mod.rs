@@ -1,5 +1,6 @@
 //! Rendering: scene description, camera, transfer function, and the passes.
 
+pub mod bricks;
 pub mod camera;
 mod frame;
 mod gpu;

@@ -17,8 +17,9 @@ use crate::volume::Volume;
 /// the RGBA16F (gradient, value) texels.
 pub struct ReferenceVolume {
     dims: [usize; 3],
+    dims32: [u32; 3],
+    spacing: [f64; 3],
     extent: [f64; 3],
-    min_spacing: f64,
     values: Vec<f64>,
     gradient: Option<Vec<[f64; 4]>>,
     pub norm: Normalization,
@@ -60,8 +61,9 @@ impl ReferenceVolume {
         });
         ReferenceVolume {
             dims: d,
+            dims32: volume.dims,
+            spacing: volume.spacing,
             extent: volume.extent(),
-            min_spacing: volume.min_spacing(),
             values,
             gradient,
             norm,
@@ -134,8 +136,7 @@ pub fn render(
     let p = MarchParams::new(
         scene,
         frame,
-        rv.extent,
-        rv.min_spacing,
+        (rv.dims32, rv.spacing),
         &rv.norm,
         (width, height),
     );

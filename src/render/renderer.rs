@@ -5,6 +5,7 @@ use std::collections::HashMap;
 use std::sync::Arc;
 use std::time::Instant;
 
+use super::bricks::{self, BrickMap};
 use super::camera::Camera;
 use super::frame::Frame;
 use super::gpu::Gpu;
@@ -15,9 +16,9 @@ use super::texels::{Normalization, TexelFormat, GRADIENT_TEXEL_BYTES};
 use super::{gradient, upload};
 use crate::error::{Error, Result};
 use crate::vk::{
-    AccessFlags, Binding, ComputePipeline, DescriptorSet, Device, Format, FormatFeatureFlags,
-    Image, ImageDesc, ImageLayout, ImageUsageFlags, PipelineDesc, PipelineStageFlags, QueryPool,
-    Recorder, Sampler,
+    AccessFlags, Binding, Buffer, BufferUsageFlags, ComputePipeline, DescriptorSet, Device, Format,
+    FormatFeatureFlags, Image, ImageDesc, ImageLayout, ImageUsageFlags, PipelineDesc,
+    PipelineStageFlags, QueryPool, Recorder, Sampler,
 };
 use crate::volume::Volume;
 
@@ -33,9 +34,11 @@ pub struct Renderer {
     upload_ms: f64,
     /// Staging memory the volume upload took (0 when written in place).
     staging_bytes: u64,
-    pipelines: HashMap<[u32; 4], ComputePipeline>,
+    pipelines: HashMap<[u32; 5], ComputePipeline>,
     gradient_pipeline: Option<ComputePipeline>,
     gradient_ms: f64,
+    brick_pipeline: Option<ComputePipeline>,
+    bricks: Option<BrickMap>,
     // Textures after the pipelines; the sampler last.
     gradient: Option<Image>,
     value: Image,
@@ -111,6 +114,8 @@ impl Renderer {
             pipelines: HashMap::new(),
             gradient_pipeline: None,
             gradient_ms: 0.0,
+            brick_pipeline: None,
+            bricks: None,
             gradient: None,
             value,
         })
@@ -131,10 +136,6 @@ impl Renderer {
 
     fn extent(&self) -> [f64; 3] {
         [0, 1, 2].map(|a| self.dims[a] as f64 * self.spacing[a])
-    }
-
-    fn min_spacing(&self) -> f64 {
-        self.spacing.iter().copied().fold(f64::INFINITY, f64::min)
     }
 
     /// Builds the gradient texture once; later scenes reuse it.
@@ -187,6 +188,32 @@ impl Renderer {
         Ok(())
     }
 
+    /// Builds (or rebuilds, for another edge) the brick map.
+    fn build_bricks(&mut self, edge: u32) -> Result<()> {
+        if self.brick_pipeline.is_none() {
+            self.brick_pipeline = Some(ComputePipeline::new(
+                &self.device,
+                &PipelineDesc {
+                    spirv: bricks::SPIRV,
+                    bindings: &bricks::BINDINGS,
+                    push_constant_bytes: 32,
+                    specialization: &[],
+                },
+            )?);
+        }
+        if let Some(pipeline) = &self.brick_pipeline {
+            self.bricks = None;
+            self.bricks = Some(BrickMap::build(
+                &self.device,
+                pipeline,
+                &self.value,
+                &self.sampler,
+                edge,
+            )?);
+        }
+        Ok(())
+    }
+
     fn pipeline(&mut self, scene: &Scene) -> Result<&ComputePipeline> {
         let key = march::specialization(scene);
         if !self.pipelines.contains_key(&key) {
@@ -225,8 +252,7 @@ impl Renderer {
         let params = MarchParams::new(
             scene,
             camera.frame(extent, width, height),
-            extent,
-            self.min_spacing(),
+            (self.dims, self.spacing),
             &self.norm,
             (width, height),
         );
@@ -237,6 +263,19 @@ impl Renderer {
         let table = scene.tf.bake(correction);
         let (lut, lut_staging) = upload::table_image(&device, &table)?;
         let targets = march::Targets::new(&device, &params)?;
+        let built_bricks = scene.skip && self.bricks.as_ref().is_none_or(|b| b.edge != scene.brick);
+        if built_bricks {
+            self.build_bricks(scene.brick)?;
+        }
+        // Without skipping the shader never reads these: 16-byte stand-ins.
+        let placeholder =
+            Buffer::host(&device, 16, BufferUsageFlags::STORAGE_BUFFER, "placeholder")?;
+        let mut occupancy = placeholder_or(&device, scene.skip, self.bricks.as_ref())?;
+        if let (Some(bricks), true) = (&self.bricks, scene.skip) {
+            let flags = bricks.occupancy(scene, &params, &table);
+            let bytes: Vec<u8> = flags.iter().flat_map(|f| f.to_le_bytes()).collect();
+            occupancy.write(&bytes);
+        }
 
         let gradient_layout = if self.gradient.is_some() && scene.needs_gradients() {
             ImageLayout::GENERAL
@@ -268,6 +307,11 @@ impl Renderer {
                 Binding::Storage(&targets.output),
                 Binding::StorageBuffer(&targets.counters),
                 Binding::Uniform(&targets.params),
+                Binding::StorageBuffer(match (&self.bricks, scene.skip) {
+                    (Some(b), true) => &b.ranges,
+                    _ => &placeholder,
+                }),
+                Binding::StorageBuffer(&occupancy),
             ],
         )?;
 
@@ -298,7 +342,7 @@ impl Renderer {
         let times = queries.elapsed_ms()?;
 
         let pixels = targets.pixels();
-        let samples = targets.samples();
+        let [samples, bricks_visited, bricks_skipped] = targets.counts();
 
         let voxels: u64 = self.dims.iter().map(|&d| d as u64).product();
         let memory = MemoryUse {
@@ -330,12 +374,25 @@ impl Renderer {
                 } else {
                     0.0
                 },
+                brick_map_ms: match (&self.bricks, built_bricks) {
+                    (Some(b), true) => b.build_ms,
+                    _ => 0.0,
+                },
                 tf_upload_ms: times.first().copied().unwrap_or(0.0),
                 march_ms,
                 readback_ms: times.get(2).copied().unwrap_or(0.0),
             },
             wall_ms: wall.elapsed().as_secs_f64() * 1e3,
             samples,
+            skip: scene.skip,
+            brick: scene.brick,
+            bricks: self
+                .bricks
+                .as_ref()
+                .filter(|_| scene.skip)
+                .map_or(0, |b| b.count() as u64),
+            bricks_visited,
+            bricks_skipped,
             samples_per_second: if march_ms > 0.0 {
                 samples as f64 / (march_ms / 1e3)
             } else {
@@ -363,4 +420,18 @@ fn check_size(width: u32, height: u32) -> Result<()> {
         )));
     }
     Ok(())
+}
+
+/// The occupancy buffer: one u32 per brick when skipping, else a stand-in.
+fn placeholder_or(device: &Arc<Device>, skip: bool, bricks: Option<&BrickMap>) -> Result<Buffer> {
+    let bytes = match (skip, bricks) {
+        (true, Some(b)) => b.count() as u64 * 4,
+        _ => 16,
+    };
+    Buffer::host(
+        device,
+        bytes,
+        BufferUsageFlags::STORAGE_BUFFER,
+        "brick occupancy",
+    )
 }

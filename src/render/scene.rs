@@ -90,6 +90,10 @@ pub struct Scene {
     pub lighting: Lighting,
     /// Composite stops once accumulated opacity reaches this; ≥ 1 never stops.
     pub early_exit: f64,
+    /// Empty-space skipping over a brick map; never moves a sample.
+    pub skip: bool,
+    /// Brick edge in voxels (4, 8 or 16).
+    pub brick: u32,
 }
 
 impl Scene {
@@ -111,6 +115,12 @@ impl Scene {
         }
         if !(self.early_exit.is_finite() && self.early_exit > 0.0) {
             return Err(Error::Scene("early-exit opacity must be in (0, 1]".into()));
+        }
+        if !super::bricks::BRICK_SIZES.contains(&self.brick) {
+            return Err(Error::Scene(format!(
+                "brick size {} must be 4, 8 or 16",
+                self.brick
+            )));
         }
         let l = self.lighting;
         if !(l.shininess > 0.0 && l.shininess.is_finite()) {

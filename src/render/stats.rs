@@ -19,6 +19,7 @@ pub struct MemoryUse {
 pub struct PassTimes {
     pub upload_ms: f64,
     pub gradient_ms: f64,
+    pub brick_map_ms: f64,
     pub tf_upload_ms: f64,
     pub march_ms: f64,
     pub readback_ms: f64,
@@ -37,6 +38,13 @@ pub struct FrameStats {
     pub gpu: PassTimes,
     pub wall_ms: f64,
     pub samples: u64,
+    pub skip: bool,
+    pub brick: u32,
+    /// Bricks in the map (0 without skipping).
+    pub bricks: u64,
+    /// Brick spans the rays entered, and how many of those they jumped.
+    pub bricks_visited: u64,
+    pub bricks_skipped: u64,
     pub samples_per_second: f64,
     pub memory: MemoryUse,
     /// Bytes of device memory per voxel for this mode's textures.

@@ -39,6 +39,8 @@ pub fn scene(mode: Mode, tf: TransferFunction, step: f64, iso: f64, shading: boo
         shading,
         lighting: Lighting::default(),
         early_exit: 0.99,
+        skip: true,
+        brick: 8,
     }
 }
 

@@ -1,0 +1,51 @@
+// Empty-space skipping: a 3D-DDA over bricks that never moves a sample. The
+// samples t_k of the global lattice that fall in the brick holding sample k
+// are [k, end); a marcher takes them all or jumps to `end`.
+
+// Bricks visited and skipped by this ray (for --stats and bench).
+uint g_bricks_visited = 0u;
+uint g_bricks_skipped = 0u;
+
+// The ray in voxel units, set once per ray by brick_walk_begin.
+vec3 g_o_vox;       // origin
+vec3 g_d_vox;       // direction per unit t
+vec3 g_inv_d_vox;   // 1 / direction (zeros nudged to 1e-30)
+vec3 g_exit_side;   // 1 where the ray moves toward +axis, else 0
+
+void brick_walk_begin(vec3 origin, vec3 dir) {
+    g_o_vox = origin * P.voxel.xyz;
+    g_d_vox = dir * P.voxel.xyz;
+    vec3 safe = mix(g_d_vox, vec3(1e-30), equal(g_d_vox, vec3(0.0)));
+    g_inv_d_vox = 1.0 / safe;
+    g_exit_side = step(0.0, safe);
+}
+
+uint brick_span(float t0, float dt, uint k, uint n, out uint brick) {
+    float edge = P.voxel.w;
+    ivec3 grid = ivec3(P.grid.xyz);
+    vec3 p = g_o_vox + (t0 + (float(k) + 0.5) * dt) * g_d_vox;
+    ivec3 b = clamp(ivec3(floor(p / edge)), ivec3(0), grid - 1);
+    brick = uint((b.z * grid.y + b.y) * grid.x + b.x);
+    vec3 t_planes = ((vec3(b) + g_exit_side) * edge - g_o_vox) * g_inv_d_vox;
+    float t_exit = min(min(t_planes.x, t_planes.y), t_planes.z);
+    uint end = uint(clamp(ceil((t_exit - t0) / dt - 0.5), 0.0, float(n)));
+    g_bricks_visited += 1u;
+    return clamp(end, k + 1u, n);
+}
+
+// From sample k, skips every brick that cannot change the result (the
+// marcher's brick_useful, given its running value r) and returns the first
+// sample of the next useful span (or n); `end` becomes that span's end.
+uint next_useful_span(float t0, float dt, uint k, uint n, float r, out uint end) {
+    end = k;
+    while (k < n) {
+        uint brick;
+        end = brick_span(t0, dt, k, n, brick);
+        if (brick_useful(brick, r)) {
+            break;
+        }
+        g_bricks_skipped += 1u;
+        k = end;
+    }
+    return k;
+}

@@ -1,0 +1,149 @@
+//! `voxray bench`: each step with and without skipping, timed N times after a
+//! warm-up, as a table and (with --json) a JSON array.
+
+use anyhow::{bail, Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::Serialize;
+
+use super::{prepare, BenchArgs};
+use voxray::render::{Gpu, Renderer};
+
+#[derive(Debug, Serialize)]
+struct Row {
+    device: String,
+    mode: &'static str,
+    image: [u32; 2],
+    step: f64,
+    skip: bool,
+    brick: u32,
+    repeat: u32,
+    median_ms: f64,
+    min_ms: f64,
+    samples: u64,
+    samples_per_second: f64,
+    /// Samples the same frame takes without skipping.
+    samples_without_skip: u64,
+    bricks_visited: u64,
+    bricks_skipped: u64,
+    /// Median time without skipping over median time of this row.
+    speedup: f64,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        (v[n / 2 - 1] + v[n / 2]) / 2.0
+    }
+}
+
+pub fn run(args: &BenchArgs) -> Result<()> {
+    if args.repeat == 0 || args.steps.is_empty() {
+        bail!("--repeat must be at least 1 and --steps must name a step");
+    }
+    let p = prepare(&args.scene)?;
+    for &step in &args.steps {
+        voxray::render::Scene {
+            step,
+            ..p.scene.clone()
+        }
+        .validate()?;
+    }
+    let gpu = Gpu::new(p.validate, args.scene.device.as_deref())?;
+    let log = gpu.message_log();
+    let mut renderer = Renderer::new(&gpu, &p.volume, p.format)?;
+    let (w, h) = p.size;
+    let total = args.steps.len() as u64 * 2 * (args.repeat as u64 + 1);
+    let bar = ProgressBar::new(total).with_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} renders, {elapsed} {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let mut rows = Vec::new();
+    for &step in &args.steps {
+        let mut pair = Vec::new();
+        for skip in [false, true] {
+            let scene = voxray::render::Scene {
+                step,
+                skip,
+                ..p.scene.clone()
+            };
+            bar.set_message(format!(
+                "step {step} skip {}",
+                if skip { "on" } else { "off" }
+            ));
+            renderer.render(&scene, &p.camera, w, h)?; // warm-up: pipelines, gradient, bricks
+            bar.inc(1);
+            let mut times = Vec::new();
+            let mut last = None;
+            for _ in 0..args.repeat {
+                let (_, stats) = renderer.render(&scene, &p.camera, w, h)?;
+                times.push(stats.gpu.march_ms);
+                last = Some(stats);
+                bar.inc(1);
+            }
+            let stats = last.context("no timed render")?;
+            let min_ms = times.iter().copied().fold(f64::INFINITY, f64::min);
+            pair.push((skip, median(times), min_ms, stats));
+        }
+        let (base_ms, base_samples) = (pair[0].1, pair[0].3.samples);
+        for (skip, median_ms, min_ms, s) in pair {
+            rows.push(Row {
+                device: s.device.clone(),
+                mode: s.mode,
+                image: s.image,
+                step,
+                skip,
+                brick: s.brick,
+                repeat: args.repeat,
+                median_ms,
+                min_ms,
+                samples: s.samples,
+                samples_per_second: s.samples as f64 / (median_ms / 1e3),
+                samples_without_skip: base_samples,
+                bricks_visited: s.bricks_visited,
+                bricks_skipped: s.bricks_skipped,
+                speedup: base_ms / median_ms,
+            });
+        }
+    }
+    bar.finish_and_clear();
+    drop(renderer);
+    drop(gpu);
+    Gpu::check_validation(&log)?;
+
+    println!(
+        "{:>6} {:>4} {:>10} {:>10} {:>12} {:>10} {:>9} {:>12} {:>12} {:>8}",
+        "step",
+        "skip",
+        "median ms",
+        "min ms",
+        "samples",
+        "Msamp/s",
+        "of full",
+        "bricks in",
+        "skipped",
+        "speedup"
+    );
+    for r in &rows {
+        println!(
+            "{:>6} {:>4} {:>10.1} {:>10.1} {:>12} {:>10.1} {:>8.1}% {:>12} {:>12} {:>7.2}x",
+            r.step,
+            if r.skip { "on" } else { "off" },
+            r.median_ms,
+            r.min_ms,
+            r.samples,
+            r.samples_per_second / 1e6,
+            100.0 * r.samples as f64 / r.samples_without_skip.max(1) as f64,
+            r.bricks_visited,
+            r.bricks_skipped,
+            r.speedup
+        );
+    }
+    if let Some(path) = &args.json {
+        std::fs::write(path, serde_json::to_string_pretty(&rows)? + "\n")
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    Ok(())
+}

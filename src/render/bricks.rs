@@ -1,0 +1,177 @@
+//! Empty-space skipping: the min/max brick map (built once per volume and
+//! brick size) and the occupancy a scene derives from it (rebuilt whenever
+//! the transfer function, window, isovalue or mode changes).
+
+use std::sync::Arc;
+
+use super::march::MarchParams;
+use super::scene::{Mode, Scene};
+use crate::error::Result;
+use crate::vk::{
+    AccessFlags, Binding, Buffer, BufferUsageFlags, ComputePipeline, DescriptorSet, DescriptorType,
+    Device, Image, ImageLayout, PipelineStageFlags, QueryPool, Recorder, Sampler,
+};
+
+pub const SPIRV: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/bricks.spv"));
+
+pub const BINDINGS: [DescriptorType; 2] = [
+    DescriptorType::COMBINED_IMAGE_SAMPLER,
+    DescriptorType::STORAGE_BUFFER,
+];
+
+/// Brick edges `--brick` accepts.
+pub const BRICK_SIZES: [u32; 3] = [4, 8, 16];
+
+/// Per brick, the [min, max] of the stored values over the brick and its
+/// one-voxel apron, so every trilinear footprint inside the brick is covered.
+pub struct BrickMap {
+    pub edge: u32,
+    pub grid: [u32; 3],
+    pub ranges: Buffer,
+    pub build_ms: f64,
+}
+
+impl BrickMap {
+    pub fn count(&self) -> usize {
+        self.grid.iter().map(|&g| g as usize).product()
+    }
+
+    /// Runs the brick pass over `value` (dims voxels).
+    pub fn build(
+        device: &Arc<Device>,
+        pipeline: &ComputePipeline,
+        value: &Image,
+        sampler: &Sampler,
+        edge: u32,
+    ) -> Result<BrickMap> {
+        let dims = value.desc.extent;
+        let grid = dims.map(|d| d.div_ceil(edge));
+        let count: u64 = grid.iter().map(|&g| g as u64).product();
+        let ranges = Buffer::host(
+            device,
+            count * 8,
+            BufferUsageFlags::STORAGE_BUFFER,
+            "brick map",
+        )?;
+        let set = DescriptorSet::new(
+            device,
+            pipeline,
+            &[
+                Binding::Sampled(value, sampler, ImageLayout::SHADER_READ_ONLY_OPTIMAL),
+                Binding::StorageBuffer(&ranges),
+            ],
+        )?;
+        let push: Vec<u8> = dims
+            .iter()
+            .chain(&[edge])
+            .chain(&grid)
+            .chain(&[0])
+            .flat_map(|v| (*v as i32).to_le_bytes())
+            .collect();
+        let queries = QueryPool::timestamps(device, 2)?;
+        let mut rec = Recorder::begin(device)?;
+        rec.reset_queries(&queries);
+        rec.timestamp(&queries, 0);
+        rec.dispatch(pipeline, &set, &push, grid.map(|g| g.div_ceil(4)));
+        rec.timestamp(&queries, 1);
+        rec.memory_barrier(
+            (
+                PipelineStageFlags::COMPUTE_SHADER,
+                AccessFlags::SHADER_WRITE,
+            ),
+            (
+                PipelineStageFlags::HOST | PipelineStageFlags::COMPUTE_SHADER,
+                AccessFlags::HOST_READ | AccessFlags::SHADER_READ,
+            ),
+        );
+        rec.submit()?;
+        let build_ms = queries.elapsed_ms()?.first().copied().unwrap_or(0.0);
+        Ok(BrickMap {
+            edge,
+            grid,
+            ranges,
+            build_ms,
+        })
+    }
+
+    /// The brick ranges, as the host reads them back.
+    pub fn ranges(&self) -> Vec<[f32; 2]> {
+        self.ranges
+            .read()
+            .chunks_exact(8)
+            .map(|c| {
+                [
+                    f32::from_le_bytes([c[0], c[1], c[2], c[3]]),
+                    f32::from_le_bytes([c[4], c[5], c[6], c[7]]),
+                ]
+            })
+            .collect()
+    }
+
+    /// Which bricks can change `scene`'s image (1) and which cannot (0).
+    /// MIP and MinIP have no static emptiness: all active, the shader skips
+    /// by comparing each brick's range with the ray's running result.
+    pub fn occupancy(&self, scene: &Scene, params: &MarchParams, table: &[[f64; 4]]) -> Vec<u32> {
+        let ranges = self.ranges();
+        match scene.mode {
+            Mode::Mip | Mode::Minip => vec![1; ranges.len()],
+            Mode::Average => ranges
+                .iter()
+                .map(|r| u32::from(!(r[0] == 0.0 && r[1] == 0.0)))
+                .collect(),
+            Mode::Distance | Mode::Iso => {
+                let sigma = params.surface[0] as f32;
+                ranges.iter().map(|r| u32::from(r[1] >= sigma)).collect()
+            }
+            Mode::Composite => {
+                let alpha = RangeMax::new(table.iter().map(|c| c[3]).collect());
+                let last = (table.len() - 1) as f64;
+                // Table index of stored value q, as the shader computes it.
+                let index = |q: f32| {
+                    (q as f64 * params.tf_map[0] + params.tf_map[1]).clamp(0.0, 1.0) * last
+                };
+                ranges
+                    .iter()
+                    .map(|r| {
+                        // Three entries of margin each side: f32 rounding, and
+                        // the RGBA16F value (rounded toward zero) of shaded scenes.
+                        let lo = (index(r[0]).floor() as usize).saturating_sub(3);
+                        let hi = ((index(r[1]).ceil() as usize) + 3).min(table.len() - 1);
+                        u32::from(alpha.max(lo, hi) > 0.0)
+                    })
+                    .collect()
+            }
+        }
+    }
+}
+
+/// Range-maximum queries over a table in O(1) (a sparse table): the exact
+/// largest opacity the TF takes between two table entries.
+pub struct RangeMax {
+    levels: Vec<Vec<f64>>,
+}
+
+impl RangeMax {
+    pub fn new(values: Vec<f64>) -> RangeMax {
+        let mut levels = vec![values];
+        let mut width = 1;
+        while width * 2 <= levels[0].len() {
+            let prev = &levels[levels.len() - 1];
+            let next: Vec<f64> = (0..prev.len() - width)
+                .map(|i| prev[i].max(prev[i + width]))
+                .collect();
+            levels.push(next);
+            width *= 2;
+        }
+        RangeMax { levels }
+    }
+
+    /// The maximum over entries lo..=hi.
+    pub fn max(&self, lo: usize, hi: usize) -> f64 {
+        let (lo, hi) = (lo.min(hi), hi.max(lo));
+        let span = hi - lo + 1;
+        let level = (usize::BITS - 1 - span.leading_zeros()) as usize;
+        let row = &self.levels[level];
+        row[lo].max(row[hi + 1 - (1 << level)])
+    }
+}

@@ -1,0 +1,135 @@
+//! Empty-space skipping never moves a sample: `skip on` and `skip off`
+//! images agree within 1e-6 per channel in every mode, on phantoms and on
+//! the real volumes, for every brick size; and skipping takes fewer samples.
+
+mod common;
+
+use std::path::Path;
+
+use voxray::render::bricks::RangeMax;
+use voxray::render::{Camera, Mode, Renderer, TransferFunction};
+use voxray::volume::{Phantom, Volume};
+
+fn tf_for(mode: Mode, volume: &Volume) -> TransferFunction {
+    let (lo, hi) = volume.value_range();
+    match mode {
+        // A TF with transparent stretches, so that bricks really are empty.
+        Mode::Composite => TransferFunction::from_json(&format!(
+            r#"{{"points": [{{"value": {lo}, "rgba": [0, 0, 0, 0]}},
+                           {{"value": {}, "rgba": [0.2, 0.4, 0.8, 0]}},
+                           {{"value": {}, "rgba": [0.9, 0.7, 0.3, 0.3]}},
+                           {{"value": {hi}, "rgba": [1, 1, 1, 0.6]}}]}}"#,
+            lo + 0.4 * (hi - lo),
+            lo + 0.7 * (hi - lo)
+        ))
+        .unwrap(),
+        Mode::Distance => {
+            let e = volume.extent();
+            TransferFunction::gray(0.0, (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt())
+        }
+        _ => TransferFunction::gray(lo, hi),
+    }
+}
+
+/// Renders every mode with skipping on and off; returns (samples on, samples off) summed.
+fn compare(volume: &Volume, brick: u32, size: u32) -> (u64, u64) {
+    let (gpu, log) = common::gpu();
+    let mut renderer = Renderer::new(&gpu, volume, None).unwrap();
+    let (lo, hi) = volume.value_range();
+    let camera = Camera {
+        azimuth: 35.0,
+        elevation: 25.0,
+        zoom: 1.4,
+        ..Camera::default()
+    };
+    let mut totals = (0, 0);
+    for mode in Mode::ALL {
+        let mut scene = common::scene(mode, tf_for(mode, volume), 0.5, lo + 0.6 * (hi - lo), true);
+        scene.brick = brick;
+        scene.skip = false;
+        let (off, off_stats) = renderer.render(&scene, &camera, size, size).unwrap();
+        scene.skip = true;
+        let (on, on_stats) = renderer.render(&scene, &camera, size, size).unwrap();
+        let worst = off
+            .pixels
+            .iter()
+            .zip(&on.pixels)
+            .flat_map(|(a, b)| (0..4).map(move |c| (a[c] - b[c]).abs()))
+            .fold(0.0f32, f32::max);
+        assert!(
+            worst <= 1e-6,
+            "{mode:?} brick {brick}: skip changes the image by {worst}"
+        );
+        assert!(
+            on_stats.samples <= off_stats.samples,
+            "{mode:?}: skipping took more samples"
+        );
+        assert!(on_stats.bricks_visited > 0 && off_stats.bricks_visited == 0);
+        totals.0 += on_stats.samples;
+        totals.1 += off_stats.samples;
+    }
+    drop(renderer);
+    drop(gpu);
+    common::assert_clean(&log);
+    totals
+}
+
+#[test]
+fn skipping_is_exact_on_phantoms_for_every_brick_size() {
+    for (phantom, n) in [
+        (Phantom::Head, 64),
+        (Phantom::Sphere, 40),
+        (Phantom::MarschnerLobb, 41),
+    ] {
+        let volume = phantom.generate(n).unwrap();
+        for brick in [4, 8, 16] {
+            let (on, off) = compare(&volume, brick, 40);
+            assert!(
+                on < off,
+                "{} brick {brick}: no samples saved",
+                phantom.name()
+            );
+        }
+    }
+}
+
+#[test]
+fn skipping_is_exact_on_real_volumes() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
+    if !dir.is_dir() {
+        eprintln!("skipping: {} is absent", dir.display());
+        return;
+    }
+    let lung = Volume::read(&dir.join("ct_lung1_pyradiomics/lung1_image.nrrd"), None).unwrap();
+    let (on, off) = compare(&lung, 8, 48);
+    assert!(
+        on * 2 < off,
+        "the chest CT should skip most samples: {on} of {off}"
+    );
+    let heart = voxray::volume::RawLayout {
+        dims: [32, 32, 12],
+        dtype: voxray::volume::DType::F32,
+        spacing: [1.0, 1.0, 4.0],
+        header_bytes: 0,
+        big_endian: false,
+    };
+    let heart = Volume::read(
+        &dir.join("ct_heart_tiny_mayavi/ct_heart_tiny_mayavi.raw"),
+        Some(&heart),
+    )
+    .unwrap();
+    compare(&heart, 4, 32);
+}
+
+/// The sparse table answers every range like a scan would.
+#[test]
+fn range_max_matches_a_scan() {
+    let values: Vec<f64> = (0..300).map(|i| ((i * 37 % 101) as f64).sin()).collect();
+    let table = RangeMax::new(values.clone());
+    for lo in (0..300).step_by(7) {
+        for hi in (lo..300).step_by(5) {
+            let scan = values[lo..=hi].iter().copied().fold(f64::MIN, f64::max);
+            assert_eq!(table.max(lo, hi), scan, "{lo}..={hi}");
+        }
+    }
+}
