@@ -300,3 +300,48 @@ fn missing_driver_is_a_clean_error() {
     assert!(stderr.contains("Vulkan"), "{stderr}");
     assert!(!out.exists());
 }
+
+/// `voxray bench` times every step with and without skipping and writes
+/// JSON rows whose sample counts agree with the skip-off baseline. (The
+/// sphere's corner bricks lie wholly outside it: σ = 0 is above their max.)
+#[test]
+fn bench_reports_every_step_both_ways() {
+    let json = scratch("bench.json");
+    let mut args = vec![
+        "bench",
+        "--phantom",
+        "sphere",
+        "--phantom-size",
+        "48",
+        "--size",
+        "24x24",
+        "--mode",
+        "iso",
+        "--iso",
+        "0",
+        "--steps",
+        "1,2",
+        "--repeat",
+        "2",
+        "--json",
+        json.to_str().unwrap(),
+    ];
+    args.extend(validation_flag());
+    let o = voxray(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rows: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let rows = rows.as_array().unwrap();
+    assert_eq!(rows.len(), 4, "two steps × skip off/on");
+    for pair in rows.chunks(2) {
+        let (off, on) = (&pair[0], &pair[1]);
+        assert_eq!(off["skip"], false);
+        assert_eq!(on["skip"], true);
+        assert_eq!(off["step"], on["step"]);
+        assert_eq!(on["samples_without_skip"], off["samples"]);
+        assert!(on["samples"].as_u64().unwrap() < off["samples"].as_u64().unwrap());
+        assert!(on["median_ms"].as_f64().unwrap() > 0.0);
+    }
+    let table = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(table.lines().count(), 5, "header + 4 rows:\n{table}");
+}
