@@ -145,3 +145,30 @@ fn samples_lie_strictly_inside_the_segment() {
         "t = 0.5, 1.5; 2.5 is the exit itself"
     );
 }
+
+/// The host's std140 bytes match the `Params` block in the shader: one
+/// 16-byte member per vec4/uvec4 line of shaders/include/params.glsl.
+#[test]
+fn march_params_match_the_shader_block() {
+    let glsl = include_str!("../shaders/include/params.glsl");
+    let members = glsl
+        .lines()
+        .filter(|l| l.trim_start().starts_with("vec4 ") || l.trim_start().starts_with("uvec4 "))
+        .count();
+    let scene = voxray::render::Scene {
+        mode: voxray::render::Mode::Mip,
+        tf: TransferFunction::gray(0.0, 1.0),
+        step: 0.5,
+        iso: 0.5,
+        shading: false,
+        lighting: Default::default(),
+        early_exit: 0.99,
+        skip: true,
+        brick: 8,
+    };
+    let norm = voxray::render::Normalization { lo: 0.0, hi: 1.0 };
+    let frame = Camera::default().frame([8.0; 3], 4, 4);
+    let params =
+        voxray::render::march::MarchParams::new(&scene, frame, ([8; 3], [1.0; 3]), &norm, (4, 4));
+    assert_eq!(params.to_std140().len(), members * 16);
+}
