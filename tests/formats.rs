@@ -235,3 +235,111 @@ fn zero_or_negative_spacing_is_rejected() {
     let err = Volume::new([2, 1, 1], [1.0, -1.0, 1.0], DType::F32, vec![0.0; 2]).unwrap_err();
     assert!(err.to_string().contains("spacing"), "{err}");
 }
+
+/// A NIfTI-1 single file (.nii, and gzipped .nii.gz) written field by field:
+/// sizeof_hdr 348, dim at 40, datatype 70, bitpix 72, pixdim 76,
+/// vox_offset 108, scl_slope 112, scl_inter 116, magic "n+1" at 344.
+fn nifti_bytes(big: bool, slope: f32, inter: f32) -> Vec<u8> {
+    let mut h = vec![0u8; 352];
+    let put_i32 = |h: &mut Vec<u8>, at: usize, v: i32| {
+        h[at..at + 4].copy_from_slice(&if big {
+            v.to_be_bytes()
+        } else {
+            v.to_le_bytes()
+        })
+    };
+    let put_i16 = |h: &mut Vec<u8>, at: usize, v: i16| {
+        h[at..at + 2].copy_from_slice(&if big {
+            v.to_be_bytes()
+        } else {
+            v.to_le_bytes()
+        })
+    };
+    let put_f32 = |h: &mut Vec<u8>, at: usize, v: f32| {
+        h[at..at + 4].copy_from_slice(&if big {
+            v.to_be_bytes()
+        } else {
+            v.to_le_bytes()
+        })
+    };
+    put_i32(&mut h, 0, 348);
+    for (i, d) in [3i16, 4, 3, 2, 1, 1, 1, 1].into_iter().enumerate() {
+        put_i16(&mut h, 40 + 2 * i, d);
+    }
+    put_i16(&mut h, 70, 4); // int16
+    put_i16(&mut h, 72, 16);
+    for (i, p) in [1.0f32, 0.5, 0.75, 2.5].into_iter().enumerate() {
+        put_f32(&mut h, 76 + 4 * i, p);
+    }
+    put_f32(&mut h, 108, 352.0);
+    put_f32(&mut h, 112, slope);
+    put_f32(&mut h, 116, inter);
+    h[344..348].copy_from_slice(b"n+1\0");
+    h.extend(bytes(&ramp(), big));
+    h
+}
+
+#[test]
+fn nifti_single_file_plain_and_gzipped_with_scaling() {
+    for big in [false, true] {
+        let path = scratch(&format!("n_{big}.nii"));
+        std::fs::write(&path, nifti_bytes(big, 0.0, 0.0)).unwrap();
+        expect_ramp(&Volume::read(&path, None).unwrap(), [0.5, 0.75, 2.5]);
+    }
+    // Gzipped, with scl_slope 2 and scl_inter -1: v' = 2v - 1.
+    let path = scratch("n.nii.gz");
+    let mut gz = GzEncoder::new(Vec::new(), Compression::default());
+    gz.write_all(&nifti_bytes(false, 2.0, -1.0)).unwrap();
+    std::fs::write(&path, gz.finish().unwrap()).unwrap();
+    let v = Volume::read(&path, None).unwrap();
+    let expected: Vec<f32> = ramp().iter().map(|&x| 2.0 * x as f32 - 1.0).collect();
+    assert_eq!(v.data, expected);
+}
+
+fn metaimage_header(extra: &str) -> String {
+    format!(
+        "ObjectType = Image\nNDims = 3\nDimSize = 4 3 2\nElementSpacing = 0.5 0.5 2\nElementType = MET_SHORT\n{extra}"
+    )
+}
+
+#[test]
+fn metaimage_local_detached_compressed_and_big_endian() {
+    // .mha with the data after the header.
+    let path = scratch("m.mha");
+    let mut file = metaimage_header("ElementDataFile = LOCAL\n").into_bytes();
+    file.extend(bytes(&ramp(), false));
+    std::fs::write(&path, file).unwrap();
+    expect_ramp(&Volume::read(&path, None).unwrap(), [0.5, 0.5, 2.0]);
+    // .mhd naming a big-endian .raw beside it.
+    std::fs::write(scratch("m.raw"), bytes(&ramp(), true)).unwrap();
+    let path = scratch("m.mhd");
+    std::fs::write(
+        &path,
+        metaimage_header("BinaryDataByteOrderMSB = True\nElementDataFile = m.raw\n"),
+    )
+    .unwrap();
+    expect_ramp(&Volume::read(&path, None).unwrap(), [0.5, 0.5, 2.0]);
+    // zlib-compressed LOCAL data.
+    let mut z = flate2::write::ZlibEncoder::new(Vec::new(), Compression::default());
+    z.write_all(&bytes(&ramp(), false)).unwrap();
+    let mut file =
+        metaimage_header("CompressedData = True\nElementDataFile = LOCAL\n").into_bytes();
+    file.extend(z.finish().unwrap());
+    let path = scratch("mz.mha");
+    std::fs::write(&path, file).unwrap();
+    expect_ramp(&Volume::read(&path, None).unwrap(), [0.5, 0.5, 2.0]);
+    // Errors name the problem.
+    let path = scratch("bad.mha");
+    std::fs::write(&path, "NDims = 2\nElementDataFile = LOCAL\n").unwrap();
+    let err = Volume::read(&path, None).unwrap_err().to_string();
+    assert!(
+        err.contains("NDims = 2") && err.contains("bad.mha"),
+        "{err}"
+    );
+    let path = scratch("short.mha");
+    let mut file = metaimage_header("ElementDataFile = LOCAL\n").into_bytes();
+    file.extend([0u8; 10]);
+    std::fs::write(&path, file).unwrap();
+    let err = Volume::read(&path, None).unwrap_err().to_string();
+    assert!(err.contains("data ends early"), "{err}");
+}

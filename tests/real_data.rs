@@ -122,3 +122,16 @@ fn raw_volumes_match_their_sidecars_and_render() {
     }
     assert!(seen >= 3, "only {seen} raw volumes found");
 }
+
+#[test]
+fn mni_nifti_matches_its_sidecar_and_renders() {
+    let Some(dir) = data_dir() else { return };
+    let id = "mri_mni152_2009a";
+    let path = dir
+        .join(id)
+        .join("mni_icbm152_t1_tal_nlin_sym_09a_converted.nii.gz");
+    let volume = Volume::read(&path, None).unwrap();
+    check_against_sidecar(&volume, &sidecar(&dir, id));
+    assert_eq!(volume.dtype, DType::U8);
+    render_every_mode(&volume);
+}

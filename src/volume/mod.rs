@@ -1,5 +1,7 @@
 //! Scalar volumes on a regular grid: the data, its readers and the phantoms.
 
+mod metaimage;
+mod nifti;
 mod nrrd;
 mod phantom;
 mod raw;
@@ -52,25 +54,35 @@ impl Volume {
         })
     }
 
-    /// Reads a volume by extension: `.nrrd`/`.nhdr`, or `.raw` with `layout`.
+    /// Reads a volume by extension: `.nrrd`/`.nhdr`, `.nii`/`.nii.gz`,
+    /// `.mha`/`.mhd`, or `.raw` with `layout`.
     pub fn read(path: &Path, layout: Option<&RawLayout>) -> Result<Volume> {
-        let ext = path
-            .extension()
-            .map(|e| e.to_string_lossy().to_lowercase())
+        let name = path
+            .file_name()
+            .map(|n| n.to_string_lossy().to_lowercase())
             .unwrap_or_default();
+        let ext = if name.ends_with(".nii.gz") {
+            "nii".to_string()
+        } else {
+            path.extension()
+                .map(|e| e.to_string_lossy().to_lowercase())
+                .unwrap_or_default()
+        };
         if !path.exists() {
             return Err(Error::volume(path, "no such file"));
         }
         match (ext.as_str(), layout) {
             (_, Some(layout)) => raw::read(path, layout),
             ("nrrd" | "nhdr", None) => nrrd::read(path),
+            ("nii", None) => nifti::read(path),
+            ("mha" | "mhd", None) => metaimage::read(path),
             ("raw", None) => Err(Error::volume(
                 path,
                 "a .raw volume needs --dims X,Y,Z and --dtype (and --spacing if not 1,1,1)",
             )),
             _ => Err(Error::volume(
                 path,
-                "unknown volume format (expected .nrrd, .nhdr, or .raw with --dims/--dtype)",
+                "unknown volume format (expected .nrrd, .nhdr, .nii, .nii.gz, .mha, .mhd, or .raw with --dims/--dtype)",
             )),
         }
     }

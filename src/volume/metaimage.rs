@@ -1,0 +1,148 @@
+//! MetaImage (ITK): `.mha` with the data after the header, or `.mhd` naming
+//! a data file; raw or zlib-compressed (`CompressedData = True`).
+
+use std::collections::HashMap;
+use std::fs::File;
+use std::io::{BufRead, BufReader, Read};
+use std::path::Path;
+
+use flate2::read::ZlibDecoder;
+
+use super::raw::{decode_stream, DType};
+use super::{voxel_count, Volume};
+use crate::error::{Error, Result};
+
+fn dtype(name: &str) -> Option<DType> {
+    Some(match name {
+        "MET_UCHAR" => DType::U8,
+        "MET_CHAR" => DType::I8,
+        "MET_USHORT" => DType::U16,
+        "MET_SHORT" => DType::I16,
+        "MET_UINT" => DType::U32,
+        "MET_INT" => DType::I32,
+        "MET_FLOAT" => DType::F32,
+        "MET_DOUBLE" => DType::F64,
+        _ => return None,
+    })
+}
+
+fn numbers(path: &Path, key: &str, text: &str) -> Result<Vec<f64>> {
+    text.split_whitespace()
+        .map(|t| {
+            t.parse::<f64>()
+                .map_err(|_| Error::volume(path, format!("MetaImage {key}: bad number '{t}'")))
+        })
+        .collect()
+}
+
+pub(crate) fn read(path: &Path) -> Result<Volume> {
+    let file = File::open(path).map_err(|e| Error::volume(path, e.to_string()))?;
+    let mut reader = BufReader::new(file);
+    let mut fields = HashMap::new();
+    let mut line = String::new();
+    loop {
+        line.clear();
+        let n = (&mut reader)
+            .take(1 << 16)
+            .read_line(&mut line)
+            .map_err(|e| Error::volume(path, format!("unreadable MetaImage header: {e}")))?;
+        if n == 0 {
+            break;
+        }
+        let Some((key, value)) = line.split_once('=') else {
+            return Err(Error::volume(
+                path,
+                format!("bad MetaImage header line '{}'", line.trim()),
+            ));
+        };
+        let key = key.trim().to_string();
+        let last = key == "ElementDataFile";
+        fields.insert(key, value.trim().to_string());
+        if last {
+            break; // the data (LOCAL) or nothing follows
+        }
+        if fields.len() > 200 {
+            return Err(Error::volume(
+                path,
+                "MetaImage header has no ElementDataFile",
+            ));
+        }
+    }
+    let get = |k: &str| {
+        fields
+            .get(k)
+            .ok_or_else(|| Error::volume(path, format!("MetaImage header lacks '{k}'")))
+    };
+    let ndims = get("NDims")?;
+    if ndims != "3" {
+        return Err(Error::volume(
+            path,
+            format!("MetaImage NDims = {ndims}: voxray reads 3D volumes"),
+        ));
+    }
+    if fields
+        .get("ElementNumberOfChannels")
+        .is_some_and(|c| c != "1")
+    {
+        return Err(Error::volume(
+            path,
+            "multi-channel MetaImage: voxray reads scalar volumes",
+        ));
+    }
+    let sizes = numbers(path, "DimSize", get("DimSize")?)?;
+    if sizes.len() != 3
+        || sizes
+            .iter()
+            .any(|s| *s < 1.0 || s.fract() != 0.0 || *s > u32::MAX as f64)
+    {
+        return Err(Error::volume(
+            path,
+            "MetaImage DimSize needs 3 whole positive numbers",
+        ));
+    }
+    let dims = [sizes[0] as u32, sizes[1] as u32, sizes[2] as u32];
+    let count = voxel_count(dims).map_err(|e| Error::volume(path, e.to_string()))?;
+    let type_name = get("ElementType")?;
+    let dtype = dtype(type_name).ok_or_else(|| {
+        Error::volume(
+            path,
+            format!("unsupported MetaImage ElementType {type_name}"),
+        )
+    })?;
+    let spacing = match fields
+        .get("ElementSpacing")
+        .or_else(|| fields.get("ElementSize"))
+    {
+        Some(s) => {
+            let v = numbers(path, "ElementSpacing", s)?;
+            if v.len() != 3 {
+                return Err(Error::volume(
+                    path,
+                    "MetaImage ElementSpacing needs 3 values",
+                ));
+            }
+            [v[0].abs(), v[1].abs(), v[2].abs()]
+        }
+        None => [1.0; 3],
+    };
+    let msb = |k: &str| {
+        fields
+            .get(k)
+            .is_some_and(|v| v.eq_ignore_ascii_case("true"))
+    };
+    let big_endian = msb("BinaryDataByteOrderMSB") || msb("ElementByteOrderMSB");
+    let compressed = msb("CompressedData");
+    let data_file = get("ElementDataFile")?.clone();
+    let mut source: Box<dyn Read> = if data_file == "LOCAL" {
+        Box::new(reader)
+    } else {
+        let data_path = path.parent().unwrap_or(Path::new(".")).join(&data_file);
+        let f = File::open(&data_path).map_err(|e| Error::volume(&data_path, e.to_string()))?;
+        Box::new(BufReader::new(f))
+    };
+    if compressed {
+        source = Box::new(ZlibDecoder::new(source));
+    }
+    let data = decode_stream(&mut source, dtype, big_endian, count, path)?;
+    Volume::new(dims, spacing, dtype, data).map_err(|e| Error::volume(path, e.to_string()))
+}
