@@ -1,5 +1,6 @@
 //! Scalar volumes on a regular grid: the data, its readers and the phantoms.
 
+mod dicom;
 mod metaimage;
 mod nifti;
 mod nrrd;
@@ -55,7 +56,7 @@ impl Volume {
     }
 
     /// Reads a volume by extension: `.nrrd`/`.nhdr`, `.nii`/`.nii.gz`,
-    /// `.mha`/`.mhd`, or `.raw` with `layout`.
+    /// `.mha`/`.mhd`, `.dcm` (or a folder: a DICOM series), or `.raw` with `layout`.
     pub fn read(path: &Path, layout: Option<&RawLayout>) -> Result<Volume> {
         let name = path
             .file_name()
@@ -71,11 +72,15 @@ impl Volume {
         if !path.exists() {
             return Err(Error::volume(path, "no such file"));
         }
+        if path.is_dir() {
+            return dicom::read(path);
+        }
         match (ext.as_str(), layout) {
             (_, Some(layout)) => raw::read(path, layout),
             ("nrrd" | "nhdr", None) => nrrd::read(path),
             ("nii", None) => nifti::read(path),
             ("mha" | "mhd", None) => metaimage::read(path),
+            ("dcm" | "dicom", None) => dicom::read(path),
             ("raw", None) => Err(Error::volume(
                 path,
                 "a .raw volume needs --dims X,Y,Z and --dtype (and --spacing if not 1,1,1)",
