@@ -8,7 +8,7 @@ use std::path::Path;
 
 use flate2::read::ZlibDecoder;
 
-use super::raw::{decode_stream, DType};
+use super::raw::{check_compressed_fits, decode_stream, DType};
 use super::{voxel_count, Volume};
 use crate::error::{Error, Result};
 
@@ -141,7 +141,26 @@ pub(crate) fn read(path: &Path) -> Result<Volume> {
         Box::new(BufReader::new(f))
     };
     if compressed {
+        let available = if data_file == "LOCAL" {
+            std::fs::metadata(path).map_or(0, |m| m.len())
+        } else {
+            let data_path = path.parent().unwrap_or(Path::new(".")).join(&data_file);
+            std::fs::metadata(&data_path).map_or(0, |m| m.len())
+        };
+        check_compressed_fits(path, count * dtype.bytes() as u64, available)?;
         source = Box::new(ZlibDecoder::new(source));
+    } else if data_file != "LOCAL" {
+        let data_path = path.parent().unwrap_or(Path::new(".")).join(&data_file);
+        let available = std::fs::metadata(&data_path).map_or(0, |m| m.len());
+        if available < count * dtype.bytes() as u64 {
+            return Err(Error::volume(
+                &data_path,
+                format!(
+                    "{available} bytes, DimSize {dims:?} of {type_name} needs {}",
+                    count * dtype.bytes() as u64
+                ),
+            ));
+        }
     }
     let data = decode_stream(&mut source, dtype, big_endian, count, path)?;
     Volume::new(dims, spacing, dtype, data).map_err(|e| Error::volume(path, e.to_string()))

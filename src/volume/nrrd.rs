@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 use flate2::read::GzDecoder;
 
-use super::raw::{decode_stream, DType};
+use super::raw::{check_compressed_fits, decode_stream, DType};
 use super::{voxel_count, Volume};
 use crate::error::{Error, Result};
 
@@ -196,6 +196,7 @@ pub(crate) fn read(path: &Path) -> Result<Volume> {
             decode_stream(&mut reader, dtype, big_endian, count, &data_path)?
         }
         "gzip" | "gz" => {
+            check_compressed_fits(&data_path, bytes, file_len.saturating_sub(skip))?;
             std::io::copy(&mut (&mut reader).take(skip), &mut std::io::sink())
                 .map_err(|e| Error::volume(&data_path, e.to_string()))?;
             let mut gz = GzDecoder::new(reader);

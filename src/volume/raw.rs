@@ -105,6 +105,18 @@ impl RawLayout {
     }
 }
 
+/// Deflate (gzip, zlib) expands data at most ~1032-fold: a header promising
+/// more than that from the bytes at hand is refused before any allocation.
+pub(crate) fn check_compressed_fits(path: &Path, decoded: u64, compressed: u64) -> Result<()> {
+    if decoded > compressed.saturating_mul(1032) {
+        return Err(Error::volume(
+            path,
+            format!("header promises {decoded} bytes of voxels, more than {compressed} compressed bytes can hold"),
+        ));
+    }
+    Ok(())
+}
+
 /// Decodes exactly `count` elements from `reader`, in chunks so no second
 /// whole-volume byte buffer is ever held.
 pub(crate) fn decode_stream(
