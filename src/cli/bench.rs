@@ -53,7 +53,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     }
     let gpu = Gpu::new(p.validate, args.scene.device.as_deref())?;
     let log = gpu.message_log();
-    let mut renderer = Renderer::new(&gpu, &p.volume, p.format)?;
+    let mut renderer = Renderer::new(&gpu, &p.volume, p.format).context(p.label.clone())?;
     let (w, h) = p.size;
     let total = args.steps.len() as u64 * 2 * (args.repeat as u64 + 1);
     let bar = ProgressBar::new(total).with_style(

@@ -141,6 +141,8 @@ fn camera(args: &SceneArgs) -> Result<Camera> {
 /// here, before the GPU is touched.
 pub struct Prepared {
     pub volume: Volume,
+    /// The file, or the phantom, for messages.
+    pub label: String,
     pub scene: Scene,
     pub camera: Camera,
     pub size: (u32, u32),
@@ -183,8 +185,13 @@ pub fn prepare(args: &SceneArgs) -> Result<Prepared> {
         brick: args.brick,
     };
     scene.validate()?;
+    let label = match &args.volume {
+        Some(path) => path.display().to_string(),
+        None => format!("phantom {}", args.phantom.as_deref().unwrap_or("head")),
+    };
     Ok(Prepared {
         volume,
+        label,
         scene,
         camera,
         size: args.size,
@@ -198,7 +205,7 @@ fn render(args: &RenderArgs) -> Result<()> {
     let p = prepare(&args.scene)?;
     let gpu = Gpu::new(p.validate, args.scene.device.as_deref())?;
     let log = gpu.message_log();
-    let mut renderer = Renderer::new(&gpu, &p.volume, p.format)?;
+    let mut renderer = Renderer::new(&gpu, &p.volume, p.format).context(p.label.clone())?;
     let (frame, stats) = renderer.render(&p.scene, &p.camera, p.size.0, p.size.1)?;
     Gpu::check_validation(&log)?;
     let bg = args.scene.background.map(|c| c as f32);
