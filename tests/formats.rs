@@ -343,3 +343,20 @@ fn metaimage_local_detached_compressed_and_big_endian() {
     let err = Volume::read(&path, None).unwrap_err().to_string();
     assert!(err.contains("data ends early"), "{err}");
 }
+
+/// `--downsample 2` averages 2³ blocks, partial blocks at the far edges,
+/// and doubles the spacing.
+#[test]
+fn downsample_is_a_box_filter() {
+    // 5×2×2: value = x + 10·y + 100·z.
+    let data: Vec<f32> = (0..20)
+        .map(|i| ((i % 5) + 10 * ((i / 5) % 2) + 100 * (i / 10)) as f32)
+        .collect();
+    let v = Volume::new([5, 2, 2], [1.0, 1.0, 3.0], DType::F32, data).unwrap();
+    let d = v.downsample(2).unwrap();
+    assert_eq!(d.dims, [3, 1, 1]);
+    assert_eq!(d.spacing, [2.0, 2.0, 6.0]);
+    // Blocks x∈{0,1},{2,3},{4}: mean x = 0.5, 2.5, 4; mean y·10 = 5; mean z·100 = 50.
+    assert_eq!(d.data, vec![55.5, 57.5, 59.0]);
+    assert!(v.downsample(0).is_err());
+}

@@ -167,6 +167,9 @@ pub struct SceneArgs {
     /// Phantom edge length in voxels.
     #[arg(long)]
     pub phantom_size: Option<u32>,
+    /// Box-filter the volume by N along each axis before upload (for volumes over the device's limits).
+    #[arg(long, default_value_t = 1)]
+    pub downsample: u32,
     /// Texel format on the device: r32f (exact) or r16 (half the memory). Default: by memory budget.
     #[arg(long)]
     pub format: Option<String>,

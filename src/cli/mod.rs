@@ -160,6 +160,7 @@ pub fn prepare(args: &SceneArgs) -> Result<Prepared> {
         None => None,
     };
     let (volume, phantom) = load(args)?;
+    let volume = volume.downsample(args.downsample)?;
     let tf = transfer_function(args, mode, &volume, phantom)?;
     let iso = args.iso.or(volume.natural_iso).unwrap_or_else(|| {
         let (lo, hi) = volume.value_range();

@@ -74,6 +74,7 @@ impl Renderer {
             }
             None => TexelFormat::R16,
         };
+        fits_device(&device, volume.dims, format)?;
         let norm = Normalization::of(volume);
         let desc = ImageDesc::volume(volume.dims, format.vk(), ImageUsageFlags::SAMPLED);
         let row_len = volume.dims[0] as usize;
@@ -434,4 +435,33 @@ fn placeholder_or(device: &Arc<Device>, skip: bool, bricks: Option<&BrickMap>) -
         BufferUsageFlags::STORAGE_BUFFER,
         "brick occupancy",
     )
+}
+
+/// Refuses a volume over maxImageDimension3D, maxMemoryAllocationSize or
+/// the heap (lavapipe would accept it), naming the limit and the smallest
+/// `--downsample` that fits.
+fn fits_device(device: &Device, dims: [u32; 3], format: TexelFormat) -> Result<()> {
+    let l = device.limits;
+    let bytes = |d: [u32; 3]| d.iter().map(|&v| v as u64).product::<u64>() * format.bytes();
+    let memory = l.max_allocation_bytes.min(l.device_local_heap_bytes);
+    let fits = |d: [u32; 3]| d.iter().all(|&v| v <= l.max_image_dimension_3d) && bytes(d) <= memory;
+    if fits(dims) {
+        return Ok(());
+    }
+    let factor = (2..=4096)
+        .find(|&n| fits(dims.map(|d| d.div_ceil(n))))
+        .unwrap_or(4096);
+    let limit = if dims.iter().any(|&v| v > l.max_image_dimension_3d) {
+        format!("maxImageDimension3D is {}", l.max_image_dimension_3d)
+    } else {
+        format!(
+            "{} bytes as {}, the device takes at most {memory} in one allocation",
+            bytes(dims),
+            format.name()
+        )
+    };
+    Err(Error::DeviceLimit {
+        what: format!("volume {dims:?}"),
+        detail: format!("{limit}; --downsample {factor} would fit"),
+    })
 }

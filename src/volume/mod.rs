@@ -117,6 +117,44 @@ impl Volume {
         self.data.len() as u64
     }
 
+    /// A box-filtered copy: each output voxel is the mean of an n³ block
+    /// (partial blocks at the far edges), spacing × n.
+    pub fn downsample(&self, n: u32) -> Result<Volume> {
+        if n == 0 {
+            return Err(Error::InvalidVolume(
+                "--downsample must be at least 1".into(),
+            ));
+        }
+        if n == 1 {
+            return Ok(self.clone());
+        }
+        let [nx, ny, nz] = self.dims.map(|d| d as usize);
+        let out_dims = self.dims.map(|d| d.div_ceil(n));
+        let [ox, oy, oz] = out_dims.map(|d| d as usize);
+        let n = n as usize;
+        let mut sum = vec![0f64; ox * oy * oz];
+        let mut count = vec![0u32; ox * oy * oz];
+        for z in 0..nz {
+            for y in 0..ny {
+                let row = &self.data[(z * ny + y) * nx..(z * ny + y + 1) * nx];
+                let base = ((z / n) * oy + y / n) * ox;
+                for (x, &v) in row.iter().enumerate() {
+                    sum[base + x / n] += v as f64;
+                    count[base + x / n] += 1;
+                }
+            }
+        }
+        let data = sum
+            .iter()
+            .zip(&count)
+            .map(|(s, &c)| (s / c as f64) as f32)
+            .collect();
+        let spacing = self.spacing.map(|s| s * n as f64);
+        let mut out = Volume::new(out_dims, spacing, self.dtype, data)?;
+        out.natural_iso = self.natural_iso;
+        Ok(out)
+    }
+
     /// The value at voxel (i, j, k).
     pub fn at(&self, i: usize, j: usize, k: usize) -> f32 {
         let [nx, ny, _] = self.dims.map(|d| d as usize);
