@@ -54,6 +54,20 @@ float value_at(float t) {
     return textureLod(u_value, g_origin_tc + t * g_dir_tc, 0.0).r;
 }
 
+// Central differences one voxel either side of texture coordinate tc, in
+// world units (six taps): the iso normal, once per ray, needs no texture.
+vec3 gradient_at(vec3 tc) {
+    vec3 texel = 1.0 / (P.box.xyz * P.voxel.xyz); // one voxel in texture coordinates
+    vec3 g;
+    for (int a = 0; a < 3; ++a) {
+        vec3 step = vec3(0.0);
+        step[a] = texel[a];
+        g[a] = (textureLod(u_value, tc + step, 0.0).r - textureLod(u_value, tc - step, 0.0).r)
+             * (0.5 * P.voxel[a]);
+    }
+    return g;
+}
+
 // Front-to-back emission-absorption with the "under" operator. The table
 // holds opacity already corrected for the step, so no pow per sample.
 // With SKIP the loop runs brick by brick; an empty brick's span is jumped.
@@ -200,7 +214,7 @@ void main() {
                 } else {
                     vec3 rgb = tf_exact(P.surface.x).rgb;
                     if (SHADING) {
-                        rgb = shade(rgb, textureLod(u_gradient, g_origin_tc + t * g_dir_tc, 0.0).rgb, -dir);
+                        rgb = shade(rgb, gradient_at(g_origin_tc + t * g_dir_tc), -dir);
                     }
                     result = vec4(rgb, 1.0);
                 }

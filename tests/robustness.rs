@@ -185,8 +185,8 @@ fn same_scene_twice_gives_identical_bits() {
     common::assert_clean(&log);
 }
 
-/// MIP, MinIP, average and distance never create the gradient texture; the
-/// first shaded scene does, and reports its 8 bytes per voxel.
+/// MIP, MinIP, average, distance and iso never create the gradient texture;
+/// the first shaded composite does, and reports its 8 bytes per voxel.
 #[test]
 fn gradient_texture_only_when_normals_are_needed() {
     let (gpu, log) = common::gpu();
@@ -216,8 +216,19 @@ fn gradient_texture_only_when_normals_are_needed() {
         !renderer.has_gradient_texture(),
         "unshaded composite needs no normals"
     );
+    // Shaded iso lights one point per ray: six taps there, no texture.
     let iso = common::scene(Mode::Iso, TransferFunction::gray(0.0, 10.0), 1.0, 0.0, true);
     let (_, stats) = renderer.render(&iso, &Camera::default(), 8, 8).unwrap();
+    assert!(stats.shading && !renderer.has_gradient_texture());
+    assert_eq!(stats.bytes_per_voxel, 4.0);
+    let shaded = common::scene(
+        Mode::Composite,
+        TransferFunction::gray(0.0, 10.0),
+        1.0,
+        0.0,
+        true,
+    );
+    let (_, stats) = renderer.render(&shaded, &Camera::default(), 8, 8).unwrap();
     assert!(renderer.has_gradient_texture());
     assert!(stats.gpu.gradient_ms > 0.0);
     assert_eq!(stats.bytes_per_voxel, 12.0);

@@ -39,7 +39,7 @@ pub fn specialization(scene: &Scene) -> [u32; 5] {
         TILE[0],
         TILE[1],
         scene.mode.shader_id(),
-        scene.needs_gradients() as u32,
+        scene.shaded() as u32,
         scene.skip as u32,
     ]
 }

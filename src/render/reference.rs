@@ -102,6 +102,16 @@ impl ReferenceVolume {
         self.filter(tc, |i| [self.values[i]])[0]
     }
 
+    /// Central differences of the interpolated field one voxel either side
+    /// of `tc`, in world units: what march.comp's `gradient_at` computes.
+    fn gradient_at(&self, tc: DVec3) -> [f64; 3] {
+        [0, 1, 2].map(|a| {
+            let mut step = DVec3::ZERO;
+            step[a] = 1.0 / self.dims[a] as f64;
+            (self.value(tc + step) - self.value(tc - step)) / (2.0 * self.spacing[a])
+        })
+    }
+
     fn gradient_value(&self, tc: DVec3) -> [f64; 4] {
         match &self.gradient {
             Some(g) => self.filter(tc, |i| g[i]),
@@ -144,7 +154,7 @@ pub fn render(
     let table = scene.tf.bake(correction);
     let tf = |q: f64| lookup(&table, q * p.tf_map[0] + p.tf_map[1]);
     let size = p.extent;
-    let shading = scene.needs_gradients();
+    let shading = scene.shaded();
     let mut out = Vec::with_capacity((width * height) as usize);
     for py in 0..height {
         for px in 0..width {
@@ -212,8 +222,7 @@ pub fn render(
                             let c = tf(sigma);
                             let mut rgb = [c[0], c[1], c[2]];
                             if shading {
-                                let gv = rv.gradient_value(at(t));
-                                rgb = shade(&p, rgb, [gv[0], gv[1], gv[2]], -dir);
+                                rgb = shade(&p, rgb, rv.gradient_at(at(t)), -dir);
                             }
                             [rgb[0], rgb[1], rgb[2], 1.0]
                         }

@@ -365,7 +365,7 @@ impl Renderer {
             spacing: self.spacing,
             texel_format: self.format.name(),
             mode: scene.mode.name(),
-            shading: scene.needs_gradients(),
+            shading: scene.shaded(),
             step: scene.step,
             image: [width, height],
             gpu: PassTimes {

@@ -97,9 +97,16 @@ pub struct Scene {
 }
 
 impl Scene {
-    /// Whether the scene needs the gradient texture (normals).
-    pub fn needs_gradients(&self) -> bool {
+    /// Whether samples are lit (Blinn–Phong): shading on, composite or iso.
+    pub fn shaded(&self) -> bool {
         self.shading && matches!(self.mode, Mode::Composite | Mode::Iso)
+    }
+
+    /// Whether the scene needs the precomputed gradient texture: shaded
+    /// composite, which lights every sample. Iso needs one normal per ray and
+    /// takes it from six extra taps at the hit instead (no texture, no pass).
+    pub fn needs_gradients(&self) -> bool {
+        self.shaded() && self.mode == Mode::Composite
     }
 
     /// Checks the parameters a user can get wrong.
