@@ -62,6 +62,42 @@ fn flat_field_shades_as_facing_the_viewer() {
     common::assert_clean(&log);
 }
 
+/// A directional light at right angles to the view: on a flat field (normal
+/// toward the viewer, +z on `--view z`) diffuse is 0 and the half vector is
+/// 45° off, so each sample is c·ambient + specular·cos(45°)^shininess.
+#[test]
+fn directional_light_follows_blinn_phong() {
+    let (gpu, log) = common::gpu();
+    let volume = Volume::new([8, 8, 8], [1.0; 3], DType::F32, vec![1.0; 512]).unwrap();
+    let c = [0.8, 0.4, 0.2];
+    let mut scene = common::scene(Mode::Composite, constant_tf(c, 0.2), 1.0, 1.0, true);
+    scene.early_exit = 1.0;
+    scene.lighting.toward_light = Some([1.0, 0.0, 0.0]);
+    scene.lighting.shininess = 4.0;
+    let frame = common::render(
+        &gpu,
+        &volume,
+        TexelFormat::R32F,
+        &scene,
+        &common::view_z(),
+        (8, 8),
+    );
+    let l = scene.lighting;
+    let a = 1.0 - 0.8f64.powi(8);
+    let spec = l.specular as f64 * 0.5f64.sqrt().powi(4);
+    for p in &frame.pixels {
+        for ch in 0..3 {
+            let expected = a * (c[ch] * l.ambient as f64 + spec);
+            assert!(
+                (p[ch] as f64 - expected).abs() < 1e-4,
+                "{p:?} vs {expected}"
+            );
+        }
+    }
+    drop(gpu);
+    common::assert_clean(&log);
+}
+
 /// A 1×N×N volume (one voxel thick) renders in every mode, finite, and
 /// matches the reference; its gradient across x is zero by construction.
 #[test]

@@ -128,6 +128,26 @@ pub struct SceneArgs {
     /// Gradient-normal shading (composite and iso).
     #[arg(long, value_enum, default_value = "on")]
     pub shading: OnOff,
+    /// Light: `headlight` (along the view) or a world direction X,Y,Z toward the light.
+    #[arg(
+        long,
+        visible_alias = "light-dir",
+        default_value = "headlight",
+        allow_hyphen_values = true
+    )]
+    pub light: String,
+    /// Blinn–Phong ambient coefficient.
+    #[arg(long, default_value_t = 0.15)]
+    pub ambient: f32,
+    /// Blinn–Phong diffuse coefficient.
+    #[arg(long, default_value_t = 0.7)]
+    pub diffuse: f32,
+    /// Blinn–Phong specular coefficient.
+    #[arg(long, default_value_t = 0.25)]
+    pub specular: f32,
+    /// Blinn–Phong specular exponent.
+    #[arg(long, default_value_t = 24.0)]
+    pub shininess: f32,
     #[arg(long, default_value_t = 30.0, allow_hyphen_values = true)]
     pub azimuth: f64,
     #[arg(long, default_value_t = 20.0, allow_hyphen_values = true)]

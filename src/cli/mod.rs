@@ -150,6 +150,17 @@ pub struct Prepared {
     pub validate: bool,
 }
 
+fn parse_direction(text: &str) -> Result<[f64; 3]> {
+    let v: Vec<f64> = text
+        .split(',')
+        .map(|t| t.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .ok()
+        .filter(|v: &Vec<f64>| v.len() == 3 && v.iter().all(|x| x.is_finite()))
+        .with_context(|| format!("--light '{text}' must be headlight or X,Y,Z"))?;
+    Ok([v[0], v[1], v[2]])
+}
+
 pub fn prepare(args: &SceneArgs) -> Result<Prepared> {
     let mode = Mode::parse(&args.mode).context("unknown --mode")?;
     let camera = camera(args)?;
@@ -180,7 +191,16 @@ pub fn prepare(args: &SceneArgs) -> Result<Prepared> {
         step: args.step,
         iso,
         shading: args.shading == OnOff::On,
-        lighting: Lighting::default(),
+        lighting: Lighting {
+            ambient: args.ambient,
+            diffuse: args.diffuse,
+            specular: args.specular,
+            shininess: args.shininess,
+            toward_light: match args.light.as_str() {
+                "headlight" => None,
+                dir => Some(parse_direction(dir)?),
+            },
+        },
         early_exit: args.early_exit,
         skip,
         brick: args.brick,

@@ -96,7 +96,9 @@ impl MarchParams {
             frame,
             extent: DVec3::from_array(extent),
             world_step: scene.step * min_spacing,
-            light: -frame.forward(),
+            light: l
+                .toward_light
+                .map_or(-frame.forward(), |d| DVec3::from_array(d).normalize()),
             material: [l.ambient, l.diffuse, l.specular, l.shininess].map(|v| v as f64),
             tf_map: tf_map(scene, norm),
             surface: [

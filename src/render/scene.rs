@@ -56,13 +56,16 @@ impl Mode {
     }
 }
 
-/// Blinn–Phong coefficients; the light is a headlight along the view direction.
+/// Blinn–Phong coefficients and the light: a headlight along the view
+/// direction, or a directional light.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Lighting {
     pub ambient: f32,
     pub diffuse: f32,
     pub specular: f32,
     pub shininess: f32,
+    /// World direction toward the light; `None` is the headlight.
+    pub toward_light: Option<[f64; 3]>,
 }
 
 impl Default for Lighting {
@@ -72,6 +75,7 @@ impl Default for Lighting {
             diffuse: 0.7,
             specular: 0.25,
             shininess: 24.0,
+            toward_light: None,
         }
     }
 }
@@ -132,6 +136,20 @@ impl Scene {
         let l = self.lighting;
         if !(l.shininess > 0.0 && l.shininess.is_finite()) {
             return Err(Error::Scene("shininess must be positive".into()));
+        }
+        if [l.ambient, l.diffuse, l.specular]
+            .iter()
+            .any(|k| !(k.is_finite() && *k >= 0.0))
+        {
+            return Err(Error::Scene(
+                "ambient, diffuse and specular must be ≥ 0".into(),
+            ));
+        }
+        if let Some(d) = l.toward_light {
+            let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+            if !(len.is_finite() && len > 0.0) {
+                return Err(Error::Scene("--light-dir must be a non-zero vector".into()));
+            }
         }
         self.tf.validate()
     }
