@@ -49,6 +49,8 @@ fn march(c: &mut Criterion) {
                 early_exit: 0.99,
                 skip: true,
                 brick: 8,
+                jitter: None,
+                compositing: Default::default(),
             };
             group.bench_with_input(BenchmarkId::new(mode.name(), step), &scene, |b, scene| {
                 b.iter(|| {

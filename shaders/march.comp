@@ -8,6 +8,7 @@ layout(local_size_x_id = 0, local_size_y_id = 1) in;
 layout(constant_id = 2) const int MODE = 0;
 layout(constant_id = 3) const bool SHADING = false;
 layout(constant_id = 4) const bool SKIP = false;
+layout(constant_id = 5) const bool OVER = false;
 
 const int COMPOSITE = 0;
 const int MIP = 1;
@@ -29,6 +30,9 @@ layout(set = 0, binding = 6) readonly buffer Ranges { vec2 brick_range[]; };
 layout(set = 0, binding = 7) readonly buffer Occupancy { uint brick_active[]; };
 
 #include "params.glsl"
+
+// Where samples sit in each step: t_k = t0 + (k + phase)·dt; ½ unless jittered.
+float g_phase = 0.5;
 #include "ray.glsl"
 #include "shade.glsl"
 #include "tf.glsl"
@@ -74,10 +78,27 @@ vec3 gradient_at(vec3 tc) {
 vec4 march_composite(vec3 origin, vec3 dir, float t0, float dt, uint n, out uint taken) {
     vec4 acc = vec4(0.0);
     float stop = P.surface.y;
-    vec3 tc = g_origin_tc + (t0 + 0.5 * dt) * g_dir_tc;
+    vec3 tc = g_origin_tc + (t0 + g_phase * dt) * g_dir_tc;
     vec3 dtc = dt * g_dir_tc;
     vec3 to_eye = -dir;
     taken = 0u;
+    if (OVER) {
+        // Back to front with the "over" operator: no early termination, no skipping.
+        for (uint j = n; j > 0u; --j) {
+            vec3 p = tc + float(j - 1u) * dtc;
+            vec4 c;
+            if (SHADING) {
+                vec4 gv = textureLod(u_gradient, p, 0.0);
+                c = tf_sample(gv.a);
+                c.rgb = shade(c.rgb, gv.rgb, to_eye);
+            } else {
+                c = tf_sample(textureLod(u_value, p, 0.0).r);
+            }
+            acc = vec4(c.rgb * c.a, c.a) + (1.0 - c.a) * acc;
+        }
+        taken = n;
+        return acc;
+    }
     uint k = 0u;
     uint end = SKIP ? 0u : n;
     // One flat loop over samples; entering a new brick, jump every empty
@@ -113,7 +134,7 @@ vec4 march_composite(vec3 origin, vec3 dir, float t0, float dt, uint n, out uint
 // SKIP, MIP jumps bricks whose max cannot raise the running maximum (MinIP:
 // lower the minimum) and the mean jumps bricks holding only zeros.
 vec4 march_reduce(vec3 origin, vec3 dir, float t0, float dt, uint n, out uint taken) {
-    vec3 tc = g_origin_tc + (t0 + 0.5 * dt) * g_dir_tc;
+    vec3 tc = g_origin_tc + (t0 + g_phase * dt) * g_dir_tc;
     vec3 dtc = dt * g_dir_tc;
     float r = MODE == MIP ? -1.0 : (MODE == MINIP ? 2.0 : 0.0);
     taken = 0u;
@@ -157,7 +178,7 @@ float first_hit(vec3 origin, vec3 dir, float t0, float dt, uint n, float sigma, 
         }
         if (k < n) {
             taken += 1u;
-            if (value_at(t0 + (float(k) + 0.5) * dt) >= sigma) {
+            if (value_at(t0 + (float(k) + g_phase) * dt) >= sigma) {
                 found = true;
                 break;
             }
@@ -167,8 +188,8 @@ float first_hit(vec3 origin, vec3 dir, float t0, float dt, uint n, float sigma, 
     if (!found) {
         return -1.0;
     }
-    float lo = k == 0u ? t0 : t0 + (float(k) - 0.5) * dt;
-    float hi = t0 + (float(k) + 0.5) * dt;
+    float lo = k == 0u ? t0 : t0 + (float(k) - 1.0 + g_phase) * dt;
+    float hi = t0 + (float(k) + g_phase) * dt;
     if (value_at(lo) >= sigma) {
         return lo; // already inside at the entry point
     }
@@ -197,7 +218,10 @@ void main() {
         brick_walk_begin(origin, dir);
     }
     float dt = P.box.w;
-    uint n = sample_count(span, dt);
+    if (P.jitter.y != 0u) {
+        g_phase = jitter_phase(px, P.jitter.x);
+    }
+    uint n = sample_count(span, dt, g_phase);
 
     vec4 result = vec4(0.0);
     uint taken = 0u;

@@ -30,6 +30,18 @@ fn cameras() -> [Camera; 2] {
 }
 
 fn check(phantom: Phantom, n: u32, mode: Mode, tf: TransferFunction, iso: f64, shading: bool) {
+    check_with(phantom, n, mode, tf, iso, shading, |_| ());
+}
+
+fn check_with(
+    phantom: Phantom,
+    n: u32,
+    mode: Mode,
+    tf: TransferFunction,
+    iso: f64,
+    shading: bool,
+    adjust: impl Fn(&mut voxray::render::Scene),
+) {
     let (gpu, log) = common::gpu();
     let volume = phantom.generate(n).unwrap();
     for format in [TexelFormat::R32F, TexelFormat::R16] {
@@ -37,6 +49,7 @@ fn check(phantom: Phantom, n: u32, mode: Mode, tf: TransferFunction, iso: f64, s
         // Early termination is a threshold: f32 and f64 may stop one sample
         // apart. It has its own test (exact.rs); here every sample counts.
         scene.early_exit = 1.0;
+        adjust(&mut scene);
         let rv = ReferenceVolume::new(&volume, format, scene.needs_gradients());
         for camera in cameras() {
             let frame = common::render(&gpu, &volume, format, &scene, &camera, SIZE);
@@ -142,4 +155,36 @@ fn distance_matches_reference() {
 fn iso_matches_reference() {
     let tf = TransferFunction::preset("white", (0.0, 1.0)).unwrap();
     check(Phantom::MarschnerLobb, 41, Mode::Iso, tf, 0.5, true);
+}
+
+/// Jittered phases (same hash on both sides), with skipping on: the lattice
+/// moves per pixel and the brick walk follows it.
+#[test]
+fn jittered_composite_and_iso_match_reference() {
+    check_with(
+        Phantom::Blob,
+        32,
+        Mode::Composite,
+        blob_tf(),
+        0.5,
+        false,
+        |s| s.jitter = Some(7),
+    );
+    let tf = TransferFunction::preset("white", (0.0, 1.0)).unwrap();
+    check_with(Phantom::MarschnerLobb, 41, Mode::Iso, tf, 0.5, true, |s| {
+        s.jitter = Some(99)
+    });
+}
+
+#[test]
+fn back_to_front_composite_matches_reference() {
+    check_with(
+        Phantom::Blob,
+        32,
+        Mode::Composite,
+        blob_tf(),
+        0.5,
+        true,
+        |s| s.compositing = voxray::render::Compositing::Over,
+    );
 }

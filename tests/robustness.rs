@@ -291,3 +291,73 @@ fn r16_halves_memory_and_stays_within_quantisation() {
     drop(gpu);
     common::assert_clean(&log);
 }
+
+/// Front-to-back "under" and back-to-front "over" compose the same samples:
+/// they agree to float rounding when early termination is off.
+#[test]
+fn under_and_over_agree() {
+    let (gpu, log) = common::gpu();
+    let volume = Phantom::MarschnerLobb.generate(41).unwrap();
+    let tf = TransferFunction::from_json(
+        r#"{"points": [{"value": 0.2, "rgba": [0.1, 0.3, 0.9, 0]}, {"value": 0.8, "rgba": [1, 0.6, 0.2, 0.3]}]}"#,
+    )
+    .unwrap();
+    let mut renderer = Renderer::new(&gpu, &volume, None).unwrap();
+    let mut scene = common::scene(Mode::Composite, tf, 0.5, 0.5, true);
+    scene.early_exit = 1.0;
+    let (under, _) = renderer.render(&scene, &Camera::default(), 40, 40).unwrap();
+    scene.compositing = voxray::render::Compositing::Over;
+    let (over, stats) = renderer.render(&scene, &Camera::default(), 40, 40).unwrap();
+    assert!(!stats.skip, "over cannot skip");
+    let worst = under
+        .pixels
+        .iter()
+        .zip(&over.pixels)
+        .flat_map(|(a, b)| (0..4).map(move |c| (a[c] - b[c]).abs()))
+        .fold(0.0f32, f32::max);
+    assert!(worst < 1e-5, "under and over differ by {worst}");
+    drop(renderer);
+    drop(gpu);
+    common::assert_clean(&log);
+}
+
+/// The same seed gives the same bits; another seed moves the samples.
+#[test]
+fn jitter_is_deterministic_per_seed() {
+    let (gpu, log) = common::gpu();
+    let volume = Phantom::Blob.generate(24).unwrap();
+    let mut renderer = Renderer::new(&gpu, &volume, None).unwrap();
+    let mut scene = common::scene(
+        Mode::Composite,
+        TransferFunction::gray(0.0, 1.0),
+        1.0,
+        0.5,
+        false,
+    );
+    let bits = |f: &voxray::render::Frame| {
+        f.pixels
+            .iter()
+            .flatten()
+            .map(|v| v.to_bits())
+            .collect::<Vec<_>>()
+    };
+    scene.jitter = Some(1);
+    let a = renderer
+        .render(&scene, &Camera::default(), 32, 32)
+        .unwrap()
+        .0;
+    let b = renderer
+        .render(&scene, &Camera::default(), 32, 32)
+        .unwrap()
+        .0;
+    scene.jitter = Some(2);
+    let c = renderer
+        .render(&scene, &Camera::default(), 32, 32)
+        .unwrap()
+        .0;
+    assert_eq!(bits(&a), bits(&b));
+    assert_ne!(bits(&a), bits(&c));
+    drop(renderer);
+    drop(gpu);
+    common::assert_clean(&log);
+}

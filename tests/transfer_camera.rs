@@ -132,15 +132,15 @@ fn clipping_handles_axis_parallel_grazing_and_inside_rays() {
 
 #[test]
 fn samples_lie_strictly_inside_the_segment() {
-    assert_eq!(sample_count(64.0, 1.0), 64);
-    assert_eq!(sample_count(64.0, 0.5), 128);
+    assert_eq!(sample_count(64.0, 1.0, 0.5), 64);
+    assert_eq!(sample_count(64.0, 0.5, 0.5), 128);
     assert_eq!(
-        sample_count(1.0, 4.0),
+        sample_count(1.0, 4.0, 0.5),
         0,
         "a segment shorter than half a step holds none"
     );
     assert_eq!(
-        sample_count(2.5, 1.0),
+        sample_count(2.5, 1.0, 0.5),
         2,
         "t = 0.5, 1.5; 2.5 is the exit itself"
     );
@@ -165,6 +165,8 @@ fn march_params_match_the_shader_block() {
         early_exit: 0.99,
         skip: true,
         brick: 8,
+        jitter: None,
+        compositing: Default::default(),
     };
     let norm = voxray::render::Normalization { lo: 0.0, hi: 1.0 };
     let frame = Camera::default().frame([8.0; 3], 4, 4);

@@ -22,8 +22,20 @@ vec2 clip_to_box(vec3 origin, vec3 dir, vec3 size) {
     return vec2(near, far);
 }
 
-// Samples at t_k = near + (k + 1/2) * step that lie inside (near, far).
-uint sample_count(vec2 span, float step) {
+// Samples at t_k = near + (k + phase) * step that lie inside (near, far).
+uint sample_count(vec2 span, float step, float phase) {
     float length = span.y - span.x;
-    return length > 0.0 ? uint(max(ceil(length / step - 0.5), 0.0)) : 0u;
+    return length > 0.0 ? uint(max(ceil(length / step - phase), 0.0)) : 0u;
+}
+
+// A per-pixel phase in [0, 1) from a hash of (pixel, seed): PCG (O'Neill),
+// render::camera::jitter_phase on the host gives the same bits.
+uint pcg_hash(uint v) {
+    uint state = v * 747796405u + 2891336453u;
+    uint word = ((state >> ((state >> 28u) + 4u)) ^ state) * 277803737u;
+    return (word >> 22u) ^ word;
+}
+
+float jitter_phase(uvec2 px, uint seed) {
+    return float(pcg_hash(px.x + pcg_hash(px.y + pcg_hash(seed))) >> 8u) / 16777216.0;
 }

@@ -172,6 +172,12 @@ pub struct SceneArgs {
     /// Empty-space skipping over a min/max brick map (never moves a sample).
     #[arg(long, value_enum, default_value = "auto")]
     pub skip: Skip,
+    /// Jitter each pixel's sample phase from a hash of SEED (wood-grain rings become noise).
+    #[arg(long)]
+    pub jitter: Option<u32>,
+    /// Composite front to back ("under", early termination) or back to front ("over").
+    #[arg(long, default_value = "under", value_parser = ["under", "over"])]
+    pub compositing: String,
     /// Brick edge in voxels for skipping: 4, 8 or 16.
     #[arg(long, default_value_t = 8)]
     pub brick: u32,

@@ -11,8 +11,8 @@ mod bench;
 
 pub use args::{BenchArgs, Cli, Command, OnOff, RawArgs, RenderArgs, SceneArgs, Skip};
 use voxray::render::{
-    Camera, Gpu, Lighting, Mode, OutputKind, Renderer, Scene, TexelFormat, TransferFunction,
-    ViewAxis,
+    Camera, Compositing, Gpu, Lighting, Mode, OutputKind, Renderer, Scene, TexelFormat,
+    TransferFunction, ViewAxis,
 };
 use voxray::volume::{DType, Phantom, RawLayout, Volume};
 
@@ -204,6 +204,12 @@ pub fn prepare(args: &SceneArgs) -> Result<Prepared> {
         early_exit: args.early_exit,
         skip,
         brick: args.brick,
+        jitter: args.jitter,
+        compositing: if args.compositing == "over" {
+            Compositing::Over
+        } else {
+            Compositing::Under
+        },
     };
     scene.validate()?;
     let label = match &args.volume {

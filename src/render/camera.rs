@@ -172,7 +172,20 @@ pub fn clip_to_box(origin: DVec3, dir: DVec3, size: DVec3) -> Option<(f64, f64)>
     (far > near).then_some((near, far))
 }
 
-/// Samples at t_k = entry + (k + ½)·step strictly inside [entry, exit].
-pub fn sample_count(length: f64, step: f64) -> u32 {
-    (length / step - 0.5).ceil().max(0.0) as u32
+/// Samples at t_k = entry + (k + phase)·step strictly inside [entry, exit].
+pub fn sample_count(length: f64, step: f64, phase: f64) -> u32 {
+    (length / step - phase).ceil().max(0.0) as u32
+}
+
+fn pcg_hash(v: u32) -> u32 {
+    let state = v.wrapping_mul(747796405).wrapping_add(2891336453);
+    let word = ((state >> ((state >> 28) + 4)) ^ state).wrapping_mul(277803737);
+    (word >> 22) ^ word
+}
+
+/// The sample phase of pixel (px, py) under `--jitter seed`, in [0, 1): the
+/// same bits as march.comp's `jitter_phase`.
+pub fn jitter_phase(px: u32, py: u32, seed: u32) -> f64 {
+    let h = pcg_hash(px.wrapping_add(pcg_hash(py.wrapping_add(pcg_hash(seed)))));
+    ((h >> 8) as f32 / 16777216.0) as f64
 }

@@ -5,7 +5,7 @@ use std::sync::Arc;
 use glam::DVec3;
 
 use super::camera::RayFrame;
-use super::scene::{Mode, Scene};
+use super::scene::{Compositing, Mode, Scene};
 use super::texels::Normalization;
 use super::transfer::LUT_SIZE;
 use crate::error::Result;
@@ -33,14 +33,19 @@ pub const BINDINGS: [DescriptorType; 8] = [
 /// Counters per image row: samples, bricks visited, bricks skipped.
 pub const ROW_COUNTERS: u64 = 3;
 
-/// Specialization constants: tile size, ray function, shading, skipping.
-pub fn specialization(scene: &Scene) -> [u32; 5] {
+/// The march shader's specialization constants, also its pipeline's cache key.
+pub type Specialization = [u32; 6];
+
+/// Specialization constants: tile size, ray function, shading, skipping,
+/// back-to-front compositing.
+pub fn specialization(scene: &Scene) -> Specialization {
     [
         TILE[0],
         TILE[1],
         scene.mode.shader_id(),
         scene.shaded() as u32,
-        scene.skip as u32,
+        scene.skips() as u32,
+        (scene.compositing == Compositing::Over) as u32,
     ]
 }
 
@@ -79,6 +84,7 @@ pub struct MarchParams {
     pub brick: u32,
     /// Bricks per axis.
     pub grid: [u32; 3],
+    pub jitter: Option<u32>,
 }
 
 impl MarchParams {
@@ -115,6 +121,7 @@ impl MarchParams {
             to_voxel: spacing.map(|s| 1.0 / s),
             brick: scene.brick,
             grid: dims.map(|d| d.div_ceil(scene.brick)),
+            jitter: scene.jitter,
         }
     }
 
@@ -158,6 +165,8 @@ impl MarchParams {
                 .iter()
                 .flat_map(|u| u.to_le_bytes()),
         );
+        let jitter = [self.jitter.unwrap_or(0), self.jitter.is_some() as u32, 0, 0];
+        bytes.extend(jitter.iter().flat_map(|u| u.to_le_bytes()));
         bytes
     }
 }

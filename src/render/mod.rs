@@ -18,7 +18,7 @@ pub use camera::{Camera, RayFrame, ViewAxis};
 pub use frame::{Frame, OutputKind};
 pub use gpu::Gpu;
 pub use renderer::{Renderer, MAX_IMAGE_SIDE};
-pub use scene::{Lighting, Mode, Scene};
+pub use scene::{Compositing, Lighting, Mode, Scene};
 pub use stats::{FrameStats, MemoryUse, PassTimes};
 pub use texels::{Normalization, TexelFormat};
 pub use transfer::{ControlPoint, TransferFunction};

@@ -5,10 +5,10 @@
 use glam::DVec3;
 use half::f16;
 
-use super::camera::{clip_to_box, sample_count, Camera};
+use super::camera::{clip_to_box, jitter_phase, sample_count, Camera};
 use super::gradient::central_difference;
 use super::march::MarchParams;
-use super::scene::{Mode, Scene};
+use super::scene::{Compositing, Mode, Scene};
 use super::texels::{Normalization, TexelFormat};
 use super::transfer::lookup;
 use crate::volume::Volume;
@@ -166,16 +166,19 @@ pub fn render(
                 continue;
             };
             let dt = p.world_step;
-            let n = sample_count(t1 - t0, dt);
+            let phase = scene.jitter.map_or(0.5, |seed| jitter_phase(px, py, seed));
+            let n = sample_count(t1 - t0, dt, phase);
             if n == 0 {
                 out.push([0.0; 4]);
                 continue;
             }
-            let t_k = |k: u32| t0 + (k as f64 + 0.5) * dt;
+            let t_k = |k: u32| t0 + (k as f64 + phase) * dt;
             let pixel = match scene.mode {
                 Mode::Composite => {
+                    let over = scene.compositing == Compositing::Over;
                     let mut acc = [0.0f64; 4];
-                    for k in 0..n {
+                    for j in 0..n {
+                        let k = if over { n - 1 - j } else { j };
                         let tc = at(t_k(k));
                         let (s, g) = if shading {
                             let gv = rv.gradient_value(tc);
@@ -189,6 +192,13 @@ pub fn render(
                         } else {
                             [c[0], c[1], c[2]]
                         };
+                        if over {
+                            for ch in 0..3 {
+                                acc[ch] = rgb[ch] * c[3] + (1.0 - c[3]) * acc[ch];
+                            }
+                            acc[3] = c[3] + (1.0 - c[3]) * acc[3];
+                            continue;
+                        }
                         let w = (1.0 - acc[3]) * c[3];
                         for ch in 0..3 {
                             acc[ch] += w * rgb[ch];
@@ -212,7 +222,13 @@ pub fn render(
                 }
                 Mode::Distance | Mode::Iso => {
                     let sigma = p.surface[0];
-                    match first_hit(|t| rv.value(at(t)), t0, dt, n, sigma, p.refine_iterations) {
+                    match first_hit(
+                        |t| rv.value(at(t)),
+                        (t0, dt, phase),
+                        n,
+                        sigma,
+                        p.refine_iterations,
+                    ) {
                         None => [0.0; 4],
                         Some(t) if scene.mode == Mode::Distance => {
                             let c = tf(t - t0);
@@ -239,15 +255,14 @@ pub fn render(
 /// inside the bracketing step, as march.comp does it.
 pub fn first_hit(
     value: impl Fn(f64) -> f64,
-    t0: f64,
-    dt: f64,
+    (t0, dt, phase): (f64, f64, f64),
     n: u32,
     sigma: f64,
     iterations: u32,
 ) -> Option<f64> {
     let mut below = t0;
     for k in 0..n {
-        let t = t0 + (k as f64 + 0.5) * dt;
+        let t = t0 + (k as f64 + phase) * dt;
         if value(t) >= sigma {
             if value(below) >= sigma {
                 return Some(below);

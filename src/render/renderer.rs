@@ -34,7 +34,7 @@ pub struct Renderer {
     upload_ms: f64,
     /// Staging memory the volume upload took (0 when written in place).
     staging_bytes: u64,
-    pipelines: HashMap<[u32; 5], ComputePipeline>,
+    pipelines: HashMap<march::Specialization, ComputePipeline>,
     gradient_pipeline: Option<ComputePipeline>,
     gradient_ms: f64,
     brick_pipeline: Option<ComputePipeline>,
@@ -264,15 +264,16 @@ impl Renderer {
         let table = scene.tf.bake(correction);
         let (lut, lut_staging) = upload::table_image(&device, &table)?;
         let targets = march::Targets::new(&device, &params)?;
-        let built_bricks = scene.skip && self.bricks.as_ref().is_none_or(|b| b.edge != scene.brick);
+        let built_bricks =
+            scene.skips() && self.bricks.as_ref().is_none_or(|b| b.edge != scene.brick);
         if built_bricks {
             self.build_bricks(scene.brick)?;
         }
         // Without skipping the shader never reads these: 16-byte stand-ins.
         let placeholder =
             Buffer::host(&device, 16, BufferUsageFlags::STORAGE_BUFFER, "placeholder")?;
-        let mut occupancy = placeholder_or(&device, scene.skip, self.bricks.as_ref())?;
-        if let (Some(bricks), true) = (&self.bricks, scene.skip) {
+        let mut occupancy = placeholder_or(&device, scene.skips(), self.bricks.as_ref())?;
+        if let (Some(bricks), true) = (&self.bricks, scene.skips()) {
             let flags = bricks.occupancy(scene, &params, &table);
             let bytes: Vec<u8> = flags.iter().flat_map(|f| f.to_le_bytes()).collect();
             occupancy.write(&bytes);
@@ -308,7 +309,7 @@ impl Renderer {
                 Binding::Storage(&targets.output),
                 Binding::StorageBuffer(&targets.counters),
                 Binding::Uniform(&targets.params),
-                Binding::StorageBuffer(match (&self.bricks, scene.skip) {
+                Binding::StorageBuffer(match (&self.bricks, scene.skips()) {
                     (Some(b), true) => &b.ranges,
                     _ => &placeholder,
                 }),
@@ -385,12 +386,12 @@ impl Renderer {
             },
             wall_ms: wall.elapsed().as_secs_f64() * 1e3,
             samples,
-            skip: scene.skip,
+            skip: scene.skips(),
             brick: scene.brick,
             bricks: self
                 .bricks
                 .as_ref()
-                .filter(|_| scene.skip)
+                .filter(|_| scene.skips())
                 .map_or(0, |b| b.count() as u64),
             bricks_visited,
             bricks_skipped,

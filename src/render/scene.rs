@@ -56,6 +56,16 @@ impl Mode {
     }
 }
 
+/// The compositing order of `composite`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Compositing {
+    /// Front to back ("under"), with early ray termination and skipping.
+    #[default]
+    Under,
+    /// Back to front ("over"): every sample, no early termination, no skipping.
+    Over,
+}
+
 /// Blinn–Phong coefficients and the light: a headlight along the view
 /// direction, or a directional light.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -98,9 +108,18 @@ pub struct Scene {
     pub skip: bool,
     /// Brick edge in voxels (4, 8 or 16).
     pub brick: u32,
+    /// Per-pixel sample phase from a hash of this seed (None: phase ½).
+    pub jitter: Option<u32>,
+    pub compositing: Compositing,
 }
 
 impl Scene {
+    /// Whether the march walks the brick map: back-to-front compositing
+    /// cannot (it has no running opacity to stop at, and walks backwards).
+    pub fn skips(&self) -> bool {
+        self.skip && !(self.mode == Mode::Composite && self.compositing == Compositing::Over)
+    }
+
     /// Whether samples are lit (Blinn–Phong): shading on, composite or iso.
     pub fn shaded(&self) -> bool {
         self.shading && matches!(self.mode, Mode::Composite | Mode::Iso)

@@ -41,6 +41,8 @@ pub fn scene(mode: Mode, tf: TransferFunction, step: f64, iso: f64, shading: boo
         early_exit: 0.99,
         skip: true,
         brick: 8,
+        jitter: None,
+        compositing: Default::default(),
     }
 }
 
