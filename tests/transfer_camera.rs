@@ -174,3 +174,54 @@ fn march_params_match_the_shader_block() {
         voxray::render::march::MarchParams::new(&scene, frame, ([8; 3], [1.0; 3]), &norm, (4, 4));
     assert_eq!(params.to_std140().len(), members * 16);
 }
+
+fn scratch(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("voxray-tf-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+/// A Slicer presets file (the format of Slicer's presets.xml, written here)
+/// reproduces its control points exactly, picked by name.
+#[test]
+fn slicer_presets_import_keeps_every_point() {
+    let xml = r#"<?xml version="1.0" encoding="utf-8"?>
+<MRML>
+  <VolumeProperty name="Mine" scalarOpacity="6 -1000 0 100 0.25 900 0.75" colorTransfer="8 -1000 0 0 0 900 1 0.5 0.25"/>
+  <VolumeProperty name="Other" scalarOpacity="2 0 1" colorTransfer="4 0 1 1 1"/>
+</MRML>"#;
+    let path = scratch("presets.xml");
+    std::fs::write(&path, xml).unwrap();
+    let tf =
+        TransferFunction::load(std::path::Path::new(&format!("{}#Mine", path.display()))).unwrap();
+    let values: Vec<f64> = tf.points.iter().map(|p| p.value).collect();
+    assert_eq!(values, [-1000.0, 100.0, 900.0]);
+    assert_eq!(tf.eval(-1000.0), [0.0, 0.0, 0.0, 0.0]);
+    assert_eq!(tf.eval(900.0), [1.0, 0.5, 0.25, 0.75]);
+    // The colour at the opacity-only knot is interpolated, its opacity kept.
+    assert_eq!(tf.eval(100.0)[3], 0.25);
+    let err = TransferFunction::load(&path).unwrap_err().to_string();
+    assert!(err.contains("pick one with FILE#NAME"), "{err}");
+    let err = TransferFunction::load(std::path::Path::new(&format!("{}#Nope", path.display())))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("Mine, Other"), "{err}");
+}
+
+/// A ParaView colour map: RGBPoints for colour, opacity Points (x, a,
+/// midpoint, sharpness) for alpha.
+#[test]
+fn paraview_colour_map_import() {
+    let json = r#"[{"ColorSpace": "RGB", "Name": "Warm",
+        "RGBPoints": [0, 0, 0, 1, 10, 1, 0, 0],
+        "Points": [0, 0, 0.5, 0, 5, 0.5, 0.5, 0, 10, 1, 0.5, 0]}]"#;
+    let path = scratch("warm.json");
+    std::fs::write(&path, json).unwrap();
+    let tf = TransferFunction::load(&path).unwrap();
+    assert_eq!(tf.eval(0.0), [0.0, 0.0, 1.0, 0.0]);
+    assert_eq!(tf.eval(5.0), [0.5, 0.0, 0.5, 0.5]);
+    assert_eq!(tf.eval(10.0), [1.0, 0.0, 0.0, 1.0]);
+    let named =
+        TransferFunction::load(std::path::Path::new(&format!("{}#Warm", path.display()))).unwrap();
+    assert_eq!(named, tf);
+}

@@ -99,16 +99,17 @@ fn resolve_tf(name: &str, window: (f64, f64)) -> Result<TransferFunction> {
     if let Some(tf) = TransferFunction::preset(name, window) {
         return Ok(tf);
     }
-    let path = Path::new(name);
-    if path.extension().is_some_and(|e| e == "json") || path.exists() {
-        return Ok(TransferFunction::load(path)?);
+    // A file, perhaps with #NAME picking one entry of a presets file.
+    let file = Path::new(name.rsplit_once('#').map_or(name, |(f, _)| f));
+    if file.extension().is_some_and(|e| e == "json" || e == "xml") || file.exists() {
+        return Ok(TransferFunction::load(Path::new(name))?);
     }
     let names: Vec<_> = voxray::render::transfer::PRESETS
         .iter()
         .map(|p| p.0)
         .collect();
     bail!(
-        "--tf '{name}' is neither a preset ({}) nor a JSON file",
+        "--tf '{name}' is neither a preset ({}) nor a TF file (voxray or ParaView JSON, Slicer presets.xml#NAME)",
         names.join(", ")
     )
 }

@@ -12,6 +12,7 @@ pub mod scene;
 mod stats;
 pub mod texels;
 pub mod transfer;
+mod transfer_import;
 mod upload;
 
 pub use camera::{Camera, RayFrame, ViewAxis};

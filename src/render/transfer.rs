@@ -45,7 +45,8 @@ pub const PRESETS: [(&str, &str); 7] = [
 ];
 
 /// Builds points from Slicer's flat lists: opacity `x a …`, colour `x r g b …`.
-fn slicer(opacity: &[f64], color: &[f64]) -> TransferFunction {
+/// Every knot of either list becomes a point, so none moves.
+pub(crate) fn slicer(opacity: &[f64], color: &[f64]) -> TransferFunction {
     let mut values: Vec<f64> = opacity
         .chunks(2)
         .map(|c| c[0])
@@ -182,18 +183,35 @@ impl TransferFunction {
         Ok(tf)
     }
 
+    /// Reads a TF file: voxray's JSON, a ParaView colour-map JSON (RGBPoints
+    /// and opacity Points), or a 3D Slicer presets file (`presets.xml#CT-Bone`
+    /// picks one VolumeProperty by name; without `#NAME` the file must hold one).
     pub fn load(path: &Path) -> Result<TransferFunction> {
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
-            path: path.to_path_buf(),
+        let text = path.to_string_lossy();
+        let (file, name) = match text.rsplit_once('#') {
+            Some((f, n)) => (Path::new(f), Some(n)),
+            None => (path, None),
+        };
+        let content = std::fs::read_to_string(file).map_err(|source| Error::Io {
+            path: file.to_path_buf(),
             source,
         })?;
-        TransferFunction::from_json(&text).map_err(|e| {
+        let located = |e: Error| {
             Error::TransferFunction(format!(
                 "{}: {}",
                 path.display(),
                 e.to_string().trim_start_matches("transfer function: ")
             ))
-        })
+        };
+        let tf = if content.trim_start().starts_with('<') {
+            super::transfer_import::slicer_presets(&content, name)
+        } else if content.contains("\"RGBPoints\"") {
+            super::transfer_import::paraview(&content, name)
+        } else {
+            TransferFunction::from_json(&content)
+        };
+        tf.and_then(|tf| tf.validate().map(|()| tf))
+            .map_err(located)
     }
 
     pub fn to_json(&self) -> String {
