@@ -28,7 +28,7 @@ fn counted(text: &str, stride: usize, what: &str) -> Result<Vec<f64>> {
     let values: Vec<f64> = numbers
         .collect::<std::result::Result<_, _>>()
         .map_err(|_| bad(format!("{what}: bad number")))?;
-    if values.len() != count || count == 0 || count % stride != 0 {
+    if values.len() != count || count == 0 || !count.is_multiple_of(stride) {
         return Err(bad(format!(
             "{what}: count {count} does not match {} values",
             values.len()
