@@ -345,3 +345,26 @@ fn bench_reports_every_step_both_ways() {
     let table = String::from_utf8_lossy(&o.stdout);
     assert_eq!(table.lines().count(), 5, "header + 4 rows:\n{table}");
 }
+
+/// `voxray tf … -o tf.png` draws the TF: colour strip along the bottom,
+/// opacity curve from bottom (0) to top (1); with --volume, a histogram.
+#[test]
+fn tf_picture_shows_colour_and_opacity() {
+    let png = scratch("gray_tf.png");
+    let o = voxray(&["tf", "gray", "--window", "0,1", "-o", png.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let img = image::open(&png).unwrap().to_rgb8();
+    assert_eq!(img.dimensions(), (512, 256));
+    let (left, right) = (img.get_pixel(0, 250).0, img.get_pixel(511, 250).0);
+    assert!(
+        left[0] < 3 && right[0] > 252,
+        "strip runs black to white: {left:?} {right:?}"
+    );
+    // Opacity 1 at the right edge: the curve is at the top of the plot.
+    assert_eq!(img.get_pixel(511, 0).0, [255, 255, 255]);
+    assert_eq!(
+        img.get_pixel(0, 231).0,
+        [255, 255, 255],
+        "opacity 0 at the left, bottom of the plot"
+    );
+}

@@ -31,14 +31,20 @@ pub enum Command {
     Devices,
     /// Resolve a transfer function (preset or file) and write it as JSON.
     Tf {
-        /// A preset name or a JSON file.
+        /// A preset name or a TF file.
         tf: String,
-        /// Window LO,HI of the gray preset.
+        /// Window LO,HI of the gray preset (default: the volume's range, else 0,1).
         #[arg(long, value_parser = parse_f64x2, allow_hyphen_values = true)]
         window: Option<[f64; 2]>,
-        /// Output JSON file; standard output when absent.
+        /// Output: .json (the TF file format) or .png (a picture over the volume's histogram);
+        /// standard output (JSON) when absent.
         #[arg(short, long)]
         output: Option<PathBuf>,
+        /// Volume whose histogram the picture shows (and whose range sets the gray window).
+        #[arg(long)]
+        volume: Option<PathBuf>,
+        #[command(flatten)]
+        raw: RawArgs,
     },
 }
 

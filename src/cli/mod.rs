@@ -8,6 +8,7 @@ use anyhow::{bail, Context, Result};
 use serde_json::json;
 
 mod bench;
+mod tf_plot;
 
 pub use args::{BenchArgs, Cli, Command, OnOff, RawArgs, RenderArgs, SceneArgs, Skip};
 use voxray::render::{
@@ -22,7 +23,13 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Bench(args) => bench::run(&args),
         Command::Info { volume, raw } => info(&volume, &raw),
         Command::Devices => devices(),
-        Command::Tf { tf, window, output } => write_tf(&tf, window, output.as_deref()),
+        Command::Tf {
+            tf,
+            window,
+            output,
+            volume,
+            raw,
+        } => write_tf(&tf, window, output.as_deref(), volume.as_deref(), &raw),
     }
 }
 
@@ -272,16 +279,35 @@ fn info(path: &Path, raw: &RawArgs) -> Result<()> {
     Ok(())
 }
 
-fn write_tf(name: &str, window: Option<[f64; 2]>, output: Option<&Path>) -> Result<()> {
-    let window = window.map_or((0.0, 1.0), |[lo, hi]| (lo, hi));
-    let text = resolve_tf(name, window)?.to_json() + "\n";
+fn write_tf(
+    name: &str,
+    window: Option<[f64; 2]>,
+    output: Option<&Path>,
+    volume: Option<&Path>,
+    raw: &RawArgs,
+) -> Result<()> {
+    let volume = volume.map(|p| read_volume(p, raw)).transpose()?;
+    let window = match (window, &volume) {
+        (Some([lo, hi]), _) => (lo, hi),
+        (None, Some(v)) => v.value_range(),
+        (None, None) => (0.0, 1.0),
+    };
+    let tf = resolve_tf(name, window)?;
     match output {
-        Some(path) => {
-            std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))?
+        Some(path)
+            if path
+                .extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case("png")) =>
+        {
+            tf_plot::write(&tf, volume.as_ref(), path)
         }
-        None => print!("{text}"),
+        Some(path) => std::fs::write(path, tf.to_json() + "\n")
+            .with_context(|| format!("writing {}", path.display())),
+        None => {
+            println!("{}", tf.to_json());
+            Ok(())
+        }
     }
-    Ok(())
 }
 
 fn devices() -> Result<()> {
