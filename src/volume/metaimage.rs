@@ -9,7 +9,7 @@ use std::path::Path;
 use flate2::read::ZlibDecoder;
 
 use super::raw::{check_compressed_fits, decode_stream, DType};
-use super::{voxel_count, Volume};
+use super::{dims_from, voxel_count, Volume};
 use crate::error::{Error, Result};
 
 fn dtype(name: &str) -> Option<DType> {
@@ -90,17 +90,8 @@ pub(crate) fn read(path: &Path) -> Result<Volume> {
         ));
     }
     let sizes = numbers(path, "DimSize", get("DimSize")?)?;
-    if sizes.len() != 3
-        || sizes
-            .iter()
-            .any(|s| *s < 1.0 || s.fract() != 0.0 || *s > u32::MAX as f64)
-    {
-        return Err(Error::volume(
-            path,
-            "MetaImage DimSize needs 3 whole positive numbers",
-        ));
-    }
-    let dims = [sizes[0] as u32, sizes[1] as u32, sizes[2] as u32];
+    let dims = dims_from(&sizes)
+        .ok_or_else(|| Error::volume(path, "MetaImage DimSize needs 3 whole positive numbers"))?;
     let count = voxel_count(dims).map_err(|e| Error::volume(path, e.to_string()))?;
     let type_name = get("ElementType")?;
     let dtype = dtype(type_name).ok_or_else(|| {

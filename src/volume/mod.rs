@@ -162,6 +162,15 @@ impl Volume {
     }
 }
 
+/// Three whole, positive sizes from a header's numbers, or None.
+pub(crate) fn dims_from(sizes: &[f64]) -> Option<[u32; 3]> {
+    let whole = |s: f64| s >= 1.0 && s.fract() == 0.0 && s <= u32::MAX as f64;
+    match sizes {
+        &[x, y, z] if whole(x) && whole(y) && whole(z) => Some([x as u32, y as u32, z as u32]),
+        _ => None,
+    }
+}
+
 /// Voxel count with overflow and sanity checks.
 pub fn voxel_count(dims: [u32; 3]) -> Result<u64> {
     if dims.contains(&0) {

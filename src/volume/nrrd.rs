@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use flate2::read::GzDecoder;
 
 use super::raw::{check_compressed_fits, decode_stream, DType};
-use super::{voxel_count, Volume};
+use super::{dims_from, voxel_count, Volume};
 use crate::error::{Error, Result};
 
 /// Headers longer than this are not NRRD headers.
@@ -139,17 +139,8 @@ pub(crate) fn read(path: &Path) -> Result<Volume> {
         ));
     }
     let sizes = numbers(path, "sizes", get("sizes")?)?;
-    if sizes.len() != 3
-        || sizes
-            .iter()
-            .any(|s| *s < 1.0 || s.fract() != 0.0 || *s > u32::MAX as f64)
-    {
-        return Err(Error::volume(
-            path,
-            format!("bad NRRD sizes '{}'", h.fields["sizes"]),
-        ));
-    }
-    let dims = [sizes[0] as u32, sizes[1] as u32, sizes[2] as u32];
+    let dims = dims_from(&sizes)
+        .ok_or_else(|| Error::volume(path, format!("bad NRRD sizes '{}'", h.fields["sizes"])))?;
     let count = voxel_count(dims).map_err(|e| Error::volume(path, e.to_string()))?;
     let spacing = spacing(path, &h)?;
     let big_endian = h.fields.get("endian").is_some_and(|e| e == "big");
