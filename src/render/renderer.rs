@@ -12,13 +12,13 @@ use super::gpu::Gpu;
 use super::march::{self, MarchParams};
 use super::scene::{Mode, Scene};
 use super::stats::{FrameStats, MemoryUse, PassTimes};
-use super::texels::{Normalization, TexelFormat, GRADIENT_TEXEL_BYTES};
+use super::texels::{self, Normalization, TexelFormat};
 use super::{gradient, upload};
 use crate::error::{Error, Result};
 use crate::vk::{
     AccessFlags, Binding, Buffer, BufferUsageFlags, ComputePipeline, DescriptorSet, Device, Format,
-    FormatFeatureFlags, Image, ImageDesc, ImageLayout, ImageUsageFlags, PipelineDesc,
-    PipelineStageFlags, QueryPool, Recorder, Sampler,
+    Image, ImageDesc, ImageLayout, ImageUsageFlags, PipelineDesc, PipelineStageFlags, QueryPool,
+    Recorder, Sampler,
 };
 use crate::volume::Volume;
 
@@ -51,30 +51,7 @@ impl Renderer {
     /// device-local heap.
     pub fn new(gpu: &Gpu, volume: &Volume, format: Option<TexelFormat>) -> Result<Renderer> {
         let device = Arc::clone(&gpu.device);
-        let filterable = |f: Format| {
-            device
-                .format_features(f)
-                .contains(FormatFeatureFlags::SAMPLED_IMAGE_FILTER_LINEAR)
-        };
-        let budget = device.limits.device_local_heap_bytes / 2;
-        let voxels = volume.voxels();
-        let format = match format {
-            Some(f) if filterable(f.vk()) => f,
-            Some(f) => {
-                return Err(Error::Unsupported(format!(
-                    "{} cannot be filtered linearly on {}",
-                    f.name(),
-                    device.name()
-                )))
-            }
-            None if filterable(Format::R32_SFLOAT)
-                && voxels * (4 + GRADIENT_TEXEL_BYTES) <= budget =>
-            {
-                TexelFormat::R32F
-            }
-            None => TexelFormat::R16,
-        };
-        fits_device(&device, volume.dims, format)?;
+        let format = texels::choose_format(&device, volume, format)?;
         let norm = Normalization::of(volume);
         let desc = ImageDesc::volume(volume.dims, format.vk(), ImageUsageFlags::SAMPLED);
         let row_len = volume.dims[0] as usize;
@@ -436,33 +413,4 @@ fn placeholder_or(device: &Arc<Device>, skip: bool, bricks: Option<&BrickMap>) -
         BufferUsageFlags::STORAGE_BUFFER,
         "brick occupancy",
     )
-}
-
-/// Refuses a volume over maxImageDimension3D, maxMemoryAllocationSize or
-/// the heap (lavapipe would accept it), naming the limit and the smallest
-/// `--downsample` that fits.
-fn fits_device(device: &Device, dims: [u32; 3], format: TexelFormat) -> Result<()> {
-    let l = device.limits;
-    let bytes = |d: [u32; 3]| d.iter().map(|&v| v as u64).product::<u64>() * format.bytes();
-    let memory = l.max_allocation_bytes.min(l.device_local_heap_bytes);
-    let fits = |d: [u32; 3]| d.iter().all(|&v| v <= l.max_image_dimension_3d) && bytes(d) <= memory;
-    if fits(dims) {
-        return Ok(());
-    }
-    let factor = (2..=4096)
-        .find(|&n| fits(dims.map(|d| d.div_ceil(n))))
-        .unwrap_or(4096);
-    let limit = if dims.iter().any(|&v| v > l.max_image_dimension_3d) {
-        format!("maxImageDimension3D is {}", l.max_image_dimension_3d)
-    } else {
-        format!(
-            "{} bytes as {}, the device takes at most {memory} in one allocation",
-            bytes(dims),
-            format.name()
-        )
-    };
-    Err(Error::DeviceLimit {
-        what: format!("volume {dims:?}"),
-        detail: format!("{limit}; --downsample {factor} would fit"),
-    })
 }

@@ -1,7 +1,8 @@
 //! How values are stored on the device: normalised to [0, 1] over the data
 //! range, as R32_SFLOAT (exact) or R16_UNORM (half the bytes).
 
-use crate::vk::Format;
+use crate::error::{Error, Result};
+use crate::vk::{Device, Format, FormatFeatureFlags};
 use crate::volume::Volume;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -85,4 +86,67 @@ impl Normalization {
             TexelFormat::R16 => self.r16(v) as f64 / 65535.0,
         }
     }
+}
+
+/// `requested`, or (None) the most exact format that leaves room for a
+/// gradient texture in half the device-local heap; then checks the volume
+/// fits the device at all.
+pub fn choose_format(
+    device: &Device,
+    volume: &Volume,
+    requested: Option<TexelFormat>,
+) -> Result<TexelFormat> {
+    let filterable = |f: Format| {
+        device
+            .format_features(f)
+            .contains(FormatFeatureFlags::SAMPLED_IMAGE_FILTER_LINEAR)
+    };
+    let budget = device.limits.device_local_heap_bytes / 2;
+    let format = match requested {
+        Some(f) if filterable(f.vk()) => f,
+        Some(f) => {
+            return Err(Error::Unsupported(format!(
+                "{} cannot be filtered linearly on {}",
+                f.name(),
+                device.name()
+            )))
+        }
+        None if filterable(Format::R32_SFLOAT)
+            && volume.voxels() * (4 + GRADIENT_TEXEL_BYTES) <= budget =>
+        {
+            TexelFormat::R32F
+        }
+        None => TexelFormat::R16,
+    };
+    fits_device(device, volume.dims, format)?;
+    Ok(format)
+}
+
+/// Refuses a volume over maxImageDimension3D, maxMemoryAllocationSize or
+/// the heap (lavapipe would accept it), naming the limit and the smallest
+/// `--downsample` that fits.
+fn fits_device(device: &Device, dims: [u32; 3], format: TexelFormat) -> Result<()> {
+    let l = device.limits;
+    let bytes = |d: [u32; 3]| d.iter().map(|&v| v as u64).product::<u64>() * format.bytes();
+    let memory = l.max_allocation_bytes.min(l.device_local_heap_bytes);
+    let fits = |d: [u32; 3]| d.iter().all(|&v| v <= l.max_image_dimension_3d) && bytes(d) <= memory;
+    if fits(dims) {
+        return Ok(());
+    }
+    let factor = (2..=4096)
+        .find(|&n| fits(dims.map(|d| d.div_ceil(n))))
+        .unwrap_or(4096);
+    let limit = if dims.iter().any(|&v| v > l.max_image_dimension_3d) {
+        format!("maxImageDimension3D is {}", l.max_image_dimension_3d)
+    } else {
+        format!(
+            "{} bytes as {}, the device takes at most {memory} in one allocation",
+            bytes(dims),
+            format.name()
+        )
+    };
+    Err(Error::DeviceLimit {
+        what: format!("volume {dims:?}"),
+        detail: format!("{limit}; --downsample {factor} would fit"),
+    })
 }
