@@ -51,6 +51,7 @@ fn march(c: &mut Criterion) {
                 brick: 8,
                 jitter: None,
                 compositing: Default::default(),
+                gradient_opacity: None,
             };
             group.bench_with_input(BenchmarkId::new(mode.name(), step), &scene, |b, scene| {
                 b.iter(|| {

@@ -9,6 +9,7 @@ layout(constant_id = 2) const int MODE = 0;
 layout(constant_id = 3) const bool SHADING = false;
 layout(constant_id = 4) const bool SKIP = false;
 layout(constant_id = 5) const bool OVER = false;
+layout(constant_id = 6) const bool GRADIENT_OPACITY = false;
 
 const int COMPOSITE = 0;
 const int MIP = 1;
@@ -72,6 +73,24 @@ vec3 gradient_at(vec3 tc) {
     return g;
 }
 
+// One composite sample at texture coordinate p: the TF colour and
+// step-corrected opacity, times the gradient-opacity ramp, lit if shading.
+// Both need the RGBA16F (gradient, value) texture; otherwise one R32F fetch.
+vec4 classify(vec3 p, vec3 to_eye) {
+    if (SHADING || GRADIENT_OPACITY) {
+        vec4 gv = textureLod(u_gradient, p, 0.0);
+        vec4 c = tf_sample(gv.a);
+        if (GRADIENT_OPACITY) {
+            c.a *= clamp(length(gv.rgb) * P.gradient_opacity.x + P.gradient_opacity.y, 0.0, 1.0);
+        }
+        if (SHADING) {
+            c.rgb = shade(c.rgb, gv.rgb, to_eye);
+        }
+        return c;
+    }
+    return tf_sample(textureLod(u_value, p, 0.0).r);
+}
+
 // Front-to-back emission-absorption with the "under" operator. The table
 // holds opacity already corrected for the step, so no pow per sample.
 // With SKIP the loop runs brick by brick; an empty brick's span is jumped.
@@ -86,14 +105,7 @@ vec4 march_composite(vec3 origin, vec3 dir, float t0, float dt, uint n, out uint
         // Back to front with the "over" operator: no early termination, no skipping.
         for (uint j = n; j > 0u; --j) {
             vec3 p = tc + float(j - 1u) * dtc;
-            vec4 c;
-            if (SHADING) {
-                vec4 gv = textureLod(u_gradient, p, 0.0);
-                c = tf_sample(gv.a);
-                c.rgb = shade(c.rgb, gv.rgb, to_eye);
-            } else {
-                c = tf_sample(textureLod(u_value, p, 0.0).r);
-            }
+            vec4 c = classify(p, to_eye);
             acc = vec4(c.rgb * c.a, c.a) + (1.0 - c.a) * acc;
         }
         taken = n;
@@ -111,14 +123,7 @@ vec4 march_composite(vec3 origin, vec3 dir, float t0, float dt, uint n, out uint
         }
         if (k < n) {
             vec3 p = tc + float(k) * dtc;
-            vec4 c;
-            if (SHADING) {
-                vec4 gv = textureLod(u_gradient, p, 0.0);
-                c = tf_sample(gv.a);
-                c.rgb = shade(c.rgb, gv.rgb, to_eye);
-            } else {
-                c = tf_sample(textureLod(u_value, p, 0.0).r);
-            }
+            vec4 c = classify(p, to_eye);
             acc += (1.0 - acc.a) * vec4(c.rgb * c.a, c.a);
             taken += 1u;
             k += 1u;

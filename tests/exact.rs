@@ -286,3 +286,40 @@ fn trilinear_weights_are_full_precision() {
     drop(gpu);
     common::assert_clean(&log);
 }
+
+/// Gradient opacity on a linear ramp v = x (|∇v| = 1 everywhere, borders
+/// included, as one-sided differences of a line are exact): a ramp from 0
+/// at LO = 0 to 1 at HI = 2 halves every opacity, so `--view z` through 16
+/// samples of α = 0.2 gives 1 − 0.9¹⁶ instead of 1 − 0.8¹⁶.
+#[test]
+fn gradient_opacity_scales_by_gradient_magnitude() {
+    let (gpu, log) = common::gpu();
+    let n = 16u32;
+    let data: Vec<f32> = (0..n * n * n).map(|i| (i % n) as f32).collect();
+    let volume = Volume::new([n; 3], [1.0; 3], voxray::volume::DType::F32, data).unwrap();
+    let tf = TransferFunction::from_json(r#"{"points": [{"value": 0, "rgba": [1, 1, 1, 0.2]}]}"#)
+        .unwrap();
+    let mut scene = common::scene(Mode::Composite, tf, 1.0, 0.0, false);
+    scene.early_exit = 1.0;
+    for (ramp, alpha) in [(None, 0.8f64), (Some([0.0, 2.0]), 0.9)] {
+        scene.gradient_opacity = ramp;
+        let frame = common::render(
+            &gpu,
+            &volume,
+            TexelFormat::R32F,
+            &scene,
+            &common::view_z(),
+            (n, n),
+        );
+        let expected = 1.0 - alpha.powi(n as i32);
+        for p in &frame.pixels {
+            assert!(
+                (p[3] as f64 - expected).abs() < 1e-3,
+                "{ramp:?}: {} vs {expected}",
+                p[3]
+            );
+        }
+    }
+    drop(gpu);
+    common::assert_clean(&log);
+}

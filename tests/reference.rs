@@ -188,3 +188,18 @@ fn back_to_front_composite_matches_reference() {
         |s| s.compositing = voxray::render::Compositing::Over,
     );
 }
+
+#[test]
+fn gradient_opacity_matches_reference() {
+    for shading in [false, true] {
+        check_with(
+            Phantom::MarschnerLobb,
+            41,
+            Mode::Composite,
+            blob_tf(),
+            0.5,
+            shading,
+            |s| s.gradient_opacity = Some([0.0, 2.0]),
+        );
+    }
+}

@@ -167,6 +167,7 @@ fn march_params_match_the_shader_block() {
         brick: 8,
         jitter: None,
         compositing: Default::default(),
+        gradient_opacity: None,
     };
     let norm = voxray::render::Normalization { lo: 0.0, hi: 1.0 };
     let frame = Camera::default().frame([8.0; 3], 4, 4);

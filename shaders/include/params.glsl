@@ -15,4 +15,5 @@ layout(std140, set = 0, binding = 5) uniform Params {
     vec4 voxel;      // xyz: voxels per world unit (1/spacing); w: brick edge in voxels
     uvec4 grid;      // xyz: bricks per axis
     uvec4 jitter;    // x: seed; y: 1 when sample phases are jittered
+    vec4 gradient_opacity; // factor = clamp(|grad s| * x + y, 0, 1)
 } P;

@@ -178,6 +178,9 @@ pub struct SceneArgs {
     /// Empty-space skipping over a min/max brick map (never moves a sample).
     #[arg(long, value_enum, default_value = "auto")]
     pub skip: Skip,
+    /// Gradient opacity (composite): opacity × a ramp from 0 at LO to 1 at HI of |∇v| (data units per world unit).
+    #[arg(long, value_parser = parse_f64x2)]
+    pub gradient_opacity: Option<[f64; 2]>,
     /// Jitter each pixel's sample phase from a hash of SEED (wood-grain rings become noise).
     #[arg(long)]
     pub jitter: Option<u32>,

@@ -213,6 +213,7 @@ pub fn prepare(args: &SceneArgs) -> Result<Prepared> {
         skip,
         brick: args.brick,
         jitter: args.jitter,
+        gradient_opacity: args.gradient_opacity,
         compositing: if args.compositing == "over" {
             Compositing::Over
         } else {

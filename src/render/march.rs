@@ -34,7 +34,7 @@ pub const BINDINGS: [DescriptorType; 8] = [
 pub const ROW_COUNTERS: u64 = 3;
 
 /// The march shader's specialization constants, also its pipeline's cache key.
-pub type Specialization = [u32; 6];
+pub type Specialization = [u32; 7];
 
 /// Specialization constants: tile size, ray function, shading, skipping,
 /// back-to-front compositing.
@@ -46,6 +46,7 @@ pub fn specialization(scene: &Scene) -> Specialization {
         scene.shaded() as u32,
         scene.skips() as u32,
         (scene.compositing == Compositing::Over) as u32,
+        (scene.mode == Mode::Composite && scene.gradient_opacity.is_some()) as u32,
     ]
 }
 
@@ -85,6 +86,8 @@ pub struct MarchParams {
     /// Bricks per axis.
     pub grid: [u32; 3],
     pub jitter: Option<u32>,
+    /// The gradient-opacity ramp on |∇s| of stored (normalised) values: x, y.
+    pub gradient_opacity: [f64; 2],
 }
 
 impl MarchParams {
@@ -122,6 +125,10 @@ impl MarchParams {
             brick: scene.brick,
             grid: dims.map(|d| d.div_ceil(scene.brick)),
             jitter: scene.jitter,
+            // |∇v| = |∇s|·span: the ramp on stored values is |∇s|·span/(HI−LO) − LO/(HI−LO).
+            gradient_opacity: scene.gradient_opacity.map_or([0.0, 1.0], |[lo, hi]| {
+                [norm.span() / (hi - lo), -lo / (hi - lo)]
+            }),
         }
     }
 
@@ -167,6 +174,8 @@ impl MarchParams {
         );
         let jitter = [self.jitter.unwrap_or(0), self.jitter.is_some() as u32, 0, 0];
         bytes.extend(jitter.iter().flat_map(|u| u.to_le_bytes()));
+        let g = [self.gradient_opacity[0], self.gradient_opacity[1], 0.0, 0.0];
+        bytes.extend(g.iter().flat_map(|x| (*x as f32).to_le_bytes()));
         bytes
     }
 }

@@ -180,13 +180,18 @@ pub fn render(
                     for j in 0..n {
                         let k = if over { n - 1 - j } else { j };
                         let tc = at(t_k(k));
-                        let (s, g) = if shading {
+                        let (s, g) = if scene.needs_gradients() {
                             let gv = rv.gradient_value(tc);
                             (gv[3], [gv[0], gv[1], gv[2]])
                         } else {
                             (rv.value(tc), [0.0; 3])
                         };
-                        let c = tf(s);
+                        let mut c = tf(s);
+                        if scene.gradient_opacity.is_some() {
+                            let len = (g[0] * g[0] + g[1] * g[1] + g[2] * g[2]).sqrt();
+                            let [x, y] = p.gradient_opacity;
+                            c[3] *= (len * x + y).clamp(0.0, 1.0);
+                        }
                         let rgb = if shading {
                             shade(&p, [c[0], c[1], c[2]], g, -dir)
                         } else {

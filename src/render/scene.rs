@@ -111,6 +111,9 @@ pub struct Scene {
     /// Per-pixel sample phase from a hash of this seed (None: phase ½).
     pub jitter: Option<u32>,
     pub compositing: Compositing,
+    /// Gradient-magnitude opacity (VTK's gradient opacity), composite only:
+    /// opacity × a ramp from 0 at LO to 1 at HI of |∇v| (data units per world unit).
+    pub gradient_opacity: Option<[f64; 2]>,
 }
 
 impl Scene {
@@ -125,11 +128,11 @@ impl Scene {
         self.shading && matches!(self.mode, Mode::Composite | Mode::Iso)
     }
 
-    /// Whether the scene needs the precomputed gradient texture: shaded
-    /// composite, which lights every sample. Iso needs one normal per ray and
+    /// Whether the scene needs the precomputed gradient texture: composite
+    /// that is shaded or modulated by gradient magnitude, at every sample. Iso needs one normal per ray and
     /// takes it from six extra taps at the hit instead (no texture, no pass).
     pub fn needs_gradients(&self) -> bool {
-        self.shaded() && self.mode == Mode::Composite
+        self.mode == Mode::Composite && (self.shaded() || self.gradient_opacity.is_some())
     }
 
     /// Checks the parameters a user can get wrong.
@@ -163,6 +166,13 @@ impl Scene {
             return Err(Error::Scene(
                 "ambient, diffuse and specular must be ≥ 0".into(),
             ));
+        }
+        if let Some([lo, hi]) = self.gradient_opacity {
+            if !(lo.is_finite() && hi.is_finite() && hi > lo && lo >= 0.0) {
+                return Err(Error::Scene(
+                    "--gradient-opacity LO,HI needs 0 ≤ LO < HI".into(),
+                ));
+            }
         }
         if let Some(d) = l.toward_light {
             let len = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();

@@ -43,6 +43,7 @@ pub fn scene(mode: Mode, tf: TransferFunction, step: f64, iso: f64, shading: boo
         brick: 8,
         jitter: None,
         compositing: Default::default(),
+        gradient_opacity: None,
     }
 }
 
