@@ -64,7 +64,9 @@ fn nrrd_gzip_big_endian_with_flipped_space_directions() {
     gz.write_all(&bytes(&ramp(), true)).unwrap();
     file.extend(gz.finish().unwrap());
     std::fs::write(&path, file).unwrap();
-    expect_ramp(&Volume::read(&path, None).unwrap(), [0.7, 0.7, 3.0]);
+    let v = Volume::read(&path, None).unwrap();
+    expect_ramp(&v, [0.7, 0.7, 3.0]);
+    assert_eq!(v.origin, [1.0, 2.0, 3.0], "space origin");
 }
 
 #[test]
@@ -306,10 +308,12 @@ fn metaimage_header(extra: &str) -> String {
 fn metaimage_local_detached_compressed_and_big_endian() {
     // .mha with the data after the header.
     let path = scratch("m.mha");
-    let mut file = metaimage_header("ElementDataFile = LOCAL\n").into_bytes();
+    let mut file = metaimage_header("Offset = -1 0.5 7\nElementDataFile = LOCAL\n").into_bytes();
     file.extend(bytes(&ramp(), false));
     std::fs::write(&path, file).unwrap();
-    expect_ramp(&Volume::read(&path, None).unwrap(), [0.5, 0.5, 2.0]);
+    let v = Volume::read(&path, None).unwrap();
+    expect_ramp(&v, [0.5, 0.5, 2.0]);
+    assert_eq!(v.origin, [-1.0, 0.5, 7.0]);
     // .mhd naming a big-endian .raw beside it.
     std::fs::write(scratch("m.raw"), bytes(&ramp(), true)).unwrap();
     let path = scratch("m.mhd");

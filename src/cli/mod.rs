@@ -272,6 +272,8 @@ fn info(path: &Path, raw: &RawArgs) -> Result<()> {
         "dtype": volume.dtype.name(),
         "spacing": volume.spacing,
         "extent": volume.extent(),
+        "origin": volume.origin,
+        "components": 1,
         "value_range": [lo, hi],
         "voxels": volume.voxels(),
         "bytes": volume.voxels() * volume.dtype.bytes() as u64,

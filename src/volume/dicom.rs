@@ -278,7 +278,10 @@ pub(crate) fn read(path: &Path) -> Result<Volume> {
     };
     let dims = [g.columns, g.rows, slices.len() as u32];
     voxel_count(dims).map_err(|e| Error::volume(path, e.to_string()))?;
+    let origin = slices.first().map_or([0.0; 3], |s| s.position.to_array());
     let data: Vec<f32> = slices.into_iter().flat_map(|s| s.values).collect();
     let spacing = [g.pixel_spacing.0, g.pixel_spacing.1, z_spacing];
-    Volume::new(dims, spacing, g.dtype, data).map_err(|e| Error::volume(path, e.to_string()))
+    Volume::new(dims, spacing, g.dtype, data)
+        .map(|v| v.with_origin(origin))
+        .map_err(|e| Error::volume(path, e.to_string()))
 }

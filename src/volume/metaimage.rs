@@ -154,5 +154,17 @@ pub(crate) fn read(path: &Path) -> Result<Volume> {
         }
     }
     let data = decode_stream(&mut source, dtype, big_endian, count, path)?;
-    Volume::new(dims, spacing, dtype, data).map_err(|e| Error::volume(path, e.to_string()))
+    let origin = match ["Offset", "Origin", "Position"]
+        .iter()
+        .find_map(|k| fields.get(*k))
+    {
+        Some(text) => match numbers(path, "Offset", text)?.as_slice() {
+            &[x, y, z] => [x, y, z],
+            _ => return Err(Error::volume(path, "MetaImage Offset needs 3 values")),
+        },
+        None => [0.0; 3],
+    };
+    Volume::new(dims, spacing, dtype, data)
+        .map(|v| v.with_origin(origin))
+        .map_err(|e| Error::volume(path, e.to_string()))
 }

@@ -27,6 +27,10 @@ pub struct Volume {
     pub data: Vec<f32>,
     /// The value the phantom's surface sits at, when it has one.
     pub natural_iso: Option<f64>,
+    /// Where the file puts the first voxel's centre in its patient/world
+    /// space (NRRD space origin, NIfTI qoffset, MetaImage Offset, DICOM Image
+    /// Position Patient); reported by `info`, rendering uses [0, dims·spacing].
+    pub origin: [f64; 3],
 }
 
 impl Volume {
@@ -52,6 +56,7 @@ impl Volume {
             dtype,
             data,
             natural_iso: None,
+            origin: [0.0; 3],
         })
     }
 
@@ -111,6 +116,12 @@ impl Volume {
     /// The smallest voxel spacing: the unit of the ray step.
     pub fn min_spacing(&self) -> f64 {
         self.spacing.iter().copied().fold(f64::INFINITY, f64::min)
+    }
+
+    /// The same volume with `origin` set.
+    pub fn with_origin(mut self, origin: [f64; 3]) -> Volume {
+        self.origin = origin;
+        self
     }
 
     pub fn voxels(&self) -> u64 {

@@ -98,5 +98,13 @@ pub(crate) fn read(path: &Path) -> Result<Volume> {
             *v = *v * slope + inter;
         }
     }
-    Volume::new(dims, spacing, dtype, data).map_err(|e| Error::volume(path, e.to_string()))
+    // sform's translation when set, else qform's offsets.
+    let origin = if header.sform_code > 0 {
+        [header.srow_x[3], header.srow_y[3], header.srow_z[3]].map(|v| v as f64)
+    } else {
+        [header.quatern_x, header.quatern_y, header.quatern_z].map(|v| v as f64)
+    };
+    Volume::new(dims, spacing, dtype, data)
+        .map(|v| v.with_origin(origin))
+        .map_err(|e| Error::volume(path, e.to_string()))
 }

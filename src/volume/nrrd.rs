@@ -200,5 +200,14 @@ pub(crate) fn read(path: &Path) -> Result<Volume> {
             ))
         }
     };
-    Volume::new(dims, spacing, dtype, volume_data).map_err(|e| Error::volume(path, e.to_string()))
+    let origin = match h.fields.get("space origin") {
+        Some(text) => match numbers(path, "space origin", text)?.as_slice() {
+            &[x, y, z] => [x, y, z],
+            _ => return Err(Error::volume(path, "NRRD 'space origin' needs 3 values")),
+        },
+        None => [0.0; 3],
+    };
+    Volume::new(dims, spacing, dtype, volume_data)
+        .map(|v| v.with_origin(origin))
+        .map_err(|e| Error::volume(path, e.to_string()))
 }
