@@ -2,7 +2,7 @@
 //! built-in head (small sizes, so `cargo bench` stays in minutes).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use voxray::render::{Camera, Gpu, Lighting, Mode, Renderer, Scene, TransferFunction};
+use voxray::render::{Camera, Gpu, Mode, Renderer, Scene, TransferFunction};
 use voxray::volume::Phantom;
 
 fn march(c: &mut Criterion) {
@@ -40,18 +40,10 @@ fn march(c: &mut Criterion) {
             };
             let Some(tf) = tf else { continue };
             let scene = Scene {
-                mode,
-                tf,
                 step,
                 iso: 500.0,
                 shading: mode != Mode::Mip,
-                lighting: Lighting::default(),
-                early_exit: 0.99,
-                skip: true,
-                brick: 8,
-                jitter: None,
-                compositing: Default::default(),
-                gradient_opacity: None,
+                ..Scene::new(mode, tf)
             };
             group.bench_with_input(BenchmarkId::new(mode.name(), step), &scene, |b, scene| {
                 b.iter(|| {

@@ -155,20 +155,8 @@ fn march_params_match_the_shader_block() {
         .lines()
         .filter(|l| l.trim_start().starts_with("vec4 ") || l.trim_start().starts_with("uvec4 "))
         .count();
-    let scene = voxray::render::Scene {
-        mode: voxray::render::Mode::Mip,
-        tf: TransferFunction::gray(0.0, 1.0),
-        step: 0.5,
-        iso: 0.5,
-        shading: false,
-        lighting: Default::default(),
-        early_exit: 0.99,
-        skip: true,
-        brick: 8,
-        jitter: None,
-        compositing: Default::default(),
-        gradient_opacity: None,
-    };
+    let scene =
+        voxray::render::Scene::new(voxray::render::Mode::Mip, TransferFunction::gray(0.0, 1.0));
     let norm = voxray::render::Normalization { lo: 0.0, hi: 1.0 };
     let frame = Camera::default().frame([8.0; 3], 4, 4);
     let params =

@@ -117,6 +117,25 @@ pub struct Scene {
 }
 
 impl Scene {
+    /// `mode` through `tf` with the defaults `voxray render` uses: δ = ½
+    /// voxel, shading, headlight, early exit at 0.99, skipping on bricks of 8.
+    pub fn new(mode: Mode, tf: TransferFunction) -> Scene {
+        Scene {
+            mode,
+            tf,
+            step: 0.5,
+            iso: 0.0,
+            shading: true,
+            lighting: Lighting::default(),
+            early_exit: 0.99,
+            skip: true,
+            brick: 8,
+            jitter: None,
+            compositing: Compositing::Under,
+            gradient_opacity: None,
+        }
+    }
+
     /// Whether the march walks the brick map: back-to-front compositing
     /// cannot (it has no running opacity to stop at, and walks backwards).
     pub fn skips(&self) -> bool {

@@ -1,9 +1,7 @@
 //! Shared test set-up: a validated GPU context and small scene builders.
 #![allow(dead_code)]
 
-use voxray::render::{
-    Camera, Frame, Gpu, Lighting, Mode, Renderer, Scene, TexelFormat, TransferFunction,
-};
+use voxray::render::{Camera, Frame, Gpu, Mode, Renderer, Scene, TexelFormat, TransferFunction};
 use voxray::vk::MessageLog;
 use voxray::volume::Volume;
 use voxray::Error;
@@ -32,18 +30,10 @@ pub fn assert_clean(log: &MessageLog) {
 
 pub fn scene(mode: Mode, tf: TransferFunction, step: f64, iso: f64, shading: bool) -> Scene {
     Scene {
-        mode,
-        tf,
         step,
         iso,
         shading,
-        lighting: Lighting::default(),
-        early_exit: 0.99,
-        skip: true,
-        brick: 8,
-        jitter: None,
-        compositing: Default::default(),
-        gradient_opacity: None,
+        ..Scene::new(mode, tf)
     }
 }
 
