@@ -192,8 +192,8 @@ impl Renderer {
         Ok(())
     }
 
-    fn pipeline(&mut self, scene: &Scene) -> Result<&ComputePipeline> {
-        let key = march::specialization(scene);
+    /// Compiles the march pipeline for `key` once; later scenes reuse it.
+    fn ensure_pipeline(&mut self, key: march::Specialization) -> Result<()> {
         if !self.pipelines.contains_key(&key) {
             let p = ComputePipeline::new(
                 &self.device,
@@ -206,9 +206,7 @@ impl Renderer {
             )?;
             self.pipelines.insert(key, p);
         }
-        self.pipelines
-            .get(&key)
-            .ok_or_else(|| Error::Scene("pipeline cache".into()))
+        Ok(())
     }
 
     /// Renders `scene` seen by `camera` into a `width` × `height` frame.
@@ -246,31 +244,43 @@ impl Renderer {
         if built_bricks {
             self.build_bricks(scene.brick)?;
         }
-        // Without skipping the shader never reads these: 16-byte stand-ins.
-        let placeholder =
-            Buffer::host(&device, 16, BufferUsageFlags::STORAGE_BUFFER, "placeholder")?;
-        let mut occupancy = placeholder_or(&device, scene.skips(), self.bricks.as_ref())?;
-        if let (Some(bricks), true) = (&self.bricks, scene.skips()) {
-            let flags = bricks.occupancy(scene, &params, &table);
-            let bytes: Vec<u8> = flags.iter().flat_map(|f| f.to_le_bytes()).collect();
-            occupancy.write(&bytes);
-        }
-
-        let gradient_layout = if self.gradient.is_some() && scene.needs_gradients() {
-            ImageLayout::GENERAL
-        } else {
-            ImageLayout::SHADER_READ_ONLY_OPTIMAL
-        };
         // Compile (or reuse) the pipeline before borrowing the textures for the set.
         let key = march::specialization(scene);
-        self.pipeline(scene)?;
+        self.ensure_pipeline(key)?;
+        // The brick map and this scene's occupancy; without skipping the
+        // shader never reads either binding, so both get a 16-byte stand-in.
+        let bricks = self.bricks.as_ref().filter(|_| scene.skips());
+        let occupancy = match bricks {
+            Some(b) => {
+                let flags = b.occupancy(scene, &params, &table);
+                let bytes: Vec<u8> = flags.iter().flat_map(|f| f.to_le_bytes()).collect();
+                let mut buffer = Buffer::host(
+                    &device,
+                    bytes.len() as u64,
+                    BufferUsageFlags::STORAGE_BUFFER,
+                    "brick occupancy",
+                )?;
+                buffer.write(&bytes);
+                buffer
+            }
+            None => Buffer::host(
+                &device,
+                16,
+                BufferUsageFlags::STORAGE_BUFFER,
+                "unused binding",
+            )?,
+        };
+        let ranges = bricks.map_or(&occupancy, |b| &b.ranges);
+
         let pipeline = self
             .pipelines
             .get(&key)
             .ok_or_else(|| Error::Scene("pipeline cache".into()))?;
-        let gradient_view = match (&self.gradient, scene.needs_gradients()) {
-            (Some(g), true) => g,
-            _ => &self.value,
+        // The gradient pass leaves its texture in GENERAL; scenes without
+        // normals bind the value texture, which their pipeline never reads.
+        let (gradient_view, gradient_layout) = match (&self.gradient, scene.needs_gradients()) {
+            (Some(g), true) => (g, ImageLayout::GENERAL),
+            _ => (&self.value, ImageLayout::SHADER_READ_ONLY_OPTIMAL),
         };
         let set = DescriptorSet::new(
             &device,
@@ -286,10 +296,7 @@ impl Renderer {
                 Binding::Storage(&targets.output),
                 Binding::StorageBuffer(&targets.counters),
                 Binding::Uniform(&targets.params),
-                Binding::StorageBuffer(match (&self.bricks, scene.skips()) {
-                    (Some(b), true) => &b.ranges,
-                    _ => &placeholder,
-                }),
+                Binding::StorageBuffer(ranges),
                 Binding::StorageBuffer(&occupancy),
             ],
         )?;
@@ -399,18 +406,4 @@ fn check_size(width: u32, height: u32) -> Result<()> {
         )));
     }
     Ok(())
-}
-
-/// The occupancy buffer: one u32 per brick when skipping, else a stand-in.
-fn placeholder_or(device: &Arc<Device>, skip: bool, bricks: Option<&BrickMap>) -> Result<Buffer> {
-    let bytes = match (skip, bricks) {
-        (true, Some(b)) => b.count() as u64 * 4,
-        _ => 16,
-    };
-    Buffer::host(
-        device,
-        bytes,
-        BufferUsageFlags::STORAGE_BUFFER,
-        "brick occupancy",
-    )
 }

@@ -263,10 +263,6 @@ impl Image {
         true
     }
 
-    /// Whether the image's memory is visible to the host (lavapipe, integrated GPUs).
-    pub fn host_visible(&self) -> bool {
-        self.memory.host_visible()
-    }
 }
 
 pub(crate) fn color_range() -> vk::ImageSubresourceRange {

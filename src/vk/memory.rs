@@ -92,10 +92,6 @@ impl Memory {
         Ok(memory)
     }
 
-    /// Whether the host can write this memory directly.
-    pub fn host_visible(&self) -> bool {
-        self.mapped.is_some()
-    }
 }
 
 impl Drop for Memory {

@@ -11,7 +11,7 @@ use dicom_object::{open_file, OpenFileOptions, Tag};
 use glam::DVec3;
 
 use super::raw::DType;
-use super::{voxel_count, Volume};
+use super::{from_file, voxel_count, Volume};
 use crate::error::{Error, Result};
 
 const NATIVE: [&str; 2] = ["1.2.840.10008.1.2", "1.2.840.10008.1.2.1"];
@@ -281,7 +281,5 @@ pub(crate) fn read(path: &Path) -> Result<Volume> {
     let origin = slices.first().map_or([0.0; 3], |s| s.position.to_array());
     let data: Vec<f32> = slices.into_iter().flat_map(|s| s.values).collect();
     let spacing = [g.pixel_spacing.0, g.pixel_spacing.1, z_spacing];
-    Volume::new(dims, spacing, g.dtype, data)
-        .map(|v| v.with_origin(origin))
-        .map_err(|e| Error::volume(path, e.to_string()))
+    from_file(path, (dims, spacing, origin), g.dtype, data)
 }

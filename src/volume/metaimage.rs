@@ -9,7 +9,7 @@ use std::path::Path;
 use flate2::read::ZlibDecoder;
 
 use super::raw::{check_compressed_fits, decode_stream, DType};
-use super::{dims_from, voxel_count, Volume};
+use super::{dims_from, from_file, triple, voxel_count, Volume};
 use crate::error::{Error, Result};
 
 fn dtype(name: &str) -> Option<DType> {
@@ -158,13 +158,9 @@ pub(crate) fn read(path: &Path) -> Result<Volume> {
         .iter()
         .find_map(|k| fields.get(*k))
     {
-        Some(text) => match numbers(path, "Offset", text)?.as_slice() {
-            &[x, y, z] => [x, y, z],
-            _ => return Err(Error::volume(path, "MetaImage Offset needs 3 values")),
-        },
+        Some(text) => triple(&numbers(path, "Offset", text)?)
+            .ok_or_else(|| Error::volume(path, "MetaImage Offset needs 3 values"))?,
         None => [0.0; 3],
     };
-    Volume::new(dims, spacing, dtype, data)
-        .map(|v| v.with_origin(origin))
-        .map_err(|e| Error::volume(path, e.to_string()))
+    from_file(path, (dims, spacing, origin), dtype, data)
 }

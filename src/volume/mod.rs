@@ -173,6 +173,30 @@ impl Volume {
     }
 }
 
+/// A reader's result: the checked volume with its file origin, any
+/// problem reported against `path`.
+pub(crate) fn from_file(
+    path: &Path,
+    (dims, spacing, origin): ([u32; 3], [f64; 3], [f64; 3]),
+    dtype: DType,
+    data: Vec<f32>,
+) -> Result<Volume> {
+    Volume::new(dims, spacing, dtype, data)
+        .map(|v| v.with_origin(origin))
+        .map_err(|e| match e {
+            Error::InvalidVolume(m) => Error::volume(path, m),
+            other => other,
+        })
+}
+
+/// Exactly three numbers from a header, or None.
+pub(crate) fn triple(values: &[f64]) -> Option<[f64; 3]> {
+    match values {
+        &[x, y, z] => Some([x, y, z]),
+        _ => None,
+    }
+}
+
 /// Three whole, positive sizes from a header's numbers, or None.
 pub(crate) fn dims_from(sizes: &[f64]) -> Option<[u32; 3]> {
     let whole = |s: f64| s >= 1.0 && s.fract() == 0.0 && s <= u32::MAX as f64;

@@ -6,7 +6,7 @@ use std::path::Path;
 use nifti::{Endianness, NiftiObject, ReaderOptions};
 
 use super::raw::DType;
-use super::{voxel_count, Volume};
+use super::{from_file, voxel_count, Volume};
 use crate::error::{Error, Result};
 
 fn dtype(code: i16) -> Option<DType> {
@@ -104,7 +104,5 @@ pub(crate) fn read(path: &Path) -> Result<Volume> {
     } else {
         [header.quatern_x, header.quatern_y, header.quatern_z].map(|v| v as f64)
     };
-    Volume::new(dims, spacing, dtype, data)
-        .map(|v| v.with_origin(origin))
-        .map_err(|e| Error::volume(path, e.to_string()))
+    from_file(path, (dims, spacing, origin), dtype, data)
 }

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use flate2::read::GzDecoder;
 
 use super::raw::{check_compressed_fits, decode_stream, DType};
-use super::{dims_from, voxel_count, Volume};
+use super::{dims_from, from_file, triple, voxel_count, Volume};
 use crate::error::{Error, Result};
 
 /// Headers longer than this are not NRRD headers.
@@ -201,13 +201,9 @@ pub(crate) fn read(path: &Path) -> Result<Volume> {
         }
     };
     let origin = match h.fields.get("space origin") {
-        Some(text) => match numbers(path, "space origin", text)?.as_slice() {
-            &[x, y, z] => [x, y, z],
-            _ => return Err(Error::volume(path, "NRRD 'space origin' needs 3 values")),
-        },
+        Some(text) => triple(&numbers(path, "space origin", text)?)
+            .ok_or_else(|| Error::volume(path, "NRRD 'space origin' needs 3 values"))?,
         None => [0.0; 3],
     };
-    Volume::new(dims, spacing, dtype, volume_data)
-        .map(|v| v.with_origin(origin))
-        .map_err(|e| Error::volume(path, e.to_string()))
+    from_file(path, (dims, spacing, origin), dtype, volume_data)
 }

@@ -3,7 +3,7 @@
 use std::io::Read;
 use std::path::Path;
 
-use super::{voxel_count, Volume};
+use super::{from_file, voxel_count, Volume};
 use crate::error::{Error, Result};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -185,8 +185,10 @@ pub(crate) fn read(path: &Path, layout: &RawLayout) -> Result<Volume> {
         wanted / layout.dtype.bytes() as u64,
         path,
     )?;
-    Volume::new(layout.dims, layout.spacing, layout.dtype, data).map_err(|e| match e {
-        Error::InvalidVolume(m) => Error::volume(path, m),
-        other => other,
-    })
+    from_file(
+        path,
+        (layout.dims, layout.spacing, [0.0; 3]),
+        layout.dtype,
+        data,
+    )
 }
