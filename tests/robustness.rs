@@ -4,7 +4,6 @@
 
 mod common;
 
-use voxray::render::reference::{self, ReferenceVolume};
 use voxray::render::{Camera, Mode, Renderer, TexelFormat, TransferFunction};
 use voxray::volume::{DType, Phantom, Volume};
 
@@ -119,10 +118,7 @@ fn single_voxel_thick_volume_renders_every_mode() {
         let tf = TransferFunction::gray(lo, hi);
         let mut scene = common::scene(mode, tf, 0.5, (lo + hi) / 2.0, true);
         scene.early_exit = 1.0;
-        let frame = common::render(&gpu, &volume, TexelFormat::R32F, &scene, &camera, (24, 24));
-        let rv = ReferenceVolume::new(&volume, TexelFormat::R32F, scene.needs_gradients());
-        let expected = reference::render(&rv, &scene, &camera, 24, 24);
-        let (err, _) = common::max_abs_diff(&frame, &expected);
+        let (_, err) = common::against_reference(&gpu, &volume, &scene, &camera, (24, 24));
         assert!(err < 1e-3, "{mode:?}: {err}");
     }
     drop(gpu);
@@ -148,10 +144,7 @@ fn camera_inside_the_volume() {
     for mode in [Mode::Composite, Mode::Mip, Mode::Average] {
         let mut scene = common::scene(mode, TransferFunction::gray(0.0, 1.0), 0.5, 0.5, false);
         scene.early_exit = 1.0;
-        let frame = common::render(&gpu, &volume, TexelFormat::R32F, &scene, &camera, (32, 32));
-        let rv = ReferenceVolume::new(&volume, TexelFormat::R32F, false);
-        let expected = reference::render(&rv, &scene, &camera, 32, 32);
-        let (err, _) = common::max_abs_diff(&frame, &expected);
+        let (frame, err) = common::against_reference(&gpu, &volume, &scene, &camera, (32, 32));
         assert!(err < 1e-3, "{mode:?}: {err}");
         assert!(
             frame.pixels.iter().all(|p| p[3] > 0.0),
@@ -309,12 +302,7 @@ fn under_and_over_agree() {
     scene.compositing = voxray::render::Compositing::Over;
     let (over, stats) = renderer.render(&scene, &Camera::default(), 40, 40).unwrap();
     assert!(!stats.skip, "over cannot skip");
-    let worst = under
-        .pixels
-        .iter()
-        .zip(&over.pixels)
-        .flat_map(|(a, b)| (0..4).map(move |c| (a[c] - b[c]).abs()))
-        .fold(0.0f32, f32::max);
+    let worst = common::max_frame_diff(&under, &over);
     assert!(worst < 1e-5, "under and over differ by {worst}");
     drop(renderer);
     drop(gpu);

@@ -50,12 +50,7 @@ fn compare(volume: &Volume, brick: u32, size: u32) -> (u64, u64) {
         let (off, off_stats) = renderer.render(&scene, &camera, size, size).unwrap();
         scene.skip = true;
         let (on, on_stats) = renderer.render(&scene, &camera, size, size).unwrap();
-        let worst = off
-            .pixels
-            .iter()
-            .zip(&on.pixels)
-            .flat_map(|(a, b)| (0..4).map(move |c| (a[c] - b[c]).abs()))
-            .fold(0.0f32, f32::max);
+        let worst = common::max_frame_diff(&off, &on);
         assert!(
             worst <= 1e-6,
             "{mode:?} brick {brick}: skip changes the image by {worst}"

@@ -262,7 +262,6 @@ impl Image {
         }
         true
     }
-
 }
 
 pub(crate) fn color_range() -> vk::ImageSubresourceRange {

@@ -91,7 +91,6 @@ impl Memory {
         }
         Ok(memory)
     }
-
 }
 
 impl Drop for Memory {

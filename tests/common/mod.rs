@@ -74,3 +74,32 @@ pub fn max_abs_diff(frame: &Frame, reference: &[[f64; 4]]) -> (f64, usize) {
     }
     worst
 }
+
+/// Largest per-channel difference between two GPU frames.
+pub fn max_frame_diff(a: &Frame, b: &Frame) -> f32 {
+    a.pixels
+        .iter()
+        .zip(&b.pixels)
+        .flat_map(|(p, q)| (0..4).map(move |c| (p[c] - q[c]).abs()))
+        .fold(0.0, f32::max)
+}
+
+/// Renders `scene` on the GPU (R32F) and with the CPU reference; returns the
+/// GPU frame and the largest difference.
+pub fn against_reference(
+    gpu: &Gpu,
+    volume: &Volume,
+    scene: &Scene,
+    camera: &Camera,
+    size: (u32, u32),
+) -> (Frame, f64) {
+    let frame = render(gpu, volume, TexelFormat::R32F, scene, camera, size);
+    let rv = voxray::render::reference::ReferenceVolume::new(
+        volume,
+        TexelFormat::R32F,
+        scene.needs_gradients(),
+    );
+    let expected = voxray::render::reference::render(&rv, scene, camera, size.0, size.1);
+    let (err, _) = max_abs_diff(&frame, &expected);
+    (frame, err)
+}
