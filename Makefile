@@ -12,7 +12,7 @@ SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 # Decided after `setup`, which may have just installed it.
 PIN_LAVAPIPE = $$( [ -f $(LVP_ICD) ] && echo VK_DRIVER_FILES=$(LVP_ICD) )
 
-.PHONY: setup setup-test build run test bench lint fmt clean
+.PHONY: setup setup-test build run test bench fuzz lint fmt clean
 
 # Install Debian packages by name if missing (sudo when not root).
 define apt_install
@@ -46,6 +46,11 @@ test: setup-test
 
 bench: setup-test
 	env $(PIN_LAVAPIPE) $(CARGO) bench
+
+# Every reader's fuzzer for FUZZ_SECONDS each (cargo-fuzz, libFuzzer).
+FUZZ_SECONDS ?= 60
+fuzz:
+	fuzz/run.sh $(FUZZ_SECONDS)
 
 lint:
 	$(CARGO) fmt --check

@@ -368,3 +368,40 @@ fn tf_picture_shows_colour_and_opacity() {
         "opacity 0 at the left, bottom of the plot"
     );
 }
+
+#[test]
+fn vector_volume_info_and_render_by_component() {
+    // 3-vectors (1, 2, 2)·v per voxel: magnitude 3v, component 2 is 2v.
+    let raw = scratch("vec.raw");
+    let bytes: Vec<u8> = (0..4 * 4 * 4)
+        .flat_map(|v| [1.0f32, 2.0, 2.0].map(|c| c * v as f32))
+        .flat_map(|x| x.to_le_bytes())
+        .collect();
+    std::fs::write(&raw, bytes).unwrap();
+    let raw_s = raw.to_str().unwrap();
+    let flags = ["--dims", "4,4,4", "--dtype", "f32", "--components", "3"];
+    let info = |component: &str| {
+        let mut args = vec!["info", raw_s, "--component", component];
+        args.extend(flags);
+        let o = voxray(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()
+    };
+    let magnitude = info("magnitude");
+    assert_eq!(magnitude["components"], 3);
+    assert_eq!(magnitude["component"], "magnitude");
+    assert_eq!(magnitude["value_range"], serde_json::json!([0.0, 189.0]));
+    assert_eq!(info("2")["value_range"], serde_json::json!([0.0, 126.0]));
+    let out = scratch("vec.png");
+    let mut args = vec![raw_s, "--mode", "mip", "--component", "1"];
+    args.extend(flags);
+    render_ok(&args, &out);
+    let bad = scratch("vec-bad.png");
+    let bad_s = bad.to_str().unwrap();
+    let mut args = vec!["render", raw_s, "-o", bad_s, "--component", "3"];
+    args.extend(flags);
+    assert_fails(&args, &bad, "the volume has 3 component(s)");
+    let mut args = vec!["render", raw_s, "-o", bad_s, "--nan", "sometimes"];
+    args.extend(flags);
+    assert_fails(&args, &bad, "--nan 'sometimes'");
+}

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use flate2::write::GzEncoder;
 use flate2::Compression;
-use voxray::volume::{DType, RawLayout, Volume};
+use voxray::volume::{DType, RawLayout, ReadOptions, Volume};
 
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("voxray-formats-{}", std::process::id()));
@@ -50,7 +50,10 @@ fn nrrd_attached_raw_little_endian_with_spacings() {
     let mut file = header("spacings: 0.5 0.5 2\nencoding: raw\nendian: little").into_bytes();
     file.extend(bytes(&ramp(), false));
     std::fs::write(&path, file).unwrap();
-    expect_ramp(&Volume::read(&path, None).unwrap(), [0.5, 0.5, 2.0]);
+    expect_ramp(
+        &Volume::read(&path, &ReadOptions::default()).unwrap(),
+        [0.5, 0.5, 2.0],
+    );
 }
 
 #[test]
@@ -64,9 +67,27 @@ fn nrrd_gzip_big_endian_with_flipped_space_directions() {
     gz.write_all(&bytes(&ramp(), true)).unwrap();
     file.extend(gz.finish().unwrap());
     std::fs::write(&path, file).unwrap();
-    let v = Volume::read(&path, None).unwrap();
-    expect_ramp(&v, [0.7, 0.7, 3.0]);
-    assert_eq!(v.origin, [1.0, 2.0, 3.0], "space origin");
+    let v = Volume::read(&path, &ReadOptions::default()).unwrap();
+    // x and z run backwards in LPS: voxray turns them, so voxel (i, j, k)
+    // is the file's (3 − i, j, 1 − k), and the origin moves to the far corner.
+    assert_eq!((v.dims, v.spacing), ([4, 3, 2], [0.7, 0.7, 3.0]));
+    let file = ramp();
+    for (k, j, i) in itertools_grid([4, 3, 2]) {
+        let expected = file[((1 - k) * 3 + j) * 4 + (3 - i)] as f32;
+        assert_eq!(v.at(i, j, k), expected, "voxel {i},{j},{k}");
+    }
+    let o = v.orientation.expect("the file has space directions");
+    assert_eq!(o.code(), "RPI");
+    let expected_origin = [1.0 - 3.0 * 0.7, 2.0, 3.0 - 3.0];
+    for (got, want) in v.origin.iter().zip(expected_origin) {
+        assert!((got - want).abs() < 1e-12, "{:?}", v.origin);
+    }
+}
+
+/// (k, j, i) over a grid, x fastest.
+fn itertools_grid(dims: [usize; 3]) -> impl Iterator<Item = (usize, usize, usize)> {
+    (0..dims[2])
+        .flat_map(move |k| (0..dims[1]).flat_map(move |j| (0..dims[0]).map(move |i| (k, j, i))))
 }
 
 #[test]
@@ -79,7 +100,10 @@ fn nrrd_detached_header() {
         header("encoding: raw\nendian: little\ndata file: c.raw"),
     )
     .unwrap();
-    expect_ramp(&Volume::read(&path, None).unwrap(), [1.0; 3]);
+    expect_ramp(
+        &Volume::read(&path, &ReadOptions::default()).unwrap(),
+        [1.0; 3],
+    );
 }
 
 #[test]
@@ -118,7 +142,9 @@ fn nrrd_errors_name_the_problem() {
     for (name, content, expected) in cases {
         let path = scratch(name);
         std::fs::write(&path, content).unwrap();
-        let err = Volume::read(&path, None).unwrap_err().to_string();
+        let err = Volume::read(&path, &ReadOptions::default())
+            .unwrap_err()
+            .to_string();
         assert!(
             err.contains(expected) && err.contains(name),
             "{name}: {err}"
@@ -198,8 +224,16 @@ fn raw_every_dtype_and_endianness() {
                 spacing: [1.0; 3],
                 header_bytes: 3,
                 big_endian: big,
+                components: 1,
             };
-            let v = Volume::read(&path, Some(&layout)).unwrap();
+            let v = Volume::read(
+                &path,
+                &ReadOptions {
+                    layout: Some(layout),
+                    ..Default::default()
+                },
+            )
+            .unwrap();
             assert_eq!(v.data, values.map(|x| x as f32), "{dtype:?} big={big}");
         }
     }
@@ -222,8 +256,17 @@ fn raw_rejects_nan_voxels_with_a_count() {
         spacing: [1.0; 3],
         header_bytes: 0,
         big_endian: false,
+        components: 1,
     };
-    let err = Volume::read(&path, Some(&layout)).unwrap_err().to_string();
+    let err = Volume::read(
+        &path,
+        &ReadOptions {
+            layout: Some(layout),
+            ..Default::default()
+        },
+    )
+    .unwrap_err()
+    .to_string();
     assert!(
         err.contains("2 NaN/Inf voxel(s)") && err.contains("nan.raw"),
         "{err}"
@@ -286,14 +329,17 @@ fn nifti_single_file_plain_and_gzipped_with_scaling() {
     for big in [false, true] {
         let path = scratch(&format!("n_{big}.nii"));
         std::fs::write(&path, nifti_bytes(big, 0.0, 0.0)).unwrap();
-        expect_ramp(&Volume::read(&path, None).unwrap(), [0.5, 0.75, 2.5]);
+        expect_ramp(
+            &Volume::read(&path, &ReadOptions::default()).unwrap(),
+            [0.5, 0.75, 2.5],
+        );
     }
     // Gzipped, with scl_slope 2 and scl_inter -1: v' = 2v - 1.
     let path = scratch("n.nii.gz");
     let mut gz = GzEncoder::new(Vec::new(), Compression::default());
     gz.write_all(&nifti_bytes(false, 2.0, -1.0)).unwrap();
     std::fs::write(&path, gz.finish().unwrap()).unwrap();
-    let v = Volume::read(&path, None).unwrap();
+    let v = Volume::read(&path, &ReadOptions::default()).unwrap();
     let expected: Vec<f32> = ramp().iter().map(|&x| 2.0 * x as f32 - 1.0).collect();
     assert_eq!(v.data, expected);
 }
@@ -311,7 +357,7 @@ fn metaimage_local_detached_compressed_and_big_endian() {
     let mut file = metaimage_header("Offset = -1 0.5 7\nElementDataFile = LOCAL\n").into_bytes();
     file.extend(bytes(&ramp(), false));
     std::fs::write(&path, file).unwrap();
-    let v = Volume::read(&path, None).unwrap();
+    let v = Volume::read(&path, &ReadOptions::default()).unwrap();
     expect_ramp(&v, [0.5, 0.5, 2.0]);
     assert_eq!(v.origin, [-1.0, 0.5, 7.0]);
     // .mhd naming a big-endian .raw beside it.
@@ -322,7 +368,10 @@ fn metaimage_local_detached_compressed_and_big_endian() {
         metaimage_header("BinaryDataByteOrderMSB = True\nElementDataFile = m.raw\n"),
     )
     .unwrap();
-    expect_ramp(&Volume::read(&path, None).unwrap(), [0.5, 0.5, 2.0]);
+    expect_ramp(
+        &Volume::read(&path, &ReadOptions::default()).unwrap(),
+        [0.5, 0.5, 2.0],
+    );
     // zlib-compressed LOCAL data.
     let mut z = flate2::write::ZlibEncoder::new(Vec::new(), Compression::default());
     z.write_all(&bytes(&ramp(), false)).unwrap();
@@ -331,11 +380,16 @@ fn metaimage_local_detached_compressed_and_big_endian() {
     file.extend(z.finish().unwrap());
     let path = scratch("mz.mha");
     std::fs::write(&path, file).unwrap();
-    expect_ramp(&Volume::read(&path, None).unwrap(), [0.5, 0.5, 2.0]);
+    expect_ramp(
+        &Volume::read(&path, &ReadOptions::default()).unwrap(),
+        [0.5, 0.5, 2.0],
+    );
     // Errors name the problem.
     let path = scratch("bad.mha");
     std::fs::write(&path, "NDims = 2\nElementDataFile = LOCAL\n").unwrap();
-    let err = Volume::read(&path, None).unwrap_err().to_string();
+    let err = Volume::read(&path, &ReadOptions::default())
+        .unwrap_err()
+        .to_string();
     assert!(
         err.contains("NDims = 2") && err.contains("bad.mha"),
         "{err}"
@@ -344,7 +398,9 @@ fn metaimage_local_detached_compressed_and_big_endian() {
     let mut file = metaimage_header("ElementDataFile = LOCAL\n").into_bytes();
     file.extend([0u8; 10]);
     std::fs::write(&path, file).unwrap();
-    let err = Volume::read(&path, None).unwrap_err().to_string();
+    let err = Volume::read(&path, &ReadOptions::default())
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("data ends early"), "{err}");
 }
 

@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use flate2::write::GzEncoder;
 use flate2::Compression;
 use proptest::prelude::*;
-use voxray::volume::Volume;
+use voxray::volume::{ReadOptions, Volume};
 
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("voxray-hostile-{}", std::process::id()));
@@ -67,7 +67,7 @@ fn read_never_panics(name: &str, bytes: &[u8]) {
     let path = scratch(name);
     std::fs::write(&path, bytes).unwrap();
     // Ok or Err are both fine; a panic fails the property.
-    let _ = Volume::read(&path, None);
+    let _ = Volume::read(&path, &ReadOptions::default());
 }
 
 proptest! {
@@ -111,7 +111,7 @@ fn impossible_sizes_are_refused_up_front() {
         let path = scratch(name);
         std::fs::write(&path, format!("{text}0123456789")).unwrap();
         let started = std::time::Instant::now();
-        let err = Volume::read(&path, None).unwrap_err().to_string();
+        let err = Volume::read(&path, &ReadOptions::default()).unwrap_err().to_string();
         assert!(err.contains(name), "{err}");
         assert!(
             ["more than", "need", "voxels"].iter().any(|w| err.contains(w)),

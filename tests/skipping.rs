@@ -8,7 +8,7 @@ use std::path::Path;
 
 use voxray::render::bricks::RangeMax;
 use voxray::render::{Camera, Mode, Renderer, TransferFunction};
-use voxray::volume::{Phantom, Volume};
+use voxray::volume::{Phantom, ReadOptions, Volume};
 
 fn tf_for(mode: Mode, volume: &Volume) -> TransferFunction {
     let (lo, hi) = volume.value_range();
@@ -95,7 +95,11 @@ fn skipping_is_exact_on_real_volumes() {
         eprintln!("skipping: {} is absent", dir.display());
         return;
     }
-    let lung = Volume::read(&dir.join("ct_lung1_pyradiomics/lung1_image.nrrd"), None).unwrap();
+    let lung = Volume::read(
+        &dir.join("ct_lung1_pyradiomics/lung1_image.nrrd"),
+        &ReadOptions::default(),
+    )
+    .unwrap();
     let (on, off) = compare(&lung, 8, 48);
     assert!(
         on * 2 < off,
@@ -107,10 +111,14 @@ fn skipping_is_exact_on_real_volumes() {
         spacing: [1.0, 1.0, 4.0],
         header_bytes: 0,
         big_endian: false,
+        components: 1,
     };
     let heart = Volume::read(
         &dir.join("ct_heart_tiny_mayavi/ct_heart_tiny_mayavi.raw"),
-        Some(&heart),
+        &ReadOptions {
+            layout: Some(heart),
+            ..Default::default()
+        },
     )
     .unwrap();
     compare(&heart, 4, 32);

@@ -25,7 +25,7 @@ pub enum Command {
     Info {
         volume: PathBuf,
         #[command(flatten)]
-        raw: RawArgs,
+        read: ReadArgs,
     },
     /// List the Vulkan devices.
     Devices,
@@ -44,7 +44,7 @@ pub enum Command {
         #[arg(long)]
         volume: Option<PathBuf>,
         #[command(flatten)]
-        raw: RawArgs,
+        read: ReadArgs,
     },
 }
 
@@ -55,7 +55,7 @@ pub enum OnOff {
 }
 
 #[derive(Args, Debug, Clone)]
-pub struct RawArgs {
+pub struct ReadArgs {
     /// Raw volume: dimensions X,Y,Z.
     #[arg(long, value_parser = parse_u32x3)]
     pub dims: Option<[u32; 3]>,
@@ -71,6 +71,16 @@ pub struct RawArgs {
     /// Raw volume: big-endian elements.
     #[arg(long)]
     pub big_endian: bool,
+    /// Raw volume: values per voxel, interleaved (a vector volume).
+    #[arg(long, default_value_t = 1)]
+    pub components: u32,
+    /// Of a vector volume, render component N (from 0) or `magnitude` (the default).
+    #[arg(long, default_value = "magnitude")]
+    pub component: String,
+    /// NaN/Inf voxels: `reject` the file (default), or map NaN to `zero`, `min`
+    /// (the smallest finite value) or a number; ±Inf become the largest/smallest finite value.
+    #[arg(long, default_value = "reject", allow_hyphen_values = true)]
+    pub nan: String,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -111,7 +121,8 @@ pub struct BenchArgs {
 /// What to render and how: shared by `render` and `bench`.
 #[derive(Args, Debug)]
 pub struct SceneArgs {
-    /// Volume file (.nrrd, .nhdr, or .raw with --dims/--dtype). None: the built-in head.
+    /// Volume file (.nrrd/.nhdr, .nii/.nii.gz/.hdr, .mha/.mhd, .dcm or a DICOM folder, a .json
+    /// sidecar, or .raw with --dims/--dtype). None: the built-in head.
     pub volume: Option<PathBuf>,
     /// Image size WxH.
     #[arg(long, default_value = "512x512", value_parser = parse_size)]
@@ -209,7 +220,7 @@ pub struct SceneArgs {
     #[arg(long)]
     pub format: Option<String>,
     #[command(flatten)]
-    pub raw: RawArgs,
+    pub read: ReadArgs,
 }
 
 fn numbers<const N: usize>(s: &str, sep: char) -> Result<[f64; N], String> {

@@ -10,49 +10,67 @@ use serde_json::json;
 mod bench;
 mod tf_plot;
 
-pub use args::{BenchArgs, Cli, Command, OnOff, RawArgs, RenderArgs, SceneArgs, Skip};
+pub use args::{BenchArgs, Cli, Command, OnOff, ReadArgs, RenderArgs, SceneArgs, Skip};
 use voxray::render::{
     Camera, Compositing, Gpu, Lighting, Mode, OutputKind, Renderer, Scene, TexelFormat,
     TransferFunction, ViewAxis,
 };
-use voxray::volume::{DType, Phantom, RawLayout, Volume};
+use voxray::volume::{Component, DType, NanPolicy, Phantom, RawLayout, ReadOptions, Volume};
 
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Render(args) => render(&args),
         Command::Bench(args) => bench::run(&args),
-        Command::Info { volume, raw } => info(&volume, &raw),
+        Command::Info { volume, read } => info(&volume, &read),
         Command::Devices => devices(),
         Command::Tf {
             tf,
             window,
             output,
             volume,
-            raw,
-        } => write_tf(&tf, window, output.as_deref(), volume.as_deref(), &raw),
+            read,
+        } => write_tf(&tf, window, output.as_deref(), volume.as_deref(), &read),
     }
 }
 
-fn raw_layout(raw: &RawArgs) -> Result<Option<RawLayout>> {
-    match (raw.dims, &raw.dtype) {
-        (None, None) => Ok(None),
-        (Some(dims), Some(dtype)) => Ok(Some(RawLayout {
+fn read_options(read: &ReadArgs) -> Result<ReadOptions> {
+    let layout = match (read.dims, &read.dtype) {
+        (None, None) => None,
+        (Some(dims), Some(dtype)) => Some(RawLayout {
             dims,
             dtype: DType::parse(dtype).with_context(|| {
                 format!("unknown --dtype '{dtype}' (u8 i8 u16 i16 u32 i32 f32 f64)")
             })?,
-            spacing: raw.spacing.unwrap_or([1.0; 3]),
-            header_bytes: raw.header_bytes,
-            big_endian: raw.big_endian,
-        })),
+            spacing: read.spacing.unwrap_or([1.0; 3]),
+            header_bytes: read.header_bytes,
+            big_endian: read.big_endian,
+            components: read.components,
+        }),
         _ => bail!("--dims and --dtype go together"),
-    }
+    };
+    let component = Component::parse(&read.component).with_context(|| {
+        format!(
+            "--component '{}': expected a number or magnitude",
+            read.component
+        )
+    })?;
+    let nan = NanPolicy::parse(&read.nan).with_context(|| {
+        format!(
+            "--nan '{}': expected reject, zero, min or a finite number",
+            read.nan
+        )
+    })?;
+    Ok(ReadOptions {
+        layout,
+        component,
+        nan,
+    })
 }
 
-fn read_volume(path: &Path, raw: &RawArgs) -> Result<Volume> {
-    let layout = raw_layout(raw)?;
-    let mut volume = Volume::read(path, layout.as_ref())?;
-    if let (Some(spacing), None) = (raw.spacing, layout) {
+fn read_volume(path: &Path, read: &ReadArgs) -> Result<Volume> {
+    let options = read_options(read)?;
+    let mut volume = Volume::read(path, &options)?;
+    if let (Some(spacing), None) = (read.spacing, options.layout) {
         volume.spacing = spacing;
     }
     Ok(volume)
@@ -63,7 +81,7 @@ fn load(args: &SceneArgs) -> Result<(Volume, Option<Phantom>)> {
         if args.phantom.is_some() {
             bail!("give either a VOLUME file or --phantom, not both");
         }
-        return Ok((read_volume(path, &args.raw)?, None));
+        return Ok((read_volume(path, &args.read)?, None));
     }
     let name = args.phantom.as_deref().unwrap_or("head");
     let phantom = Phantom::parse(name).with_context(|| {
@@ -156,6 +174,8 @@ pub struct Prepared {
     pub size: (u32, u32),
     pub format: Option<TexelFormat>,
     pub validate: bool,
+    /// Wall time to read (and downsample) the volume, or build the phantom.
+    pub read_ms: f64,
 }
 
 fn parse_direction(text: &str) -> Result<[f64; 3]> {
@@ -178,6 +198,7 @@ pub fn prepare(args: &SceneArgs) -> Result<Prepared> {
         ),
         None => None,
     };
+    let started = std::time::Instant::now();
     let (volume, phantom) = load(args)?;
     let volume = volume.downsample(args.downsample)?;
     let tf = transfer_function(args, mode, &volume, phantom)?;
@@ -233,6 +254,7 @@ pub fn prepare(args: &SceneArgs) -> Result<Prepared> {
         size: args.size,
         format,
         validate: args.validate || std::env::var("VOXRAY_VALIDATE").is_ok_and(|v| v == "1"),
+        read_ms: started.elapsed().as_secs_f64() * 1e3,
     })
 }
 
@@ -253,7 +275,9 @@ fn render(args: &RenderArgs) -> Result<()> {
         return Err(e.into());
     }
     if let Some(target) = &args.stats {
-        let text = serde_json::to_string_pretty(&stats)?;
+        let mut value = serde_json::to_value(&stats)?;
+        value["read_ms"] = json!(p.read_ms);
+        let text = serde_json::to_string_pretty(&value)?;
         match target {
             Some(path) => std::fs::write(path, text + "\n")
                 .with_context(|| format!("writing stats to {}", path.display()))?,
@@ -263,8 +287,8 @@ fn render(args: &RenderArgs) -> Result<()> {
     Ok(())
 }
 
-fn info(path: &Path, raw: &RawArgs) -> Result<()> {
-    let volume = read_volume(path, raw)?;
+fn info(path: &Path, read: &ReadArgs) -> Result<()> {
+    let volume = read_volume(path, read)?;
     let (lo, hi) = volume.value_range();
     let out = json!({
         "path": path.display().to_string(),
@@ -273,7 +297,14 @@ fn info(path: &Path, raw: &RawArgs) -> Result<()> {
         "spacing": volume.spacing,
         "extent": volume.extent(),
         "origin": volume.origin,
-        "components": 1,
+        "orientation": volume.orientation.map(|o| json!({
+            "file_axes": o.code(),
+            "rendered_axes": if o.anatomical { "LPS" } else { "+x+y+z" },
+            "tilt_degrees": o.tilt_degrees,
+        })),
+        "components": volume.components,
+        "component": if volume.components > 1 { read.component.as_str() } else { "scalar" },
+        "non_finite_replaced": volume.non_finite,
         "value_range": [lo, hi],
         "voxels": volume.voxels(),
         "bytes": volume.voxels() * volume.dtype.bytes() as u64,
@@ -287,9 +318,9 @@ fn write_tf(
     window: Option<[f64; 2]>,
     output: Option<&Path>,
     volume: Option<&Path>,
-    raw: &RawArgs,
+    read: &ReadArgs,
 ) -> Result<()> {
-    let volume = volume.map(|p| read_volume(p, raw)).transpose()?;
+    let volume = volume.map(|p| read_volume(p, read)).transpose()?;
     let window = match (window, &volume) {
         (Some([lo, hi]), _) => (lo, hi),
         (None, Some(v)) => v.value_range(),

@@ -10,8 +10,10 @@ use dicom_object::mem::InMemDicomObject;
 use dicom_object::{open_file, OpenFileOptions, Tag};
 use glam::DVec3;
 
+use super::load::{finish, Decoded, ReadOptions};
+use super::orientation::Placement;
 use super::raw::DType;
-use super::{from_file, voxel_count, Volume};
+use super::{voxel_count, Volume};
 use crate::error::{Error, Result};
 
 const NATIVE: [&str; 2] = ["1.2.840.10008.1.2", "1.2.840.10008.1.2.1"];
@@ -28,6 +30,9 @@ struct Geometry {
     dtype: DType,
     /// (column spacing = x, row spacing = y)
     pixel_spacing: (f64, f64),
+    /// Image Orientation Patient: the direction of a row (x) and a column (y).
+    row: DVec3,
+    column: DVec3,
     normal: DVec3,
     thickness: Option<f64>,
 }
@@ -110,6 +115,8 @@ fn geometry(path: &Path, obj: &InMemDicomObject) -> Result<Geometry> {
         columns,
         dtype,
         pixel_spacing,
+        row,
+        column,
         normal,
         thickness,
     })
@@ -223,7 +230,7 @@ fn frames(path: &Path) -> Result<(Geometry, Vec<Slice>)> {
 }
 
 /// Reads a series folder (every DICOM file in it) or a single file.
-pub(crate) fn read(path: &Path) -> Result<Volume> {
+pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
     let files: Vec<PathBuf> = if path.is_dir() {
         let mut v: Vec<PathBuf> = std::fs::read_dir(path)
             .map_err(|e| Error::volume(path, e.to_string()))?
@@ -279,7 +286,23 @@ pub(crate) fn read(path: &Path) -> Result<Volume> {
     let dims = [g.columns, g.rows, slices.len() as u32];
     voxel_count(dims).map_err(|e| Error::volume(path, e.to_string()))?;
     let origin = slices.first().map_or([0.0; 3], |s| s.position.to_array());
-    let data: Vec<f32> = slices.into_iter().flat_map(|s| s.values).collect();
+    let mut data = Vec::new();
+    data.try_reserve_exact(slices.len() * (g.rows * g.columns) as usize)
+        .map_err(|_| Error::volume(path, "cannot allocate the series in host memory"))?;
+    for s in slices {
+        data.extend_from_slice(&s.values);
+    }
     let spacing = [g.pixel_spacing.0, g.pixel_spacing.1, z_spacing];
-    from_file(path, (dims, spacing, origin), g.dtype, data)
+    let decoded = Decoded {
+        placement: Placement {
+            dims,
+            spacing,
+            origin,
+        },
+        directions: Some(([g.row, g.column, g.normal].map(|d| d.to_array()), true)),
+        dtype: g.dtype,
+        components: 1,
+        data,
+    };
+    finish(path, decoded, options)
 }

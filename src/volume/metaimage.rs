@@ -1,5 +1,6 @@
 //! MetaImage (ITK): `.mha` with the data after the header, or `.mhd` naming
-//! a data file; raw or zlib-compressed (`CompressedData = True`).
+//! a data file; raw or zlib-compressed (`CompressedData = True`); interleaved
+//! channels (`ElementNumberOfChannels`); `TransformMatrix` in LPS.
 
 use std::collections::HashMap;
 use std::fs::File;
@@ -8,8 +9,10 @@ use std::path::Path;
 
 use flate2::read::ZlibDecoder;
 
-use super::raw::{check_compressed_fits, decode_stream, DType};
-use super::{dims_from, from_file, triple, voxel_count, Volume};
+use super::load::{decode_voxels, finish, Components, Decoded, ReadOptions};
+use super::orientation::Placement;
+use super::raw::{check_compressed_fits, DType};
+use super::{dims_from, triple, voxel_count, Volume};
 use crate::error::{Error, Result};
 
 fn dtype(name: &str) -> Option<DType> {
@@ -35,7 +38,7 @@ fn numbers(path: &Path, key: &str, text: &str) -> Result<Vec<f64>> {
         .collect()
 }
 
-pub(crate) fn read(path: &Path) -> Result<Volume> {
+pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
     let file = File::open(path).map_err(|e| Error::volume(path, e.to_string()))?;
     let mut reader = BufReader::new(file);
     let mut fields = HashMap::new();
@@ -80,15 +83,23 @@ pub(crate) fn read(path: &Path) -> Result<Volume> {
             format!("MetaImage NDims = {ndims}: voxray reads 3D volumes"),
         ));
     }
-    if fields
-        .get("ElementNumberOfChannels")
-        .is_some_and(|c| c != "1")
-    {
-        return Err(Error::volume(
-            path,
-            "multi-channel MetaImage: voxray reads scalar volumes",
-        ));
-    }
+    let channels = match fields.get("ElementNumberOfChannels") {
+        None => 1,
+        Some(c) => c
+            .parse::<u32>()
+            .ok()
+            .filter(|c| (1..=64).contains(c))
+            .ok_or_else(|| {
+                Error::volume(
+                    path,
+                    format!("MetaImage ElementNumberOfChannels = {c} (1..64)"),
+                )
+            })?,
+    };
+    let components = Components {
+        count: channels,
+        planar: false,
+    };
     let sizes = numbers(path, "DimSize", get("DimSize")?)?;
     let dims = dims_from(&sizes)
         .ok_or_else(|| Error::volume(path, "MetaImage DimSize needs 3 whole positive numbers"))?;
@@ -138,22 +149,33 @@ pub(crate) fn read(path: &Path) -> Result<Volume> {
             let data_path = path.parent().unwrap_or(Path::new(".")).join(&data_file);
             std::fs::metadata(&data_path).map_or(0, |m| m.len())
         };
-        check_compressed_fits(path, count * dtype.bytes() as u64, available)?;
+        check_compressed_fits(
+            path,
+            count * channels as u64 * dtype.bytes() as u64,
+            available,
+        )?;
         source = Box::new(ZlibDecoder::new(source));
     } else if data_file != "LOCAL" {
         let data_path = path.parent().unwrap_or(Path::new(".")).join(&data_file);
         let available = std::fs::metadata(&data_path).map_or(0, |m| m.len());
-        if available < count * dtype.bytes() as u64 {
+        if available < count * channels as u64 * dtype.bytes() as u64 {
             return Err(Error::volume(
                 &data_path,
                 format!(
-                    "{available} bytes, DimSize {dims:?} of {type_name} needs {}",
-                    count * dtype.bytes() as u64
+                    "{available} bytes, DimSize {dims:?} × {channels} of {type_name} needs {}",
+                    count * channels as u64 * dtype.bytes() as u64
                 ),
             ));
         }
     }
-    let data = decode_stream(&mut source, dtype, big_endian, count, path)?;
+    let data = decode_voxels(
+        &mut source,
+        (dtype, big_endian),
+        count,
+        components,
+        options.component,
+        path,
+    )?;
     let origin = match ["Offset", "Origin", "Position"]
         .iter()
         .find_map(|k| fields.get(*k))
@@ -162,5 +184,36 @@ pub(crate) fn read(path: &Path) -> Result<Volume> {
             .ok_or_else(|| Error::volume(path, "MetaImage Offset needs 3 values"))?,
         None => [0.0; 3],
     };
-    from_file(path, (dims, spacing, origin), dtype, data)
+    // TransformMatrix lists each index axis' direction in turn, in ITK's LPS.
+    let directions = match ["TransformMatrix", "Rotation", "Orientation"]
+        .iter()
+        .find_map(|k| fields.get(*k))
+    {
+        Some(text) => {
+            let m = numbers(path, "TransformMatrix", text)?;
+            if m.len() != 9 {
+                return Err(Error::volume(
+                    path,
+                    "MetaImage TransformMatrix needs 9 values",
+                ));
+            }
+            Some((
+                [[m[0], m[1], m[2]], [m[3], m[4], m[5]], [m[6], m[7], m[8]]],
+                true,
+            ))
+        }
+        None => None,
+    };
+    let decoded = Decoded {
+        placement: Placement {
+            dims,
+            spacing,
+            origin,
+        },
+        directions,
+        dtype,
+        components: channels,
+        data,
+    };
+    finish(path, decoded, options)
 }

@@ -1,14 +1,18 @@
 //! Scalar volumes on a regular grid: the data, its readers and the phantoms.
 
 mod dicom;
+mod load;
 mod metaimage;
 mod nifti;
 mod nrrd;
+mod orientation;
 mod phantom;
 mod raw;
 
 use std::path::Path;
 
+pub use load::{Component, NanPolicy, ReadOptions};
+pub use orientation::{Orientation, SignedAxis};
 pub use phantom::Phantom;
 pub use raw::{DType, RawLayout};
 
@@ -18,7 +22,8 @@ use crate::error::{Error, Result};
 pub const MAX_VOXELS: u64 = 1 << 34;
 
 /// A scalar field sampled at voxel centres `(i + ½, j + ½, k + ½) · spacing`,
-/// x fastest. Values are the file's, converted to f32.
+/// x fastest. Values are the file's, converted to f32; a file with an
+/// anatomical frame has its axes turned to LPS (see [`Orientation`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Volume {
     pub dims: [u32; 3],
@@ -29,8 +34,15 @@ pub struct Volume {
     pub natural_iso: Option<f64>,
     /// Where the file puts the first voxel's centre in its patient/world
     /// space (NRRD space origin, NIfTI qoffset, MetaImage Offset, DICOM Image
-    /// Position Patient); reported by `info`, rendering uses [0, dims·spacing].
+    /// Position Patient), after turning to LPS; reported by `info`,
+    /// rendering uses [0, dims·spacing].
     pub origin: [f64; 3],
+    /// How the file's index axes lay before turning, when it says.
+    pub orientation: Option<Orientation>,
+    /// Components per voxel in the file (a vector volume has more than one).
+    pub components: u32,
+    /// NaN/Inf voxels the `--nan` policy replaced.
+    pub non_finite: u64,
 }
 
 impl Volume {
@@ -57,12 +69,17 @@ impl Volume {
             data,
             natural_iso: None,
             origin: [0.0; 3],
+            orientation: None,
+            components: 1,
+            non_finite: 0,
         })
     }
 
-    /// Reads a volume by extension: `.nrrd`/`.nhdr`, `.nii`/`.nii.gz`,
-    /// `.mha`/`.mhd`, `.dcm` (or a folder: a DICOM series), or `.raw` with `layout`.
-    pub fn read(path: &Path, layout: Option<&RawLayout>) -> Result<Volume> {
+    /// Reads a volume by extension: `.nrrd`/`.nhdr`, `.nii`/`.nii.gz`/`.hdr`,
+    /// `.mha`/`.mhd`, `.dcm` (or a folder: a DICOM series), a raw file with
+    /// `options.layout`, or a raw file's JSON sidecar (`.json`, or found
+    /// beside a `.raw` of the same stem).
+    pub fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
         let name = path
             .file_name()
             .map(|n| n.to_string_lossy().to_lowercase())
@@ -78,21 +95,24 @@ impl Volume {
             return Err(Error::volume(path, "no such file"));
         }
         if path.is_dir() {
-            return dicom::read(path);
+            return dicom::read(path, options);
         }
-        match (ext.as_str(), layout) {
-            (_, Some(layout)) => raw::read(path, layout),
-            ("nrrd" | "nhdr", None) => nrrd::read(path),
-            ("nii", None) => nifti::read(path),
-            ("mha" | "mhd", None) => metaimage::read(path),
-            ("dcm" | "dicom", None) => dicom::read(path),
+        let sidecar = path.with_extension("json");
+        match (ext.as_str(), &options.layout) {
+            (_, Some(layout)) => raw::read(path, layout, options),
+            ("json", None) => raw::read_sidecar(path, options),
+            ("nrrd" | "nhdr", None) => nrrd::read(path, options),
+            ("nii" | "hdr", None) => nifti::read(path, options),
+            ("mha" | "mhd", None) => metaimage::read(path, options),
+            ("dcm" | "dicom", None) => dicom::read(path, options),
+            ("raw", None) if sidecar.is_file() => raw::read_sidecar(&sidecar, options),
             ("raw", None) => Err(Error::volume(
                 path,
-                "a .raw volume needs --dims X,Y,Z and --dtype (and --spacing if not 1,1,1)",
+                "a .raw volume needs --dims X,Y,Z and --dtype (and --spacing if not 1,1,1), or a JSON sidecar of the same name",
             )),
             _ => Err(Error::volume(
                 path,
-                "unknown volume format (expected .nrrd, .nhdr, .nii, .nii.gz, .mha, .mhd, or .raw with --dims/--dtype)",
+                "unknown volume format (expected .nrrd, .nhdr, .nii, .nii.gz, .hdr, .mha, .mhd, .dcm, a DICOM folder, a .json sidecar, or .raw with --dims/--dtype)",
             )),
         }
     }
@@ -116,12 +136,6 @@ impl Volume {
     /// The smallest voxel spacing: the unit of the ray step.
     pub fn min_spacing(&self) -> f64 {
         self.spacing.iter().copied().fold(f64::INFINITY, f64::min)
-    }
-
-    /// The same volume with `origin` set.
-    pub fn with_origin(mut self, origin: [f64; 3]) -> Volume {
-        self.origin = origin;
-        self
     }
 
     pub fn voxels(&self) -> u64 {
@@ -162,7 +176,13 @@ impl Volume {
             .collect();
         let spacing = self.spacing.map(|s| s * n as f64);
         let mut out = Volume::new(out_dims, spacing, self.dtype, data)?;
+        // The first block's centre is (n − 1)/2 voxels in from the old first voxel.
+        let shift = (n - 1) as f64 / 2.0;
+        out.origin = [0, 1, 2].map(|a| self.origin[a] + shift * self.spacing[a]);
         out.natural_iso = self.natural_iso;
+        out.orientation = self.orientation;
+        out.components = self.components;
+        out.non_finite = self.non_finite;
         Ok(out)
     }
 
@@ -171,22 +191,6 @@ impl Volume {
         let [nx, ny, _] = self.dims.map(|d| d as usize);
         self.data[(k * ny + j) * nx + i]
     }
-}
-
-/// A reader's result: the checked volume with its file origin, any
-/// problem reported against `path`.
-pub(crate) fn from_file(
-    path: &Path,
-    (dims, spacing, origin): ([u32; 3], [f64; 3], [f64; 3]),
-    dtype: DType,
-    data: Vec<f32>,
-) -> Result<Volume> {
-    Volume::new(dims, spacing, dtype, data)
-        .map(|v| v.with_origin(origin))
-        .map_err(|e| match e {
-            Error::InvalidVolume(m) => Error::volume(path, m),
-            other => other,
-        })
 }
 
 /// Exactly three numbers from a header, or None.

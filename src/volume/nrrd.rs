@@ -1,5 +1,6 @@
 //! NRRD (teem) reader: attached or detached header, raw or gzip encoding,
-//! either byte order, `spacings` or axis-aligned `space directions`.
+//! either byte order, `spacings` or `space directions` in LPS/RAS/LAS (turned
+//! to LPS), `space origin`, and 4D vector volumes (a `kinds` axis first or last).
 
 use std::collections::HashMap;
 use std::fs::File;
@@ -8,8 +9,10 @@ use std::path::{Path, PathBuf};
 
 use flate2::read::GzDecoder;
 
-use super::raw::{check_compressed_fits, decode_stream, DType};
-use super::{dims_from, from_file, triple, voxel_count, Volume};
+use super::load::{decode_voxels, finish, Components, Decoded, Directions, ReadOptions};
+use super::orientation::Placement;
+use super::raw::{check_compressed_fits, DType};
+use super::{dims_from, triple, voxel_count, Volume};
 use crate::error::{Error, Result};
 
 /// Headers longer than this are not NRRD headers.
@@ -79,44 +82,99 @@ fn numbers(path: &Path, field: &str, text: &str) -> Result<Vec<f64>> {
         .collect()
 }
 
-/// Spacing from `spacings`, or from axis-aligned `space directions`.
-fn spacing(path: &Path, h: &Header) -> Result<[f64; 3]> {
-    if let Some(s) = h.fields.get("spacings") {
-        let v = numbers(path, "spacings", s)?;
-        if v.len() == 3 {
-            return Ok([v[0].abs(), v[1].abs(), v[2].abs()]);
+/// Signs that take a NRRD `space` to LPS, or None for a non-anatomical frame.
+fn to_lps(space: &str) -> Option<[f64; 3]> {
+    Some(match space.to_lowercase().as_str() {
+        "left-posterior-superior" | "lps" | "left-posterior-superior-time" | "lpst" => {
+            [1.0, 1.0, 1.0]
         }
-        return Err(Error::volume(path, "NRRD 'spacings' needs 3 values"));
-    }
-    if let Some(s) = h.fields.get("space directions") {
-        let vectors: Vec<&str> = s.split_whitespace().filter(|t| *t != "none").collect();
-        let joined = vectors.join(" ");
-        let v = numbers(path, "space directions", &joined)?;
-        if v.len() != 9 {
-            return Err(Error::volume(
-                path,
-                "NRRD 'space directions' needs three 3-vectors",
-            ));
+        "right-anterior-superior" | "ras" | "right-anterior-superior-time" | "rast" => {
+            [-1.0, -1.0, 1.0]
         }
-        let mut out = [0.0; 3];
-        for axis in 0..3 {
-            let d = &v[axis * 3..axis * 3 + 3];
-            let len = d.iter().map(|x| x * x).sum::<f64>().sqrt();
-            let largest = d.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-            if largest < len * (1.0 - 1e-6) {
-                return Err(Error::volume(
-                    path,
-                    "NRRD 'space directions' are oblique; voxray renders axis-aligned grids only",
-                ));
-            }
-            out[axis] = len;
+        "left-anterior-superior" | "las" | "left-anterior-superior-time" | "last" => {
+            [1.0, -1.0, 1.0]
         }
-        return Ok(out);
-    }
-    Ok([1.0; 3])
+        _ => return None,
+    })
 }
 
-pub(crate) fn read(path: &Path) -> Result<Volume> {
+/// Spacing of the three spatial axes (`spatial` are their indices among
+/// the file's axes) from `spacings`, or from `space directions` with the
+/// directions in LPS.
+fn geometry(path: &Path, h: &Header, spatial: &[usize]) -> Result<([f64; 3], Option<Directions>)> {
+    if let Some(text) = h.fields.get("space directions") {
+        let vectors: Vec<&str> = text.split_whitespace().collect();
+        let mut directions = [[0.0; 3]; 3];
+        let mut spacing = [1.0; 3];
+        for (out, &axis) in spatial.iter().enumerate() {
+            let v = vectors.get(axis).filter(|v| **v != "none").ok_or_else(|| {
+                Error::volume(path, "NRRD 'space directions' lacks a spatial axis' vector")
+            })?;
+            let d = triple(&numbers(path, "space directions", v)?)
+                .ok_or_else(|| Error::volume(path, "NRRD 'space directions' needs 3-vectors"))?;
+            let len = d.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if !(len.is_finite() && len > 0.0) {
+                return Err(Error::volume(
+                    path,
+                    format!("NRRD space direction {d:?} has no length"),
+                ));
+            }
+            spacing[out] = len;
+            directions[out] = d.map(|x| x / len);
+        }
+        let space = h.fields.get("space").map(String::as_str).unwrap_or("");
+        let signs = to_lps(space);
+        if let Some(signs) = signs {
+            for d in &mut directions {
+                for w in 0..3 {
+                    d[w] *= signs[w];
+                }
+            }
+        }
+        return Ok((spacing, Some((directions, signs.is_some()))));
+    }
+    if let Some(text) = h.fields.get("spacings") {
+        let v = numbers(path, "spacings", text)?;
+        let picked: Option<Vec<f64>> = spatial.iter().map(|&a| v.get(a).map(|s| s.abs())).collect();
+        return match picked.as_deref().and_then(triple) {
+            Some(s) => Ok((s, None)),
+            None => Err(Error::volume(
+                path,
+                "NRRD 'spacings' needs a value per axis",
+            )),
+        };
+    }
+    Ok(([1.0; 3], None))
+}
+
+/// Which of a 3D or 4D file's axes hold components: none, the first
+/// (interleaved) or the last (planar), from `kinds` or, lacking it, the
+/// `space directions` entry that is `none`.
+fn component_axis(path: &Path, h: &Header, dimension: usize) -> Result<Option<usize>> {
+    if dimension == 3 {
+        return Ok(None);
+    }
+    let spatial_kinds = ["domain", "space", "time"];
+    let is_component = |axis: usize| -> Option<bool> {
+        if let Some(kinds) = h.fields.get("kinds") {
+            let k = kinds.split_whitespace().nth(axis)?.to_lowercase();
+            return Some(!spatial_kinds.contains(&k.as_str()) && k != "???" && k != "none");
+        }
+        let dirs = h.fields.get("space directions")?;
+        Some(dirs.split_whitespace().nth(axis)? == "none")
+    };
+    match (is_component(0), is_component(dimension - 1)) {
+        (Some(true), _) => Ok(Some(0)),
+        (_, Some(true)) => Ok(Some(dimension - 1)),
+        (None, None) => Ok(Some(0)),
+        _ => Err(Error::volume(
+            path,
+            "4D NRRD without a vector axis (kinds) first or last: voxray reads 3D volumes and vector volumes",
+        )),
+    }
+}
+
+pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
     let h = read_header(path)?;
     let get = |k: &str| {
         h.fields
@@ -132,17 +190,46 @@ pub(crate) fn read(path: &Path) -> Result<Volume> {
     let dimension: usize = get("dimension")?
         .parse()
         .map_err(|_| Error::volume(path, "bad NRRD 'dimension'"))?;
-    if dimension != 3 {
+    if !(3..=4).contains(&dimension) {
         return Err(Error::volume(
             path,
-            format!("NRRD dimension {dimension}: voxray reads 3D scalar volumes"),
+            format!("NRRD dimension {dimension}: voxray reads 3D volumes and 4D vector volumes"),
         ));
     }
     let sizes = numbers(path, "sizes", get("sizes")?)?;
-    let dims = dims_from(&sizes)
+    if sizes.len() != dimension {
+        return Err(Error::volume(
+            path,
+            format!(
+                "NRRD sizes '{}' has not {dimension} values",
+                h.fields["sizes"]
+            ),
+        ));
+    }
+    let component_axis = component_axis(path, &h, dimension)?;
+    let spatial: Vec<usize> = (0..dimension)
+        .filter(|&a| Some(a) != component_axis)
+        .collect();
+    let spatial_sizes: Vec<f64> = spatial.iter().map(|&a| sizes[a]).collect();
+    let dims = dims_from(&spatial_sizes)
         .ok_or_else(|| Error::volume(path, format!("bad NRRD sizes '{}'", h.fields["sizes"])))?;
+    let components = match component_axis {
+        Some(a) => Components {
+            count: dims_from(&[sizes[a], 1.0, 1.0])
+                .map(|d| d[0])
+                .filter(|&c| c <= 64)
+                .ok_or_else(|| {
+                    Error::volume(
+                        path,
+                        format!("NRRD vector axis of size {} (at most 64)", sizes[a]),
+                    )
+                })?,
+            planar: a != 0,
+        },
+        None => Components::SCALAR,
+    };
     let count = voxel_count(dims).map_err(|e| Error::volume(path, e.to_string()))?;
-    let spacing = spacing(path, &h)?;
+    let (spacing, directions) = geometry(path, &h, &spatial)?;
     let big_endian = h.fields.get("endian").is_some_and(|e| e == "big");
     let encoding = h
         .fields
@@ -169,7 +256,7 @@ pub(crate) fn read(path: &Path) -> Result<Volume> {
         .metadata()
         .map_err(|e| Error::volume(&data_path, e.to_string()))?
         .len();
-    let bytes = count * dtype.bytes() as u64;
+    let bytes = count * components.count as u64 * dtype.bytes() as u64;
     let mut reader = BufReader::new(file);
     let volume_data = match encoding {
         "raw" => {
@@ -184,14 +271,28 @@ pub(crate) fn read(path: &Path) -> Result<Volume> {
             }
             std::io::copy(&mut (&mut reader).take(skip), &mut std::io::sink())
                 .map_err(|e| Error::volume(&data_path, e.to_string()))?;
-            decode_stream(&mut reader, dtype, big_endian, count, &data_path)?
+            decode_voxels(
+                &mut reader,
+                (dtype, big_endian),
+                count,
+                components,
+                options.component,
+                &data_path,
+            )?
         }
         "gzip" | "gz" => {
             check_compressed_fits(&data_path, bytes, file_len.saturating_sub(skip))?;
             std::io::copy(&mut (&mut reader).take(skip), &mut std::io::sink())
                 .map_err(|e| Error::volume(&data_path, e.to_string()))?;
             let mut gz = GzDecoder::new(reader);
-            decode_stream(&mut gz, dtype, big_endian, count, &data_path)?
+            decode_voxels(
+                &mut gz,
+                (dtype, big_endian),
+                count,
+                components,
+                options.component,
+                &data_path,
+            )?
         }
         other => {
             return Err(Error::volume(
@@ -205,5 +306,22 @@ pub(crate) fn read(path: &Path) -> Result<Volume> {
             .ok_or_else(|| Error::volume(path, "NRRD 'space origin' needs 3 values"))?,
         None => [0.0; 3],
     };
-    from_file(path, (dims, spacing, origin), dtype, volume_data)
+    // The origin is in the file's space: to LPS with the axes.
+    let signs = h
+        .fields
+        .get("space")
+        .and_then(|s| to_lps(s))
+        .unwrap_or([1.0; 3]);
+    let decoded = Decoded {
+        placement: Placement {
+            dims,
+            spacing,
+            origin: [0, 1, 2].map(|w| origin[w] * signs[w]),
+        },
+        directions,
+        dtype,
+        components: components.count,
+        data: volume_data,
+    };
+    finish(path, decoded, options)
 }

@@ -3,7 +3,9 @@
 use std::io::Read;
 use std::path::Path;
 
-use super::{from_file, voxel_count, Volume};
+use super::load::{decode_voxels, finish, Components, Decoded, ReadOptions};
+use super::orientation::Placement;
+use super::{voxel_count, Volume};
 use crate::error::{Error, Result};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -94,6 +96,8 @@ pub struct RawLayout {
     pub spacing: [f64; 3],
     pub header_bytes: u64,
     pub big_endian: bool,
+    /// Values per voxel, interleaved (a vector volume has more than one).
+    pub components: u32,
 }
 
 impl RawLayout {
@@ -117,44 +121,48 @@ pub(crate) fn check_compressed_fits(path: &Path, decoded: u64, compressed: u64) 
     Ok(())
 }
 
-/// Decodes exactly `count` elements from `reader`, in chunks so no second
+/// Decodes exactly `elements` elements from `reader` in chunks (a multiple
+/// of `group` elements each), handing each chunk's values to `each`; no
 /// whole-volume byte buffer is ever held.
-pub(crate) fn decode_stream(
+pub(crate) fn decode_chunks(
     reader: &mut dyn Read,
     dtype: DType,
     big_endian: bool,
-    count: u64,
+    elements: u64,
+    group: usize,
     path: &Path,
-) -> Result<Vec<f32>> {
-    const CHUNK: usize = 1 << 20;
+    mut each: impl FnMut(&[f32]),
+) -> Result<()> {
+    let chunk = group.max(1) << 18;
     let elem = dtype.bytes();
-    let mut out = Vec::new();
-    out.try_reserve_exact(count as usize).map_err(|_| {
-        Error::volume(
-            path,
-            format!("cannot allocate {count} voxels in host memory"),
-        )
-    })?;
-    let mut buf = vec![0u8; CHUNK * elem];
-    let mut left = count as usize;
+    let mut buf = vec![0u8; chunk * elem];
+    let mut values = Vec::with_capacity(chunk);
+    let mut left = elements;
     while left > 0 {
-        let n = left.min(CHUNK);
+        let n = left.min(chunk as u64) as usize;
         let bytes = &mut buf[..n * elem];
         reader.read_exact(bytes).map_err(|e| {
-            let got = count as usize - left;
+            let got = elements - left;
             Error::volume(
                 path,
-                format!("data ends early: {e} after {got} of {count} voxels"),
+                format!("data ends early: {e} after {got} of {elements} elements"),
             )
         })?;
-        dtype.decode(bytes, big_endian, &mut out);
-        left -= n;
+        values.clear();
+        dtype.decode(bytes, big_endian, &mut values);
+        each(&values);
+        left -= n as u64;
     }
-    Ok(out)
+    Ok(())
 }
 
-pub(crate) fn read(path: &Path, layout: &RawLayout) -> Result<Volume> {
-    let wanted = layout.data_bytes()?;
+pub(crate) fn read(path: &Path, layout: &RawLayout, options: &ReadOptions) -> Result<Volume> {
+    let voxels = voxel_count(layout.dims)?;
+    let components = layout.components.max(1);
+    let wanted = layout
+        .data_bytes()?
+        .checked_mul(components as u64)
+        .ok_or_else(|| Error::volume(path, "dims × components overflow"))?;
     let size = std::fs::metadata(path)
         .map_err(|e| Error::volume(path, e.to_string()))?
         .len();
@@ -163,7 +171,7 @@ pub(crate) fn read(path: &Path, layout: &RawLayout) -> Result<Volume> {
         return Err(Error::volume(
             path,
             format!(
-                "file has {size} bytes, but dims {:?} × {} ({} bytes each) + {} header bytes need {expected}",
+                "file has {size} bytes, but dims {:?} × {components} × {} ({} bytes each) + {} header bytes need {expected}",
                 layout.dims,
                 layout.dtype.name(),
                 layout.dtype.bytes(),
@@ -178,17 +186,81 @@ pub(crate) fn read(path: &Path, layout: &RawLayout) -> Result<Volume> {
         &mut std::io::sink(),
     )
     .map_err(|e| Error::volume(path, e.to_string()))?;
-    let data = decode_stream(
+    let data = decode_voxels(
         &mut reader,
-        layout.dtype,
-        layout.big_endian,
-        wanted / layout.dtype.bytes() as u64,
+        (layout.dtype, layout.big_endian),
+        voxels,
+        Components {
+            count: components,
+            planar: false,
+        },
+        options.component,
         path,
     )?;
-    from_file(
-        path,
-        (layout.dims, layout.spacing, [0.0; 3]),
-        layout.dtype,
+    let decoded = Decoded {
+        placement: Placement {
+            dims: layout.dims,
+            spacing: layout.spacing,
+            origin: [0.0; 3],
+        },
+        directions: None,
+        dtype: layout.dtype,
+        components,
         data,
-    )
+    };
+    finish(path, decoded, options)
+}
+
+/// A raw file described by a JSON sidecar (`dims_xyz`, `dtype`,
+/// `spacing_xyz`, `byte_order`, `components`, `raw_file`), the kind that
+/// sits beside the volumes in `../shared/data`.
+pub(crate) fn read_sidecar(path: &Path, options: &ReadOptions) -> Result<Volume> {
+    #[derive(serde::Deserialize)]
+    struct Sidecar {
+        raw_file: String,
+        dims_xyz: [u32; 3],
+        dtype: String,
+        #[serde(default = "unit_spacing")]
+        spacing_xyz: [f64; 3],
+        #[serde(default)]
+        byte_order: Option<String>,
+        #[serde(default)]
+        components: Option<u32>,
+        #[serde(default)]
+        header_bytes: u64,
+    }
+    fn unit_spacing() -> [f64; 3] {
+        [1.0; 3]
+    }
+    let text = std::fs::read_to_string(path).map_err(|e| Error::volume(path, e.to_string()))?;
+    let meta: Sidecar = serde_json::from_str(&text)
+        .map_err(|e| Error::volume(path, format!("not a raw-volume sidecar: {e}")))?;
+    let dtype = DType::parse(&meta.dtype)
+        .ok_or_else(|| Error::volume(path, format!("unknown dtype '{}'", meta.dtype)))?;
+    let big_endian = match meta.byte_order.as_deref() {
+        None | Some("little") => false,
+        Some("big") => true,
+        Some(other) => {
+            return Err(Error::volume(
+                path,
+                format!("byte_order '{other}' (expected little or big)"),
+            ))
+        }
+    };
+    let raw = path.parent().unwrap_or(Path::new(".")).join(&meta.raw_file);
+    if !raw.is_file() {
+        return Err(Error::volume(
+            path,
+            format!("the sidecar's raw_file {} is not there", raw.display()),
+        ));
+    }
+    let layout = RawLayout {
+        dims: meta.dims_xyz,
+        dtype,
+        spacing: meta.spacing_xyz,
+        header_bytes: meta.header_bytes,
+        big_endian,
+        components: meta.components.unwrap_or(1),
+    };
+    read(&raw, &layout, options)
 }

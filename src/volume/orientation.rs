@@ -1,0 +1,211 @@
+//! Where a file's index axes point in patient space, and the reordering that
+//! makes every volume render the same way up: voxray keeps its grids in LPS
+//! (x toward the patient's Left, y Posterior, z Superior — DICOM's and ITK's
+//! frame), so one camera shows a NIfTI (RAS) and a DICOM series of the same
+//! patient from the same side.
+
+use crate::error::{Error, Result};
+
+/// One index axis' direction: the world axis it follows and whether it runs backwards.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SignedAxis {
+    pub axis: u8,
+    pub negative: bool,
+}
+
+/// The file's index axes in LPS, snapped to the nearest world axes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Orientation {
+    pub axes: [SignedAxis; 3],
+    /// Whether the file names an anatomical frame (else the letters are only x/y/z).
+    pub anatomical: bool,
+    /// The largest angle between an index axis and the world axis it was snapped to.
+    pub tilt_degrees: f64,
+}
+
+impl Orientation {
+    /// From unit-or-not direction vectors of the i, j, k axes, given in LPS.
+    /// Fails when two axes snap to the same world axis (a grid near 45°).
+    pub fn from_directions(directions: [[f64; 3]; 3]) -> Result<Orientation> {
+        let mut axes = [SignedAxis {
+            axis: 0,
+            negative: false,
+        }; 3];
+        let mut tilt: f64 = 0.0;
+        for (a, d) in directions.iter().enumerate() {
+            let len = d.iter().map(|x| x * x).sum::<f64>().sqrt();
+            if !(len.is_finite() && len > 0.0) {
+                return Err(Error::InvalidVolume(format!(
+                    "direction of axis {a} is {d:?}"
+                )));
+            }
+            let w = (0..3)
+                .max_by(|&p, &q| d[p].abs().total_cmp(&d[q].abs()))
+                .unwrap_or(a);
+            tilt = tilt.max((d[w].abs() / len).clamp(-1.0, 1.0).acos().to_degrees());
+            axes[a] = SignedAxis {
+                axis: w as u8,
+                negative: d[w] < 0.0,
+            };
+        }
+        let mut seen = [false; 3];
+        for s in &axes {
+            if std::mem::replace(&mut seen[s.axis as usize], true) {
+                return Err(Error::InvalidVolume(format!(
+                    "axis directions {directions:?} are too oblique to map onto the grid's axes"
+                )));
+            }
+        }
+        Ok(Orientation {
+            axes,
+            anatomical: true,
+            tilt_degrees: tilt,
+        })
+    }
+
+    /// Whether the grid already runs along +L, +P, +S.
+    pub fn is_canonical(&self) -> bool {
+        self.axes
+            .iter()
+            .enumerate()
+            .all(|(a, s)| s.axis as usize == a && !s.negative)
+    }
+
+    /// Where each index axis points, as letters: "RAS" says i runs toward the
+    /// patient's Right, j Anterior, k Superior (nibabel's axis codes);
+    /// "-x+y+z" style without an anatomical frame.
+    pub fn code(&self) -> String {
+        const TOWARD: [[&str; 2]; 3] = [["L", "R"], ["P", "A"], ["S", "I"]];
+        const PLAIN: [[&str; 2]; 3] = [["+x", "-x"], ["+y", "-y"], ["+z", "-z"]];
+        let table = if self.anatomical { TOWARD } else { PLAIN };
+        self.axes
+            .iter()
+            .map(|s| table[s.axis as usize][s.negative as usize])
+            .collect()
+    }
+}
+
+/// A grid's geometry: index-axis sizes, spacing, and where voxel 0 sits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Placement {
+    pub dims: [u32; 3],
+    pub spacing: [f64; 3],
+    pub origin: [f64; 3],
+}
+
+/// Reorders `data` (x fastest) so the grid runs along +x, +y, +z of the
+/// frame `orientation` is given in; returns the new placement. The origin
+/// moves to the new first voxel. A canonical grid is returned untouched.
+pub(crate) fn reorient(
+    data: Vec<f32>,
+    placement: Placement,
+    orientation: &Orientation,
+) -> (Vec<f32>, Placement) {
+    if orientation.is_canonical() {
+        return (data, placement);
+    }
+    let dims = placement.dims.map(|d| d as usize);
+    let mut out_dims = [0usize; 3];
+    let mut out_spacing = [0.0; 3];
+    let mut origin = placement.origin;
+    for (a, s) in orientation.axes.iter().enumerate() {
+        let w = s.axis as usize;
+        out_dims[w] = dims[a];
+        out_spacing[w] = placement.spacing[a];
+        if s.negative {
+            // The new first voxel is this axis' last one.
+            origin[w] -= (dims[a] - 1) as f64 * placement.spacing[a];
+        }
+    }
+    let out_strides = [1, out_dims[0], out_dims[0] * out_dims[1]];
+    // Step in the output for one step along each input axis, and where input voxel 0 lands.
+    let mut step = [0isize; 3];
+    let mut start = 0isize;
+    for (a, s) in orientation.axes.iter().enumerate() {
+        let stride = out_strides[s.axis as usize] as isize;
+        if s.negative {
+            step[a] = -stride;
+            start += (dims[a] as isize - 1) * stride;
+        } else {
+            step[a] = stride;
+        }
+    }
+    let mut out = vec![0f32; data.len()];
+    let mut input = data.iter();
+    for k in 0..dims[2] as isize {
+        for j in 0..dims[1] as isize {
+            let row = start + k * step[2] + j * step[1];
+            for i in 0..dims[0] as isize {
+                if let Some(&v) = input.next() {
+                    out[(row + i * step[0]) as usize] = v;
+                }
+            }
+        }
+    }
+    let placed = Placement {
+        dims: out_dims.map(|d| d as u32),
+        spacing: out_spacing,
+        origin,
+    };
+    (out, placed)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn codes_follow_the_axes() {
+        let ras = Orientation::from_directions([[-1., 0., 0.], [0., -1., 0.], [0., 0., 1.]]);
+        assert_eq!(ras.map(|o| o.code()).ok().as_deref(), Some("RAS"));
+        let sagittal = Orientation::from_directions([[0., 1., 0.], [0., 0., -1.], [1., 0., 0.]]);
+        assert_eq!(sagittal.map(|o| o.code()).ok().as_deref(), Some("PIL"));
+    }
+
+    #[test]
+    fn tilt_is_the_snapping_angle() {
+        let t = 10f64.to_radians();
+        let o = Orientation::from_directions([
+            [t.cos(), t.sin(), 0.],
+            [-t.sin(), t.cos(), 0.],
+            [0., 0., 1.],
+        ])
+        .map(|o| o.tilt_degrees)
+        .unwrap_or(f64::NAN);
+        assert!((o - 10.0).abs() < 1e-9, "{o}");
+        let diagonal = Orientation::from_directions([[1., 1., 0.], [1., 1., 0.], [0., 0., 1.]]);
+        assert!(diagonal.is_err());
+    }
+
+    #[test]
+    fn reorienting_moves_each_voxel_to_its_world_place() {
+        // Axes: i → −y, j → +z, k → −x; dims (2, 3, 4).
+        let o = Orientation::from_directions([[0., -1., 0.], [0., 0., 1.], [-1., 0., 0.]])
+            .unwrap_or_else(|e| panic!("{e}"));
+        let dims = [2u32, 3, 4];
+        let data: Vec<f32> = (0..24).map(|v| v as f32).collect();
+        let placement = Placement {
+            dims,
+            spacing: [1.0, 2.0, 3.0],
+            origin: [10.0, 20.0, 30.0],
+        };
+        let (out, p) = reorient(data, placement, &o);
+        assert_eq!(p.dims, [4, 2, 3]);
+        assert_eq!(p.spacing, [3.0, 1.0, 2.0]);
+        // Voxel (i,j,k) sits at origin + i·1·(−y) + j·2·(+z) + k·3·(−x).
+        for k in 0..4 {
+            for j in 0..3 {
+                for i in 0..2 {
+                    let world = [
+                        10.0 - 3.0 * k as f64,
+                        20.0 - i as f64,
+                        30.0 + 2.0 * j as f64,
+                    ];
+                    let idx = [0, 1, 2].map(|w| ((world[w] - p.origin[w]) / p.spacing[w]) as usize);
+                    let v = out[(idx[2] * 2 + idx[1]) * 4 + idx[0]];
+                    assert_eq!(v, ((k * 3 + j) * 2 + i) as f32, "voxel {i},{j},{k}");
+                }
+            }
+        }
+    }
+}
