@@ -4,7 +4,7 @@
 
 CARGO ?= cargo
 LVP_ICD := /usr/share/vulkan/icd.d/lvp_icd.x86_64.json
-APT_PACKAGES := mesa-vulkan-drivers libvulkan1 vulkan-validationlayers
+APT_PACKAGES := mesa-vulkan-drivers libvulkan1 vulkan-validationlayers fonts-dejavu-core
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 
 # Tests pin lavapipe when it is there: its filtering is exact, which the

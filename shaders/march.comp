@@ -10,6 +10,7 @@ layout(constant_id = 3) const bool SHADING = false;
 layout(constant_id = 4) const bool SKIP = false;
 layout(constant_id = 5) const bool OVER = false;
 layout(constant_id = 6) const bool GRADIENT_OPACITY = false;
+layout(constant_id = 7) const int CLASSIFY = 0;
 
 const int COMPOSITE = 0;
 const int MIP = 1;
@@ -17,6 +18,10 @@ const int MINIP = 2;
 const int AVERAGE = 3;
 const int DISTANCE = 4;
 const int ISO = 5;
+
+const int POST = 0;   // classify interpolated values
+const int PRE = 1;    // interpolate classified voxels (binding 8)
+const int PREINT = 2; // pre-integrated segments (binding 8)
 
 layout(set = 0, binding = 0) uniform sampler3D u_value;
 // RGBA16F (gradient, value) when the scene needs normals; otherwise the value
@@ -29,6 +34,9 @@ layout(set = 0, binding = 4) buffer Counters { uint row_counters[]; };
 // Brick map (stored-value min, max per brick) and this scene's occupancy.
 layout(set = 0, binding = 6) readonly buffer Ranges { vec2 brick_range[]; };
 layout(set = 0, binding = 7) readonly buffer Occupancy { uint brick_active[]; };
+// PRE: the premultiplied RGBA16F volume; PREINT: the segment table as a
+// size x size x 1 volume; POST: the value texture again, never read.
+layout(set = 0, binding = 8) uniform sampler3D u_classified;
 
 #include "params.glsl"
 
@@ -73,27 +81,57 @@ vec3 gradient_at(vec3 tc) {
     return g;
 }
 
-// One composite sample at texture coordinate p: the TF colour and
-// step-corrected opacity, times the gradient-opacity ramp, lit if shading.
-// Both need the RGBA16F (gradient, value) texture; otherwise one R32F fetch.
-vec4 classify(vec3 p, vec3 to_eye) {
+// The stored value and, when the scene needs it, the gradient at p: one
+// RGBA16F fetch with normals or gradient opacity, else one R32F fetch.
+vec4 gradient_value(vec3 p) {
     if (SHADING || GRADIENT_OPACITY) {
-        vec4 gv = textureLod(u_gradient, p, 0.0);
-        vec4 c = tf_sample(gv.a);
-        if (GRADIENT_OPACITY) {
-            c.a *= clamp(length(gv.rgb) * P.gradient_opacity.x + P.gradient_opacity.y, 0.0, 1.0);
-        }
-        if (SHADING) {
-            c.rgb = shade(c.rgb, gv.rgb, to_eye);
-        }
-        return c;
+        return textureLod(u_gradient, p, 0.0);
     }
-    return tf_sample(textureLod(u_value, p, 0.0).r);
+    return vec4(0.0, 0.0, 0.0, textureLod(u_value, p, 0.0).r);
+}
+
+// The pre-integrated segment between stored values front and back.
+vec4 preint_segment(float front, float back) {
+    vec2 u = clamp(vec2(front, back) * P.tf_map.x + P.tf_map.y, 0.0, 1.0);
+    return textureLod(u_classified, vec3(u * P.preint.x + P.preint.y, 0.5), 0.0);
+}
+
+// Gradient opacity and lighting on a premultiplied colour c at gradient g.
+vec4 light(vec4 c, vec3 g, vec3 to_eye) {
+    if (GRADIENT_OPACITY) {
+        c *= clamp(length(g) * P.gradient_opacity.x + P.gradient_opacity.y, 0.0, 1.0);
+    }
+    if (SHADING) {
+        c.rgb = shade(c.rgb / max(c.a, 1e-12), g, to_eye) * c.a;
+    }
+    return c;
+}
+
+// One composite sample at texture coordinate p, premultiplied: the TF
+// colour and step-corrected opacity (classified here, or before
+// interpolation for PRE), times the gradient-opacity ramp, lit if shading.
+// PREINT takes the segment from the previous stored value `front` instead.
+vec4 classify(vec3 p, vec3 to_eye, inout float front) {
+    vec4 gv = gradient_value(p);
+    vec4 c;
+    if (CLASSIFY == PREINT) {
+        c = preint_segment(front, gv.a);
+        front = gv.a;
+    } else if (CLASSIFY == PRE) {
+        c = textureLod(u_classified, p, 0.0);
+    } else {
+        c = tf_sample(gv.a);
+        c.rgb *= c.a;
+    }
+    return light(c, gv.rgb, to_eye);
 }
 
 // Front-to-back emission-absorption with the "under" operator. The table
 // holds opacity already corrected for the step, so no pow per sample.
 // With SKIP the loop runs brick by brick; an empty brick's span is jumped.
+// PREINT composites the segments between consecutive samples: the first
+// sample of the ray, and the first after a jump, only start a segment (the
+// one they end lies in a brick whose neighbourhood the TF leaves empty).
 vec4 march_composite(vec3 origin, vec3 dir, float t0, float dt, uint n, out uint taken) {
     vec4 acc = vec4(0.0);
     float stop = P.surface.y;
@@ -103,28 +141,44 @@ vec4 march_composite(vec3 origin, vec3 dir, float t0, float dt, uint n, out uint
     taken = 0u;
     if (OVER) {
         // Back to front with the "over" operator: no early termination, no skipping.
-        for (uint j = n; j > 0u; --j) {
-            vec3 p = tc + float(j - 1u) * dtc;
-            vec4 c = classify(p, to_eye);
-            acc = vec4(c.rgb * c.a, c.a) + (1.0 - c.a) * acc;
+        if (CLASSIFY == PREINT) {
+            // Segments (k − 1, k), lit with the gradient at their back end as below.
+            vec4 back = gradient_value(tc + float(n - 1u) * dtc);
+            for (uint k = n - 1u; k > 0u; --k) {
+                vec4 front = gradient_value(tc + float(k - 1u) * dtc);
+                vec4 c = light(preint_segment(front.a, back.a), back.rgb, to_eye);
+                acc = c + (1.0 - c.a) * acc;
+                back = front;
+            }
+        } else {
+            for (uint j = n; j > 0u; --j) {
+                float unused = 0.0;
+                vec4 c = classify(tc + float(j - 1u) * dtc, to_eye, unused);
+                acc = c + (1.0 - c.a) * acc;
+            }
         }
         taken = n;
         return acc;
     }
     uint k = 0u;
     uint end = SKIP ? 0u : n;
+    float front = 0.0;
+    bool fresh = true;
     // One flat loop over samples; entering a new brick, jump every empty
     // brick ahead in a fetch-free inner loop. (Nested brick/sample loops
     // cost more on lavapipe: every lane waits for the longest span of each
     // brick.)
     while (k < n) {
         if (SKIP && k >= end) {
+            uint from = k;
             k = next_useful_span(t0, dt, k, n, 0.0, end);
+            fresh = fresh || k != from;
         }
         if (k < n) {
-            vec3 p = tc + float(k) * dtc;
-            vec4 c = classify(p, to_eye);
-            acc += (1.0 - acc.a) * vec4(c.rgb * c.a, c.a);
+            vec4 c = classify(tc + float(k) * dtc, to_eye, front);
+            c = CLASSIFY == PREINT && fresh ? vec4(0.0) : c;
+            fresh = false;
+            acc += (1.0 - acc.a) * c;
             taken += 1u;
             k += 1u;
             if (acc.a >= stop) {
@@ -226,17 +280,31 @@ void main() {
     if (P.jitter.y != 0u) {
         g_phase = jitter_phase(px, P.jitter.x);
     }
+    // The lattice t_k = start + (k + phase)·dt: from the entry, or on the
+    // sampling planes (view or object slices), which a ray at angle θ to
+    // their normal crosses every h/|cos θ|. Once per ray: no fetch, no mask cost.
+    float start = span.x;
     uint n = sample_count(span, dt, g_phase);
+    if (P.slice_axis.w != 0.0) {
+        float c = dot(dir, P.slice_axis.xyz);
+        float h = P.slice_anchor.w;
+        dt = h / max(abs(c), 1e-6);
+        float q_entry = dot(origin + span.x * dir - P.slice_anchor.xyz, P.slice_axis.xyz);
+        float s = q_entry / h - 0.5;
+        float k0 = c > 0.0 ? ceil(s) : floor(s);
+        start = span.x + ((k0 + 0.5) * h - q_entry) / (abs(c) < 1e-6 ? 1.0 : c) - 0.5 * dt;
+        n = abs(c) < 1e-6 ? 0u : sample_count(vec2(start, span.y), dt, 0.5);
+    }
 
     vec4 result = vec4(0.0);
     uint taken = 0u;
     if (n > 0u) {
         if (MODE == COMPOSITE) {
-            result = march_composite(origin, dir, span.x, dt, n, taken);
+            result = march_composite(origin, dir, start, dt, n, taken);
         } else if (MODE == MIP || MODE == MINIP || MODE == AVERAGE) {
-            result = march_reduce(origin, dir, span.x, dt, n, taken);
+            result = march_reduce(origin, dir, start, dt, n, taken);
         } else {
-            float t = first_hit(origin, dir, span.x, dt, n, P.surface.x, taken);
+            float t = first_hit(origin, dir, start, dt, n, P.surface.x, taken);
             if (t >= 0.0) {
                 if (MODE == DISTANCE) {
                     result = vec4(tf_exact(t - span.x).rgb, 1.0);

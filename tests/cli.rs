@@ -405,3 +405,73 @@ fn vector_volume_info_and_render_by_component() {
     args.extend(flags);
     assert_fails(&args, &bad, "--nan 'sometimes'");
 }
+
+#[test]
+fn sweep_writes_csv_and_chart() {
+    let csv = scratch("sweep.csv");
+    let chart = scratch("sweep.png");
+    let tf = concat!(env!("CARGO_MANIFEST_DIR"), "/docs/tf/narrow_peak.json");
+    let mut args = vec![
+        "sweep",
+        "--phantom",
+        "blob",
+        "--phantom-size",
+        "32",
+        "--tf",
+        tf,
+        "--shading",
+        "off",
+        "--size",
+        "48x48",
+        "--steps",
+        "0.5,2",
+        "--methods",
+        "post,preint,pre,jitter",
+        "--repeat",
+        "1",
+        "-o",
+        csv.to_str().unwrap(),
+    ];
+    let font = Path::new("/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf").exists();
+    if font || std::env::var_os("CI").is_some() {
+        args.extend(["--chart", chart.to_str().unwrap()]);
+    } else {
+        eprintln!("note: no DejaVu font; the chart is not drawn (outside CI only)");
+    }
+    args.extend(validation_flag());
+    let o = voxray(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next(),
+        Some("method,step,ms,samples,rmse,max_abs,psnr,ssim")
+    );
+    let rows: Vec<Vec<String>> = lines
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect();
+    assert_eq!(rows.len(), 8, "4 methods × 2 steps");
+    let rmse = |method: &str, step: &str| -> f64 {
+        let row = rows
+            .iter()
+            .find(|r| r[0] == method && r[1] == step)
+            .unwrap_or_else(|| panic!("no row {method} {step}"));
+        for field in &row[2..] {
+            assert!(field.parse::<f64>().is_ok_and(f64::is_finite), "{row:?}");
+        }
+        row[4].parse().unwrap()
+    };
+    // The narrow peak: post loses it as the step grows, preint does not.
+    assert!(rmse("post", "2") > rmse("post", "0.5"));
+    assert!(rmse("preint", "2") * 3.0 < rmse("post", "2"));
+    if args.contains(&"--chart") {
+        let img = image::open(&chart).unwrap().to_rgb8();
+        assert_eq!(img.dimensions(), (1200, 520));
+        // Curves are drawn in colour on white: some pixels are saturated.
+        let coloured = img
+            .pixels()
+            .filter(|p| p.0.iter().max().unwrap() - p.0.iter().min().unwrap() > 100)
+            .count();
+        assert!(coloured > 500, "only {coloured} coloured pixels");
+    }
+}

@@ -21,6 +21,8 @@ pub enum Command {
     Render(Box<RenderArgs>),
     /// Time a scene over ray steps, with and without empty-space skipping.
     Bench(Box<BenchArgs>),
+    /// Chart accuracy against speed: each method at each step, against a reference image.
+    Sweep(Box<SweepArgs>),
     /// Print a volume's geometry and value range as one JSON object.
     Info {
         volume: PathBuf,
@@ -118,6 +120,36 @@ pub struct BenchArgs {
     pub json: Option<PathBuf>,
 }
 
+#[derive(Args, Debug)]
+pub struct SweepArgs {
+    #[command(flatten)]
+    pub scene: SceneArgs,
+    /// Ray steps (voxels), comma separated.
+    #[arg(
+        long,
+        default_value = "0.0625,0.125,0.25,0.5,1,2,4",
+        value_delimiter = ','
+    )]
+    pub steps: Vec<f64>,
+    /// Methods: post, pre, preint (composite classification), jitter (post with --jitter 1),
+    /// view-slices, object-slices (post with that --sampling), norefine (iso/distance
+    /// with --refine 0; `post` is the refined default).
+    #[arg(long, default_value = "post,preint,pre", value_delimiter = ',')]
+    pub methods: Vec<String>,
+    /// Reference image: `fine` (post-classification at δ = 1/32 voxel).
+    #[arg(long, default_value = "fine", value_parser = ["fine"])]
+    pub reference: String,
+    /// Timed renders per point (median), after one warm-up.
+    #[arg(long, default_value_t = 3)]
+    pub repeat: u32,
+    /// CSV of the results.
+    #[arg(short, long, default_value = "sweep.csv")]
+    pub output: PathBuf,
+    /// Also draw the chart (PNG): error against time, and error against step.
+    #[arg(long)]
+    pub chart: Option<PathBuf>,
+}
+
 /// What to render and how: shared by `render` and `bench`.
 #[derive(Args, Debug)]
 pub struct SceneArgs {
@@ -198,6 +230,18 @@ pub struct SceneArgs {
     /// Composite front to back ("under", early termination) or back to front ("over").
     #[arg(long, default_value = "under", value_parser = ["under", "over"])]
     pub compositing: String,
+    /// Composite classification: after interpolation (post), of voxels before it (pre),
+    /// or pre-integrated segments between samples (preint).
+    #[arg(long, default_value = "post", value_parser = ["post", "pre", "preint"])]
+    pub classification: String,
+    /// Where samples lie: every step along each ray, on planes facing the viewer
+    /// (view-slices), or on the volume's axis planes (object-slices, 2D-texture slicing).
+    #[arg(long, default_value = "ray", value_parser = ["ray", "view-slices", "object-slices"])]
+    pub sampling: String,
+    /// Bisection steps refining iso/distance hits (0: the first sample inside);
+    /// default: enough for 1e-4 voxel.
+    #[arg(long)]
+    pub refine: Option<u32>,
     /// Brick edge in voxels for skipping: 4, 8 or 16.
     #[arg(long, default_value_t = 8)]
     pub brick: u32,

@@ -8,12 +8,14 @@ use anyhow::{bail, Context, Result};
 use serde_json::json;
 
 mod bench;
+mod sweep;
+mod sweep_chart;
 mod tf_plot;
 
-pub use args::{BenchArgs, Cli, Command, OnOff, ReadArgs, RenderArgs, SceneArgs, Skip};
+pub use args::{BenchArgs, Cli, Command, OnOff, ReadArgs, RenderArgs, SceneArgs, Skip, SweepArgs};
 use voxray::render::{
-    Camera, Compositing, Gpu, Lighting, Mode, OutputKind, Renderer, Scene, TexelFormat,
-    TransferFunction, ViewAxis,
+    Camera, Classification, Compositing, Gpu, Lighting, Mode, OutputKind, Renderer, Sampling,
+    Scene, TexelFormat, TransferFunction, ViewAxis,
 };
 use voxray::volume::{Component, DType, NanPolicy, Phantom, RawLayout, ReadOptions, Volume};
 
@@ -21,6 +23,7 @@ pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Render(args) => render(&args),
         Command::Bench(args) => bench::run(&args),
+        Command::Sweep(args) => sweep::run(&args),
         Command::Info { volume, read } => info(&volume, &read),
         Command::Devices => devices(),
         Command::Tf {
@@ -240,6 +243,9 @@ pub fn prepare(args: &SceneArgs) -> Result<Prepared> {
         } else {
             Compositing::Under
         },
+        classification: Classification::parse(&args.classification).unwrap_or(Classification::Post),
+        sampling: Sampling::parse(&args.sampling).unwrap_or(Sampling::Ray),
+        refine: args.refine,
     };
     scene.validate()?;
     let label = match &args.volume {

@@ -4,8 +4,9 @@
 
 use std::sync::Arc;
 
+use super::classification::PREINT_SIZE;
 use super::march::MarchParams;
-use super::scene::{Mode, Scene};
+use super::scene::{Classification, Mode, Scene};
 use crate::error::Result;
 use crate::vk::{
     AccessFlags, Binding, Buffer, BufferUsageFlags, ComputePipeline, DescriptorSet, DescriptorType,
@@ -130,19 +131,51 @@ impl BrickMap {
                 let index = |q: f32| {
                     (q as f64 * params.tf_map[0] + params.tf_map[1]).clamp(0.0, 1.0) * last
                 };
+                // Three entries of margin each side: f32 rounding, and the
+                // RGBA16F value (rounded toward zero) of shaded scenes.
+                let mut margin = 3;
+                let mut ranges = ranges;
+                if scene.classification == Classification::Preint {
+                    // A segment runs between samples in neighbouring bricks:
+                    // a brick is empty only if the TF is clear over its
+                    // neighbourhood's range. The table's bilinear filter
+                    // reaches one of its entries further.
+                    let reach = (scene.step / self.edge as f64).ceil().max(1.0) as usize;
+                    ranges = dilate(&ranges, params.grid, reach);
+                    margin += table.len().div_ceil(PREINT_SIZE as usize - 1);
+                }
                 ranges
                     .iter()
                     .map(|r| {
-                        // Three entries of margin each side: f32 rounding, and
-                        // the RGBA16F value (rounded toward zero) of shaded scenes.
-                        let lo = (index(r[0]).floor() as usize).saturating_sub(3);
-                        let hi = ((index(r[1]).ceil() as usize) + 3).min(table.len() - 1);
+                        let lo = (index(r[0]).floor() as usize).saturating_sub(margin);
+                        let hi = ((index(r[1]).ceil() as usize) + margin).min(table.len() - 1);
                         u32::from(alpha.max(lo, hi) > 0.0)
                     })
                     .collect()
             }
         }
     }
+}
+
+/// Each brick's range widened to the hull of the ranges within `reach`
+/// bricks along every axis (a separable min/max filter over the grid).
+fn dilate(ranges: &[[f32; 2]], grid: [u32; 3], reach: usize) -> Vec<[f32; 2]> {
+    let [nx, ny, nz] = grid.map(|g| g as usize);
+    let mut out = ranges.to_vec();
+    for (axis, stride, len) in [(0, 1, nx), (1, nx, ny), (2, nx * ny, nz)] {
+        let src = out.clone();
+        for (i, r) in out.iter_mut().enumerate() {
+            let at = [i % nx, (i / nx) % ny, i / (nx * ny)][axis];
+            let first = at.saturating_sub(reach);
+            let last = (at + reach).min(len - 1);
+            for other in first..=last {
+                let o = &src[i - at * stride + other * stride];
+                r[0] = r[0].min(o[0]);
+                r[1] = r[1].max(o[1]);
+            }
+        }
+    }
+    out
 }
 
 /// Range-maximum queries over a table in O(1) (a sparse table): the exact

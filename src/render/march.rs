@@ -5,7 +5,8 @@ use std::sync::Arc;
 use glam::DVec3;
 
 use super::camera::RayFrame;
-use super::scene::{Compositing, Mode, Scene};
+use super::classification::PREINT_SIZE;
+use super::scene::{Compositing, Mode, Sampling, Scene};
 use super::texels::Normalization;
 use super::transfer::LUT_SIZE;
 use crate::error::Result;
@@ -19,7 +20,7 @@ pub const SPIRV: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/march.spv"));
 /// Tile (workgroup) size: 8×8 pixels, one ray each.
 pub const TILE: [u32; 2] = [8, 8];
 
-pub const BINDINGS: [DescriptorType; 8] = [
+pub const BINDINGS: [DescriptorType; 9] = [
     DescriptorType::COMBINED_IMAGE_SAMPLER, // value
     DescriptorType::COMBINED_IMAGE_SAMPLER, // gradient + value (or value again)
     DescriptorType::COMBINED_IMAGE_SAMPLER, // transfer-function table
@@ -28,16 +29,17 @@ pub const BINDINGS: [DescriptorType; 8] = [
     DescriptorType::UNIFORM_BUFFER,         // Params
     DescriptorType::STORAGE_BUFFER,         // brick ranges
     DescriptorType::STORAGE_BUFFER,         // brick occupancy
+    DescriptorType::COMBINED_IMAGE_SAMPLER, // pre-integrated table or pre-classified volume
 ];
 
 /// Counters per image row: samples, bricks visited, bricks skipped.
 pub const ROW_COUNTERS: u64 = 3;
 
 /// The march shader's specialization constants, also its pipeline's cache key.
-pub type Specialization = [u32; 7];
+pub type Specialization = [u32; 8];
 
 /// Specialization constants: tile size, ray function, shading, skipping,
-/// back-to-front compositing.
+/// back-to-front compositing, gradient opacity, classification.
 pub fn specialization(scene: &Scene) -> Specialization {
     [
         TILE[0],
@@ -47,6 +49,7 @@ pub fn specialization(scene: &Scene) -> Specialization {
         scene.skips() as u32,
         (scene.compositing == Compositing::Over) as u32,
         (scene.mode == Mode::Composite && scene.gradient_opacity.is_some()) as u32,
+        scene.classification as u32,
     ]
 }
 
@@ -64,6 +67,39 @@ pub fn tf_map(scene: &Scene, norm: &Normalization) -> [f64; 4] {
     let n = LUT_SIZE as f64;
     let scale = (n - 1.0) / n;
     [x, y, x * scale, y * scale + 0.5 / n]
+}
+
+/// Where a ray's samples lie: t_k = start + (k + phase)·dt for k < n, given
+/// its span [entry, exit]. Along the ray from the entry, or on planes
+/// (`slices`): the ray then steps h/|cos θ| and starts at the first plane
+/// inside. Mirrors `sample_lattice` in march.comp.
+pub fn sample_lattice(
+    p: &MarchParams,
+    origin: DVec3,
+    dir: DVec3,
+    (entry, exit): (f64, f64),
+    phase: f64,
+) -> (f64, f64, f64, u32) {
+    let Some((axis, anchor, h)) = p.slices else {
+        let n = super::camera::sample_count(exit - entry, p.world_step, phase);
+        return (entry, p.world_step, phase, n);
+    };
+    let c = dir.dot(axis);
+    if c.abs() < 1e-6 {
+        return (entry, p.world_step, 0.5, 0); // parallel to the planes: no sample
+    }
+    let dt = h / c.abs();
+    let q_entry = (origin + entry * dir - anchor).dot(axis);
+    let s = q_entry / h - 0.5;
+    let k0 = if c > 0.0 { s.ceil() } else { s.floor() };
+    let first = entry + ((k0 + 0.5) * h - q_entry) / c;
+    let start = first - 0.5 * dt;
+    (
+        start,
+        dt,
+        0.5,
+        super::camera::sample_count(exit - start, dt, 0.5),
+    )
 }
 
 /// Everything the march shader's `Params` block holds, in f64 for the CPU reference.
@@ -88,6 +124,9 @@ pub struct MarchParams {
     pub jitter: Option<u32>,
     /// The gradient-opacity ramp on |∇s| of stored (normalised) values: x, y.
     pub gradient_opacity: [f64; 2],
+    /// Sampling planes (unit normal, a point of plane −½, spacing), or None
+    /// for samples every step along each ray.
+    pub slices: Option<(DVec3, DVec3, f64)>,
 }
 
 impl MarchParams {
@@ -129,6 +168,23 @@ impl MarchParams {
             gradient_opacity: scene.gradient_opacity.map_or([0.0, 1.0], |[lo, hi]| {
                 [norm.span() / (hi - lo), -lo / (hi - lo)]
             }),
+            slices: match scene.sampling {
+                Sampling::Ray => None,
+                Sampling::ViewSlices => {
+                    Some((frame.forward(), frame.eye, scene.step * min_spacing))
+                }
+                Sampling::ObjectSlices => {
+                    let f = frame.forward().abs();
+                    let axis = if f.x >= f.y && f.x >= f.z {
+                        DVec3::X
+                    } else if f.y >= f.z {
+                        DVec3::Y
+                    } else {
+                        DVec3::Z
+                    };
+                    Some((axis, DVec3::ZERO, scene.step * min_spacing))
+                }
+            },
         }
     }
 
@@ -176,6 +232,14 @@ impl MarchParams {
         bytes.extend(jitter.iter().flat_map(|u| u.to_le_bytes()));
         let g = [self.gradient_opacity[0], self.gradient_opacity[1], 0.0, 0.0];
         bytes.extend(g.iter().flat_map(|x| (*x as f32).to_le_bytes()));
+        let n = PREINT_SIZE as f64;
+        let preint = [(n - 1.0) / n, 0.5 / n, 0.0, 0.0];
+        bytes.extend(preint.iter().flat_map(|x| (*x as f32).to_le_bytes()));
+        let (axis, anchor, h) = self.slices.unwrap_or((DVec3::Z, DVec3::ZERO, 1.0));
+        let on = self.slices.is_some() as u32 as f64;
+        for v in [v4(axis, on), v4(anchor, h)] {
+            bytes.extend(v.iter().flat_map(|x| (*x as f32).to_le_bytes()));
+        }
         bytes
     }
 }

@@ -2,10 +2,12 @@
 
 pub mod bricks;
 pub mod camera;
+pub mod classification;
 mod frame;
 mod gpu;
 pub mod gradient;
 pub mod march;
+pub mod metrics;
 pub mod reference;
 mod renderer;
 pub mod scene;
@@ -19,7 +21,7 @@ pub use camera::{Camera, RayFrame, ViewAxis};
 pub use frame::{Frame, OutputKind};
 pub use gpu::Gpu;
 pub use renderer::{Renderer, MAX_IMAGE_SIDE};
-pub use scene::{Compositing, Lighting, Mode, Scene};
+pub use scene::{Classification, Compositing, Lighting, Mode, Sampling, Scene};
 pub use stats::{FrameStats, MemoryUse, PassTimes};
 pub use texels::{Normalization, TexelFormat};
 pub use transfer::{ControlPoint, TransferFunction};

@@ -5,9 +5,9 @@
 use glam::DVec3;
 use half::f16;
 
-use super::camera::{clip_to_box, jitter_phase, sample_count, Camera};
+use super::camera::{clip_to_box, jitter_phase, Camera};
 use super::gradient::central_difference;
-use super::march::MarchParams;
+use super::march::{sample_lattice, MarchParams};
 use super::scene::{Compositing, Mode, Scene};
 use super::texels::{Normalization, TexelFormat};
 use super::transfer::lookup;
@@ -165,14 +165,13 @@ pub fn render(
                 out.push([0.0; 4]);
                 continue;
             };
-            let dt = p.world_step;
             let phase = scene.jitter.map_or(0.5, |seed| jitter_phase(px, py, seed));
-            let n = sample_count(t1 - t0, dt, phase);
+            let (start, dt, phase, n) = sample_lattice(&p, origin, dir, (t0, t1), phase);
             if n == 0 {
                 out.push([0.0; 4]);
                 continue;
             }
-            let t_k = |k: u32| t0 + (k as f64 + phase) * dt;
+            let t_k = |k: u32| start + (k as f64 + phase) * dt;
             let pixel = match scene.mode {
                 Mode::Composite => {
                     let over = scene.compositing == Compositing::Over;
@@ -229,7 +228,7 @@ pub fn render(
                     let sigma = p.surface[0];
                     match first_hit(
                         |t| rv.value(at(t)),
-                        (t0, dt, phase),
+                        (start, dt, phase),
                         n,
                         sigma,
                         p.refine_iterations,

@@ -7,10 +7,11 @@ use std::time::Instant;
 
 use super::bricks::{self, BrickMap};
 use super::camera::Camera;
+use super::classification;
 use super::frame::Frame;
 use super::gpu::Gpu;
 use super::march::{self, MarchParams};
-use super::scene::{Mode, Scene};
+use super::scene::{Classification, Mode, Scene};
 use super::stats::{FrameStats, MemoryUse, PassTimes};
 use super::texels::{self, Normalization, TexelFormat};
 use super::{gradient, upload};
@@ -39,6 +40,9 @@ pub struct Renderer {
     gradient_ms: f64,
     brick_pipeline: Option<ComputePipeline>,
     bricks: Option<BrickMap>,
+    classification_pipelines: classification::Pipelines,
+    /// The last classification pass' output and its key.
+    classified: Option<(u64, Image)>,
     // Textures after the pipelines; the sampler last.
     gradient: Option<Image>,
     value: Image,
@@ -94,6 +98,8 @@ impl Renderer {
             gradient_ms: 0.0,
             brick_pipeline: None,
             bricks: None,
+            classification_pipelines: classification::Pipelines::default(),
+            classified: None,
             gradient: None,
             value,
         })
@@ -272,6 +278,51 @@ impl Renderer {
         };
         let ranges = bricks.map_or(&occupancy, |b| &b.ranges);
 
+        let queries = QueryPool::timestamps(&device, 5)?;
+        let mut rec = Recorder::begin(&device)?;
+        rec.reset_queries(&queries);
+        rec.timestamp(&queries, 0);
+        upload::record_upload(&mut rec, &lut_staging, &lut);
+        targets.record_clear(&mut rec);
+        rec.memory_barrier(
+            (PipelineStageFlags::TRANSFER, AccessFlags::TRANSFER_WRITE),
+            (
+                PipelineStageFlags::COMPUTE_SHADER,
+                AccessFlags::SHADER_READ | AccessFlags::SHADER_WRITE,
+            ),
+        );
+        rec.timestamp(&queries, 1);
+        let tf_map = [params.tf_map[0], params.tf_map[1]];
+        let pass_key = classification::key(scene.classification, &table, tf_map);
+        let mut pass_set = None;
+        let mut built_classification = false;
+        if scene.classification == Classification::Post {
+            self.classified = None;
+        } else if self.classified.as_ref().is_none_or(|(k, _)| *k != pass_key) {
+            self.classified = None;
+            let used = self.value.allocated_bytes
+                + self.gradient.as_ref().map_or(0, |g| g.allocated_bytes);
+            let pass = classification::record(
+                &device,
+                &mut self.classification_pipelines,
+                scene.classification,
+                &classification::Inputs {
+                    value: &self.value,
+                    lut: &lut,
+                    sampler: &self.sampler,
+                    tf_map,
+                    heap_left: device.limits.device_local_heap_bytes.saturating_sub(used),
+                },
+                &mut rec,
+            )?;
+            if let Some(p) = pass {
+                pass_set = Some(p.set);
+                self.classified = Some((pass_key, p.image));
+                built_classification = true;
+            }
+        }
+        let classified = self.classified.as_ref().map(|(_, image)| image);
+
         let pipeline = self
             .pipelines
             .get(&key)
@@ -281,6 +332,11 @@ impl Renderer {
         let (gradient_view, gradient_layout) = match (&self.gradient, scene.needs_gradients()) {
             (Some(g), true) => (g, ImageLayout::GENERAL),
             _ => (&self.value, ImageLayout::SHADER_READ_ONLY_OPTIMAL),
+        };
+        // Likewise the classification pass' output, or the value texture.
+        let (classified_view, classified_layout) = match classified {
+            Some(image) => (image, ImageLayout::GENERAL),
+            None => (&self.value, ImageLayout::SHADER_READ_ONLY_OPTIMAL),
         };
         let set = DescriptorSet::new(
             &device,
@@ -298,33 +354,21 @@ impl Renderer {
                 Binding::Uniform(&targets.params),
                 Binding::StorageBuffer(ranges),
                 Binding::StorageBuffer(&occupancy),
+                Binding::Sampled(classified_view, &self.sampler, classified_layout),
             ],
         )?;
-
-        let queries = QueryPool::timestamps(&device, 4)?;
-        let mut rec = Recorder::begin(&device)?;
-        rec.reset_queries(&queries);
-        rec.timestamp(&queries, 0);
-        upload::record_upload(&mut rec, &lut_staging, &lut);
-        targets.record_clear(&mut rec);
-        rec.memory_barrier(
-            (PipelineStageFlags::TRANSFER, AccessFlags::TRANSFER_WRITE),
-            (
-                PipelineStageFlags::COMPUTE_SHADER,
-                AccessFlags::SHADER_READ | AccessFlags::SHADER_WRITE,
-            ),
-        );
-        rec.timestamp(&queries, 1);
+        rec.timestamp(&queries, 2);
         let groups = [
             width.div_ceil(march::TILE[0]),
             height.div_ceil(march::TILE[1]),
             1,
         ];
         rec.dispatch(pipeline, &set, &[], groups);
-        rec.timestamp(&queries, 2);
-        targets.record_readback(&mut rec);
         rec.timestamp(&queries, 3);
+        targets.record_readback(&mut rec);
+        rec.timestamp(&queries, 4);
         rec.submit()?;
+        drop(pass_set);
         let times = queries.elapsed_ms()?;
 
         let pixels = targets.pixels();
@@ -340,10 +384,11 @@ impl Renderer {
                 0
             },
             transfer_function: lut.allocated_bytes,
+            classification: classified.map_or(0, |image| image.allocated_bytes),
             output_image: targets.output.allocated_bytes,
             readback_buffer: targets.readback.size(),
         };
-        let march_ms = times.get(1).copied().unwrap_or(0.0);
+        let march_ms = times.get(2).copied().unwrap_or(0.0);
         let stats = FrameStats {
             device: device.name().to_string(),
             dims: self.dims,
@@ -351,6 +396,7 @@ impl Renderer {
             texel_format: self.format.name(),
             mode: scene.mode.name(),
             shading: scene.shaded(),
+            classification: scene.classification.name(),
             step: scene.step,
             image: [width, height],
             gpu: PassTimes {
@@ -366,7 +412,12 @@ impl Renderer {
                 },
                 tf_upload_ms: times.first().copied().unwrap_or(0.0),
                 march_ms,
-                readback_ms: times.get(2).copied().unwrap_or(0.0),
+                classification_ms: if built_classification {
+                    times.get(1).copied().unwrap_or(0.0)
+                } else {
+                    0.0
+                },
+                readback_ms: times.get(3).copied().unwrap_or(0.0),
             },
             wall_ms: wall.elapsed().as_secs_f64() * 1e3,
             samples,
@@ -384,7 +435,9 @@ impl Renderer {
             } else {
                 0.0
             },
-            bytes_per_voxel: (memory.value_texture + memory.gradient_texture) as f64
+            bytes_per_voxel: (memory.value_texture
+                + memory.gradient_texture
+                + memory.classification) as f64
                 / voxels as f64,
             memory,
         };

@@ -66,6 +66,71 @@ pub enum Compositing {
     Over,
 }
 
+/// Where composite applies the transfer function.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Classification {
+    /// Interpolate values, then classify each sample (the default).
+    #[default]
+    Post,
+    /// Classify voxels, then interpolate premultiplied colours (Wittenbrink
+    /// et al.): cheaper TFs can blur or lose thin opaque features.
+    Pre,
+    /// Pre-integrated segments between consecutive samples (Engel et al.):
+    /// a narrow TF peak between two samples is not missed.
+    Preint,
+}
+
+impl Classification {
+    pub const ALL: [Classification; 3] = [
+        Classification::Post,
+        Classification::Pre,
+        Classification::Preint,
+    ];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Classification::Post => "post",
+            Classification::Pre => "pre",
+            Classification::Preint => "preint",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<Classification> {
+        Classification::ALL.into_iter().find(|c| c.name() == s)
+    }
+}
+
+/// Where the samples along a ray lie.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Sampling {
+    /// Every δ along each ray from its entry into the box (the default).
+    #[default]
+    Ray,
+    /// On planes perpendicular to the view direction, δ apart: what
+    /// view-aligned slice-based (3D-texture) rendering samples.
+    ViewSlices,
+    /// On the volume's axis planes across the axis closest to the view
+    /// direction, δ apart: axis-aligned 2D-texture slicing. A ray at angle θ
+    /// to that axis steps δ/cos θ while opacity stays corrected for δ.
+    ObjectSlices,
+}
+
+impl Sampling {
+    pub const ALL: [Sampling; 3] = [Sampling::Ray, Sampling::ViewSlices, Sampling::ObjectSlices];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Sampling::Ray => "ray",
+            Sampling::ViewSlices => "view-slices",
+            Sampling::ObjectSlices => "object-slices",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<Sampling> {
+        Sampling::ALL.into_iter().find(|c| c.name() == s)
+    }
+}
+
 /// Blinn–Phong coefficients and the light: a headlight along the view
 /// direction, or a directional light.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -114,6 +179,11 @@ pub struct Scene {
     /// Gradient-magnitude opacity (VTK's gradient opacity), composite only:
     /// opacity × a ramp from 0 at LO to 1 at HI of |∇v| (data units per world unit).
     pub gradient_opacity: Option<[f64; 2]>,
+    /// Composite only: classify after interpolation, before it, or per segment.
+    pub classification: Classification,
+    pub sampling: Sampling,
+    /// Bisection steps refining iso/distance hits; None: enough for 1e-4 voxel.
+    pub refine: Option<u32>,
 }
 
 impl Scene {
@@ -133,6 +203,9 @@ impl Scene {
             jitter: None,
             compositing: Compositing::Under,
             gradient_opacity: None,
+            classification: Classification::Post,
+            sampling: Sampling::Ray,
+            refine: None,
         }
     }
 
@@ -186,6 +259,23 @@ impl Scene {
                 "ambient, diffuse and specular must be ≥ 0".into(),
             ));
         }
+        if self.classification != Classification::Post && self.mode != Mode::Composite {
+            return Err(Error::Scene(format!(
+                "--classification {} applies to composite only",
+                self.classification.name()
+            )));
+        }
+        if self.jitter.is_some() && self.sampling != Sampling::Ray {
+            return Err(Error::Scene(format!(
+                "--jitter moves samples along rays; it does not apply to --sampling {}",
+                self.sampling.name()
+            )));
+        }
+        if self.refine.is_some_and(|n| n > 64) {
+            return Err(Error::Scene(
+                "--refine takes at most 64 bisection steps".into(),
+            ));
+        }
         if let Some([lo, hi]) = self.gradient_opacity {
             if !(lo.is_finite() && hi.is_finite() && hi > lo && lo >= 0.0) {
                 return Err(Error::Scene(
@@ -202,8 +292,10 @@ impl Scene {
         self.tf.validate()
     }
 
-    /// Bisection steps that shrink the bracket (one step, δ voxels) below 1e-4 voxel.
+    /// Bisection steps for iso/distance hits: `refine`, or by default enough
+    /// to shrink the bracket (one step, δ voxels) below 1e-4 voxel.
     pub fn refine_iterations(&self) -> u32 {
-        (self.step / 1e-4).log2().ceil().max(0.0) as u32
+        self.refine
+            .unwrap_or_else(|| (self.step / 1e-4).log2().ceil().max(0.0) as u32)
     }
 }

@@ -10,6 +10,8 @@ pub struct MemoryUse {
     pub upload_staging: u64,
     pub gradient_texture: u64,
     pub transfer_function: u64,
+    /// The pre-integrated table or the pre-classified volume (0 for post).
+    pub classification: u64,
     pub output_image: u64,
     pub readback_buffer: u64,
 }
@@ -21,6 +23,8 @@ pub struct PassTimes {
     pub gradient_ms: f64,
     pub brick_map_ms: f64,
     pub tf_upload_ms: f64,
+    /// The pre-integration or pre-classification pass (0 for post).
+    pub classification_ms: f64,
     pub march_ms: f64,
     pub readback_ms: f64,
 }
@@ -33,6 +37,7 @@ pub struct FrameStats {
     pub texel_format: &'static str,
     pub mode: &'static str,
     pub shading: bool,
+    pub classification: &'static str,
     pub step: f64,
     pub image: [u32; 2],
     pub gpu: PassTimes,

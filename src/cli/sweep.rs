@@ -1,0 +1,184 @@
+//! `voxray sweep`: accuracy against speed. Every method at every step is
+//! rendered, timed (median GPU ms of its passes over `--repeat` renders) and
+//! compared with a reference image; rows go to a CSV and, with `--chart`,
+//! to a plot of error against time and error against step.
+
+use std::fmt::Write as _;
+
+use anyhow::{bail, Context, Result};
+use indicatif::{ProgressBar, ProgressStyle};
+
+use super::bench::median;
+use super::{prepare, sweep_chart, SweepArgs};
+use voxray::render::metrics::ImageError;
+use voxray::render::{Classification, Gpu, Renderer, Sampling, Scene};
+
+/// The reference's step: 1/32 voxel, post-classification, no jitter.
+pub const FINE_STEP: f64 = 1.0 / 32.0;
+
+/// One way of marching a scene, as the sweep names it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Method {
+    Classification(Classification),
+    /// Post-classification with per-pixel jittered sample phases (seed 1).
+    Jitter,
+    /// Post-classification sampled on view-aligned or axis-aligned planes.
+    Sampling(Sampling),
+    /// Iso/distance without bisection: the hit is the first sample inside.
+    NoRefine,
+}
+
+impl Method {
+    fn parse(name: &str) -> Option<Method> {
+        match name.trim() {
+            "jitter" => Some(Method::Jitter),
+            "norefine" => Some(Method::NoRefine),
+            "ray" | "refine" => Some(Method::Classification(Classification::Post)),
+            other => Classification::parse(other)
+                .map(Method::Classification)
+                .or_else(|| Sampling::parse(other).map(Method::Sampling)),
+        }
+    }
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Classification(c) => c.name(),
+            Method::Jitter => "jitter",
+            Method::Sampling(s) => s.name(),
+            Method::NoRefine => "norefine",
+        }
+    }
+
+    fn apply(self, scene: &Scene, step: f64) -> Scene {
+        let mut out = Scene {
+            step,
+            classification: Classification::Post,
+            jitter: None,
+            sampling: Sampling::Ray,
+            ..scene.clone()
+        };
+        match self {
+            Method::Classification(c) => out.classification = c,
+            Method::Jitter => out.jitter = Some(1),
+            Method::Sampling(s) => out.sampling = s,
+            Method::NoRefine => out.refine = Some(0),
+        }
+        out
+    }
+}
+
+/// One method at one step.
+#[derive(Debug, Clone)]
+pub struct Point {
+    pub method: Method,
+    pub step: f64,
+    /// Median GPU ms of the frame's passes (classification + march).
+    pub ms: f64,
+    pub samples: u64,
+    pub error: ImageError,
+}
+
+pub fn run(args: &SweepArgs) -> Result<()> {
+    if args.repeat == 0 || args.steps.is_empty() || args.methods.is_empty() {
+        bail!("--repeat must be at least 1, and --steps and --methods must name something");
+    }
+    let methods: Vec<Method> = args
+        .methods
+        .iter()
+        .map(|m| {
+            Method::parse(m)
+                .with_context(|| {
+                    format!("unknown method '{m}' (post, pre, preint, jitter, view-slices, object-slices, norefine)")
+                })
+        })
+        .collect::<Result<_>>()?;
+    let p = prepare(&args.scene)?;
+    for &method in &methods {
+        for &step in &args.steps {
+            method.apply(&p.scene, step).validate()?;
+        }
+    }
+    let gpu = Gpu::new(p.validate, args.scene.device.as_deref())?;
+    let log = gpu.message_log();
+    let mut renderer = Renderer::new(&gpu, &p.volume, p.format).context(p.label.clone())?;
+    let (w, h) = p.size;
+    let renders = (methods.len() * args.steps.len()) as u64 * (args.repeat as u64 + 1) + 1;
+    let bar = ProgressBar::new(renders).with_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} renders, {elapsed} {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_message(format!("reference at step {FINE_STEP}"));
+    let reference_scene = Method::Classification(Classification::Post).apply(&p.scene, FINE_STEP);
+    let (reference, _) = renderer.render(&reference_scene, &p.camera, w, h)?;
+    bar.inc(1);
+
+    let mut points = Vec::new();
+    for &method in &methods {
+        for &step in &args.steps {
+            bar.set_message(format!("{} step {step}", method.name()));
+            let scene = method.apply(&p.scene, step);
+            let (frame, _) = renderer.render(&scene, &p.camera, w, h)?; // warm-up
+            bar.inc(1);
+            let mut times = Vec::new();
+            let mut samples = 0;
+            for _ in 0..args.repeat {
+                let (_, stats) = renderer.render(&scene, &p.camera, w, h)?;
+                times.push(stats.gpu.march_ms + stats.gpu.classification_ms);
+                samples = stats.samples;
+                bar.inc(1);
+            }
+            points.push(Point {
+                method,
+                step,
+                ms: median(times),
+                samples,
+                error: ImageError::between(&frame, &reference)?,
+            });
+        }
+    }
+    bar.finish_and_clear();
+    drop(renderer);
+    drop(gpu);
+    Gpu::check_validation(&log)?;
+
+    let mut csv = String::from("method,step,ms,samples,rmse,max_abs,psnr,ssim\n");
+    for q in &points {
+        let e = q.error;
+        let _ = writeln!(
+            csv,
+            "{},{},{:.4},{},{:.6e},{:.6e},{:.3},{:.6}",
+            q.method.name(),
+            q.step,
+            q.ms,
+            q.samples,
+            e.rmse,
+            e.max_abs,
+            e.psnr,
+            e.ssim
+        );
+    }
+    std::fs::write(&args.output, &csv)
+        .with_context(|| format!("writing {}", args.output.display()))?;
+    println!(
+        "{:>8} {:>7} {:>10} {:>12} {:>10} {:>10} {:>8} {:>8}",
+        "method", "step", "ms", "samples", "RMSE", "max err", "PSNR", "SSIM"
+    );
+    for q in &points {
+        let e = q.error;
+        println!(
+            "{:>8} {:>7} {:>10.1} {:>12} {:>10.2e} {:>10.2e} {:>8.2} {:>8.4}",
+            q.method.name(),
+            q.step,
+            q.ms,
+            q.samples,
+            e.rmse,
+            e.max_abs,
+            e.psnr,
+            e.ssim
+        );
+    }
+    if let Some(path) = &args.chart {
+        sweep_chart::draw(&points, &p.label, path)?;
+    }
+    Ok(())
+}

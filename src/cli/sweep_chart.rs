@@ -1,0 +1,156 @@
+//! The sweep's chart (plotters): error against GPU time, one curve per
+//! method with each point labelled by its step — the Pareto front a reader
+//! picks from — and error against step beside it. Log axes both.
+
+use std::path::Path;
+
+use anyhow::{anyhow, bail, Context, Result};
+use plotters::prelude::*;
+use plotters::style::{register_font, FontStyle};
+
+use super::sweep::{Method, Point};
+
+/// Fonts looked for, in order (Debian's fonts-dejavu-core first).
+const FONTS: [&str; 4] = [
+    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/TTF/DejaVuSans.ttf",
+    "/usr/share/fonts/truetype/liberation/LiberationSans-Regular.ttf",
+];
+
+/// Registers the first font found as plotters' "sans-serif".
+fn load_font() -> Result<()> {
+    let path = FONTS
+        .iter()
+        .find(|p| Path::new(p).is_file())
+        .with_context(|| {
+            format!(
+                "--chart needs a TrueType font; none of {FONTS:?} exists (apt-get install fonts-dejavu-core)"
+            )
+        })?;
+    let bytes = std::fs::read(path).with_context(|| format!("reading {path}"))?;
+    // plotters keeps fonts for the life of the process.
+    register_font(
+        "sans-serif",
+        FontStyle::Normal,
+        Box::leak(bytes.into_boxed_slice()),
+    )
+    .map_err(|_| anyhow!("{path} is not a font plotters can read"))
+}
+
+/// Bounds of a log axis around `values`, with a margin.
+fn log_range(values: impl Iterator<Item = f64>) -> std::ops::Range<f64> {
+    let (lo, hi) = values
+        .filter(|v| v.is_finite() && *v > 0.0)
+        .fold((f64::INFINITY, 0.0f64), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        });
+    if !lo.is_finite() {
+        return 1e-6..1.0;
+    }
+    let hi = if hi > lo { hi } else { lo * 10.0 };
+    lo / 1.6..hi * 1.6
+}
+
+/// A tick label with at most three significant digits and no trailing zeros.
+fn short(v: f64) -> String {
+    let digits = (2 - v.abs().log10().floor() as i32).clamp(0, 6) as usize;
+    let text = format!("{v:.digits$}");
+    if text.contains('.') {
+        text.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        text
+    }
+}
+
+/// The RMSE plotted: a perfect point would sit at −∞ on a log axis.
+fn plotted(rmse: f64) -> f64 {
+    rmse.max(1e-6)
+}
+
+pub fn draw(points: &[Point], label: &str, path: &Path) -> Result<()> {
+    if points.is_empty() {
+        bail!("nothing to chart");
+    }
+    load_font()?;
+    let mut methods: Vec<Method> = Vec::new();
+    for p in points {
+        if !methods.contains(&p.method) {
+            methods.push(p.method);
+        }
+    }
+    let err = |e: plotters::drawing::DrawingAreaErrorKind<_>| anyhow!("drawing the chart: {e}");
+    let root = BitMapBackend::new(path, (1200, 520)).into_drawing_area();
+    root.fill(&WHITE).map_err(err)?;
+    let (title, body) = root.split_vertically(36);
+    title
+        .titled(&format!("voxray sweep: {label}"), ("sans-serif", 20))
+        .map_err(err)?;
+    let (left, right) = body.split_horizontally(600);
+    let rmse_range = log_range(points.iter().map(|p| plotted(p.error.rmse)));
+    for (area, by_time) in [(&left, true), (&right, false)] {
+        let x_of = |p: &Point| if by_time { p.ms.max(1e-3) } else { p.step };
+        let x_range = log_range(points.iter().map(x_of));
+        let mut chart = ChartBuilder::on(area)
+            .caption(
+                if by_time {
+                    "error against time (points: step δ in voxels)"
+                } else {
+                    "error against step"
+                },
+                ("sans-serif", 16),
+            )
+            .margin(14)
+            .x_label_area_size(40)
+            .y_label_area_size(64)
+            .build_cartesian_2d(x_range.log_scale(), rmse_range.clone().log_scale())
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc(if by_time {
+                "GPU ms per frame (median)"
+            } else {
+                "step δ (voxels)"
+            })
+            .y_desc("RMSE against the δ = 1/32 reference")
+            .x_labels(6)
+            .y_labels(6)
+            .x_label_formatter(&|v| short(*v))
+            .y_label_formatter(&|v| format!("{v:.0e}"))
+            .light_line_style(RGBColor(236, 236, 236))
+            .draw()
+            .map_err(err)?;
+        for (i, &method) in methods.iter().enumerate() {
+            let colour = Palette99::pick(i).to_rgba();
+            let mine: Vec<&Point> = points.iter().filter(|p| p.method == method).collect();
+            let xy = |p: &&Point| (x_of(p), plotted(p.error.rmse));
+            chart
+                .draw_series(LineSeries::new(mine.iter().map(xy), colour.stroke_width(2)))
+                .map_err(err)?
+                .label(method.name())
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+                });
+            chart
+                .draw_series(mine.iter().map(|p| Circle::new(xy(p), 4, colour.filled())))
+                .map_err(err)?;
+            if by_time {
+                chart
+                    .draw_series(
+                        mine.iter()
+                            .map(|p| Text::new(format!(" {}", p.step), xy(p), ("sans-serif", 12))),
+                    )
+                    .map_err(err)?;
+            }
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::LowerLeft)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(err)?;
+    }
+    root.present().map_err(err)?;
+    Ok(())
+}
