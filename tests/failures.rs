@@ -170,3 +170,64 @@ fn grazing_rays_and_8_bit_banding_stay_finite() {
     drop(gpu);
     common::assert_clean(&log);
 }
+
+/// The analytic reference (`sweep --reference exact`) and the GPU agree
+/// where reconstruction is exact enough: the sphere's shaded iso (a signed
+/// distance field, linear along every ray) to 10⁻³ on most pixels, and the
+/// blob's composite converges toward it as δ shrinks.
+#[test]
+fn analytic_reference_agrees_with_the_gpu_on_smooth_phantoms() {
+    let (gpu, log) = common::gpu();
+    let camera = voxray::render::Camera {
+        azimuth: 25.0,
+        elevation: 15.0,
+        zoom: 1.3,
+        ..Default::default()
+    };
+    let size = (40, 32);
+    let sphere = Phantom::Sphere.generate(48).unwrap();
+    let white = TransferFunction::preset("white", (0.0, 1.0)).unwrap();
+    let scene = common::scene(Mode::Iso, white, 0.5, 0.0, true);
+    let gpu_frame = common::render(&gpu, &sphere, TexelFormat::R32F, &scene, &camera, size);
+    let exact =
+        voxray::render::analytic::render(Phantom::Sphere, 48, &sphere, &scene, &camera, size)
+            .unwrap();
+    let close = gpu_frame
+        .pixels
+        .iter()
+        .zip(&exact)
+        .filter(|(g, e)| (0..4).all(|c| (g[c] as f64 - e[c]).abs() < 1e-3))
+        .count();
+    assert!(
+        close * 100 >= 95 * exact.len(),
+        "only {close} of {} pixels within 1e-3",
+        exact.len()
+    );
+
+    let blob = Phantom::Blob.generate(32).unwrap();
+    let tf = TransferFunction::from_json(
+        r#"{"points": [{"value": 0, "rgba": [0,0,0,0]}, {"value": 1, "rgba": [1,0.7,0.4,0.4]}]}"#,
+    )
+    .unwrap();
+    let mut errors = Vec::new();
+    for step in [2.0, 0.5, 0.125] {
+        let mut scene = common::scene(Mode::Composite, tf.clone(), step, 0.0, false);
+        scene.early_exit = 1.0;
+        let frame = common::render(&gpu, &blob, TexelFormat::R32F, &scene, &camera, size);
+        let exact =
+            voxray::render::analytic::render(Phantom::Blob, 32, &blob, &scene, &camera, size)
+                .unwrap();
+        let (err, _) = common::max_abs_diff(&frame, &exact);
+        errors.push(err);
+    }
+    assert!(
+        errors[0] > errors[1] && errors[1] > errors[2],
+        "not converging: {errors:?}"
+    );
+    assert!(errors[2] < 5e-3, "δ = ⅛ still {} from exact", errors[2]);
+    assert!(
+        voxray::render::analytic::render(Phantom::Head, 32, &blob, &scene, &camera, size).is_err()
+    );
+    drop(gpu);
+    common::assert_clean(&log);
+}

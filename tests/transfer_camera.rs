@@ -2,7 +2,7 @@
 
 use glam::DVec3;
 use voxray::render::camera::{clip_to_box, sample_count};
-use voxray::render::transfer::{lookup, LUT_SIZE, PRESETS};
+use voxray::render::transfer::{lookup, preset_names, LUT_SIZE};
 use voxray::render::{Camera, TransferFunction, ViewAxis};
 
 #[test]
@@ -46,10 +46,49 @@ fn bad_transfer_functions_are_rejected() {
 
 #[test]
 fn every_preset_is_valid() {
-    for (name, _) in PRESETS {
+    let names = preset_names();
+    assert!(names.len() >= 20, "{} presets", names.len());
+    for (name, _) in &names {
         let tf = TransferFunction::preset(name, (-1000.0, 1000.0)).unwrap();
         tf.validate().unwrap();
     }
+}
+
+/// Every Slicer preset keeps each of its opacity and colour knots exactly,
+/// under its lower-case name and Slicer's own spelling.
+#[test]
+fn slicer_presets_keep_every_knot() {
+    for preset in voxray::render::presets::SLICER {
+        let tf = TransferFunction::preset(&preset.name.to_lowercase(), (0.0, 1.0)).unwrap();
+        assert_eq!(
+            Some(&tf),
+            TransferFunction::preset(preset.name, (0.0, 1.0)).as_ref()
+        );
+        for knot in preset.opacity.chunks(2) {
+            assert_eq!(
+                tf.eval(knot[0])[3],
+                knot[1],
+                "{} opacity at {}",
+                preset.name,
+                knot[0]
+            );
+        }
+        for knot in preset.colour.chunks(4) {
+            assert_eq!(
+                &tf.eval(knot[0])[..3],
+                &knot[1..4],
+                "{} colour at {}",
+                preset.name,
+                knot[0]
+            );
+        }
+    }
+    let aaa = TransferFunction::preset("ct-aaa", (0.0, 1.0)).unwrap();
+    assert_eq!(
+        aaa.eval(166.222)[3],
+        0.686275,
+        "CT-AAA's opacity knot as Slicer lists it"
+    );
 }
 
 /// Slicer's CT-Bone control points survive the merge of its colour and

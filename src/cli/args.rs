@@ -136,8 +136,9 @@ pub struct SweepArgs {
     /// with --refine 0; `post` is the refined default).
     #[arg(long, default_value = "post,preint,pre", value_delimiter = ',')]
     pub methods: Vec<String>,
-    /// Reference image: `fine` (post-classification at δ = 1/32 voxel).
-    #[arg(long, default_value = "fine", value_parser = ["fine"])]
+    /// Reference image: `fine` (post-classification at δ = 1/32 voxel) or `exact`
+    /// (a phantom's analytic field ray cast in f64 on the CPU: blob, sphere, slab, marschner-lobb).
+    #[arg(long, default_value = "fine", value_parser = ["fine", "exact"])]
     pub reference: String,
     /// Timed renders per point (median), after one warm-up.
     #[arg(long, default_value_t = 3)]

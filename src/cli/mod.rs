@@ -79,7 +79,7 @@ fn read_volume(path: &Path, read: &ReadArgs) -> Result<Volume> {
     Ok(volume)
 }
 
-fn load(args: &SceneArgs) -> Result<(Volume, Option<Phantom>)> {
+fn load(args: &SceneArgs) -> Result<(Volume, Option<(Phantom, u32)>)> {
     if let Some(path) = &args.volume {
         if args.phantom.is_some() {
             bail!("give either a VOLUME file or --phantom, not both");
@@ -92,7 +92,7 @@ fn load(args: &SceneArgs) -> Result<(Volume, Option<Phantom>)> {
         format!("unknown --phantom '{name}' (one of {})", names.join(", "))
     })?;
     let n = args.phantom_size.unwrap_or(phantom.default_size());
-    Ok((phantom.generate(n)?, Some(phantom)))
+    Ok((phantom.generate(n)?, Some((phantom, n))))
 }
 
 fn transfer_function(
@@ -132,8 +132,8 @@ fn resolve_tf(name: &str, window: (f64, f64)) -> Result<TransferFunction> {
     if file.extension().is_some_and(|e| e == "json" || e == "xml") || file.exists() {
         return Ok(TransferFunction::load(Path::new(name))?);
     }
-    let names: Vec<_> = voxray::render::transfer::PRESETS
-        .iter()
+    let names: Vec<_> = voxray::render::transfer::preset_names()
+        .into_iter()
         .map(|p| p.0)
         .collect();
     bail!(
@@ -179,6 +179,8 @@ pub struct Prepared {
     pub validate: bool,
     /// Wall time to read (and downsample) the volume, or build the phantom.
     pub read_ms: f64,
+    /// The phantom and its size, when the volume is one.
+    pub phantom: Option<(Phantom, u32)>,
 }
 
 fn parse_direction(text: &str) -> Result<[f64; 3]> {
@@ -204,7 +206,7 @@ pub fn prepare(args: &SceneArgs) -> Result<Prepared> {
     let started = std::time::Instant::now();
     let (volume, phantom) = load(args)?;
     let volume = volume.downsample(args.downsample)?;
-    let tf = transfer_function(args, mode, &volume, phantom)?;
+    let tf = transfer_function(args, mode, &volume, phantom.map(|(p, _)| p))?;
     let iso = args.iso.or(volume.natural_iso).unwrap_or_else(|| {
         let (lo, hi) = volume.value_range();
         (lo + hi) / 2.0
@@ -261,6 +263,7 @@ pub fn prepare(args: &SceneArgs) -> Result<Prepared> {
         format,
         validate: args.validate || std::env::var("VOXRAY_VALIDATE").is_ok_and(|v| v == "1"),
         read_ms: started.elapsed().as_secs_f64() * 1e3,
+        phantom,
     })
 }
 

@@ -11,7 +11,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use super::bench::median;
 use super::{prepare, sweep_chart, SweepArgs};
 use voxray::render::metrics::ImageError;
-use voxray::render::{Classification, Gpu, Renderer, Sampling, Scene};
+use voxray::render::{Classification, Frame, Gpu, Renderer, Sampling, Scene};
 
 /// The reference's step: 1/32 voxel, post-classification, no jitter.
 pub const FINE_STEP: f64 = 1.0 / 32.0;
@@ -107,9 +107,32 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         ProgressStyle::with_template("{bar:40} {pos}/{len} renders, {elapsed} {msg}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    bar.set_message(format!("reference at step {FINE_STEP}"));
-    let reference_scene = Method::Classification(Classification::Post).apply(&p.scene, FINE_STEP);
-    let (reference, _) = renderer.render(&reference_scene, &p.camera, w, h)?;
+    let reference = match args.reference.as_str() {
+        "exact" => {
+            let Some((phantom, n)) = p.phantom else {
+                bail!("--reference exact needs an analytic phantom (--phantom blob|sphere|slab|marschner-lobb); use fine");
+            };
+            bar.set_message("exact reference (CPU, f64)");
+            let pixels = voxray::render::analytic::render(
+                phantom,
+                n,
+                &p.volume,
+                &p.scene,
+                &p.camera,
+                (w, h),
+            )?;
+            Frame {
+                width: w,
+                height: h,
+                pixels: pixels.iter().map(|c| c.map(|v| v as f32)).collect(),
+            }
+        }
+        _ => {
+            bar.set_message(format!("reference at step {FINE_STEP}"));
+            let scene = Method::Classification(Classification::Post).apply(&p.scene, FINE_STEP);
+            renderer.render(&scene, &p.camera, w, h)?.0
+        }
+    };
     bar.inc(1);
 
     let mut points = Vec::new();

@@ -145,7 +145,13 @@ pub fn draw(points: &[Point], label: &str, path: &Path) -> Result<()> {
         }
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::LowerLeft)
+            // Where the curves are not: error falls toward the lower right in
+            // time, and rises with the step.
+            .position(if by_time {
+                SeriesLabelPosition::LowerLeft
+            } else {
+                SeriesLabelPosition::LowerRight
+            })
             .background_style(WHITE.mix(0.85))
             .border_style(BLACK)
             .draw()

@@ -1,5 +1,6 @@
 //! Rendering: scene description, camera, transfer function, and the passes.
 
+pub mod analytic;
 pub mod bricks;
 pub mod camera;
 pub mod classification;
@@ -8,6 +9,7 @@ mod gpu;
 pub mod gradient;
 pub mod march;
 pub mod metrics;
+pub mod presets;
 pub mod reference;
 mod renderer;
 pub mod scene;

@@ -120,7 +120,12 @@ impl ReferenceVolume {
     }
 }
 
-fn shade(p: &MarchParams, color: [f64; 3], gradient: [f64; 3], to_eye: DVec3) -> [f64; 3] {
+pub(crate) fn shade(
+    p: &MarchParams,
+    color: [f64; 3],
+    gradient: [f64; 3],
+    to_eye: DVec3,
+) -> [f64; 3] {
     let g = DVec3::from_array(gradient);
     let len = g.length();
     let mut n = if len > 1e-12 { -g / len } else { to_eye };

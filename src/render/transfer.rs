@@ -23,26 +23,38 @@ pub struct TransferFunction {
     pub points: Vec<ControlPoint>,
 }
 
-/// The presets, with where their numbers came from. Slicer's are copied from
-/// Modules/Loadable/VolumeRendering/Resources/presets.xml (Slicer/Slicer).
-pub const PRESETS: [(&str, &str); 7] = [
+/// voxray's own presets, with where their numbers came from; Slicer's
+/// follow in [`super::presets`]. `ct-skin` is Slicer's CT-Soft-Tissue.
+pub const OWN_PRESETS: [(&str, &str); 4] = [
     (
         "gray",
         "linear ramp of colour and opacity over --window (default: the data range)",
     ),
     ("white", "constant white, opaque: iso-surfaces"),
-    ("ct-bone", "3D Slicer presets.xml 'CT-Bone'"),
-    ("ct-muscle", "3D Slicer presets.xml 'CT-Muscle'"),
     (
         "ct-skin",
         "3D Slicer presets.xml 'CT-Soft-Tissue' (opaque from -160 HU: the skin)",
     ),
-    ("mr-default", "3D Slicer presets.xml 'MR-Default'"),
     (
         "head",
         "voxray's own preset for the built-in head: skin veil over bone",
     ),
 ];
+
+/// Every preset name `--tf` takes, with its source: voxray's and Slicer's
+/// (lower case; Slicer's own spelling works too).
+pub fn preset_names() -> Vec<(String, String)> {
+    OWN_PRESETS
+        .iter()
+        .map(|(n, s)| (n.to_string(), s.to_string()))
+        .chain(super::presets::SLICER.iter().map(|p| {
+            (
+                p.name.to_lowercase(),
+                format!("3D Slicer presets.xml '{}'", p.name),
+            )
+        }))
+        .collect()
+}
 
 /// Builds points from Slicer's flat lists: opacity `x a …`, colour `x r g b …`.
 /// Every knot of either list becomes a point, so none moves.
@@ -119,45 +131,7 @@ impl TransferFunction {
                     rgba: [1.0; 4],
                 }],
             },
-            "ct-bone" => slicer(
-                &[
-                    -3024.0, 0.0, -16.4458, 0.0, 641.385, 0.715686, 3071.0, 0.705882,
-                ],
-                &[
-                    -3024.0, 0.0, 0.0, 0.0, -16.4458, 0.729412, 0.254902, 0.301961, 641.385,
-                    0.905882, 0.815686, 0.552941, 3071.0, 1.0, 1.0, 1.0,
-                ],
-            ),
-            "ct-muscle" => slicer(
-                &[
-                    -3024.0, 0.0, -155.407, 0.0, 217.641, 0.676471, 419.736, 0.833333, 3071.0,
-                    0.803922,
-                ],
-                &[
-                    -3024.0, 0.0, 0.0, 0.0, -155.407, 0.54902, 0.25098, 0.14902, 217.641, 0.882353,
-                    0.603922, 0.290196, 419.736, 1.0, 0.937033, 0.954531, 3071.0, 0.827451,
-                    0.658824, 1.0,
-                ],
-            ),
-            "ct-skin" => slicer(
-                &[
-                    -2048.0, 0.0, -167.01, 0.0, -160.0, 1.0, 240.0, 1.0, 3661.0, 1.0,
-                ],
-                &[
-                    -2048.0, 0.0, 0.0, 0.0, -167.01, 0.0, 0.0, 0.0, -160.0, 0.0556356, 0.0556356,
-                    0.0556356, 240.0, 1.0, 1.0, 1.0, 3661.0, 1.0, 1.0, 1.0,
-                ],
-            ),
-            "mr-default" => slicer(
-                &[
-                    0.0, 0.0, 20.0, 0.0, 40.0, 0.15, 120.0, 0.3, 220.0, 0.375, 1024.0, 0.5,
-                ],
-                &[
-                    0.0, 0.0, 0.0, 0.0, 20.0, 0.168627, 0.0, 0.0, 40.0, 0.403922, 0.145098,
-                    0.0784314, 120.0, 0.780392, 0.607843, 0.380392, 220.0, 0.847059, 0.835294,
-                    0.788235, 1024.0, 1.0, 1.0, 1.0,
-                ],
-            ),
+            "ct-skin" => super::presets::find("CT-Soft-Tissue")?.transfer_function(),
             "head" => TransferFunction {
                 points: vec![
                     cp(-1000.0, [0.0, 0.0, 0.0, 0.0]),
@@ -171,7 +145,7 @@ impl TransferFunction {
                     cp(1000.0, [1.0, 0.97, 0.9, 0.3]),
                 ],
             },
-            _ => return None,
+            other => super::presets::find(other)?.transfer_function(),
         })
     }
 
