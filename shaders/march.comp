@@ -11,6 +11,7 @@ layout(constant_id = 4) const bool SKIP = false;
 layout(constant_id = 5) const bool OVER = false;
 layout(constant_id = 6) const bool GRADIENT_OPACITY = false;
 layout(constant_id = 7) const int CLASSIFY = 0;
+layout(constant_id = 8) const int SHADOWS = 0;
 
 const int COMPOSITE = 0;
 const int MIP = 1;
@@ -19,9 +20,13 @@ const int AVERAGE = 3;
 const int DISTANCE = 4;
 const int ISO = 5;
 
+const int SHADOWS_RAY = 1;    // a secondary march toward the light per sample
+const int SHADOWS_VOLUME = 2; // the light's transmittance, precomputed (binding 9)
+
 const int POST = 0;   // classify interpolated values
 const int PRE = 1;    // interpolate classified voxels (binding 8)
 const int PREINT = 2; // pre-integrated segments (binding 8)
+const int TF2D = 3;   // a 2D TF over (value, |grad v|) (binding 8)
 
 layout(set = 0, binding = 0) uniform sampler3D u_value;
 // RGBA16F (gradient, value) when the scene needs normals; otherwise the value
@@ -35,8 +40,11 @@ layout(set = 0, binding = 4) buffer Counters { uint row_counters[]; };
 layout(set = 0, binding = 6) readonly buffer Ranges { vec2 brick_range[]; };
 layout(set = 0, binding = 7) readonly buffer Occupancy { uint brick_active[]; };
 // PRE: the premultiplied RGBA16F volume; PREINT: the segment table as a
-// size x size x 1 volume; POST: the value texture again, never read.
+// size x size x 1 volume; TF2D: the 2D TF table, columns x rows x 1; POST:
+// the value texture again, never read.
 layout(set = 0, binding = 8) uniform sampler3D u_classified;
+// SHADOWS_VOLUME: the light's transmittance per voxel (R32F); else the value texture, never read.
+layout(set = 0, binding = 9) uniform sampler3D u_shadow;
 
 #include "params.glsl"
 
@@ -96,13 +104,46 @@ vec4 preint_segment(float front, float back) {
     return textureLod(u_classified, vec3(u * P.preint.x + P.preint.y, 0.5), 0.0);
 }
 
-// Gradient opacity and lighting on a premultiplied colour c at gradient g.
-vec4 light(vec4 c, vec3 g, vec3 to_eye) {
+// The light's transmittance from texture coordinate p: a march toward the
+// light from one step past p to the box, with the same table and step.
+float shadow_ray(vec3 p) {
+    vec3 x = p * P.box.xyz;
+    float dt = P.box.w;
+    float exit = clip_to_box(x, P.light.xyz, P.box.xyz).y;
+    uint n = uint(max(ceil(exit / dt) - 1.0, 0.0));
+    vec3 step_tc = dt * P.light.xyz / P.box.xyz;
+    float t = 1.0;
+    for (uint k = 1u; k <= n; ++k) {
+        t *= 1.0 - tf_sample(textureLod(u_value, p + float(k) * step_tc, 0.0).r).a;
+        if (t < 1e-3) {
+            break;
+        }
+    }
+    return t;
+}
+
+// How much of the light reaches texture coordinate p.
+float visibility(vec3 p) {
+    if (SHADOWS == SHADOWS_VOLUME) {
+        return textureLod(u_shadow, p, 0.0).r;
+    } else if (SHADOWS == SHADOWS_RAY) {
+        return shadow_ray(p);
+    }
+    return 1.0;
+}
+
+// Gradient opacity, lighting and shadows on a premultiplied colour c at
+// texture coordinate p with gradient g. Shadows dim what the light adds
+// (diffuse, specular) or, unshaded, everything but the ambient share.
+vec4 light(vec4 c, vec3 g, vec3 to_eye, vec3 p) {
     if (GRADIENT_OPACITY) {
         c *= clamp(length(g) * P.gradient_opacity.x + P.gradient_opacity.y, 0.0, 1.0);
     }
+    float vis = SHADOWS != 0 ? visibility(p) : 1.0;
     if (SHADING) {
-        c.rgb = shade(c.rgb / max(c.a, 1e-12), g, to_eye) * c.a;
+        c.rgb = shade_lit(c.rgb / max(c.a, 1e-12), g, to_eye, vis) * c.a;
+    } else if (SHADOWS != 0) {
+        c.rgb *= P.material.x + (1.0 - P.material.x) * vis;
     }
     return c;
 }
@@ -119,11 +160,17 @@ vec4 classify(vec3 p, vec3 to_eye, inout float front) {
         front = gv.a;
     } else if (CLASSIFY == PRE) {
         c = textureLod(u_classified, p, 0.0);
+    } else if (CLASSIFY == TF2D) {
+        float u = clamp(gv.a * P.tf_map.x + P.tf_map.y, 0.0, 1.0);
+        float rows = P.tf2d.w;
+        float g = clamp(length(gv.rgb) * P.tf2d.z, 0.0, 1.0) * (rows - 1.0) / rows + 0.5 / rows;
+        c = textureLod(u_classified, vec3(u * P.tf2d.x + P.tf2d.y, g, 0.5), 0.0);
+        c.rgb *= c.a;
     } else {
         c = tf_sample(gv.a);
         c.rgb *= c.a;
     }
-    return light(c, gv.rgb, to_eye);
+    return light(c, gv.rgb, to_eye, p);
 }
 
 // Front-to-back emission-absorption with the "under" operator. The table
@@ -146,7 +193,7 @@ vec4 march_composite(vec3 origin, vec3 dir, float t0, float dt, uint n, out uint
             vec4 back = gradient_value(tc + float(n - 1u) * dtc);
             for (uint k = n - 1u; k > 0u; --k) {
                 vec4 front = gradient_value(tc + float(k - 1u) * dtc);
-                vec4 c = light(preint_segment(front.a, back.a), back.rgb, to_eye);
+                vec4 c = light(preint_segment(front.a, back.a), back.rgb, to_eye, tc + float(k) * dtc);
                 acc = c + (1.0 - c.a) * acc;
                 back = front;
             }

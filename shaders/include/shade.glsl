@@ -1,6 +1,7 @@
 // Blinn-Phong with a gradient normal, two-sided. A zero gradient (flat
 // region) faces the viewer: ambient + diffuse, never a NaN.
-vec3 shade(vec3 color, vec3 gradient, vec3 to_eye) {
+// `vis` scales what the light adds (shadows): 1 fully lit.
+vec3 shade_lit(vec3 color, vec3 gradient, vec3 to_eye, float vis) {
     float len = length(gradient);
     vec3 n = len > 1e-12 ? -gradient / len : to_eye;
     n = dot(n, to_eye) < 0.0 ? -n : n;
@@ -8,5 +9,9 @@ vec3 shade(vec3 color, vec3 gradient, vec3 to_eye) {
     vec3 halfway = normalize(to_light + to_eye);
     float diffuse = max(dot(n, to_light), 0.0);
     float specular = pow(max(dot(n, halfway), 0.0), P.material.w);
-    return color * (P.material.x + P.material.y * diffuse) + P.material.z * specular;
+    return color * (P.material.x + vis * P.material.y * diffuse) + vis * P.material.z * specular;
+}
+
+vec3 shade(vec3 color, vec3 gradient, vec3 to_eye) {
+    return shade_lit(color, gradient, to_eye, 1.0);
 }

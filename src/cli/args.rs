@@ -133,13 +133,16 @@ pub struct SweepArgs {
     pub steps: Vec<f64>,
     /// Methods: post, pre, preint (composite classification), jitter (post with --jitter 1),
     /// view-slices, object-slices (post with that --sampling), norefine (iso/distance
-    /// with --refine 0; `post` is the refined default).
+    /// with --refine 0; `post` is the refined default), shadow-ray, shadow-volume.
     #[arg(long, default_value = "post,preint,pre", value_delimiter = ',')]
     pub methods: Vec<String>,
-    /// Reference image: `fine` (post-classification at δ = 1/32 voxel) or `exact`
+    /// Reference image: `fine` (post-classification at --reference-step) or `exact`
     /// (a phantom's analytic field ray cast in f64 on the CPU: blob, sphere, slab, marschner-lobb).
     #[arg(long, default_value = "fine", value_parser = ["fine", "exact"])]
     pub reference: String,
+    /// Step of the `fine` reference, in voxels (with shadow methods: shadow rays at this step).
+    #[arg(long, default_value_t = 1.0 / 32.0)]
+    pub reference_step: f64,
     /// Timed renders per point (median), after one warm-up.
     #[arg(long, default_value_t = 3)]
     pub repeat: u32,
@@ -239,6 +242,14 @@ pub struct SceneArgs {
     /// (view-slices), or on the volume's axis planes (object-slices, 2D-texture slicing).
     #[arg(long, default_value = "ray", value_parser = ["ray", "view-slices", "object-slices"])]
     pub sampling: String,
+    /// A 2D transfer function over (value, gradient magnitude) for composite, replacing --tf:
+    /// JSON bands, or JSON naming a PNG with its value and gradient ranges.
+    #[arg(long)]
+    pub tf2d: Option<PathBuf>,
+    /// Volumetric shadows (composite): a march toward the light per sample (ray, slow),
+    /// or a precomputed transmittance volume (volume, 4 bytes per voxel).
+    #[arg(long, default_value = "off", value_parser = ["off", "ray", "volume"])]
+    pub shadows: String,
     /// Bisection steps refining iso/distance hits (0: the first sample inside);
     /// default: enough for 1e-4 voxel.
     #[arg(long)]

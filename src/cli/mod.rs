@@ -13,9 +13,10 @@ mod sweep_chart;
 mod tf_plot;
 
 pub use args::{BenchArgs, Cli, Command, OnOff, ReadArgs, RenderArgs, SceneArgs, Skip, SweepArgs};
+use voxray::render::tf2d::TransferFunction2D;
 use voxray::render::{
     Camera, Classification, Compositing, Gpu, Lighting, Mode, OutputKind, Renderer, Sampling,
-    Scene, TexelFormat, TransferFunction, ViewAxis,
+    Scene, Shadows, TexelFormat, TransferFunction, ViewAxis,
 };
 use voxray::volume::{Component, DType, NanPolicy, Phantom, RawLayout, ReadOptions, Volume};
 
@@ -247,6 +248,13 @@ pub fn prepare(args: &SceneArgs) -> Result<Prepared> {
         },
         classification: Classification::parse(&args.classification).unwrap_or(Classification::Post),
         sampling: Sampling::parse(&args.sampling).unwrap_or(Sampling::Ray),
+        shadows: Shadows::parse(&args.shadows).unwrap_or(Shadows::Off),
+        tf2d: args
+            .tf2d
+            .as_deref()
+            .map(TransferFunction2D::load)
+            .transpose()?
+            .map(std::sync::Arc::new),
         refine: args.refine,
     };
     scene.validate()?;

@@ -11,10 +11,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use super::bench::median;
 use super::{prepare, sweep_chart, SweepArgs};
 use voxray::render::metrics::ImageError;
-use voxray::render::{Classification, Frame, Gpu, Renderer, Sampling, Scene};
-
-/// The reference's step: 1/32 voxel, post-classification, no jitter.
-pub const FINE_STEP: f64 = 1.0 / 32.0;
+use voxray::render::{Classification, Frame, Gpu, Renderer, Sampling, Scene, Shadows};
 
 /// One way of marching a scene, as the sweep names it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -26,6 +23,8 @@ pub enum Method {
     Sampling(Sampling),
     /// Iso/distance without bisection: the hit is the first sample inside.
     NoRefine,
+    /// Composite with shadow rays or the shadow volume.
+    Shadows(Shadows),
 }
 
 impl Method {
@@ -33,6 +32,8 @@ impl Method {
         match name.trim() {
             "jitter" => Some(Method::Jitter),
             "norefine" => Some(Method::NoRefine),
+            "shadow-ray" => Some(Method::Shadows(Shadows::Ray)),
+            "shadow-volume" => Some(Method::Shadows(Shadows::Volume)),
             "ray" | "refine" => Some(Method::Classification(Classification::Post)),
             other => Classification::parse(other)
                 .map(Method::Classification)
@@ -46,6 +47,8 @@ impl Method {
             Method::Jitter => "jitter",
             Method::Sampling(s) => s.name(),
             Method::NoRefine => "norefine",
+            Method::Shadows(Shadows::Ray) => "shadow-ray",
+            Method::Shadows(_) => "shadow-volume",
         }
     }
 
@@ -62,6 +65,7 @@ impl Method {
             Method::Jitter => out.jitter = Some(1),
             Method::Sampling(s) => out.sampling = s,
             Method::NoRefine => out.refine = Some(0),
+            Method::Shadows(s) => out.shadows = s,
         }
         out
     }
@@ -88,7 +92,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         .map(|m| {
             Method::parse(m)
                 .with_context(|| {
-                    format!("unknown method '{m}' (post, pre, preint, jitter, view-slices, object-slices, norefine)")
+                    format!("unknown method '{m}' (post, pre, preint, jitter, view-slices, object-slices, norefine, shadow-ray, shadow-volume)")
                 })
         })
         .collect::<Result<_>>()?;
@@ -128,8 +132,13 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             }
         }
         _ => {
-            bar.set_message(format!("reference at step {FINE_STEP}"));
-            let scene = Method::Classification(Classification::Post).apply(&p.scene, FINE_STEP);
+            let step = args.reference_step;
+            bar.set_message(format!("reference at step {step}"));
+            let mut scene = Method::Classification(Classification::Post).apply(&p.scene, step);
+            // Shadow methods are measured against shadow rays.
+            if methods.iter().any(|m| matches!(m, Method::Shadows(_))) {
+                scene.shadows = Shadows::Ray;
+            }
             renderer.render(&scene, &p.camera, w, h)?.0
         }
     };

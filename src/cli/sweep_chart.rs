@@ -112,7 +112,7 @@ pub fn draw(points: &[Point], label: &str, path: &Path) -> Result<()> {
             } else {
                 "step δ (voxels)"
             })
-            .y_desc("RMSE against the δ = 1/32 reference")
+            .y_desc("RMSE against the reference")
             .x_labels(6)
             .y_labels(6)
             .x_label_formatter(&|v| short(*v))

@@ -20,7 +20,7 @@ pub const SPIRV: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/march.spv"));
 /// Tile (workgroup) size: 8×8 pixels, one ray each.
 pub const TILE: [u32; 2] = [8, 8];
 
-pub const BINDINGS: [DescriptorType; 9] = [
+pub const BINDINGS: [DescriptorType; 10] = [
     DescriptorType::COMBINED_IMAGE_SAMPLER, // value
     DescriptorType::COMBINED_IMAGE_SAMPLER, // gradient + value (or value again)
     DescriptorType::COMBINED_IMAGE_SAMPLER, // transfer-function table
@@ -30,16 +30,20 @@ pub const BINDINGS: [DescriptorType; 9] = [
     DescriptorType::STORAGE_BUFFER,         // brick ranges
     DescriptorType::STORAGE_BUFFER,         // brick occupancy
     DescriptorType::COMBINED_IMAGE_SAMPLER, // pre-integrated table or pre-classified volume
+    DescriptorType::COMBINED_IMAGE_SAMPLER, // shadow volume
 ];
 
 /// Counters per image row: samples, bricks visited, bricks skipped.
 pub const ROW_COUNTERS: u64 = 3;
 
 /// The march shader's specialization constants, also its pipeline's cache key.
-pub type Specialization = [u32; 8];
+pub type Specialization = [u32; 9];
+
+/// march.comp's CLASSIFY for a 2D transfer function (after post, pre, preint).
+const CLASSIFY_TF2D: u32 = 3;
 
 /// Specialization constants: tile size, ray function, shading, skipping,
-/// back-to-front compositing, gradient opacity, classification.
+/// back-to-front compositing, gradient opacity, classification, shadows.
 pub fn specialization(scene: &Scene) -> Specialization {
     [
         TILE[0],
@@ -49,7 +53,12 @@ pub fn specialization(scene: &Scene) -> Specialization {
         scene.skips() as u32,
         (scene.compositing == Compositing::Over) as u32,
         (scene.mode == Mode::Composite && scene.gradient_opacity.is_some()) as u32,
-        scene.classification as u32,
+        if scene.tf2d.is_some() {
+            CLASSIFY_TF2D
+        } else {
+            scene.classification as u32
+        },
+        scene.shadows as u32,
     ]
 }
 
@@ -57,7 +66,10 @@ pub fn specialization(scene: &Scene) -> Specialization {
 /// (exact u = q·x + y, sampler u = q·z + w). q is the normalised value, or
 /// the world distance in `distance` mode.
 pub fn tf_map(scene: &Scene, norm: &Normalization) -> [f64; 4] {
-    let (d0, d1) = scene.tf.domain();
+    let (d0, d1) = scene
+        .tf2d
+        .as_ref()
+        .map_or_else(|| scene.tf.domain(), |t| t.value_range);
     let width = d1 - d0;
     let (x, y) = if scene.mode == Mode::Distance {
         (1.0 / width, -d0 / width)
@@ -124,6 +136,9 @@ pub struct MarchParams {
     pub jitter: Option<u32>,
     /// The gradient-opacity ramp on |∇s| of stored (normalised) values: x, y.
     pub gradient_opacity: [f64; 2],
+    /// The 2D TF's table map: value-axis texel scale and offset, gradient
+    /// axis per |∇s| (stored units per world), rows.
+    pub tf2d: [f64; 4],
     /// Sampling planes (unit normal, a point of plane −½, spacing), or None
     /// for samples every step along each ray.
     pub slices: Option<(DVec3, DVec3, f64)>,
@@ -167,6 +182,15 @@ impl MarchParams {
             // |∇v| = |∇s|·span: the ramp on stored values is |∇s|·span/(HI−LO) − LO/(HI−LO).
             gradient_opacity: scene.gradient_opacity.map_or([0.0, 1.0], |[lo, hi]| {
                 [norm.span() / (hi - lo), -lo / (hi - lo)]
+            }),
+            tf2d: scene.tf2d.as_ref().map_or([1.0, 0.0, 0.0, 1.0], |t| {
+                let c = t.columns as f64;
+                [
+                    (c - 1.0) / c,
+                    0.5 / c,
+                    norm.span() / t.gradient_max,
+                    t.rows as f64,
+                ]
             }),
             slices: match scene.sampling {
                 Sampling::Ray => None,
@@ -237,7 +261,7 @@ impl MarchParams {
         bytes.extend(preint.iter().flat_map(|x| (*x as f32).to_le_bytes()));
         let (axis, anchor, h) = self.slices.unwrap_or((DVec3::Z, DVec3::ZERO, 1.0));
         let on = self.slices.is_some() as u32 as f64;
-        for v in [v4(axis, on), v4(anchor, h)] {
+        for v in [v4(axis, on), v4(anchor, h), self.tf2d] {
             bytes.extend(v.iter().flat_map(|x| (*x as f32).to_le_bytes()));
         }
         bytes

@@ -11,9 +11,11 @@ use super::classification;
 use super::frame::Frame;
 use super::gpu::Gpu;
 use super::march::{self, MarchParams};
-use super::scene::{Classification, Mode, Scene};
+use super::scene::{Classification, Mode, Scene, Shadows};
+use super::shadows;
 use super::stats::{FrameStats, MemoryUse, PassTimes};
 use super::texels::{self, Normalization, TexelFormat};
+use super::tf2d::TransferFunction2D;
 use super::{gradient, upload};
 use crate::error::{Error, Result};
 use crate::vk::{
@@ -41,8 +43,11 @@ pub struct Renderer {
     brick_pipeline: Option<ComputePipeline>,
     bricks: Option<BrickMap>,
     classification_pipelines: classification::Pipelines,
-    /// The last classification pass' output and its key.
-    classified: Option<(u64, Image)>,
+    /// The last classification pass' output (or 2D TF table), its key and layout.
+    classified: Option<(u64, Image, ImageLayout)>,
+    shadow_pipeline: shadows::Pipeline,
+    /// The last shadow volume and its key.
+    shadow: Option<(u64, Image)>,
     // Textures after the pipelines; the sampler last.
     gradient: Option<Image>,
     value: Image,
@@ -100,6 +105,8 @@ impl Renderer {
             bricks: None,
             classification_pipelines: classification::Pipelines::default(),
             classified: None,
+            shadow_pipeline: shadows::Pipeline::default(),
+            shadow: None,
             gradient: None,
             value,
         })
@@ -245,6 +252,7 @@ impl Renderer {
         let table = scene.tf.bake(correction);
         let (lut, lut_staging) = upload::table_image(&device, &table)?;
         let targets = march::Targets::new(&device, &params)?;
+        let tf2d_table = scene.tf2d.as_ref().map(|t| (t.bake(scene.step), t.columns));
         let built_bricks =
             scene.skips() && self.bricks.as_ref().is_none_or(|b| b.edge != scene.brick);
         if built_bricks {
@@ -258,7 +266,15 @@ impl Renderer {
         let bricks = self.bricks.as_ref().filter(|_| scene.skips());
         let occupancy = match bricks {
             Some(b) => {
-                let flags = b.occupancy(scene, &params, &table);
+                // A 2D TF: each value's opacity at its most opaque gradient.
+                let flags = match &tf2d_table {
+                    Some((baked, columns)) => b.occupancy(
+                        scene,
+                        &params,
+                        &TransferFunction2D::alpha_over_gradients(baked, *columns),
+                    ),
+                    None => b.occupancy(scene, &params, &table),
+                };
                 let bytes: Vec<u8> = flags.iter().flat_map(|f| f.to_le_bytes()).collect();
                 let mut buffer = Buffer::host(
                     &device,
@@ -278,7 +294,7 @@ impl Renderer {
         };
         let ranges = bricks.map_or(&occupancy, |b| &b.ranges);
 
-        let queries = QueryPool::timestamps(&device, 5)?;
+        let queries = QueryPool::timestamps(&device, 6)?;
         let mut rec = Recorder::begin(&device)?;
         rec.reset_queries(&queries);
         rec.timestamp(&queries, 0);
@@ -293,12 +309,42 @@ impl Renderer {
         );
         rec.timestamp(&queries, 1);
         let tf_map = [params.tf_map[0], params.tf_map[1]];
-        let pass_key = classification::key(scene.classification, &table, tf_map);
+        let pass_key = match &tf2d_table {
+            Some((baked, _)) => classification::key(scene.classification, baked, tf_map),
+            None => classification::key(scene.classification, &table, tf_map),
+        };
         let mut pass_set = None;
+        let mut tf2d_staging = None;
         let mut built_classification = false;
-        if scene.classification == Classification::Post {
+        if let (Some((baked, columns)), Some(t)) = (&tf2d_table, &scene.tf2d) {
+            if self
+                .classified
+                .as_ref()
+                .is_none_or(|(k, _, _)| *k != pass_key)
+            {
+                self.classified = None;
+                let desc = ImageDesc::volume(
+                    [*columns as u32, t.rows as u32, 1],
+                    Format::R32G32B32A32_SFLOAT,
+                    ImageUsageFlags::SAMPLED,
+                );
+                let (image, staging) =
+                    upload::staged_image(&device, desc, "2D TF table", |bytes| {
+                        for (dst, v) in bytes.chunks_exact_mut(4).zip(baked.iter().flatten()) {
+                            dst.copy_from_slice(&(*v as f32).to_le_bytes());
+                        }
+                    })?;
+                upload::record_upload(&mut rec, &staging, &image);
+                tf2d_staging = Some(staging);
+                self.classified = Some((pass_key, image, ImageLayout::SHADER_READ_ONLY_OPTIMAL));
+            }
+        } else if scene.classification == Classification::Post {
             self.classified = None;
-        } else if self.classified.as_ref().is_none_or(|(k, _)| *k != pass_key) {
+        } else if self
+            .classified
+            .as_ref()
+            .is_none_or(|(k, _, _)| *k != pass_key)
+        {
             self.classified = None;
             let used = self.value.allocated_bytes
                 + self.gradient.as_ref().map_or(0, |g| g.allocated_bytes);
@@ -317,11 +363,52 @@ impl Renderer {
             )?;
             if let Some(p) = pass {
                 pass_set = Some(p.set);
-                self.classified = Some((pass_key, p.image));
+                self.classified = Some((pass_key, p.image, ImageLayout::GENERAL));
                 built_classification = true;
             }
         }
-        let classified = self.classified.as_ref().map(|(_, image)| image);
+        rec.timestamp(&queries, 2);
+        let mut shadow_set = None;
+        let mut built_shadow = false;
+        if scene.shadows != Shadows::Volume {
+            self.shadow = None;
+        } else {
+            let light = shadows::Light {
+                toward: params.light,
+                spacing: self.spacing,
+                world_step: params.world_step,
+            };
+            let key = shadows::key(
+                classification::key(Classification::Post, &table, tf_map),
+                &light,
+            );
+            if self.shadow.as_ref().is_none_or(|(k, _)| *k != key) {
+                self.shadow = None;
+                let used = self.value.allocated_bytes
+                    + self.gradient.as_ref().map_or(0, |g| g.allocated_bytes)
+                    + self
+                        .classified
+                        .as_ref()
+                        .map_or(0, |(_, i, _)| i.allocated_bytes);
+                let (image, set) = shadows::record(
+                    &device,
+                    &mut self.shadow_pipeline,
+                    (&self.value, &lut, &self.sampler),
+                    &light,
+                    tf_map,
+                    device.limits.device_local_heap_bytes.saturating_sub(used),
+                    &mut rec,
+                )?;
+                shadow_set = Some(set);
+                self.shadow = Some((key, image));
+                built_shadow = true;
+            }
+        }
+        let classified = self
+            .classified
+            .as_ref()
+            .map(|(_, image, layout)| (image, *layout));
+        let shadow = self.shadow.as_ref().map(|(_, image)| image);
 
         let pipeline = self
             .pipelines
@@ -335,6 +422,10 @@ impl Renderer {
         };
         // Likewise the classification pass' output, or the value texture.
         let (classified_view, classified_layout) = match classified {
+            Some(pair) => pair,
+            None => (&self.value, ImageLayout::SHADER_READ_ONLY_OPTIMAL),
+        };
+        let (shadow_view, shadow_layout) = match shadow {
             Some(image) => (image, ImageLayout::GENERAL),
             None => (&self.value, ImageLayout::SHADER_READ_ONLY_OPTIMAL),
         };
@@ -355,20 +446,21 @@ impl Renderer {
                 Binding::StorageBuffer(ranges),
                 Binding::StorageBuffer(&occupancy),
                 Binding::Sampled(classified_view, &self.sampler, classified_layout),
+                Binding::Sampled(shadow_view, &self.sampler, shadow_layout),
             ],
         )?;
-        rec.timestamp(&queries, 2);
+        rec.timestamp(&queries, 3);
         let groups = [
             width.div_ceil(march::TILE[0]),
             height.div_ceil(march::TILE[1]),
             1,
         ];
         rec.dispatch(pipeline, &set, &[], groups);
-        rec.timestamp(&queries, 3);
-        targets.record_readback(&mut rec);
         rec.timestamp(&queries, 4);
+        targets.record_readback(&mut rec);
+        rec.timestamp(&queries, 5);
         rec.submit()?;
-        drop(pass_set);
+        drop((pass_set, shadow_set, tf2d_staging));
         let times = queries.elapsed_ms()?;
 
         let pixels = targets.pixels();
@@ -384,11 +476,12 @@ impl Renderer {
                 0
             },
             transfer_function: lut.allocated_bytes,
-            classification: classified.map_or(0, |image| image.allocated_bytes),
+            classification: classified.map_or(0, |(image, _)| image.allocated_bytes),
+            shadow_volume: shadow.map_or(0, |image| image.allocated_bytes),
             output_image: targets.output.allocated_bytes,
             readback_buffer: targets.readback.size(),
         };
-        let march_ms = times.get(2).copied().unwrap_or(0.0);
+        let march_ms = times.get(3).copied().unwrap_or(0.0);
         let stats = FrameStats {
             device: device.name().to_string(),
             dims: self.dims,
@@ -396,7 +489,11 @@ impl Renderer {
             texel_format: self.format.name(),
             mode: scene.mode.name(),
             shading: scene.shaded(),
-            classification: scene.classification.name(),
+            classification: if scene.tf2d.is_some() {
+                "2d-tf"
+            } else {
+                scene.classification.name()
+            },
             step: scene.step,
             image: [width, height],
             gpu: PassTimes {
@@ -417,7 +514,12 @@ impl Renderer {
                 } else {
                     0.0
                 },
-                readback_ms: times.get(3).copied().unwrap_or(0.0),
+                shadow_ms: if built_shadow {
+                    times.get(2).copied().unwrap_or(0.0)
+                } else {
+                    0.0
+                },
+                readback_ms: times.get(4).copied().unwrap_or(0.0),
             },
             wall_ms: wall.elapsed().as_secs_f64() * 1e3,
             samples,
@@ -437,7 +539,8 @@ impl Renderer {
             },
             bytes_per_voxel: (memory.value_texture
                 + memory.gradient_texture
-                + memory.classification) as f64
+                + memory.classification
+                + memory.shadow_volume) as f64
                 / voxels as f64,
             memory,
         };

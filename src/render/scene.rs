@@ -100,6 +100,33 @@ impl Classification {
     }
 }
 
+/// Volumetric shadows from the light (composite).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Shadows {
+    #[default]
+    Off,
+    /// A secondary march toward the light from every sample (the reference; slow).
+    Ray,
+    /// A precomputed transmittance volume, sampled trilinearly.
+    Volume,
+}
+
+impl Shadows {
+    pub const ALL: [Shadows; 3] = [Shadows::Off, Shadows::Ray, Shadows::Volume];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Shadows::Off => "off",
+            Shadows::Ray => "ray",
+            Shadows::Volume => "volume",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<Shadows> {
+        Shadows::ALL.into_iter().find(|c| c.name() == s)
+    }
+}
+
 /// Where the samples along a ray lie.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum Sampling {
@@ -182,6 +209,9 @@ pub struct Scene {
     /// Composite only: classify after interpolation, before it, or per segment.
     pub classification: Classification,
     pub sampling: Sampling,
+    pub shadows: Shadows,
+    /// Composite: classify by (value, |∇v|) with this 2D TF instead of `tf`.
+    pub tf2d: Option<std::sync::Arc<super::tf2d::TransferFunction2D>>,
     /// Bisection steps refining iso/distance hits; None: enough for 1e-4 voxel.
     pub refine: Option<u32>,
 }
@@ -205,6 +235,8 @@ impl Scene {
             gradient_opacity: None,
             classification: Classification::Post,
             sampling: Sampling::Ray,
+            shadows: Shadows::Off,
+            tf2d: None,
             refine: None,
         }
     }
@@ -224,7 +256,8 @@ impl Scene {
     /// that is shaded or modulated by gradient magnitude, at every sample. Iso needs one normal per ray and
     /// takes it from six extra taps at the hit instead (no texture, no pass).
     pub fn needs_gradients(&self) -> bool {
-        self.mode == Mode::Composite && (self.shaded() || self.gradient_opacity.is_some())
+        self.mode == Mode::Composite
+            && (self.shaded() || self.gradient_opacity.is_some() || self.tf2d.is_some())
     }
 
     /// Checks the parameters a user can get wrong.
@@ -263,6 +296,20 @@ impl Scene {
             return Err(Error::Scene(format!(
                 "--classification {} applies to composite only",
                 self.classification.name()
+            )));
+        }
+        if let Some(t) = &self.tf2d {
+            if self.mode != Mode::Composite || self.classification != Classification::Post {
+                return Err(Error::Scene(
+                    "--tf2d applies to composite with post-classification".into(),
+                ));
+            }
+            t.validate()?;
+        }
+        if self.shadows != Shadows::Off && self.mode != Mode::Composite {
+            return Err(Error::Scene(format!(
+                "--shadows {} applies to composite only",
+                self.shadows.name()
             )));
         }
         if self.jitter.is_some() && self.sampling != Sampling::Ray {

@@ -12,6 +12,8 @@ pub struct MemoryUse {
     pub transfer_function: u64,
     /// The pre-integrated table or the pre-classified volume (0 for post).
     pub classification: u64,
+    /// The light's transmittance per voxel (0 without `--shadows volume`).
+    pub shadow_volume: u64,
     pub output_image: u64,
     pub readback_buffer: u64,
 }
@@ -25,6 +27,8 @@ pub struct PassTimes {
     pub tf_upload_ms: f64,
     /// The pre-integration or pre-classification pass (0 for post).
     pub classification_ms: f64,
+    /// The shadow-volume sweep (0 when reused or without `--shadows volume`).
+    pub shadow_ms: f64,
     pub march_ms: f64,
     pub readback_ms: f64,
 }
