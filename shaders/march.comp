@@ -12,6 +12,8 @@ layout(constant_id = 5) const bool OVER = false;
 layout(constant_id = 6) const bool GRADIENT_OPACITY = false;
 layout(constant_id = 7) const int CLASSIFY = 0;
 layout(constant_id = 8) const int SHADOWS = 0;
+// Composite gradients by central differences at each sample, not the texture.
+layout(constant_id = 9) const bool GRADIENTS_ON_THE_FLY = false;
 
 const int COMPOSITE = 0;
 const int MIP = 1;
@@ -92,7 +94,9 @@ vec3 gradient_at(vec3 tc) {
 // The stored value and, when the scene needs it, the gradient at p: one
 // RGBA16F fetch with normals or gradient opacity, else one R32F fetch.
 vec4 gradient_value(vec3 p) {
-    if (SHADING || GRADIENT_OPACITY) {
+    if ((SHADING || GRADIENT_OPACITY || CLASSIFY == TF2D) && GRADIENTS_ON_THE_FLY) {
+        return vec4(gradient_at(p), textureLod(u_value, p, 0.0).r);
+    } else if (SHADING || GRADIENT_OPACITY || CLASSIFY == TF2D) {
         return textureLod(u_gradient, p, 0.0);
     }
     return vec4(0.0, 0.0, 0.0, textureLod(u_value, p, 0.0).r);

@@ -323,3 +323,67 @@ fn gradient_opacity_scales_by_gradient_magnitude() {
     drop(gpu);
     common::assert_clean(&log);
 }
+
+/// erf by Abramowitz & Stegun 7.1.26 (|error| < 1.5·10⁻⁷).
+fn erf(x: f64) -> f64 {
+    let t = 1.0 / (1.0 + 0.3275911 * x.abs());
+    let poly = t
+        * (0.254829592
+            + t * (-0.284496736 + t * (1.421413741 + t * (-1.453152027 + t * 1.061405429))));
+    (1.0 - poly * (-x * x).exp()).copysign(x)
+}
+
+/// The analytic reference (`sweep --reference exact`) against a closed form:
+/// the Gaussian blob v = exp(−r²/2s²) under α(v) = 1 − e^(−k·v), i.e. an
+/// extinction σ = k·v linear in the value. Down a z column at distance d
+/// from the centre, τ = k·e^(−d²/2s²)·s·√(π/2)·[erf((N − c)/(s√2)) − erf(−c/(s√2))],
+/// and the (white) pixel is 1 − e^(−τ).
+#[test]
+fn analytic_reference_matches_the_erf_closed_form() {
+    let n = 32u32;
+    let blob = Phantom::Blob.generate(n).unwrap();
+    let k: f64 = 0.3;
+    // α(v) = 1 − e^(−k v) in 257 linear pieces (error ~ k²h²/8 ≈ 2·10⁻⁷).
+    let points: Vec<String> = (0..=256)
+        .map(|i| {
+            let v = i as f64 / 256.0;
+            format!(
+                r#"{{"value": {v}, "rgba": [1, 1, 1, {}]}}"#,
+                1.0 - (-k * v).exp()
+            )
+        })
+        .collect();
+    let tf =
+        TransferFunction::from_json(&format!(r#"{{"points": [{}]}}"#, points.join(","))).unwrap();
+    let scene = common::scene(Mode::Composite, tf, 0.5, 0.0, false);
+    let image = voxray::render::analytic::render(
+        Phantom::Blob,
+        n,
+        &blob,
+        &scene,
+        &common::view_z(),
+        (n, n),
+    )
+    .unwrap();
+    let (c, s) = (n as f64 / 2.0, n as f64 / 6.0);
+    let span = s
+        * (std::f64::consts::PI / 2.0).sqrt()
+        * (erf((n as f64 - c) / (s * 2f64.sqrt())) - erf(-c / (s * 2f64.sqrt())));
+    let mut worst: f64 = 0.0;
+    for py in 0..n {
+        for px in 0..n {
+            let (x, y) = (px as f64 + 0.5, n as f64 - (py as f64 + 0.5));
+            let d2 = (x - c).powi(2) + (y - c).powi(2);
+            let tau = k * (-d2 / (2.0 * s * s)).exp() * span;
+            let exact = 1.0 - (-tau).exp();
+            let got = image[(py * n + px) as usize];
+            worst = worst
+                .max((got[3] - exact).abs())
+                .max((got[0] - exact).abs());
+        }
+    }
+    assert!(
+        worst < 1e-4,
+        "analytic reference vs erf closed form: {worst}"
+    );
+}

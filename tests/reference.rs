@@ -50,7 +50,7 @@ fn check_with(
         // apart. It has its own test (exact.rs); here every sample counts.
         scene.early_exit = 1.0;
         adjust(&mut scene);
-        let rv = ReferenceVolume::new(&volume, format, scene.needs_gradients());
+        let rv = ReferenceVolume::new(&volume, format, scene.needs_gradient_texture());
         for camera in cameras() {
             let frame = common::render(&gpu, &volume, format, &scene, &camera, SIZE);
             let expected = reference::render(&rv, &scene, &camera, SIZE.0, SIZE.1);
@@ -202,4 +202,20 @@ fn gradient_opacity_matches_reference() {
             |s| s.gradient_opacity = Some([0.0, 2.0]),
         );
     }
+}
+
+#[test]
+fn composite_with_gradients_on_the_fly_matches_reference() {
+    check_with(
+        Phantom::Blob,
+        24,
+        Mode::Composite,
+        blob_tf(),
+        0.0,
+        true,
+        |s| {
+            s.gradients = voxray::render::Gradients::OnTheFly;
+            s.gradient_opacity = Some([0.0, 0.05]);
+        },
+    );
 }

@@ -257,6 +257,16 @@ fn gradient_texture_only_when_normals_are_needed() {
         0.0,
         true,
     );
+    // On the fly, shaded composite takes six taps per sample instead.
+    let on_the_fly = voxray::render::Scene {
+        gradients: voxray::render::Gradients::OnTheFly,
+        ..shaded.clone()
+    };
+    let (_, stats) = renderer
+        .render(&on_the_fly, &Camera::default(), 8, 8)
+        .unwrap();
+    assert!(stats.shading && !renderer.has_gradient_texture());
+    assert_eq!(stats.bytes_per_voxel, 4.0);
     let (_, stats) = renderer.render(&shaded, &Camera::default(), 8, 8).unwrap();
     assert!(renderer.has_gradient_texture());
     assert!(stats.gpu.gradient_ms > 0.0);

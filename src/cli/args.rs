@@ -246,6 +246,10 @@ pub struct SceneArgs {
     /// JSON bands, or JSON naming a PNG with its value and gradient ranges.
     #[arg(long)]
     pub tf2d: Option<PathBuf>,
+    /// Composite gradients: the precomputed RGBA16F texture (8 bytes/voxel and a pass),
+    /// or central differences at each sample (6 more fetches, no memory).
+    #[arg(long, default_value = "texture", value_parser = ["texture", "on-the-fly"])]
+    pub gradients: String,
     /// Volumetric shadows (composite): a march toward the light per sample (ray, slow),
     /// or a precomputed transmittance volume (volume, 4 bytes per voxel).
     #[arg(long, default_value = "off", value_parser = ["off", "ray", "volume"])]

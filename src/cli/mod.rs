@@ -15,8 +15,8 @@ mod tf_plot;
 pub use args::{BenchArgs, Cli, Command, OnOff, ReadArgs, RenderArgs, SceneArgs, Skip, SweepArgs};
 use voxray::render::tf2d::TransferFunction2D;
 use voxray::render::{
-    Camera, Classification, Compositing, Gpu, Lighting, Mode, OutputKind, Renderer, Sampling,
-    Scene, Shadows, TexelFormat, TransferFunction, ViewAxis,
+    Camera, Classification, Compositing, Gpu, Gradients, Lighting, Mode, OutputKind, Renderer,
+    Sampling, Scene, Shadows, TexelFormat, TransferFunction, ViewAxis,
 };
 use voxray::volume::{Component, DType, NanPolicy, Phantom, RawLayout, ReadOptions, Volume};
 
@@ -249,6 +249,11 @@ pub fn prepare(args: &SceneArgs) -> Result<Prepared> {
         classification: Classification::parse(&args.classification).unwrap_or(Classification::Post),
         sampling: Sampling::parse(&args.sampling).unwrap_or(Sampling::Ray),
         shadows: Shadows::parse(&args.shadows).unwrap_or(Shadows::Off),
+        gradients: if args.gradients == "on-the-fly" {
+            Gradients::OnTheFly
+        } else {
+            Gradients::Texture
+        },
         tf2d: args
             .tf2d
             .as_deref()

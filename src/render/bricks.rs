@@ -157,6 +157,44 @@ impl BrickMap {
     }
 }
 
+/// This scene's occupancy flags as a storage buffer (a 2D TF counts each
+/// value at its most opaque gradient), or a 16-byte stand-in when the scene
+/// does not skip: the shader then never reads either brick binding.
+pub fn occupancy_buffer(
+    device: &Arc<Device>,
+    bricks: Option<&BrickMap>,
+    scene: &Scene,
+    params: &MarchParams,
+    table: &[[f64; 4]],
+    tf2d: Option<&(Vec<[f64; 4]>, usize)>,
+) -> Result<Buffer> {
+    let Some(b) = bricks else {
+        return Buffer::host(
+            device,
+            16,
+            BufferUsageFlags::STORAGE_BUFFER,
+            "unused binding",
+        );
+    };
+    let flags = match tf2d {
+        Some((baked, columns)) => b.occupancy(
+            scene,
+            params,
+            &super::tf2d::TransferFunction2D::alpha_over_gradients(baked, *columns),
+        ),
+        None => b.occupancy(scene, params, table),
+    };
+    let bytes: Vec<u8> = flags.iter().flat_map(|f| f.to_le_bytes()).collect();
+    let mut buffer = Buffer::host(
+        device,
+        bytes.len() as u64,
+        BufferUsageFlags::STORAGE_BUFFER,
+        "brick occupancy",
+    )?;
+    buffer.write(&bytes);
+    Ok(buffer)
+}
+
 /// Each brick's range widened to the hull of the ranges within `reach`
 /// bricks along every axis (a separable min/max filter over the grid).
 fn dilate(ranges: &[[f32; 2]], grid: [u32; 3], reach: usize) -> Vec<[f32; 2]> {

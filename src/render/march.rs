@@ -6,7 +6,7 @@ use glam::DVec3;
 
 use super::camera::RayFrame;
 use super::classification::PREINT_SIZE;
-use super::scene::{Compositing, Mode, Sampling, Scene};
+use super::scene::{Compositing, Gradients, Mode, Sampling, Scene};
 use super::texels::Normalization;
 use super::transfer::LUT_SIZE;
 use crate::error::Result;
@@ -37,13 +37,14 @@ pub const BINDINGS: [DescriptorType; 10] = [
 pub const ROW_COUNTERS: u64 = 3;
 
 /// The march shader's specialization constants, also its pipeline's cache key.
-pub type Specialization = [u32; 9];
+pub type Specialization = [u32; 10];
 
 /// march.comp's CLASSIFY for a 2D transfer function (after post, pre, preint).
 const CLASSIFY_TF2D: u32 = 3;
 
 /// Specialization constants: tile size, ray function, shading, skipping,
-/// back-to-front compositing, gradient opacity, classification, shadows.
+/// back-to-front compositing, gradient opacity, classification, shadows,
+/// gradients on the fly.
 pub fn specialization(scene: &Scene) -> Specialization {
     [
         TILE[0],
@@ -59,6 +60,7 @@ pub fn specialization(scene: &Scene) -> Specialization {
             scene.classification as u32
         },
         scene.shadows as u32,
+        (scene.gradients == Gradients::OnTheFly) as u32,
     ]
 }
 

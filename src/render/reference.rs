@@ -184,9 +184,11 @@ pub fn render(
                     for j in 0..n {
                         let k = if over { n - 1 - j } else { j };
                         let tc = at(t_k(k));
-                        let (s, g) = if scene.needs_gradients() {
+                        let (s, g) = if scene.needs_gradient_texture() {
                             let gv = rv.gradient_value(tc);
                             (gv[3], [gv[0], gv[1], gv[2]])
+                        } else if scene.needs_gradients() {
+                            (rv.value(tc), rv.gradient_at(tc))
                         } else {
                             (rv.value(tc), [0.0; 3])
                         };

@@ -7,21 +7,18 @@ use std::time::Instant;
 
 use super::bricks::{self, BrickMap};
 use super::camera::Camera;
-use super::classification;
 use super::frame::Frame;
 use super::gpu::Gpu;
 use super::march::{self, MarchParams};
-use super::scene::{Classification, Mode, Scene, Shadows};
-use super::shadows;
-use super::stats::{FrameStats, MemoryUse, PassTimes};
+use super::scene::{Mode, Scene};
+use super::scene_textures::{self, SceneTextures};
+use super::stats::{FrameStats, MemoryUse, OneOffs, PassTimes};
 use super::texels::{self, Normalization, TexelFormat};
-use super::tf2d::TransferFunction2D;
 use super::{gradient, upload};
 use crate::error::{Error, Result};
 use crate::vk::{
-    AccessFlags, Binding, Buffer, BufferUsageFlags, ComputePipeline, DescriptorSet, Device, Format,
-    Image, ImageDesc, ImageLayout, ImageUsageFlags, PipelineDesc, PipelineStageFlags, QueryPool,
-    Recorder, Sampler,
+    AccessFlags, Binding, ComputePipeline, DescriptorSet, Device, Format, Image, ImageDesc,
+    ImageLayout, ImageUsageFlags, PipelineDesc, PipelineStageFlags, QueryPool, Recorder, Sampler,
 };
 use crate::volume::Volume;
 
@@ -42,12 +39,8 @@ pub struct Renderer {
     gradient_ms: f64,
     brick_pipeline: Option<ComputePipeline>,
     bricks: Option<BrickMap>,
-    classification_pipelines: classification::Pipelines,
-    /// The last classification pass' output (or 2D TF table), its key and layout.
-    classified: Option<(u64, Image, ImageLayout)>,
-    shadow_pipeline: shadows::Pipeline,
-    /// The last shadow volume and its key.
-    shadow: Option<(u64, Image)>,
+    /// Classification outputs and the shadow volume, cached per scene.
+    scene_textures: SceneTextures,
     // Textures after the pipelines; the sampler last.
     gradient: Option<Image>,
     value: Image,
@@ -103,10 +96,7 @@ impl Renderer {
             gradient_ms: 0.0,
             brick_pipeline: None,
             bricks: None,
-            classification_pipelines: classification::Pipelines::default(),
-            classified: None,
-            shadow_pipeline: shadows::Pipeline::default(),
-            shadow: None,
+            scene_textures: SceneTextures::default(),
             gradient: None,
             value,
         })
@@ -148,7 +138,7 @@ impl Renderer {
                 what: "gradient texture".into(),
                 detail: format!(
                     "value + gradient textures need {total} bytes, the device-local heap holds {heap}; \
-                     try --shading off or --format r16"
+                     try --gradients on-the-fly, --shading off or --format r16"
                 ),
             });
         }
@@ -233,8 +223,8 @@ impl Renderer {
         let wall = Instant::now();
         scene.validate()?;
         check_size(width, height)?;
-        let built_gradient = scene.needs_gradients() && self.gradient.is_none();
-        if scene.needs_gradients() {
+        let built_gradient = scene.needs_gradient_texture() && self.gradient.is_none();
+        if scene.needs_gradient_texture() {
             self.ensure_gradient()?;
         }
         let extent = self.extent();
@@ -264,34 +254,8 @@ impl Renderer {
         // The brick map and this scene's occupancy; without skipping the
         // shader never reads either binding, so both get a 16-byte stand-in.
         let bricks = self.bricks.as_ref().filter(|_| scene.skips());
-        let occupancy = match bricks {
-            Some(b) => {
-                // A 2D TF: each value's opacity at its most opaque gradient.
-                let flags = match &tf2d_table {
-                    Some((baked, columns)) => b.occupancy(
-                        scene,
-                        &params,
-                        &TransferFunction2D::alpha_over_gradients(baked, *columns),
-                    ),
-                    None => b.occupancy(scene, &params, &table),
-                };
-                let bytes: Vec<u8> = flags.iter().flat_map(|f| f.to_le_bytes()).collect();
-                let mut buffer = Buffer::host(
-                    &device,
-                    bytes.len() as u64,
-                    BufferUsageFlags::STORAGE_BUFFER,
-                    "brick occupancy",
-                )?;
-                buffer.write(&bytes);
-                buffer
-            }
-            None => Buffer::host(
-                &device,
-                16,
-                BufferUsageFlags::STORAGE_BUFFER,
-                "unused binding",
-            )?,
-        };
+        let occupancy =
+            bricks::occupancy_buffer(&device, bricks, scene, &params, &table, tf2d_table.as_ref())?;
         let ranges = bricks.map_or(&occupancy, |b| &b.ranges);
 
         let queries = QueryPool::timestamps(&device, 6)?;
@@ -308,107 +272,26 @@ impl Renderer {
             ),
         );
         rec.timestamp(&queries, 1);
-        let tf_map = [params.tf_map[0], params.tf_map[1]];
-        let pass_key = match &tf2d_table {
-            Some((baked, _)) => classification::key(scene.classification, baked, tf_map),
-            None => classification::key(scene.classification, &table, tf_map),
+        let inputs = scene_textures::Inputs {
+            value: &self.value,
+            lut: &lut,
+            sampler: &self.sampler,
+            table: &table,
+            tf2d: tf2d_table.as_ref(),
+            params: &params,
+            spacing: self.spacing,
+            used: self.value.allocated_bytes
+                + self.gradient.as_ref().map_or(0, |g| g.allocated_bytes),
         };
-        let mut pass_set = None;
-        let mut tf2d_staging = None;
-        let mut built_classification = false;
-        if let (Some((baked, columns)), Some(t)) = (&tf2d_table, &scene.tf2d) {
-            if self
-                .classified
-                .as_ref()
-                .is_none_or(|(k, _, _)| *k != pass_key)
-            {
-                self.classified = None;
-                let desc = ImageDesc::volume(
-                    [*columns as u32, t.rows as u32, 1],
-                    Format::R32G32B32A32_SFLOAT,
-                    ImageUsageFlags::SAMPLED,
-                );
-                let (image, staging) =
-                    upload::staged_image(&device, desc, "2D TF table", |bytes| {
-                        for (dst, v) in bytes.chunks_exact_mut(4).zip(baked.iter().flatten()) {
-                            dst.copy_from_slice(&(*v as f32).to_le_bytes());
-                        }
-                    })?;
-                upload::record_upload(&mut rec, &staging, &image);
-                tf2d_staging = Some(staging);
-                self.classified = Some((pass_key, image, ImageLayout::SHADER_READ_ONLY_OPTIMAL));
-            }
-        } else if scene.classification == Classification::Post {
-            self.classified = None;
-        } else if self
-            .classified
-            .as_ref()
-            .is_none_or(|(k, _, _)| *k != pass_key)
-        {
-            self.classified = None;
-            let used = self.value.allocated_bytes
-                + self.gradient.as_ref().map_or(0, |g| g.allocated_bytes);
-            let pass = classification::record(
-                &device,
-                &mut self.classification_pipelines,
-                scene.classification,
-                &classification::Inputs {
-                    value: &self.value,
-                    lut: &lut,
-                    sampler: &self.sampler,
-                    tf_map,
-                    heap_left: device.limits.device_local_heap_bytes.saturating_sub(used),
-                },
-                &mut rec,
-            )?;
-            if let Some(p) = pass {
-                pass_set = Some(p.set);
-                self.classified = Some((pass_key, p.image, ImageLayout::GENERAL));
-                built_classification = true;
-            }
-        }
+        let classification_pass = self
+            .scene_textures
+            .record_classification(&device, scene, &inputs, &mut rec)?;
         rec.timestamp(&queries, 2);
-        let mut shadow_set = None;
-        let mut built_shadow = false;
-        if scene.shadows != Shadows::Volume {
-            self.shadow = None;
-        } else {
-            let light = shadows::Light {
-                toward: params.light,
-                spacing: self.spacing,
-                world_step: params.world_step,
-            };
-            let key = shadows::key(
-                classification::key(Classification::Post, &table, tf_map),
-                &light,
-            );
-            if self.shadow.as_ref().is_none_or(|(k, _)| *k != key) {
-                self.shadow = None;
-                let used = self.value.allocated_bytes
-                    + self.gradient.as_ref().map_or(0, |g| g.allocated_bytes)
-                    + self
-                        .classified
-                        .as_ref()
-                        .map_or(0, |(_, i, _)| i.allocated_bytes);
-                let (image, set) = shadows::record(
-                    &device,
-                    &mut self.shadow_pipeline,
-                    (&self.value, &lut, &self.sampler),
-                    &light,
-                    tf_map,
-                    device.limits.device_local_heap_bytes.saturating_sub(used),
-                    &mut rec,
-                )?;
-                shadow_set = Some(set);
-                self.shadow = Some((key, image));
-                built_shadow = true;
-            }
-        }
-        let classified = self
-            .classified
-            .as_ref()
-            .map(|(_, image, layout)| (image, *layout));
-        let shadow = self.shadow.as_ref().map(|(_, image)| image);
+        let shadow_pass = self
+            .scene_textures
+            .record_shadow(&device, scene, &inputs, &mut rec)?;
+        let classified = self.scene_textures.classified();
+        let shadow = self.scene_textures.shadow();
 
         let pipeline = self
             .pipelines
@@ -416,10 +299,11 @@ impl Renderer {
             .ok_or_else(|| Error::Scene("pipeline cache".into()))?;
         // The gradient pass leaves its texture in GENERAL; scenes without
         // normals bind the value texture, which their pipeline never reads.
-        let (gradient_view, gradient_layout) = match (&self.gradient, scene.needs_gradients()) {
-            (Some(g), true) => (g, ImageLayout::GENERAL),
-            _ => (&self.value, ImageLayout::SHADER_READ_ONLY_OPTIMAL),
-        };
+        let (gradient_view, gradient_layout) =
+            match (&self.gradient, scene.needs_gradient_texture()) {
+                (Some(g), true) => (g, ImageLayout::GENERAL),
+                _ => (&self.value, ImageLayout::SHADER_READ_ONLY_OPTIMAL),
+            };
         // Likewise the classification pass' output, or the value texture.
         let (classified_view, classified_layout) = match classified {
             Some(pair) => pair,
@@ -460,7 +344,8 @@ impl Renderer {
         targets.record_readback(&mut rec);
         rec.timestamp(&queries, 5);
         rec.submit()?;
-        drop((pass_set, shadow_set, tf2d_staging));
+        drop((classification_pass.sets, classification_pass.staging));
+        drop((shadow_pass.sets, shadow_pass.staging));
         let times = queries.elapsed_ms()?;
 
         let pixels = targets.pixels();
@@ -470,7 +355,7 @@ impl Renderer {
         let memory = MemoryUse {
             value_texture: self.value.allocated_bytes,
             upload_staging: self.staging_bytes,
-            gradient_texture: if scene.needs_gradients() {
+            gradient_texture: if scene.needs_gradient_texture() {
                 self.gradient.as_ref().map_or(0, |g| g.allocated_bytes)
             } else {
                 0
@@ -496,31 +381,20 @@ impl Renderer {
             },
             step: scene.step,
             image: [width, height],
-            gpu: PassTimes {
-                upload_ms: self.upload_ms,
-                gradient_ms: if built_gradient {
-                    self.gradient_ms
-                } else {
-                    0.0
+            gpu: PassTimes::from_intervals(
+                &times,
+                OneOffs {
+                    upload_ms: self.upload_ms,
+                    gradient_ms: built_gradient.then_some(self.gradient_ms),
+                    brick_map_ms: self
+                        .bricks
+                        .as_ref()
+                        .filter(|_| built_bricks)
+                        .map(|b| b.build_ms),
+                    classification: classification_pass.built,
+                    shadow: shadow_pass.built,
                 },
-                brick_map_ms: match (&self.bricks, built_bricks) {
-                    (Some(b), true) => b.build_ms,
-                    _ => 0.0,
-                },
-                tf_upload_ms: times.first().copied().unwrap_or(0.0),
-                march_ms,
-                classification_ms: if built_classification {
-                    times.get(1).copied().unwrap_or(0.0)
-                } else {
-                    0.0
-                },
-                shadow_ms: if built_shadow {
-                    times.get(2).copied().unwrap_or(0.0)
-                } else {
-                    0.0
-                },
-                readback_ms: times.get(4).copied().unwrap_or(0.0),
-            },
+            ),
             wall_ms: wall.elapsed().as_secs_f64() * 1e3,
             samples,
             skip: scene.skips(),
@@ -537,11 +411,7 @@ impl Renderer {
             } else {
                 0.0
             },
-            bytes_per_voxel: (memory.value_texture
-                + memory.gradient_texture
-                + memory.classification
-                + memory.shadow_volume) as f64
-                / voxels as f64,
+            bytes_per_voxel: memory.texture_bytes() as f64 / voxels as f64,
             memory,
         };
         Ok((

@@ -100,6 +100,18 @@ impl Classification {
     }
 }
 
+/// Where composite's gradients come from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum Gradients {
+    /// The precomputed RGBA16F (gradient, value) texture: one fetch per
+    /// sample, 8 bytes per voxel and a pass over the volume (the default).
+    #[default]
+    Texture,
+    /// Central differences at each sample: six more value fetches, no
+    /// memory, no pass (the seed's trade-off).
+    OnTheFly,
+}
+
 /// Volumetric shadows from the light (composite).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
 pub enum Shadows {
@@ -210,6 +222,7 @@ pub struct Scene {
     pub classification: Classification,
     pub sampling: Sampling,
     pub shadows: Shadows,
+    pub gradients: Gradients,
     /// Composite: classify by (value, |∇v|) with this 2D TF instead of `tf`.
     pub tf2d: Option<std::sync::Arc<super::tf2d::TransferFunction2D>>,
     /// Bisection steps refining iso/distance hits; None: enough for 1e-4 voxel.
@@ -236,6 +249,7 @@ impl Scene {
             classification: Classification::Post,
             sampling: Sampling::Ray,
             shadows: Shadows::Off,
+            gradients: Gradients::Texture,
             tf2d: None,
             refine: None,
         }
@@ -258,6 +272,12 @@ impl Scene {
     pub fn needs_gradients(&self) -> bool {
         self.mode == Mode::Composite
             && (self.shaded() || self.gradient_opacity.is_some() || self.tf2d.is_some())
+    }
+
+    /// Whether the gradient texture (and its pass) is needed: gradients at
+    /// samples, from the texture rather than on the fly.
+    pub fn needs_gradient_texture(&self) -> bool {
+        self.needs_gradients() && self.gradients == Gradients::Texture
     }
 
     /// Checks the parameters a user can get wrong.

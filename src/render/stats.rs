@@ -33,6 +33,41 @@ pub struct PassTimes {
     pub readback_ms: f64,
 }
 
+impl MemoryUse {
+    /// Bytes of the textures that scale with the volume.
+    pub fn texture_bytes(&self) -> u64 {
+        self.value_texture + self.gradient_texture + self.classification + self.shadow_volume
+    }
+}
+
+/// The passes a frame may run once and reuse: their times when they ran
+/// this frame (None, or false, when an earlier frame's output was reused).
+pub(crate) struct OneOffs {
+    pub upload_ms: f64,
+    pub gradient_ms: Option<f64>,
+    pub brick_map_ms: Option<f64>,
+    pub classification: bool,
+    pub shadow: bool,
+}
+
+impl PassTimes {
+    /// From the frame's timestamp intervals, in recording order: TF upload,
+    /// classification, shadow volume, march, readback.
+    pub(crate) fn from_intervals(times: &[f64], once: OneOffs) -> PassTimes {
+        let at = |i: usize| times.get(i).copied().unwrap_or(0.0);
+        PassTimes {
+            upload_ms: once.upload_ms,
+            gradient_ms: once.gradient_ms.unwrap_or(0.0),
+            brick_map_ms: once.brick_map_ms.unwrap_or(0.0),
+            tf_upload_ms: at(0),
+            classification_ms: if once.classification { at(1) } else { 0.0 },
+            shadow_ms: if once.shadow { at(2) } else { 0.0 },
+            march_ms: at(3),
+            readback_ms: at(4),
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FrameStats {
     pub device: String,

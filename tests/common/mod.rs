@@ -97,7 +97,7 @@ pub fn against_reference(
     let rv = voxray::render::reference::ReferenceVolume::new(
         volume,
         TexelFormat::R32F,
-        scene.needs_gradients(),
+        scene.needs_gradient_texture(),
     );
     let expected = voxray::render::reference::render(&rv, scene, camera, size.0, size.1);
     let (err, _) = max_abs_diff(&frame, &expected);
