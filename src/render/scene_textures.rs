@@ -65,9 +65,15 @@ impl SceneTextures {
         self.shadow.as_ref().map(|(_, i)| i)
     }
 
-    fn bytes(&self) -> u64 {
-        self.classified().map_or(0, |(i, _)| i.allocated_bytes)
-            + self.shadow().map_or(0, |i| i.allocated_bytes)
+    /// What the device-local heap has left beside the volume's textures and
+    /// the outputs kept here (lavapipe would not refuse an allocation past it).
+    fn heap_left(&self, device: &Device, inputs: &Inputs) -> u64 {
+        let kept = self.classified().map_or(0, |(i, _)| i.allocated_bytes)
+            + self.shadow().map_or(0, |i| i.allocated_bytes);
+        device
+            .limits
+            .device_local_heap_bytes
+            .saturating_sub(inputs.used + kept)
     }
 
     /// Records the classification pass or the 2D TF table's upload when the
@@ -108,10 +114,7 @@ impl SceneTextures {
             self.classified = Some((key, image, ImageLayout::SHADER_READ_ONLY_OPTIMAL));
             return Ok(out);
         }
-        let heap_left = device
-            .limits
-            .device_local_heap_bytes
-            .saturating_sub(inputs.used + self.bytes());
+        let heap_left = self.heap_left(device, inputs);
         let pass = classification::record(
             device,
             &mut self.classification_pipelines,
@@ -158,10 +161,7 @@ impl SceneTextures {
             return Ok(out);
         }
         self.shadow = None;
-        let heap_left = device
-            .limits
-            .device_local_heap_bytes
-            .saturating_sub(inputs.used + self.bytes());
+        let heap_left = self.heap_left(device, inputs);
         let (image, set) = shadows::record(
             device,
             &mut self.shadow_pipeline,
