@@ -231,3 +231,54 @@ fn analytic_reference_agrees_with_the_gpu_on_smooth_phantoms() {
     drop(gpu);
     common::assert_clean(&log);
 }
+
+/// Marschner–Lobb (f_M = 6, α = ¼) sampled at 41³, its 0.5 isosurface
+/// against the analytic field ray cast exactly: the standard test of
+/// reconstruction. Trilinear reconstruction at 41³ loses the thin ripple
+/// crests, so some rays hit where the analytic surface is missed or the
+/// reverse; the loss does not shrink with the step, because it is the
+/// reconstruction's, not the sampling's.
+#[test]
+fn marschner_lobb_is_reconstruction_limited() {
+    let (gpu, log) = common::gpu();
+    let ml = Phantom::MarschnerLobb.generate(41).unwrap();
+    let camera = voxray::render::Camera {
+        zoom: 1.3,
+        ..Default::default()
+    };
+    let size = (96, 96);
+    let white = TransferFunction::preset("white", (0.0, 1.0)).unwrap();
+    let mismatch = |step: f64| {
+        let scene = common::scene(Mode::Iso, white.clone(), step, 0.5, false);
+        let frame = common::render(&gpu, &ml, TexelFormat::R32F, &scene, &camera, size);
+        let exact = voxray::render::analytic::render(
+            Phantom::MarschnerLobb,
+            41,
+            &ml,
+            &scene,
+            &camera,
+            size,
+        )
+        .unwrap();
+        let differ = frame
+            .pixels
+            .iter()
+            .zip(&exact)
+            .filter(|(g, e)| (g[3] > 0.0) != (e[3] > 0.0))
+            .count();
+        differ as f64 / exact.len() as f64
+    };
+    let (coarse, fine) = (mismatch(1.0), mismatch(0.125));
+    eprintln!("Marschner–Lobb 41³: hit/miss disagrees with the analytic surface on {:.1}% of rays at δ = 1, {:.1}% at δ = ⅛", 100.0 * coarse, 100.0 * fine);
+    assert!(
+        fine > 0.002,
+        "41³ cannot reproduce the ripples exactly: {fine}"
+    );
+    assert!(fine < 0.05, "but most rays agree: {fine}");
+    assert!(
+        fine > 0.5 * coarse,
+        "a finer step barely helps: {fine} vs {coarse}"
+    );
+    drop(gpu);
+    common::assert_clean(&log);
+}
