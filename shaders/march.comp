@@ -136,20 +136,30 @@ float visibility(vec3 p) {
     return 1.0;
 }
 
-// Gradient opacity, lighting and shadows on a premultiplied colour c at
-// texture coordinate p with gradient g. Shadows dim what the light adds
-// (diffuse, specular) or, unshaded, everything but the ambient share.
-vec4 light(vec4 c, vec3 g, vec3 to_eye, vec3 p) {
+// Gradient opacity, lighting and shadows on a straight (not premultiplied)
+// colour c at texture coordinate p with gradient g; returns it premultiplied.
+// Shadows dim what the light adds (diffuse, specular) or, unshaded,
+// everything but the ambient share.
+vec4 light_straight(vec4 c, vec3 g, vec3 to_eye, vec3 p) {
     if (GRADIENT_OPACITY) {
-        c *= clamp(length(g) * P.gradient_opacity.x + P.gradient_opacity.y, 0.0, 1.0);
+        c.a *= clamp(length(g) * P.gradient_opacity.x + P.gradient_opacity.y, 0.0, 1.0);
     }
     float vis = SHADOWS != 0 ? visibility(p) : 1.0;
     if (SHADING) {
-        c.rgb = shade_lit(c.rgb / max(c.a, 1e-12), g, to_eye, vis) * c.a;
+        c.rgb = shade_lit(c.rgb, g, to_eye, vis);
     } else if (SHADOWS != 0) {
         c.rgb *= P.material.x + (1.0 - P.material.x) * vis;
     }
-    return c;
+    return vec4(c.rgb * c.a, c.a);
+}
+
+// The same for a colour that arrives premultiplied (pre-classified voxels,
+// pre-integrated segments).
+vec4 light(vec4 c, vec3 g, vec3 to_eye, vec3 p) {
+    if (!SHADING && !GRADIENT_OPACITY && SHADOWS == 0) {
+        return c;
+    }
+    return light_straight(vec4(c.rgb / max(c.a, 1e-12), c.a), g, to_eye, p);
 }
 
 // One composite sample at texture coordinate p, premultiplied: the TF
@@ -158,23 +168,20 @@ vec4 light(vec4 c, vec3 g, vec3 to_eye, vec3 p) {
 // PREINT takes the segment from the previous stored value `front` instead.
 vec4 classify(vec3 p, vec3 to_eye, inout float front) {
     vec4 gv = gradient_value(p);
-    vec4 c;
     if (CLASSIFY == PREINT) {
-        c = preint_segment(front, gv.a);
+        vec4 c = preint_segment(front, gv.a);
         front = gv.a;
+        return light(c, gv.rgb, to_eye, p);
     } else if (CLASSIFY == PRE) {
-        c = textureLod(u_classified, p, 0.0);
+        return light(textureLod(u_classified, p, 0.0), gv.rgb, to_eye, p);
     } else if (CLASSIFY == TF2D) {
         float u = clamp(gv.a * P.tf_map.x + P.tf_map.y, 0.0, 1.0);
         float rows = P.tf2d.w;
         float g = clamp(length(gv.rgb) * P.tf2d.z, 0.0, 1.0) * (rows - 1.0) / rows + 0.5 / rows;
-        c = textureLod(u_classified, vec3(u * P.tf2d.x + P.tf2d.y, g, 0.5), 0.0);
-        c.rgb *= c.a;
-    } else {
-        c = tf_sample(gv.a);
-        c.rgb *= c.a;
+        vec4 c = textureLod(u_classified, vec3(u * P.tf2d.x + P.tf2d.y, g, 0.5), 0.0);
+        return light_straight(c, gv.rgb, to_eye, p);
     }
-    return light(c, gv.rgb, to_eye, p);
+    return light_straight(tf_sample(gv.a), gv.rgb, to_eye, p);
 }
 
 // Front-to-back emission-absorption with the "under" operator. The table
