@@ -212,6 +212,31 @@ fn bad_inputs_fail_cleanly_without_output() {
         "unknown --dtype",
     );
     assert_fails(&["render", s, "-o", o], &out, "needs --dims");
+    // A 1D TF given as a 2D one, and scene flags on modes they do not apply to.
+    let one_d = concat!(env!("CARGO_MANIFEST_DIR"), "/docs/tf/narrow_peak.json");
+    assert_fails(
+        &["render", "-o", o, "--tf2d", one_d],
+        &out,
+        "a 1D TF goes to --tf",
+    );
+    assert_fails(
+        &["render", "-o", o, "--mode", "mip", "--shadows", "volume"],
+        &out,
+        "applies to composite only",
+    );
+    assert_fails(
+        &[
+            "render",
+            "-o",
+            o,
+            "--sampling",
+            "view-slices",
+            "--jitter",
+            "2",
+        ],
+        &out,
+        "does not apply to --sampling",
+    );
     // A volume over the device's maxImageDimension3D (lavapipe: 4096) is refused before allocation.
     let long = scratch("long.raw");
     std::fs::write(&long, vec![0u8; 5000]).unwrap();

@@ -36,17 +36,16 @@ struct Band {
 }
 
 #[derive(Deserialize)]
-#[serde(untagged)]
-enum File {
-    Bands {
-        gradient_range: [f64; 2],
-        bands: Vec<Band>,
-    },
-    Image {
-        image: String,
-        value_range: [f64; 2],
-        gradient_range: [f64; 2],
-    },
+struct BandsFile {
+    gradient_range: [f64; 2],
+    bands: Vec<Band>,
+}
+
+#[derive(Deserialize)]
+struct ImageFile {
+    image: String,
+    value_range: [f64; 2],
+    gradient_range: [f64; 2],
 }
 
 fn invalid(message: impl Into<String>) -> Error {
@@ -60,25 +59,26 @@ impl TransferFunction2D {
             path: path.to_path_buf(),
             source,
         })?;
-        let file: File = serde_json::from_str(&text).map_err(|e| {
-            invalid(format!(
-                "{}: {e} (expected {{\"gradient_range\", \"bands\"}} or {{\"image\", \"value_range\", \"gradient_range\"}})",
+        let value: serde_json::Value =
+            serde_json::from_str(&text).map_err(|e| invalid(format!("{}: {e}", path.display())))?;
+        if value.get("bands").is_none() && value.get("image").is_none() {
+            return Err(invalid(format!(
+                "{}: expected {{\"gradient_range\", \"bands\"}} or {{\"image\", \"value_range\", \"gradient_range\"}} (a 1D TF goes to --tf)",
                 path.display()
-            ))
-        })?;
-        let tf = match file {
-            File::Bands {
-                gradient_range,
-                bands,
-            } => Self::from_bands(gradient_range[1], bands)?,
-            File::Image {
-                image,
-                value_range,
-                gradient_range,
-            } => {
-                let png = path.parent().unwrap_or(Path::new(".")).join(image);
-                Self::from_png(&png, (value_range[0], value_range[1]), gradient_range[1])?
-            }
+            )));
+        }
+        let located = |e: serde_json::Error| invalid(format!("{}: {e}", path.display()));
+        let tf = if value.get("bands").is_some() {
+            let f: BandsFile = serde_json::from_value(value).map_err(located)?;
+            Self::from_bands(f.gradient_range[1], f.bands)?
+        } else {
+            let f: ImageFile = serde_json::from_value(value).map_err(located)?;
+            let png = path.parent().unwrap_or(Path::new(".")).join(f.image);
+            Self::from_png(
+                &png,
+                (f.value_range[0], f.value_range[1]),
+                f.gradient_range[1],
+            )?
         };
         tf.validate()?;
         Ok(tf)
