@@ -69,6 +69,9 @@ bool brick_useful(uint brick, float r) {
 
 #include "bricks.glsl"
 
+// Runs of useful bricks composite remembers per ray (more merge into the last).
+const uint MAX_SPANS = 16u;
+
 // Texture coordinate of the ray at parameter t: origin_tc + t * dir_tc.
 vec3 g_origin_tc;
 vec3 g_dir_tc;
@@ -218,14 +221,60 @@ vec4 march_composite(vec3 origin, vec3 dir, float t0, float dt, uint n, out uint
         taken = n;
         return acc;
     }
-    uint k = 0u;
-    uint end = SKIP ? 0u : n;
     float front = 0.0;
     bool fresh = true;
-    // One flat loop over samples; entering a new brick, jump every empty
-    // brick ahead in a fetch-free inner loop. (Nested brick/sample loops
-    // cost more on lavapipe: every lane waits for the longest span of each
-    // brick.)
+    if (SKIP) {
+        // Two phases. First the brick walk alone (no fetch but the brick
+        // flags) gathers the runs of useful bricks as sample ranges; then a
+        // sample loop with no walk code in it runs through those ranges.
+        // Interleaving the two made every lane pay the walk, under the lane
+        // mask, whenever any of its 8 neighbours crossed a brick.
+        uint span_start[MAX_SPANS];
+        uint span_end[MAX_SPANS];
+        uint spans = 0u;
+        for (uint k = 0u; k < n;) {
+            uint brick;
+            uint e = brick_span(t0, dt, k, n, brick);
+            if (!brick_useful(brick, 0.0)) {
+                g_bricks_skipped += 1u;
+            } else if (spans > 0u && span_end[spans - 1u] == k) {
+                span_end[spans - 1u] = e; // continues the last run
+            } else if (spans < MAX_SPANS) {
+                span_start[spans] = k;
+                span_end[spans] = e;
+                spans += 1u;
+            } else {
+                // Out of room: the last run extends over the gap. Samples in
+                // empty bricks are transparent, so the image is unchanged.
+                span_end[MAX_SPANS - 1u] = e;
+            }
+            k = e;
+        }
+        uint s = 0u;
+        uint k = spans > 0u ? span_start[0] : n;
+        uint end = spans > 0u ? span_end[0] : n;
+        while (s < spans) {
+            vec4 c = classify(tc + float(k) * dtc, to_eye, front);
+            c = CLASSIFY == PREINT && fresh ? vec4(0.0) : c;
+            fresh = false;
+            acc += (1.0 - acc.a) * c;
+            taken += 1u;
+            k += 1u;
+            if (acc.a >= stop) {
+                break;
+            }
+            if (k >= end) {
+                s += 1u;
+                uint next = min(s, MAX_SPANS - 1u);
+                fresh = span_start[next] != k;
+                k = span_start[next];
+                end = span_end[next];
+            }
+        }
+        return acc;
+    }
+    uint k = 0u;
+    uint end = n;
     while (k < n) {
         if (SKIP && k >= end) {
             uint from = k;
