@@ -376,6 +376,9 @@ void main() {
     vec3 origin;
     vec3 dir;
     camera_ray(px, origin, dir);
+    if (SHADING) {
+        g_halfway = normalize(P.light.xyz - dir);
+    }
     vec3 inv_box = 1.0 / P.box.xyz;
     g_origin_tc = origin * inv_box;
     g_dir_tc = dir * inv_box;
