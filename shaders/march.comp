@@ -30,6 +30,9 @@ const int PRE = 1;    // interpolate classified voxels (binding 8)
 const int PREINT = 2; // pre-integrated segments (binding 8)
 const int TF2D = 3;   // a 2D TF over (value, |grad v|) (binding 8)
 
+// Whether composite samples need the gradient (Scene::needs_gradients).
+const bool NEEDS_GRADIENT = SHADING || GRADIENT_OPACITY || CLASSIFY == TF2D;
+
 layout(set = 0, binding = 0) uniform sampler3D u_value;
 // RGBA16F (gradient, value) when the scene needs normals; otherwise the value
 // texture again, which no specialised loop reads.
@@ -97,9 +100,9 @@ vec3 gradient_at(vec3 tc) {
 // The stored value and, when the scene needs it, the gradient at p: one
 // RGBA16F fetch with normals or gradient opacity, else one R32F fetch.
 vec4 gradient_value(vec3 p) {
-    if ((SHADING || GRADIENT_OPACITY || CLASSIFY == TF2D) && GRADIENTS_ON_THE_FLY) {
+    if (NEEDS_GRADIENT && GRADIENTS_ON_THE_FLY) {
         return vec4(gradient_at(p), textureLod(u_value, p, 0.0).r);
-    } else if (SHADING || GRADIENT_OPACITY || CLASSIFY == TF2D) {
+    } else if (NEEDS_GRADIENT) {
         return textureLod(u_gradient, p, 0.0);
     }
     return vec4(0.0, 0.0, 0.0, textureLod(u_value, p, 0.0).r);
@@ -189,7 +192,7 @@ vec4 classify(vec3 p, vec3 to_eye, inout float front) {
 
 // Front-to-back emission-absorption with the "under" operator. The table
 // holds opacity already corrected for the step, so no pow per sample.
-// With SKIP the loop runs brick by brick; an empty brick's span is jumped.
+// With SKIP only the runs of useful bricks are sampled (see below).
 // PREINT composites the segments between consecutive samples: the first
 // sample of the ray, and the first after a jump, only start a segment (the
 // one they end lies in a brick whose neighbourhood the TF leaves empty).
@@ -273,24 +276,14 @@ vec4 march_composite(vec3 origin, vec3 dir, float t0, float dt, uint n, out uint
         }
         return acc;
     }
-    uint k = 0u;
-    uint end = n;
-    while (k < n) {
-        if (SKIP && k >= end) {
-            uint from = k;
-            k = next_useful_span(t0, dt, k, n, 0.0, end);
-            fresh = fresh || k != from;
-        }
-        if (k < n) {
-            vec4 c = classify(tc + float(k) * dtc, to_eye, front);
-            c = CLASSIFY == PREINT && fresh ? vec4(0.0) : c;
-            fresh = false;
-            acc += (1.0 - acc.a) * c;
-            taken += 1u;
-            k += 1u;
-            if (acc.a >= stop) {
-                break;
-            }
+    for (uint k = 0u; k < n; ++k) {
+        vec4 c = classify(tc + float(k) * dtc, to_eye, front);
+        c = CLASSIFY == PREINT && fresh ? vec4(0.0) : c;
+        fresh = false;
+        acc += (1.0 - acc.a) * c;
+        taken += 1u;
+        if (acc.a >= stop) {
+            break;
         }
     }
     return acc;

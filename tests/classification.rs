@@ -4,6 +4,7 @@
 
 mod common;
 
+use voxray::render::metrics::ImageError;
 use voxray::render::{Camera, Classification, Frame, Mode, Renderer, TransferFunction};
 use voxray::volume::{Phantom, Volume};
 
@@ -11,15 +12,9 @@ fn tf(json: &str) -> TransferFunction {
     TransferFunction::from_json(json).unwrap()
 }
 
-/// Root-mean-square difference over all four channels.
+/// RMSE of premultiplied RGB (the sweep's measure).
 fn rmse(a: &Frame, b: &Frame) -> f64 {
-    let sum: f64 = a
-        .pixels
-        .iter()
-        .zip(&b.pixels)
-        .flat_map(|(p, q)| (0..4).map(move |c| (p[c] as f64 - q[c] as f64).powi(2)))
-        .sum();
-    (sum / (4 * a.pixels.len()) as f64).sqrt()
+    ImageError::between(a, b).unwrap().rmse
 }
 
 /// On a homogeneous slab, viewed down z through N voxels at step δ (N/δ

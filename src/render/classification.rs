@@ -177,24 +177,3 @@ pub fn record(
     );
     Ok(Some(Pass { image, set }))
 }
-
-/// The pre-integrated segment in f64, as `preint.comp` computes it from the
-/// baked table: premultiplied RGB and opacity for one step from `u_front`
-/// to `u_back`.
-pub fn preint_segment(table: &[[f64; 4]], u_front: f64, u_back: f64) -> [f64; 4] {
-    let crossed = (u_back - u_front).abs() * (table.len() - 1) as f64;
-    let m = ((crossed.ceil() as u32) + 1).clamp(1, PREINT_MAX_STEPS);
-    let mut transmit = 1.0;
-    let mut out = [0.0; 4];
-    for i in 0..m {
-        let u = u_front + (u_back - u_front) * (i as f64 + 0.5) / m as f64;
-        let c = super::transfer::lookup(table, u);
-        let a = 1.0 - ((1.0 - c[3]).max(1e-7).ln() / m as f64).exp();
-        for k in 0..3 {
-            out[k] += transmit * a * c[k];
-        }
-        transmit *= 1.0 - a;
-    }
-    out[3] = 1.0 - transmit;
-    out
-}
