@@ -1,7 +1,7 @@
 #version 450
-// Brick map: the min and max of every B³ brick of the value texture, each
-// widened by a one-voxel apron so that any trilinear footprint of a point
-// inside the brick lies within its range. One invocation per brick.
+// Brick map: the min and max of the voxels each brick's samples can
+// interpolate. Bricks sit on the grid of voxel centres (render/bricks.rs):
+// brick b covers voxels b·E … (b + 1)·E per axis. One invocation per brick.
 
 layout(local_size_x = 4, local_size_y = 4, local_size_z = 4) in;
 
@@ -9,7 +9,8 @@ layout(set = 0, binding = 0) uniform sampler3D u_value;
 layout(set = 0, binding = 1) writeonly buffer Ranges { vec2 brick_range[]; };
 
 layout(push_constant) uniform Push {
-    ivec4 dims;   // xyz: voxels; w: brick edge B
+    ivec4 dims;   // xyz: voxels
+    ivec4 edges;  // xyz: brick edge per axis, in voxels
     ivec4 grid;   // xyz: bricks per axis
 } C;
 
@@ -18,9 +19,8 @@ void main() {
     if (any(greaterThanEqual(b, C.grid.xyz))) {
         return;
     }
-    int edge = C.dims.w;
-    ivec3 lo = max(b * edge - 1, ivec3(0));
-    ivec3 hi = min((b + 1) * edge, C.dims.xyz - 1);
+    ivec3 lo = b * C.edges.xyz;
+    ivec3 hi = min((b + 1) * C.edges.xyz, C.dims.xyz - 1);
     float mn = 1e30;
     float mx = -1e30;
     for (int z = lo.z; z <= hi.z; ++z) {

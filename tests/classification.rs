@@ -98,7 +98,7 @@ fn skipping_leaves_pre_and_preint_unchanged() {
             for (brick, step, shading) in [(4, 0.5, true), (8, 2.0, false), (16, 1.0, true)] {
                 let mut scene = common::scene(Mode::Composite, tf.clone(), step, 0.0, shading);
                 scene.classification = classification;
-                scene.brick = brick;
+                scene.brick = voxray::render::Brick::Cubic(brick);
                 scene.skip = false;
                 let (off, off_stats) = renderer.render(&scene, &camera, 48, 48).unwrap();
                 scene.skip = true;

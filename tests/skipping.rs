@@ -7,7 +7,7 @@ mod common;
 use std::path::Path;
 
 use voxray::render::bricks::RangeMax;
-use voxray::render::{Camera, Mode, Renderer, TransferFunction};
+use voxray::render::{Brick, Camera, Mode, Renderer, TransferFunction};
 use voxray::volume::{Phantom, ReadOptions, Volume};
 
 fn tf_for(mode: Mode, volume: &Volume) -> TransferFunction {
@@ -32,7 +32,7 @@ fn tf_for(mode: Mode, volume: &Volume) -> TransferFunction {
 }
 
 /// Renders every mode with skipping on and off; returns (samples on, samples off) summed.
-fn compare(volume: &Volume, brick: u32, size: u32) -> (u64, u64) {
+fn compare(volume: &Volume, brick: Brick, size: u32) -> (u64, u64) {
     let (gpu, log) = common::gpu();
     let mut renderer = Renderer::new(&gpu, volume, None).unwrap();
     let (lo, hi) = volume.value_range();
@@ -53,7 +53,7 @@ fn compare(volume: &Volume, brick: u32, size: u32) -> (u64, u64) {
         let worst = common::max_frame_diff(&off, &on);
         assert!(
             worst <= 1e-6,
-            "{mode:?} brick {brick}: skip changes the image by {worst}"
+            "{mode:?} brick {brick:?}: skip changes the image by {worst}"
         );
         assert!(
             on_stats.samples <= off_stats.samples,
@@ -78,7 +78,7 @@ fn skipping_is_exact_on_phantoms_for_every_brick_size() {
     ] {
         let volume = phantom.generate(n).unwrap();
         for brick in [4, 8, 16] {
-            let (on, off) = compare(&volume, brick, 40);
+            let (on, off) = compare(&volume, Brick::Cubic(brick), 40);
             assert!(
                 on < off,
                 "{} brick {brick}: no samples saved",
@@ -100,7 +100,7 @@ fn skipping_is_exact_on_real_volumes() {
         &ReadOptions::default(),
     )
     .unwrap();
-    let (on, off) = compare(&lung, 8, 48);
+    let (on, off) = compare(&lung, Brick::Cubic(8), 48);
     assert!(
         on * 2 < off,
         "the chest CT should skip most samples: {on} of {off}"
@@ -121,7 +121,26 @@ fn skipping_is_exact_on_real_volumes() {
         },
     )
     .unwrap();
-    compare(&heart, 4, 32);
+    compare(&heart, Brick::Cubic(4), 32);
+    compare(&heart, Brick::Voxels([3, 5, 2]), 32);
+}
+
+/// On an anisotropic grid (the head phantom with slices three voxels apart)
+/// bricks near cubic in world units (8×8×3) are exact like voxel cubes
+/// (8×8×8) and odd explicit shapes, and take fewer samples: a voxel cube is
+/// 24 units deep here, so every brick grazing the skull holds a deep slab.
+#[test]
+fn world_cubic_bricks_are_exact_and_tighter_on_anisotropic_grids() {
+    let head = Phantom::Head.generate(48).unwrap();
+    let volume = Volume::new(head.dims, [1.0, 1.0, 3.0], head.dtype, head.data).unwrap();
+    assert_eq!(Brick::Cubic(8).edges(volume.spacing), [8, 8, 3]);
+    let (cubic, off) = compare(&volume, Brick::Cubic(8), 40);
+    let (voxel_cube, _) = compare(&volume, Brick::Voxels([8, 8, 8]), 40);
+    compare(&volume, Brick::Voxels([5, 1, 7]), 40);
+    assert!(
+        (cubic as f64) < 0.9 * voxel_cube as f64 && voxel_cube < off,
+        "samples: world-cubic {cubic}, voxel cubes {voxel_cube}, unskipped {off}"
+    );
 }
 
 /// The sparse table answers every range like a scan would.

@@ -1,6 +1,7 @@
 // Empty-space skipping: a 3D-DDA over bricks that never moves a sample. The
 // samples t_k of the global lattice that fall in the brick holding sample k
-// are [k, end); a marcher takes them all or jumps to `end`.
+// are [k, end); a marcher takes them all or jumps to `end`. Bricks sit on the
+// grid of voxel centres: brick b spans voxel coordinates [b·E + ½, (b+1)·E + ½).
 
 // Bricks visited and skipped by this ray (for --stats and bench).
 uint g_bricks_visited = 0u;
@@ -21,12 +22,12 @@ void brick_walk_begin(vec3 origin, vec3 dir) {
 }
 
 uint brick_span(float t0, float dt, uint k, uint n, out uint brick) {
-    float edge = P.voxel.w;
+    vec3 edge = P.brick_edge.xyz;
     ivec3 grid = ivec3(P.grid.xyz);
     vec3 p = g_o_vox + (t0 + (float(k) + g_phase) * dt) * g_d_vox;
-    ivec3 b = clamp(ivec3(floor(p / edge)), ivec3(0), grid - 1);
+    ivec3 b = clamp(ivec3(floor((p - 0.5) / edge)), ivec3(0), grid - 1);
     brick = uint((b.z * grid.y + b.y) * grid.x + b.x);
-    vec3 t_planes = ((vec3(b) + g_exit_side) * edge - g_o_vox) * g_inv_d_vox;
+    vec3 t_planes = ((vec3(b) + g_exit_side) * edge + 0.5 - g_o_vox) * g_inv_d_vox;
     float t_exit = min(min(t_planes.x, t_planes.y), t_planes.z);
     uint end = uint(clamp(ceil((t_exit - t0) / dt - g_phase), 0.0, float(n)));
     g_bricks_visited += 1u;

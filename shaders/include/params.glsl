@@ -12,8 +12,9 @@ layout(std140, set = 0, binding = 5) uniform Params {
     vec4 tf_map;     // exact table coordinate u = q*x + y; sampler coordinate = q*z + w
     vec4 surface;    // x: iso value (normalised); y: early-exit opacity
     uvec4 image;     // width, height, bisection steps, table size
-    vec4 voxel;      // xyz: voxels per world unit (1/spacing); w: brick edge in voxels
+    vec4 voxel;      // xyz: voxels per world unit (1/spacing)
     uvec4 grid;      // xyz: bricks per axis
+    vec4 brick_edge; // xyz: brick edge per axis, in voxels
     uvec4 jitter;    // x: seed; y: 1 when sample phases are jittered
     vec4 gradient_opacity; // factor = clamp(|grad s| * x + y, 0, 1)
     vec4 preint;     // pre-integrated table coordinate = u * x + y (texel centres)

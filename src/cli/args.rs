@@ -3,6 +3,8 @@
 use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use voxray::render::bricks::MAX_BRICK_EDGE;
+use voxray::render::Brick;
 
 #[derive(Parser, Debug)]
 #[command(
@@ -258,9 +260,10 @@ pub struct SceneArgs {
     /// default: enough for 1e-4 voxel.
     #[arg(long)]
     pub refine: Option<u32>,
-    /// Brick edge in voxels for skipping: 4, 8 or 16.
-    #[arg(long, default_value_t = 8)]
-    pub brick: u32,
+    /// Skipping bricks: B (4, 8 or 16) voxels along the finest axis, near cubic
+    /// in world units along the others; or explicit edges X,Y,Z (1 to 64 voxels).
+    #[arg(long, default_value = "8", value_parser = parse_brick)]
+    pub brick: Brick,
     /// Enable the Khronos validation layer; any message fails the run.
     #[arg(long)]
     pub validate: bool,
@@ -319,6 +322,24 @@ fn parse_u32x3(s: &str) -> Result<[u32; 3], String> {
         return Err(format!("dims '{s}' must be whole non-negative numbers"));
     }
     Ok(v.map(|x| x as u32))
+}
+
+fn parse_brick(s: &str) -> Result<Brick, String> {
+    let brick = if s.contains(',') {
+        Brick::Voxels(parse_u32x3(s).map_err(|_| format!("brick '{s}' must be X,Y,Z voxels"))?)
+    } else {
+        Brick::Cubic(
+            s.trim()
+                .parse()
+                .map_err(|_| format!("brick '{s}' must be 4, 8, 16 or X,Y,Z"))?,
+        )
+    };
+    if !brick.is_valid() {
+        return Err(format!(
+            "brick '{s}': 4, 8 or 16 along the finest axis, or X,Y,Z edges of 1 to {MAX_BRICK_EDGE}"
+        ));
+    }
+    Ok(brick)
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32), String> {

@@ -15,7 +15,7 @@ struct Row {
     image: [u32; 2],
     step: f64,
     skip: bool,
-    brick: u32,
+    brick: [u32; 3],
     repeat: u32,
     median_ms: f64,
     min_ms: f64,

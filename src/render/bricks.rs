@@ -20,16 +20,67 @@ pub const BINDINGS: [DescriptorType; 2] = [
     DescriptorType::STORAGE_BUFFER,
 ];
 
-/// Brick edges `--brick` accepts.
+/// Brick edges `--brick` accepts along the finest axis.
 pub const BRICK_SIZES: [u32; 3] = [4, 8, 16];
 
-/// Per brick, the [min, max] of the stored values over the brick and its
-/// one-voxel apron, so every trilinear footprint inside the brick is covered.
+/// The longest explicit brick edge, in voxels.
+pub const MAX_BRICK_EDGE: u32 = 64;
+
+/// How big a brick is, in voxels per axis.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Brick {
+    /// B voxels along the finest axis and, along coarser ones, as many as keep
+    /// the brick nearest a cube in world units (at least one): B³ on an
+    /// isotropic grid, 8×8×1 for 8 on a CT of 0.57 mm pixels and 5 mm slices,
+    /// where 8³ bricks would be 4.6 × 4.6 × 40 mm and hold the march to slabs
+    /// eight slices deep around every rib.
+    Cubic(u32),
+    /// Explicit edges per axis.
+    Voxels([u32; 3]),
+}
+
+impl Brick {
+    /// The edges in voxels per axis on a grid of this spacing.
+    pub fn edges(self, spacing: [f64; 3]) -> [u32; 3] {
+        match self {
+            Brick::Cubic(b) => {
+                let finest = spacing.iter().copied().fold(f64::INFINITY, f64::min);
+                spacing.map(|s| ((b as f64 * finest / s).round() as u32).clamp(1, b))
+            }
+            Brick::Voxels(e) => e,
+        }
+    }
+
+    /// Whether the shape is one this renderer takes: 4, 8 or 16 along the
+    /// finest axis, or explicit edges of 1 to 64 voxels.
+    pub fn is_valid(self) -> bool {
+        match self {
+            Brick::Cubic(b) => BRICK_SIZES.contains(&b),
+            Brick::Voxels(e) => e.iter().all(|&v| (1..=MAX_BRICK_EDGE).contains(&v)),
+        }
+    }
+}
+
+/// Per brick, the [min, max] of the stored values over every voxel a
+/// trilinear footprint inside the brick can touch.
+///
+/// Bricks sit on the grid of voxel *centres*: brick b spans voxel
+/// coordinates [b·E + ½, (b + 1)·E + ½) along each axis (centre i at i + ½),
+/// so a sample inside interpolates voxels b·E … (b + 1)·E only — E + 1 per
+/// axis, the one-voxel apron on the far side alone. Bricks aligned to voxel
+/// faces would need an apron on both sides (E + 2): on a 5 mm CT with
+/// one-slice bricks that is three slices against two.
 pub struct BrickMap {
-    pub edge: u32,
+    pub edges: [u32; 3],
     pub grid: [u32; 3],
     pub ranges: Buffer,
     pub build_ms: f64,
+}
+
+/// Bricks per axis for `edges` over `dims` voxels: brick b holds the samples
+/// between centres b·E and (b + 1)·E, and the last one reaches the last centre.
+pub fn brick_grid(dims: [u32; 3], edges: [u32; 3]) -> [u32; 3] {
+    [0, 1, 2].map(|a| (dims[a].saturating_sub(1) / edges[a] + 1).max(1))
 }
 
 impl BrickMap {
@@ -43,10 +94,10 @@ impl BrickMap {
         pipeline: &ComputePipeline,
         value: &Image,
         sampler: &Sampler,
-        edge: u32,
+        edges: [u32; 3],
     ) -> Result<BrickMap> {
         let dims = value.desc.extent;
-        let grid = dims.map(|d| d.div_ceil(edge));
+        let grid = brick_grid(dims, edges);
         let count: u64 = grid.iter().map(|&g| g as u64).product();
         let ranges = Buffer::host(
             device,
@@ -64,7 +115,9 @@ impl BrickMap {
         )?;
         let push: Vec<u8> = dims
             .iter()
-            .chain(&[edge])
+            .chain(&[0])
+            .chain(&edges)
+            .chain(&[0])
             .chain(&grid)
             .chain(&[0])
             .flat_map(|v| (*v as i32).to_le_bytes())
@@ -88,7 +141,7 @@ impl BrickMap {
         rec.submit()?;
         let build_ms = queries.elapsed_ms()?.first().copied().unwrap_or(0.0);
         Ok(BrickMap {
-            edge,
+            edges,
             grid,
             ranges,
             build_ms,
@@ -140,7 +193,10 @@ impl BrickMap {
                     // a brick is empty only if the TF is clear over its
                     // neighbourhood's range. The table's bilinear filter
                     // reaches one of its entries further.
-                    let reach = (scene.step / self.edge as f64).ceil().max(1.0) as usize;
+                    // Conservative: a step is at most `scene.step` voxels along any axis.
+                    let reach = self
+                        .edges
+                        .map(|e| (scene.step / e as f64).ceil().max(1.0) as usize);
                     ranges = dilate(&ranges, params.grid, reach);
                     margin += table.len().div_ceil(PREINT_SIZE as usize - 1);
                 }
@@ -196,16 +252,16 @@ pub fn occupancy_buffer(
 }
 
 /// Each brick's range widened to the hull of the ranges within `reach`
-/// bricks along every axis (a separable min/max filter over the grid).
-fn dilate(ranges: &[[f32; 2]], grid: [u32; 3], reach: usize) -> Vec<[f32; 2]> {
+/// bricks along each axis (a separable min/max filter over the grid).
+fn dilate(ranges: &[[f32; 2]], grid: [u32; 3], reach: [usize; 3]) -> Vec<[f32; 2]> {
     let [nx, ny, nz] = grid.map(|g| g as usize);
     let mut out = ranges.to_vec();
     for (axis, stride, len) in [(0, 1, nx), (1, nx, ny), (2, nx * ny, nz)] {
         let src = out.clone();
         for (i, r) in out.iter_mut().enumerate() {
             let at = [i % nx, (i / nx) % ny, i / (nx * ny)][axis];
-            let first = at.saturating_sub(reach);
-            let last = (at + reach).min(len - 1);
+            let first = at.saturating_sub(reach[axis]);
+            let last = (at + reach[axis]).min(len - 1);
             for other in first..=last {
                 let o = &src[i - at * stride + other * stride];
                 r[0] = r[0].min(o[0]);
@@ -244,5 +300,46 @@ impl RangeMax {
         let level = (usize::BITS - 1 - span.leading_zeros()) as usize;
         let row = &self.levels[level];
         row[lo].max(row[hi + 1 - (1 << level)])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cubic_bricks_follow_the_spacing() {
+        assert_eq!(Brick::Cubic(8).edges([1.0; 3]), [8, 8, 8]);
+        // The chest CT: 0.5703 mm pixels, 5 mm slices → 8 · 0.5703 / 5 = 0.91 → 1.
+        assert_eq!(
+            Brick::Cubic(8).edges([0.5703125, 0.5703125, 5.0]),
+            [8, 8, 1]
+        );
+        // 16 · 1 / 2.5 = 6.4 → 6; the finest axis need not be x.
+        assert_eq!(Brick::Cubic(16).edges([2.5, 1.0, 1.0]), [6, 16, 16]);
+        assert_eq!(Brick::Voxels([3, 5, 7]).edges([1.0, 9.0, 1.0]), [3, 5, 7]);
+        assert!(!Brick::Cubic(5).is_valid() && !Brick::Voxels([0, 8, 8]).is_valid());
+        assert!(Brick::Voxels([1, 64, 2]).is_valid() && !Brick::Voxels([1, 65, 2]).is_valid());
+    }
+
+    /// Brick b holds samples between centres b·E and (b + 1)·E (voxel
+    /// coordinates b·E + ½ …): the last brick must reach the last centre,
+    /// dims − ½, and no brick may start past it.
+    #[test]
+    fn the_grid_covers_every_centre_and_no_more() {
+        for dims in 1..40u32 {
+            for edge in 1..12u32 {
+                let g = brick_grid([dims, 1, 1], [edge, 1, 1])[0];
+                let last_centre = dims as f64 - 0.5;
+                assert!(
+                    (g * edge) as f64 + 0.5 > last_centre,
+                    "{dims} voxels, edge {edge}"
+                );
+                assert!(
+                    ((g - 1) * edge) as f64 + 0.5 <= last_centre.max(0.5),
+                    "{dims}, {edge}"
+                );
+            }
+        }
     }
 }

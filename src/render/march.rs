@@ -132,7 +132,8 @@ pub struct MarchParams {
     pub refine_iterations: u32,
     /// Voxels per world unit along each axis.
     pub to_voxel: [f64; 3],
-    pub brick: u32,
+    /// Brick edges in voxels per axis.
+    pub brick: [u32; 3],
     /// Bricks per axis.
     pub grid: [u32; 3],
     pub jitter: Option<u32>,
@@ -178,8 +179,8 @@ impl MarchParams {
             height: size.1,
             refine_iterations: scene.refine_iterations(),
             to_voxel: spacing.map(|s| 1.0 / s),
-            brick: scene.brick,
-            grid: dims.map(|d| d.div_ceil(scene.brick)),
+            brick: scene.brick.edges(spacing),
+            grid: super::bricks::brick_grid(dims, scene.brick.edges(spacing)),
             jitter: scene.jitter,
             // |∇v| = |∇s|·span: the ramp on stored values is |∇s|·span/(HI−LO) − LO/(HI−LO).
             gradient_opacity: scene.gradient_opacity.map_or([0.0, 1.0], |[lo, hi]| {
@@ -245,7 +246,7 @@ impl MarchParams {
         bytes.extend(uints.iter().flat_map(|u| u.to_le_bytes()));
         let v = self.to_voxel;
         bytes.extend(
-            [v[0], v[1], v[2], self.brick as f64]
+            [v[0], v[1], v[2], 0.0]
                 .iter()
                 .flat_map(|x| (*x as f32).to_le_bytes()),
         );
@@ -253,6 +254,11 @@ impl MarchParams {
             [self.grid[0], self.grid[1], self.grid[2], 0]
                 .iter()
                 .flat_map(|u| u.to_le_bytes()),
+        );
+        bytes.extend(
+            [self.brick[0], self.brick[1], self.brick[2], 0]
+                .iter()
+                .flat_map(|&e| (e as f32).to_le_bytes()),
         );
         let jitter = [self.jitter.unwrap_or(0), self.jitter.is_some() as u32, 0, 0];
         bytes.extend(jitter.iter().flat_map(|u| u.to_le_bytes()));

@@ -22,6 +22,7 @@ pub mod transfer;
 mod transfer_import;
 mod upload;
 
+pub use bricks::Brick;
 pub use camera::{Camera, RayFrame, ViewAxis};
 pub use frame::{Frame, OutputKind};
 pub use gpu::Gpu;

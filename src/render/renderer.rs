@@ -169,15 +169,15 @@ impl Renderer {
         Ok(())
     }
 
-    /// Builds (or rebuilds, for another edge) the brick map.
-    fn build_bricks(&mut self, edge: u32) -> Result<()> {
+    /// Builds (or rebuilds, for other edges) the brick map.
+    fn build_bricks(&mut self, edges: [u32; 3]) -> Result<()> {
         if self.brick_pipeline.is_none() {
             self.brick_pipeline = Some(ComputePipeline::new(
                 &self.device,
                 &PipelineDesc {
                     spirv: bricks::SPIRV,
                     bindings: &bricks::BINDINGS,
-                    push_constant_bytes: 32,
+                    push_constant_bytes: 48,
                     specialization: &[],
                 },
             )?);
@@ -189,7 +189,7 @@ impl Renderer {
                 pipeline,
                 &self.value,
                 &self.sampler,
-                edge,
+                edges,
             )?);
         }
         Ok(())
@@ -243,10 +243,10 @@ impl Renderer {
         let (lut, lut_staging) = upload::table_image(&device, &table)?;
         let targets = march::Targets::new(&device, &params)?;
         let tf2d_table = scene.tf2d.as_ref().map(|t| (t.bake(scene.step), t.columns));
-        let built_bricks =
-            scene.skips() && self.bricks.as_ref().is_none_or(|b| b.edge != scene.brick);
+        let edges = scene.brick.edges(self.spacing);
+        let built_bricks = scene.skips() && self.bricks.as_ref().is_none_or(|b| b.edges != edges);
         if built_bricks {
-            self.build_bricks(scene.brick)?;
+            self.build_bricks(edges)?;
         }
         // Compile (or reuse) the pipeline before borrowing the textures for the set.
         let key = march::specialization(scene);
@@ -398,7 +398,7 @@ impl Renderer {
             wall_ms: wall.elapsed().as_secs_f64() * 1e3,
             samples,
             skip: scene.skips(),
-            brick: scene.brick,
+            brick: edges,
             bricks: self
                 .bricks
                 .as_ref()

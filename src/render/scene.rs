@@ -210,8 +210,8 @@ pub struct Scene {
     pub early_exit: f64,
     /// Empty-space skipping over a brick map; never moves a sample.
     pub skip: bool,
-    /// Brick edge in voxels (4, 8 or 16).
-    pub brick: u32,
+    /// The bricks of the skipping map (default: 8 along the finest axis, near cubic in world units).
+    pub brick: super::bricks::Brick,
     /// Per-pixel sample phase from a hash of this seed (None: phase ½).
     pub jitter: Option<u32>,
     pub compositing: Compositing,
@@ -242,7 +242,7 @@ impl Scene {
             lighting: Lighting::default(),
             early_exit: 0.99,
             skip: true,
-            brick: 8,
+            brick: super::bricks::Brick::Cubic(8),
             jitter: None,
             compositing: Compositing::Under,
             gradient_opacity: None,
@@ -294,10 +294,11 @@ impl Scene {
         if !(self.early_exit.is_finite() && self.early_exit > 0.0) {
             return Err(Error::Scene("early-exit opacity must be in (0, 1]".into()));
         }
-        if !super::bricks::BRICK_SIZES.contains(&self.brick) {
+        if !self.brick.is_valid() {
             return Err(Error::Scene(format!(
-                "brick size {} must be 4, 8 or 16",
-                self.brick
+                "brick {:?}: must be 4, 8 or 16 voxels along the finest axis, or edges of 1 to {}",
+                self.brick,
+                super::bricks::MAX_BRICK_EDGE
             )));
         }
         let l = self.lighting;

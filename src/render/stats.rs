@@ -83,7 +83,8 @@ pub struct FrameStats {
     pub wall_ms: f64,
     pub samples: u64,
     pub skip: bool,
-    pub brick: u32,
+    /// Brick edges in voxels per axis.
+    pub brick: [u32; 3],
     /// Bricks in the map (0 without skipping).
     pub bricks: u64,
     /// Brick spans the rays entered, and how many of those they jumped.
