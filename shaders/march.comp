@@ -41,9 +41,10 @@ layout(set = 0, binding = 2) uniform sampler1D u_tf;
 layout(set = 0, binding = 3, rgba32f) uniform writeonly image2D u_out;
 // Per image row: samples taken, bricks visited, bricks skipped.
 layout(set = 0, binding = 4) buffer Counters { uint row_counters[]; };
-// Brick map (stored-value min, max per brick) and this scene's occupancy.
+// Brick map (stored-value min, max per brick) and this scene's occupancy:
+// per brick, its L∞ distance in bricks to the nearest useful one (0: useful).
 layout(set = 0, binding = 6) readonly buffer Ranges { vec2 brick_range[]; };
-layout(set = 0, binding = 7) readonly buffer Occupancy { uint brick_active[]; };
+layout(set = 0, binding = 7) readonly buffer Occupancy { uint brick_empty_distance[]; };
 // PRE: the premultiplied RGBA16F volume; PREINT: the segment table as a
 // size x size x 1 volume; TF2D: the 2D TF table, columns x rows x 1; POST:
 // the value texture again, never read.
@@ -59,15 +60,17 @@ float g_phase = 0.5;
 #include "shade.glsl"
 #include "tf.glsl"
 
-// Whether a brick can change the ray's result: static occupancy, except
-// MIP (brick max above the running max r) and MinIP (brick min below it).
-bool brick_useful(uint brick, float r) {
+// 0 when a brick can change the ray's result, else how far (in bricks,
+// L∞) it lies from the nearest one that can: the scene's static map, except
+// for MIP (useful when the brick's max exceeds the running max r) and MinIP
+// (min below it), whose emptiness changes along the ray: 0 or 1.
+uint brick_distance(uint brick, float r) {
     if (MODE == MIP) {
-        return brick_range[brick].y > r;
+        return brick_range[brick].y > r ? 0u : 1u;
     } else if (MODE == MINIP) {
-        return brick_range[brick].x < r;
+        return brick_range[brick].x < r ? 0u : 1u;
     }
-    return brick_active[brick] != 0u;
+    return brick_empty_distance[brick];
 }
 
 #include "bricks.glsl"
@@ -236,9 +239,9 @@ vec4 march_composite(vec3 origin, vec3 dir, float t0, float dt, uint n, out uint
         uint span_end[MAX_SPANS];
         uint spans = 0u;
         for (uint k = 0u; k < n;) {
-            uint brick;
-            uint e = brick_span(t0, dt, k, n, brick);
-            if (!brick_useful(brick, 0.0)) {
+            uint distance;
+            uint e = brick_span(t0, dt, k, n, 0.0, distance);
+            if (distance != 0u) {
                 g_bricks_skipped += 1u;
             } else if (spans > 0u && span_end[spans - 1u] == k) {
                 span_end[spans - 1u] = e; // continues the last run

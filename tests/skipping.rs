@@ -155,3 +155,44 @@ fn range_max_matches_a_scan() {
         }
     }
 }
+
+/// Empty bricks are jumped a cube at a time (each brick knows its L∞
+/// distance to the nearest useful one), not walked one by one: along z
+/// through 128³ voxels in 8³ bricks a brick-by-brick walk takes 16 steps per
+/// ray; with a small blob at the centre most columns are far from it, and
+/// the walk takes under 4 steps per ray on average (measured 3.66). The
+/// image still matches the unskipped one.
+#[test]
+fn empty_space_is_jumped_a_cube_at_a_time() {
+    let n = 128u32;
+    let data: Vec<f32> = (0..n * n * n)
+        .map(|i| {
+            let p = [i % n, (i / n) % n, i / (n * n)].map(|c| c as f32 + 0.5 - n as f32 / 2.0);
+            f32::from(p[0] * p[0] + p[1] * p[1] + p[2] * p[2] < 25.0)
+        })
+        .collect();
+    let volume = Volume::new([n; 3], [1.0; 3], voxray::volume::DType::F32, data).unwrap();
+    let (gpu, log) = common::gpu();
+    let mut renderer = Renderer::new(&gpu, &volume, None).unwrap();
+    let mut scene = common::scene(
+        Mode::Composite,
+        tf_for(Mode::Composite, &volume),
+        0.5,
+        0.5,
+        false,
+    );
+    scene.skip = false;
+    let (off, _) = renderer.render(&scene, &common::view_z(), n, n).unwrap();
+    scene.skip = true;
+    let (on, stats) = renderer.render(&scene, &common::view_z(), n, n).unwrap();
+    assert!(common::max_frame_diff(&off, &on) <= 1e-6);
+    let rays = (n * n) as f64;
+    let steps_per_ray = stats.bricks_visited as f64 / rays;
+    assert!(
+        steps_per_ray < 4.0,
+        "{steps_per_ray} brick steps per ray (16 without jumps)"
+    );
+    drop(renderer);
+    drop(gpu);
+    common::assert_clean(&log);
+}

@@ -21,28 +21,36 @@ void brick_walk_begin(vec3 origin, vec3 dir) {
     g_exit_side = step(0.0, safe);
 }
 
-uint brick_span(float t0, float dt, uint k, uint n, out uint brick) {
+// One step of the walk from sample k: `distance` is the brick's (the
+// marcher's brick_distance, given its running value r; 0 when it can change
+// the result) and the return value the first sample past the bricks it
+// vouches for: the brick itself when useful, else the whole cube of bricks
+// within distance − 1 of it, all empty. Branch-free: a cube of radius 0 is
+// the brick.
+uint brick_span(float t0, float dt, uint k, uint n, float r, out uint distance) {
     vec3 edge = P.brick_edge.xyz;
     ivec3 grid = ivec3(P.grid.xyz);
     vec3 p = g_o_vox + (t0 + (float(k) + g_phase) * dt) * g_d_vox;
     ivec3 b = clamp(ivec3(floor((p - 0.5) / edge)), ivec3(0), grid - 1);
-    brick = uint((b.z * grid.y + b.y) * grid.x + b.x);
-    vec3 t_planes = ((vec3(b) + g_exit_side) * edge + 0.5 - g_o_vox) * g_inv_d_vox;
+    distance = brick_distance(uint((b.z * grid.y + b.y) * grid.x + b.x), r);
+    float radius = float(max(distance, 1u) - 1u);
+    vec3 cube_exit = vec3(b) + g_exit_side * (2.0 * radius + 1.0) - radius;
+    vec3 t_planes = (cube_exit * edge + 0.5 - g_o_vox) * g_inv_d_vox;
     float t_exit = min(min(t_planes.x, t_planes.y), t_planes.z);
     uint end = uint(clamp(ceil((t_exit - t0) / dt - g_phase), 0.0, float(n)));
     g_bricks_visited += 1u;
     return clamp(end, k + 1u, n);
 }
 
-// From sample k, skips every brick that cannot change the result (the
-// marcher's brick_useful, given its running value r) and returns the first
-// sample of the next useful span (or n); `end` becomes that span's end.
+// From sample k, skips every brick that cannot change the result, given the
+// marcher's running value r, and returns the first sample of the next useful
+// span (or n); `end` becomes that span's end.
 uint next_useful_span(float t0, float dt, uint k, uint n, float r, out uint end) {
     end = k;
     while (k < n) {
-        uint brick;
-        end = brick_span(t0, dt, k, n, brick);
-        if (brick_useful(brick, r)) {
+        uint distance;
+        end = brick_span(t0, dt, k, n, r, distance);
+        if (distance == 0u) {
             break;
         }
         g_bricks_skipped += 1u;

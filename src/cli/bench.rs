@@ -122,8 +122,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         "samples",
         "Msamp/s",
         "of full",
-        "bricks in",
-        "skipped",
+        "walk steps",
+        "jumps",
         "speedup"
     );
     for r in &rows {

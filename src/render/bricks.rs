@@ -4,6 +4,7 @@
 
 use std::sync::Arc;
 
+use super::brick_distance::empty_distance;
 use super::classification::PREINT_SIZE;
 use super::march::MarchParams;
 use super::scene::{Classification, Mode, Scene};
@@ -162,20 +163,20 @@ impl BrickMap {
             .collect()
     }
 
-    /// Which bricks can change `scene`'s image (1) and which cannot (0).
-    /// MIP and MinIP have no static emptiness: all active, the shader skips
-    /// by comparing each brick's range with the ray's running result.
-    pub fn occupancy(&self, scene: &Scene, params: &MarchParams, table: &[[f64; 4]]) -> Vec<u32> {
+    /// Which bricks can change `scene`'s image. MIP and MinIP have no static
+    /// emptiness: all useful, the shader skips by comparing each brick's
+    /// range with the ray's running result.
+    pub fn occupancy(&self, scene: &Scene, params: &MarchParams, table: &[[f64; 4]]) -> Vec<bool> {
         let ranges = self.ranges();
         match scene.mode {
-            Mode::Mip | Mode::Minip => vec![1; ranges.len()],
+            Mode::Mip | Mode::Minip => vec![true; ranges.len()],
             Mode::Average => ranges
                 .iter()
-                .map(|r| u32::from(!(r[0] == 0.0 && r[1] == 0.0)))
+                .map(|r| !(r[0] == 0.0 && r[1] == 0.0))
                 .collect(),
             Mode::Distance | Mode::Iso => {
                 let sigma = params.surface[0] as f32;
-                ranges.iter().map(|r| u32::from(r[1] >= sigma)).collect()
+                ranges.iter().map(|r| r[1] >= sigma).collect()
             }
             Mode::Composite => {
                 let alpha = RangeMax::new(table.iter().map(|c| c[3]).collect());
@@ -205,7 +206,7 @@ impl BrickMap {
                     .map(|r| {
                         let lo = (index(r[0]).floor() as usize).saturating_sub(margin);
                         let hi = ((index(r[1]).ceil() as usize) + margin).min(table.len() - 1);
-                        u32::from(alpha.max(lo, hi) > 0.0)
+                        alpha.max(lo, hi) > 0.0
                     })
                     .collect()
             }
@@ -213,7 +214,8 @@ impl BrickMap {
     }
 }
 
-/// This scene's occupancy flags as a storage buffer (a 2D TF counts each
+/// This scene's occupancy as a storage buffer of each brick's distance to the
+/// nearest useful one (0: useful; see [`empty_distance`]; a 2D TF counts each
 /// value at its most opaque gradient), or a 16-byte stand-in when the scene
 /// does not skip: the shader then never reads either brick binding.
 pub fn occupancy_buffer(
@@ -232,7 +234,7 @@ pub fn occupancy_buffer(
             "unused binding",
         );
     };
-    let flags = match tf2d {
+    let useful = match tf2d {
         Some((baked, columns)) => b.occupancy(
             scene,
             params,
@@ -240,7 +242,8 @@ pub fn occupancy_buffer(
         ),
         None => b.occupancy(scene, params, table),
     };
-    let bytes: Vec<u8> = flags.iter().flat_map(|f| f.to_le_bytes()).collect();
+    let distance = empty_distance(&useful, b.grid);
+    let bytes: Vec<u8> = distance.iter().flat_map(|d| d.to_le_bytes()).collect();
     let mut buffer = Buffer::host(
         device,
         bytes.len() as u64,

@@ -1,6 +1,7 @@
 //! Rendering: scene description, camera, transfer function, and the passes.
 
 pub mod analytic;
+pub mod brick_distance;
 pub mod bricks;
 pub mod camera;
 pub mod classification;

@@ -87,7 +87,8 @@ pub struct FrameStats {
     pub brick: [u32; 3],
     /// Bricks in the map (0 without skipping).
     pub bricks: u64,
-    /// Brick spans the rays entered, and how many of those they jumped.
+    /// Steps of the rays' brick walks (a useful brick, or a cube of empty
+    /// ones jumped at once), and how many of those were jumps.
     pub bricks_visited: u64,
     pub bricks_skipped: u64,
     pub samples_per_second: f64,
