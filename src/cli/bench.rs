@@ -19,6 +19,9 @@ struct Row {
     repeat: u32,
     median_ms: f64,
     min_ms: f64,
+    /// Median wall time of a whole `render` call: host work, submission,
+    /// the march and the image's readback.
+    median_wall_ms: f64,
     samples: u64,
     samples_per_second: f64,
     /// Samples the same frame takes without skipping.
@@ -76,19 +79,21 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             renderer.render(&scene, &p.camera, w, h)?; // warm-up: pipelines, gradient, bricks
             bar.inc(1);
             let mut times = Vec::new();
+            let mut walls = Vec::new();
             let mut last = None;
             for _ in 0..args.repeat {
                 let (_, stats) = renderer.render(&scene, &p.camera, w, h)?;
                 times.push(stats.gpu.march_ms);
+                walls.push(stats.wall_ms);
                 last = Some(stats);
                 bar.inc(1);
             }
             let stats = last.context("no timed render")?;
             let min_ms = times.iter().copied().fold(f64::INFINITY, f64::min);
-            pair.push((skip, median(times), min_ms, stats));
+            pair.push((skip, median(times), min_ms, median(walls), stats));
         }
-        let (base_ms, base_samples) = (pair[0].1, pair[0].3.samples);
-        for (skip, median_ms, min_ms, s) in pair {
+        let (base_ms, base_samples) = (pair[0].1, pair[0].4.samples);
+        for (skip, median_ms, min_ms, median_wall_ms, s) in pair {
             rows.push(Row {
                 device: s.device.clone(),
                 mode: s.mode,
@@ -99,6 +104,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 repeat: args.repeat,
                 median_ms,
                 min_ms,
+                median_wall_ms,
                 samples: s.samples,
                 samples_per_second: s.samples as f64 / (median_ms / 1e3),
                 samples_without_skip: base_samples,
@@ -114,11 +120,12 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     Gpu::check_validation(&log)?;
 
     println!(
-        "{:>6} {:>4} {:>10} {:>10} {:>12} {:>10} {:>9} {:>12} {:>12} {:>8}",
+        "{:>6} {:>4} {:>10} {:>10} {:>8} {:>12} {:>10} {:>9} {:>12} {:>12} {:>8}",
         "step",
         "skip",
         "median ms",
         "min ms",
+        "wall ms",
         "samples",
         "Msamp/s",
         "of full",
@@ -128,11 +135,12 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     );
     for r in &rows {
         println!(
-            "{:>6} {:>4} {:>10.1} {:>10.1} {:>12} {:>10.1} {:>8.1}% {:>12} {:>12} {:>7.2}x",
+            "{:>6} {:>4} {:>10.1} {:>10.1} {:>8.1} {:>12} {:>10.1} {:>8.1}% {:>12} {:>12} {:>7.2}x",
             r.step,
             if r.skip { "on" } else { "off" },
             r.median_ms,
             r.min_ms,
+            r.median_wall_ms,
             r.samples,
             r.samples_per_second / 1e6,
             100.0 * r.samples as f64 / r.samples_without_skip.max(1) as f64,

@@ -76,6 +76,10 @@ pub struct BrickMap {
     pub grid: [u32; 3],
     pub ranges: Buffer,
     pub build_ms: f64,
+    /// The ranges as the host read them back once, for occupancy.
+    host_ranges: Vec<[f32; 2]>,
+    /// The last scene's occupancy buffer and the key it was built for.
+    occupancy: Option<(u64, Buffer)>,
 }
 
 /// Bricks per axis for `edges` over `dims` voxels: brick b holds the samples
@@ -141,17 +145,7 @@ impl BrickMap {
         );
         rec.submit()?;
         let build_ms = queries.elapsed_ms()?.first().copied().unwrap_or(0.0);
-        Ok(BrickMap {
-            edges,
-            grid,
-            ranges,
-            build_ms,
-        })
-    }
-
-    /// The brick ranges, as the host reads them back.
-    pub fn ranges(&self) -> Vec<[f32; 2]> {
-        self.ranges
+        let host_ranges = ranges
             .read()
             .chunks_exact(8)
             .map(|c| {
@@ -160,7 +154,62 @@ impl BrickMap {
                     f32::from_le_bytes([c[4], c[5], c[6], c[7]]),
                 ]
             })
-            .collect()
+            .collect();
+        Ok(BrickMap {
+            edges,
+            grid,
+            ranges,
+            build_ms,
+            host_ranges,
+            occupancy: None,
+        })
+    }
+
+    /// The brick ranges, as the host reads them back.
+    pub fn ranges(&self) -> &[[f32; 2]] {
+        &self.host_ranges
+    }
+
+    /// The occupancy buffer `prepare_occupancy` made last.
+    pub fn occupancy_buffer(&self) -> Option<&Buffer> {
+        self.occupancy.as_ref().map(|(_, b)| b)
+    }
+
+    /// Makes this scene's occupancy buffer, each brick's distance to the
+    /// nearest useful one (0: useful; see [`empty_distance`]; a 2D TF counts
+    /// each value at its most opaque gradient), unless the last scene's key
+    /// (mode, classification, step, tables and their maps) was the same.
+    pub fn prepare_occupancy(
+        &mut self,
+        device: &Arc<Device>,
+        scene: &Scene,
+        params: &MarchParams,
+        table: &[[f64; 4]],
+        tf2d: Option<&(Vec<[f64; 4]>, usize)>,
+    ) -> Result<()> {
+        let key = occupancy_key(scene, params, table, tf2d);
+        if self.occupancy.as_ref().is_some_and(|(k, _)| *k == key) {
+            return Ok(());
+        }
+        let useful = match tf2d {
+            Some((baked, columns)) => self.occupancy(
+                scene,
+                params,
+                &super::tf2d::TransferFunction2D::alpha_over_gradients(baked, *columns),
+            ),
+            None => self.occupancy(scene, params, table),
+        };
+        let distance = empty_distance(&useful, self.grid);
+        let bytes: Vec<u8> = distance.iter().flat_map(|d| d.to_le_bytes()).collect();
+        let mut buffer = Buffer::host(
+            device,
+            bytes.len() as u64,
+            BufferUsageFlags::STORAGE_BUFFER,
+            "brick occupancy",
+        )?;
+        buffer.write(&bytes);
+        self.occupancy = Some((key, buffer));
+        Ok(())
     }
 
     /// Which bricks can change `scene`'s image. MIP and MinIP have no static
@@ -188,7 +237,7 @@ impl BrickMap {
                 // Three entries of margin each side: f32 rounding, and the
                 // RGBA16F value (rounded toward zero) of shaded scenes.
                 let mut margin = 3;
-                let mut ranges = ranges;
+                let mut ranges = std::borrow::Cow::Borrowed(ranges);
                 if scene.classification == Classification::Preint {
                     // A segment runs between samples in neighbouring bricks:
                     // a brick is empty only if the TF is clear over its
@@ -198,7 +247,7 @@ impl BrickMap {
                     let reach = self
                         .edges
                         .map(|e| (scene.step / e as f64).ceil().max(1.0) as usize);
-                    ranges = dilate(&ranges, params.grid, reach);
+                    ranges = dilate(&ranges, params.grid, reach).into();
                     margin += table.len().div_ceil(PREINT_SIZE as usize - 1);
                 }
                 ranges
@@ -214,44 +263,40 @@ impl BrickMap {
     }
 }
 
-/// This scene's occupancy as a storage buffer of each brick's distance to the
-/// nearest useful one (0: useful; see [`empty_distance`]; a 2D TF counts each
-/// value at its most opaque gradient), or a 16-byte stand-in when the scene
-/// does not skip: the shader then never reads either brick binding.
-pub fn occupancy_buffer(
-    device: &Arc<Device>,
-    bricks: Option<&BrickMap>,
+/// What a scene's occupancy depends on beside the brick map.
+fn occupancy_key(
     scene: &Scene,
     params: &MarchParams,
     table: &[[f64; 4]],
     tf2d: Option<&(Vec<[f64; 4]>, usize)>,
-) -> Result<Buffer> {
-    let Some(b) = bricks else {
-        return Buffer::host(
-            device,
-            16,
-            BufferUsageFlags::STORAGE_BUFFER,
-            "unused binding",
-        );
-    };
-    let useful = match tf2d {
-        Some((baked, columns)) => b.occupancy(
-            scene,
-            params,
-            &super::tf2d::TransferFunction2D::alpha_over_gradients(baked, *columns),
-        ),
-        None => b.occupancy(scene, params, table),
-    };
-    let distance = empty_distance(&useful, b.grid);
-    let bytes: Vec<u8> = distance.iter().flat_map(|d| d.to_le_bytes()).collect();
-    let mut buffer = Buffer::host(
+) -> u64 {
+    use std::hash::{Hash, Hasher};
+    let mut h = std::collections::hash_map::DefaultHasher::new();
+    scene.mode.hash(&mut h);
+    scene.classification.hash(&mut h);
+    let tf2d_table = tf2d.map_or(&[][..], |(t, _)| &t[..]);
+    tf2d.map(|(_, c)| *c).hash(&mut h);
+    let scalars = [
+        scene.step,
+        params.tf_map[0],
+        params.tf_map[1],
+        params.surface[0],
+    ];
+    for v in table.iter().chain(tf2d_table).flatten().chain(&scalars) {
+        v.to_bits().hash(&mut h);
+    }
+    h.finish()
+}
+
+/// A 16-byte stand-in for the brick bindings of scenes that do not skip:
+/// the shader then never reads them.
+pub fn unused_buffer(device: &Arc<Device>) -> Result<Buffer> {
+    Buffer::host(
         device,
-        bytes.len() as u64,
+        16,
         BufferUsageFlags::STORAGE_BUFFER,
-        "brick occupancy",
-    )?;
-    buffer.write(&bytes);
-    Ok(buffer)
+        "unused binding",
+    )
 }
 
 /// Each brick's range widened to the hull of the ranges within `reach`

@@ -253,10 +253,13 @@ impl Renderer {
         self.ensure_pipeline(key)?;
         // The brick map and this scene's occupancy; without skipping the
         // shader never reads either binding, so both get a 16-byte stand-in.
+        if let Some(b) = self.bricks.as_mut().filter(|_| scene.skips()) {
+            b.prepare_occupancy(&device, scene, &params, &table, tf2d_table.as_ref())?;
+        }
+        let unused = bricks::unused_buffer(&device)?;
         let bricks = self.bricks.as_ref().filter(|_| scene.skips());
-        let occupancy =
-            bricks::occupancy_buffer(&device, bricks, scene, &params, &table, tf2d_table.as_ref())?;
-        let ranges = bricks.map_or(&occupancy, |b| &b.ranges);
+        let occupancy = bricks.and_then(|b| b.occupancy_buffer()).unwrap_or(&unused);
+        let ranges = bricks.map_or(&unused, |b| &b.ranges);
 
         let queries = QueryPool::timestamps(&device, 6)?;
         let mut rec = Recorder::begin(&device)?;
