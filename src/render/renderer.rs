@@ -331,7 +331,7 @@ impl Renderer {
                 Binding::StorageBuffer(&targets.counters),
                 Binding::Uniform(&targets.params),
                 Binding::StorageBuffer(ranges),
-                Binding::StorageBuffer(&occupancy),
+                Binding::StorageBuffer(occupancy),
                 Binding::Sampled(classified_view, &self.sampler, classified_layout),
                 Binding::Sampled(shadow_view, &self.sampler, shadow_layout),
             ],
