@@ -158,6 +158,7 @@ impl MarchParams {
         let l = scene.lighting;
         let extent = [0, 1, 2].map(|a| dims[a] as f64 * spacing[a]);
         let min_spacing = spacing.iter().copied().fold(f64::INFINITY, f64::min);
+        let brick = scene.brick.edges(spacing);
         MarchParams {
             frame,
             extent: DVec3::from_array(extent),
@@ -179,8 +180,8 @@ impl MarchParams {
             height: size.1,
             refine_iterations: scene.refine_iterations(),
             to_voxel: spacing.map(|s| 1.0 / s),
-            brick: scene.brick.edges(spacing),
-            grid: super::bricks::brick_grid(dims, scene.brick.edges(spacing)),
+            brick,
+            grid: super::bricks::brick_grid(dims, brick),
             jitter: scene.jitter,
             // |∇v| = |∇s|·span: the ramp on stored values is |∇s|·span/(HI−LO) − LO/(HI−LO).
             gradient_opacity: scene.gradient_opacity.map_or([0.0, 1.0], |[lo, hi]| {

@@ -243,7 +243,7 @@ impl Renderer {
         let (lut, lut_staging) = upload::table_image(&device, &table)?;
         let targets = march::Targets::new(&device, &params)?;
         let tf2d_table = scene.tf2d.as_ref().map(|t| (t.bake(scene.step), t.columns));
-        let edges = scene.brick.edges(self.spacing);
+        let edges = params.brick;
         let built_bricks = scene.skips() && self.bricks.as_ref().is_none_or(|b| b.edges != edges);
         if built_bricks {
             self.build_bricks(edges)?;
