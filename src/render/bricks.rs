@@ -215,7 +215,7 @@ impl BrickMap {
     /// Which bricks can change `scene`'s image. MIP and MinIP have no static
     /// emptiness: all useful, the shader skips by comparing each brick's
     /// range with the ray's running result.
-    pub fn occupancy(&self, scene: &Scene, params: &MarchParams, table: &[[f64; 4]]) -> Vec<bool> {
+    fn occupancy(&self, scene: &Scene, params: &MarchParams, table: &[[f64; 4]]) -> Vec<bool> {
         let ranges = self.ranges();
         match scene.mode {
             Mode::Mip | Mode::Minip => vec![true; ranges.len()],
@@ -272,31 +272,24 @@ fn occupancy_key(
 ) -> u64 {
     use std::hash::{Hash, Hasher};
     let mut h = std::collections::hash_map::DefaultHasher::new();
+    // The classification pass' key covers the method and the table with its map.
+    let tf_map = [params.tf_map[0], params.tf_map[1]];
+    let tables = match tf2d {
+        Some((baked, columns)) => (
+            super::classification::key(scene.classification, baked, tf_map),
+            Some(*columns),
+        ),
+        None => (
+            super::classification::key(scene.classification, table, tf_map),
+            None,
+        ),
+    };
+    tables.hash(&mut h);
     scene.mode.hash(&mut h);
-    scene.classification.hash(&mut h);
-    let tf2d_table = tf2d.map_or(&[][..], |(t, _)| &t[..]);
-    tf2d.map(|(_, c)| *c).hash(&mut h);
-    let scalars = [
-        scene.step,
-        params.tf_map[0],
-        params.tf_map[1],
-        params.surface[0],
-    ];
-    for v in table.iter().chain(tf2d_table).flatten().chain(&scalars) {
-        v.to_bits().hash(&mut h);
-    }
+    [scene.step, params.surface[0]]
+        .map(f64::to_bits)
+        .hash(&mut h);
     h.finish()
-}
-
-/// A 16-byte stand-in for the brick bindings of scenes that do not skip:
-/// the shader then never reads them.
-pub fn unused_buffer(device: &Arc<Device>) -> Result<Buffer> {
-    Buffer::host(
-        device,
-        16,
-        BufferUsageFlags::STORAGE_BUFFER,
-        "unused binding",
-    )
 }
 
 /// Each brick's range widened to the hull of the ranges within `reach`

@@ -256,10 +256,14 @@ impl Renderer {
         if let Some(b) = self.bricks.as_mut().filter(|_| scene.skips()) {
             b.prepare_occupancy(&device, scene, &params, &table, tf2d_table.as_ref())?;
         }
-        let unused = bricks::unused_buffer(&device)?;
+        // Scenes that do not skip never read either brick binding: the
+        // counters buffer stands in for both, as the value texture does for
+        // unused images.
         let bricks = self.bricks.as_ref().filter(|_| scene.skips());
-        let occupancy = bricks.and_then(|b| b.occupancy_buffer()).unwrap_or(&unused);
-        let ranges = bricks.map_or(&unused, |b| &b.ranges);
+        let occupancy = bricks
+            .and_then(|b| b.occupancy_buffer())
+            .unwrap_or(&targets.counters);
+        let ranges = bricks.map_or(&targets.counters, |b| &b.ranges);
 
         let queries = QueryPool::timestamps(&device, 6)?;
         let mut rec = Recorder::begin(&device)?;
