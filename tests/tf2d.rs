@@ -20,7 +20,11 @@ const RAMP: &str =
     r#"[{"value": 0, "rgba": [0.2, 0.5, 1, 0]}, {"value": 1, "rgba": [1, 0.8, 0.4, 0.3]}]"#;
 
 fn tf2d(json: &str) -> Arc<TransferFunction2D> {
-    let path = scratch(&format!("tf{}.json", json.len()));
+    // One file per call: tests run in parallel, and two JSONs of the same
+    // length once shared a name, one test reading while the other wrote.
+    static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let call = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let path = scratch(&format!("tf{call}.json"));
     std::fs::write(&path, json).unwrap();
     Arc::new(TransferFunction2D::load(&path).unwrap())
 }
