@@ -1,4 +1,5 @@
 //! The library's error type: every failure a user, a file or a driver can cause.
+#![forbid(unsafe_code)]
 
 use std::path::PathBuf;
 
@@ -42,6 +43,9 @@ pub enum Error {
     Output { path: PathBuf, message: String },
     #[error("invalid scene: {0}")]
     Scene(String),
+    /// A broken invariant of voxray itself, not of the input: a bug to report.
+    #[error("internal error (please report): {0}")]
+    Internal(String),
 }
 
 impl Error {

@@ -5,6 +5,11 @@
 //! [`render::Camera`] renders to a [`render::Frame`]. [`render::reference`]
 //! is the f64 CPU marcher the tests hold the GPU to.
 
+#![deny(clippy::undocumented_unsafe_blocks)]
+
+#[macro_use]
+mod named_enum;
+
 pub mod error;
 pub mod render;
 pub mod vk;

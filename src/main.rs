@@ -1,4 +1,5 @@
 //! `voxray`: render volumes headless from the command line.
+#![forbid(unsafe_code)]
 
 mod cli;
 

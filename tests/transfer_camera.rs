@@ -185,24 +185,6 @@ fn samples_lie_strictly_inside_the_segment() {
     );
 }
 
-/// The host's std140 bytes match the `Params` block in the shader: one
-/// 16-byte member per vec4/uvec4 line of shaders/include/params.glsl.
-#[test]
-fn march_params_match_the_shader_block() {
-    let glsl = include_str!("../shaders/include/params.glsl");
-    let members = glsl
-        .lines()
-        .filter(|l| l.trim_start().starts_with("vec4 ") || l.trim_start().starts_with("uvec4 "))
-        .count();
-    let scene =
-        voxray::render::Scene::new(voxray::render::Mode::Mip, TransferFunction::gray(0.0, 1.0));
-    let norm = voxray::render::Normalization { lo: 0.0, hi: 1.0 };
-    let frame = Camera::default().frame([8.0; 3], 4, 4);
-    let params =
-        voxray::render::march::MarchParams::new(&scene, frame, ([8; 3], [1.0; 3]), &norm, (4, 4));
-    assert_eq!(params.to_std140().len(), members * 16);
-}
-
 fn scratch(name: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("voxray-tf-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();

@@ -1,4 +1,5 @@
-// Per-frame parameters of march.comp (std140). Mirrors render::march::Params.
+// Per-frame parameters of march.comp (std140). build.rs reflects this block
+// into render::passes::shaders::march::Params; MarchParams::to_gpu fills it.
 layout(std140, set = 0, binding = 5) uniform Params {
     vec4 eye;        // xyz: ray origin at the image centre
     vec4 origin_dx;  // xyz: origin offset per unit of normalised x (orthographic)

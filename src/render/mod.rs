@@ -1,27 +1,21 @@
-//! Rendering: scene description, camera, transfer function, and the passes.
+//! Rendering: what to draw (`scene`), the GPU passes that draw it
+//! (`passes`), the renderer that runs them frame by frame, and the oracles
+//! the tests hold the GPU to (`oracles`).
+#![forbid(unsafe_code)]
 
-pub mod analytic;
-pub mod brick_distance;
-pub mod bricks;
-pub mod camera;
-pub mod classification;
 mod frame;
 mod gpu;
-pub mod gradient;
-pub mod march;
-pub mod metrics;
-pub mod presets;
-pub mod reference;
+pub mod oracles;
+pub mod passes;
 mod renderer;
 pub mod scene;
-mod scene_textures;
-pub mod shadows;
 mod stats;
 pub mod texels;
-pub mod tf2d;
-pub mod transfer;
-mod transfer_import;
-mod upload;
+
+// The paths the library has always offered.
+pub use oracles::{analytic, metrics, reference};
+pub use passes::{bricks, march};
+pub use scene::{camera, presets, tf2d, transfer};
 
 pub use bricks::Brick;
 pub use camera::{Camera, RayFrame, ViewAxis};

@@ -2,6 +2,9 @@
 
 use serde::Serialize;
 
+use super::scene::Scene;
+use super::texels::TexelFormat;
+
 /// Device memory per resource, in bytes.
 #[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
 pub struct MemoryUse {
@@ -95,4 +98,63 @@ pub struct FrameStats {
     pub memory: MemoryUse,
     /// Bytes of device memory per voxel for this mode's textures.
     pub bytes_per_voxel: f64,
+}
+
+/// What a frame measured, for [`FrameStats::collect`].
+pub(crate) struct Measured {
+    /// The frame's timestamp intervals (see [`PassTimes::from_intervals`]).
+    pub times: Vec<f64>,
+    pub once: OneOffs,
+    /// Samples, brick-walk steps and jumps, from the row counters.
+    pub counts: [u64; 3],
+    /// Bricks in the map (0 without skipping).
+    pub bricks: u64,
+    pub memory: MemoryUse,
+    pub wall_ms: f64,
+}
+
+impl FrameStats {
+    /// The statistics of one frame of `scene` on a volume of `dims` voxels.
+    pub(crate) fn collect(
+        device: &str,
+        (dims, spacing, format): ([u32; 3], [f64; 3], TexelFormat),
+        scene: &Scene,
+        brick: [u32; 3],
+        image: [u32; 2],
+        m: Measured,
+    ) -> FrameStats {
+        let [samples, bricks_visited, bricks_skipped] = m.counts;
+        let gpu = PassTimes::from_intervals(&m.times, m.once);
+        let voxels: u64 = dims.iter().map(|&d| d as u64).product();
+        FrameStats {
+            device: device.to_string(),
+            dims,
+            spacing,
+            texel_format: format.name(),
+            mode: scene.mode.name(),
+            shading: scene.shaded(),
+            classification: if scene.tf2d.is_some() {
+                "2d-tf"
+            } else {
+                scene.classification.name()
+            },
+            step: scene.step,
+            image,
+            samples_per_second: if gpu.march_ms > 0.0 {
+                samples as f64 / (gpu.march_ms / 1e3)
+            } else {
+                0.0
+            },
+            gpu,
+            wall_ms: m.wall_ms,
+            samples,
+            skip: scene.skips(),
+            brick,
+            bricks: m.bricks,
+            bricks_visited,
+            bricks_skipped,
+            bytes_per_voxel: m.memory.texture_bytes() as f64 / voxels as f64,
+            memory: m.memory,
+        }
+    }
 }

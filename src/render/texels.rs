@@ -5,10 +5,14 @@ use crate::error::{Error, Result};
 use crate::vk::{Device, Format, FormatFeatureFlags};
 use crate::volume::Volume;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum TexelFormat {
-    R32F,
-    R16,
+named_enum! {
+    /// How the value texture stores each voxel.
+    pub enum TexelFormat {
+        /// 32-bit float: exact.
+        R32F = 0 => "r32f": "32-bit float (exact)",
+        /// 16-bit unsigned normalised: half the memory, steps of 1/65535 of the range.
+        R16 = 1 => "r16": "16-bit normalised (half the memory)",
+    }
 }
 
 impl TexelFormat {
@@ -23,21 +27,6 @@ impl TexelFormat {
         match self {
             TexelFormat::R32F => Format::R32_SFLOAT,
             TexelFormat::R16 => Format::R16_UNORM,
-        }
-    }
-
-    pub fn name(self) -> &'static str {
-        match self {
-            TexelFormat::R32F => "r32f",
-            TexelFormat::R16 => "r16",
-        }
-    }
-
-    pub fn parse(s: &str) -> Option<TexelFormat> {
-        match s {
-            "r32f" => Some(TexelFormat::R32F),
-            "r16" => Some(TexelFormat::R16),
-            _ => None,
         }
     }
 }

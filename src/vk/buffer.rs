@@ -31,6 +31,7 @@ impl Buffer {
         // SAFETY: valid create info on a live device.
         let raw = unsafe { device.raw.create_buffer(&info, None) }
             .map_err(Error::vk("vkCreateBuffer"))?;
+        device.name_object(raw, what);
         // SAFETY: `raw` was just created from this device.
         let requirements = unsafe { device.raw.get_buffer_memory_requirements(raw) };
         let memory = Memory::allocate(

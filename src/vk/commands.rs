@@ -1,14 +1,16 @@
 //! Recording and submitting one command buffer, and timestamp queries.
 
+use std::marker::PhantomData;
 use std::sync::Arc;
 
 use ash::vk;
 
 use super::buffer::Buffer;
-use super::descriptors::DescriptorSet;
+use super::descriptors::{DescriptorPool, DescriptorSet};
 use super::device::Device;
 use super::image::{color_range, Image};
-use super::pipeline::ComputePipeline;
+use super::pipeline::{push_bytes, ComputePipeline};
+use super::shader::Shader;
 use crate::error::{Error, Result};
 
 /// One layout transition with the access scopes either side of it.
@@ -34,28 +36,60 @@ impl Transition {
     };
 }
 
+/// A descriptor set held by a [`Recorder`], from [`Recorder::bind`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SetId(usize);
+
+/// Anything a submission keeps alive until its fence signals.
+trait Kept {}
+impl<T> Kept for T {}
+
 /// A primary command buffer being recorded; `submit` runs it and waits.
-pub struct Recorder {
+///
+/// Everything a command refers to is borrowed for `'a`, so the borrow
+/// checker keeps it alive until the recorder is gone, which `submit` makes
+/// wait for the fence; what the caller would otherwise drop early (staging
+/// buffers) is handed over with [`Recorder::keep`]. Each recorder has its
+/// own command pool, so recorders on several threads never share one.
+pub struct Recorder<'a> {
     device: Arc<Device>,
+    pool: vk::CommandPool,
     raw: vk::CommandBuffer,
     fence: vk::Fence,
+    kept: Vec<Box<dyn Kept + 'a>>,
+    /// The descriptor sets bound so far; [`SetId`] indexes them.
+    sets: Vec<DescriptorSet<'a>>,
+    /// Submitted and not known to have finished: Drop waits for the device.
+    in_flight: bool,
+    uses: PhantomData<&'a ()>,
 }
 
-impl Recorder {
-    pub fn begin(device: &Arc<Device>) -> Result<Recorder> {
-        let alloc = vk::CommandBufferAllocateInfo::default()
-            .command_pool(device.command_pool)
-            .level(vk::CommandBufferLevel::PRIMARY)
-            .command_buffer_count(1);
-        // SAFETY: the pool belongs to this device; only this thread records into it.
-        let raw = unsafe { device.raw.allocate_command_buffers(&alloc) }
-            .map_err(Error::vk("vkAllocateCommandBuffers"))?[0];
+impl<'a> Recorder<'a> {
+    pub fn begin(device: &Arc<Device>) -> Result<Recorder<'a>> {
         let mut recorder = Recorder {
             device: Arc::clone(device),
-            raw,
+            pool: vk::CommandPool::null(),
+            raw: vk::CommandBuffer::null(),
             fence: vk::Fence::null(),
+            kept: Vec::new(),
+            sets: Vec::new(),
+            in_flight: false,
+            uses: PhantomData,
         };
-        // SAFETY: valid create info; Drop frees what was created if a later step fails.
+        let pool_info = vk::CommandPoolCreateInfo::default()
+            .queue_family_index(device.queue_family)
+            .flags(vk::CommandPoolCreateFlags::TRANSIENT);
+        // SAFETY: valid create info; Drop destroys what was created if a later step fails.
+        recorder.pool = unsafe { device.raw.create_command_pool(&pool_info, None) }
+            .map_err(Error::vk("vkCreateCommandPool"))?;
+        let alloc = vk::CommandBufferAllocateInfo::default()
+            .command_pool(recorder.pool)
+            .level(vk::CommandBufferLevel::PRIMARY)
+            .command_buffer_count(1);
+        // SAFETY: the pool is this recorder's own; nothing else records into it.
+        recorder.raw = unsafe { device.raw.allocate_command_buffers(&alloc) }
+            .map_err(Error::vk("vkAllocateCommandBuffers"))?[0];
+        // SAFETY: as above.
         recorder.fence = unsafe {
             device
                 .raw
@@ -65,12 +99,29 @@ impl Recorder {
         let begin = vk::CommandBufferBeginInfo::default()
             .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT);
         // SAFETY: a freshly allocated command buffer.
-        unsafe { device.raw.begin_command_buffer(raw, &begin) }
+        unsafe { device.raw.begin_command_buffer(recorder.raw, &begin) }
             .map_err(Error::vk("vkBeginCommandBuffer"))?;
         Ok(recorder)
     }
 
-    pub fn transition(&mut self, image: &Image, t: Transition) {
+    /// Keeps `value` alive until the submission has finished.
+    pub fn keep(&mut self, value: impl Sized + 'a) {
+        self.kept.push(Box::new(value));
+    }
+
+    /// Allocates a set for `pipeline` from `pool` pointing at `bindings`;
+    /// the recorder holds it until the submission has finished.
+    pub fn bind<S: Shader>(
+        &mut self,
+        pool: &'a DescriptorPool,
+        pipeline: &'a ComputePipeline<S>,
+        bindings: S::Bindings<'a>,
+    ) -> Result<SetId> {
+        self.sets.push(pool.bind(pipeline, bindings)?);
+        Ok(SetId(self.sets.len() - 1))
+    }
+
+    pub fn transition(&mut self, image: &'a Image, t: Transition) {
         let barrier = vk::ImageMemoryBarrier::default()
             .old_layout(t.old)
             .new_layout(t.new)
@@ -80,7 +131,7 @@ impl Recorder {
             .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
             .image(image.raw)
             .subresource_range(color_range());
-        // SAFETY: recording state; the image outlives the submission (callers hold it).
+        // SAFETY: recording state; the image is borrowed for the recorder's life.
         unsafe {
             self.device.raw.cmd_pipeline_barrier(
                 self.raw,
@@ -118,9 +169,29 @@ impl Recorder {
     }
 
     /// Copies tightly packed texels from `buffer` into all of `image` (TRANSFER_DST layout).
-    pub fn copy_buffer_to_image(&mut self, buffer: &Buffer, image: &Image) {
+    pub fn copy_buffer_to_image(&mut self, buffer: &'a Buffer, image: &'a Image) -> Result<()> {
+        self.copy_raw(buffer, image)
+    }
+
+    /// [`Recorder::copy_buffer_to_image`] from a buffer the recorder then
+    /// keeps (a staging buffer nobody else needs).
+    pub fn copy_owned_buffer_to_image(&mut self, buffer: Buffer, image: &'a Image) -> Result<()> {
+        self.copy_raw(&buffer, image)?;
+        self.keep(buffer);
+        Ok(())
+    }
+
+    fn copy_raw(&mut self, buffer: &Buffer, image: &Image) -> Result<()> {
+        if buffer.size < image.desc.bytes() {
+            return Err(Error::Internal(format!(
+                "copying {} bytes into an image of {}",
+                buffer.size,
+                image.desc.bytes()
+            )));
+        }
         let region = copy_region(image);
-        // SAFETY: the buffer holds `image.desc.bytes()` bytes; image is in TRANSFER_DST_OPTIMAL.
+        // SAFETY: the buffer holds the image's texels (checked); image is in
+        // TRANSFER_DST_OPTIMAL; both outlive the submission (borrowed or kept).
         unsafe {
             self.device.raw.cmd_copy_buffer_to_image(
                 self.raw,
@@ -130,17 +201,25 @@ impl Recorder {
                 &[region],
             )
         };
+        Ok(())
     }
 
     /// Copies all of `image` (in `layout`) into `buffer`, tightly packed.
     pub fn copy_image_to_buffer(
         &mut self,
-        image: &Image,
+        image: &'a Image,
         layout: vk::ImageLayout,
-        buffer: &Buffer,
-    ) {
+        buffer: &'a Buffer,
+    ) -> Result<()> {
+        if buffer.size < image.desc.bytes() {
+            return Err(Error::Internal(format!(
+                "reading an image of {} bytes into {}",
+                image.desc.bytes(),
+                buffer.size
+            )));
+        }
         let region = copy_region(image);
-        // SAFETY: the buffer was sized for the image's texels.
+        // SAFETY: the buffer holds the image's texels (checked).
         unsafe {
             self.device.raw.cmd_copy_image_to_buffer(
                 self.raw,
@@ -150,9 +229,10 @@ impl Recorder {
                 &[region],
             )
         };
+        Ok(())
     }
 
-    pub fn fill_buffer(&mut self, buffer: &Buffer, value: u32) {
+    pub fn fill_buffer(&mut self, buffer: &'a Buffer, value: u32) {
         // SAFETY: recording state; whole-buffer fill.
         unsafe {
             self.device
@@ -161,15 +241,29 @@ impl Recorder {
         };
     }
 
-    /// Binds `pipeline` with `set` and `push` constants, then dispatches `groups`.
-    pub fn dispatch(
+    /// Binds `pipeline` with `set` and `push`, then dispatches workgroups
+    /// covering `threads` invocations (the shader's local size divides them).
+    pub fn dispatch<S: Shader>(
         &mut self,
-        pipeline: &ComputePipeline,
-        set: &DescriptorSet,
-        push: &[u8],
-        groups: [u32; 3],
-    ) {
-        // SAFETY: recording state; the set was allocated for this pipeline's layout.
+        pipeline: &'a ComputePipeline<S>,
+        set: SetId,
+        push: &S::Push,
+        threads: [u32; 3],
+    ) -> Result<()> {
+        let set = self
+            .sets
+            .get(set.0)
+            .ok_or_else(|| Error::Internal("a descriptor set of another recorder".into()))?;
+        if set.layout != pipeline.set_layout {
+            return Err(Error::Internal(format!(
+                "a descriptor set of another layout dispatched with {}",
+                S::NAME
+            )));
+        }
+        let groups = pipeline.groups(threads);
+        let bytes = bytemuck::bytes_of(push);
+        // SAFETY: recording state; the set was made for this layout (checked);
+        // the push bytes are the size of the layout's range (both S::Push).
         unsafe {
             let d = &self.device.raw;
             d.cmd_bind_pipeline(self.raw, vk::PipelineBindPoint::COMPUTE, pipeline.raw);
@@ -181,20 +275,21 @@ impl Recorder {
                 &[set.raw],
                 &[],
             );
-            if !push.is_empty() {
+            if push_bytes::<S>() > 0 {
                 d.cmd_push_constants(
                     self.raw,
                     pipeline.layout,
                     vk::ShaderStageFlags::COMPUTE,
                     0,
-                    push,
+                    bytes,
                 );
             }
             d.cmd_dispatch(self.raw, groups[0], groups[1], groups[2]);
         }
+        Ok(())
     }
 
-    pub fn reset_queries(&mut self, queries: &QueryPool) {
+    pub fn reset_queries(&mut self, queries: &'a QueryPool) {
         // SAFETY: recording state, outside any render pass.
         unsafe {
             self.device
@@ -204,8 +299,14 @@ impl Recorder {
     }
 
     /// Writes timestamp `index` once all earlier commands have finished.
-    pub fn timestamp(&mut self, queries: &QueryPool, index: u32) {
-        // SAFETY: index < count, the pool was reset earlier in this buffer.
+    pub fn timestamp(&mut self, queries: &'a QueryPool, index: u32) -> Result<()> {
+        if index >= queries.count {
+            return Err(Error::Internal(format!(
+                "timestamp {index} of a pool of {}",
+                queries.count
+            )));
+        }
+        // SAFETY: index < count (checked); the pool was reset earlier in this buffer.
         unsafe {
             self.device.raw.cmd_write_timestamp(
                 self.raw,
@@ -214,22 +315,27 @@ impl Recorder {
                 index,
             )
         };
+        Ok(())
     }
 
-    /// Ends recording, submits to the compute queue and waits for completion.
-    pub fn submit(self) -> Result<()> {
-        let d = &self.device.raw;
-        // SAFETY: recording state; the fence is unsignalled; we wait before returning.
+    /// Ends recording, submits to the compute queue and waits for completion;
+    /// then releases what it kept.
+    pub fn submit(mut self) -> Result<()> {
+        // SAFETY: recording state.
+        unsafe { self.device.raw.end_command_buffer(self.raw) }
+            .map_err(Error::vk("vkEndCommandBuffer"))?;
+        let buffers = [self.raw];
+        let submit = vk::SubmitInfo::default().command_buffers(&buffers);
+        self.device.submit(&submit, self.fence)?;
+        self.in_flight = true;
+        // SAFETY: the fence belongs to this device and was just submitted.
         unsafe {
-            d.end_command_buffer(self.raw)
-                .map_err(Error::vk("vkEndCommandBuffer"))?;
-            let buffers = [self.raw];
-            let submit = vk::SubmitInfo::default().command_buffers(&buffers);
-            d.queue_submit(self.device.queue, &[submit], self.fence)
-                .map_err(Error::vk("vkQueueSubmit"))?;
-            d.wait_for_fences(&[self.fence], true, u64::MAX)
-                .map_err(Error::vk("vkWaitForFences"))?;
+            self.device
+                .raw
+                .wait_for_fences(&[self.fence], true, u64::MAX)
         }
+        .map_err(Error::vk("vkWaitForFences"))?;
+        self.in_flight = false;
         Ok(())
     }
 }
@@ -255,15 +361,20 @@ fn copy_region(image: &Image) -> vk::BufferImageCopy {
     }
 }
 
-impl Drop for Recorder {
+impl Drop for Recorder<'_> {
     fn drop(&mut self) {
-        // SAFETY: `submit` waited for the fence, or the buffer was never submitted.
+        if self.in_flight {
+            // The wait failed: make sure the device is done before anything goes.
+            // SAFETY: a plain wait on a live device.
+            let _ = unsafe { self.device.raw.device_wait_idle() };
+        }
+        // SAFETY: the submission finished (or never happened); destroying the
+        // pool frees its command buffer; null handles are ignored.
         unsafe {
             self.device.raw.destroy_fence(self.fence, None);
-            self.device
-                .raw
-                .free_command_buffers(self.device.command_pool, &[self.raw]);
+            self.device.raw.destroy_command_pool(self.pool, None);
         }
+        // `sets` and `kept` drop after this body: after the work that used them.
     }
 }
 

@@ -1,120 +1,184 @@
-//! A descriptor set for one pipeline, with the pool it came from.
+//! Descriptor pools and sets. A set borrows the pool it came from and the
+//! resources it points at, so neither can go while the set lives; a pool is
+//! reset (`&mut`) only once none of its sets is left.
 
+use std::marker::PhantomData;
 use std::sync::Arc;
 
 use ash::vk;
 
-use super::buffer::Buffer;
 use super::device::Device;
-use super::image::{Image, Sampler};
 use super::pipeline::ComputePipeline;
+use super::shader::{Binding, BindingList, Shader};
 use crate::error::{Error, Result};
 
-/// What one binding points at.
-pub enum Binding<'a> {
-    /// A combined image sampler, read in `layout`.
-    Sampled(&'a Image, &'a Sampler, vk::ImageLayout),
-    /// A storage image, always in GENERAL layout.
-    Storage(&'a Image),
-    Uniform(&'a Buffer),
-    StorageBuffer(&'a Buffer),
-}
+/// The descriptor kinds voxray's shaders use.
+const KINDS: [vk::DescriptorType; 4] = [
+    vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
+    vk::DescriptorType::STORAGE_IMAGE,
+    vk::DescriptorType::UNIFORM_BUFFER,
+    vk::DescriptorType::STORAGE_BUFFER,
+];
 
-pub struct DescriptorSet {
+/// A pool of `sets` sets with up to `per_kind` descriptors of each kind.
+pub struct DescriptorPool {
     device: Arc<Device>,
-    pool: vk::DescriptorPool,
-    pub(crate) raw: vk::DescriptorSet,
+    raw: vk::DescriptorPool,
 }
 
-impl DescriptorSet {
-    /// Allocates a set for `pipeline` and writes `bindings` (binding i = bindings[i]).
-    pub fn new(
-        device: &Arc<Device>,
-        pipeline: &ComputePipeline,
-        bindings: &[Binding],
-    ) -> Result<DescriptorSet> {
-        let sizes: Vec<_> = pipeline
-            .bindings
-            .iter()
-            .map(|&ty| vk::DescriptorPoolSize {
-                ty,
-                descriptor_count: 1,
-            })
-            .collect();
-        let pool_info = vk::DescriptorPoolCreateInfo::default()
-            .max_sets(1)
+impl DescriptorPool {
+    pub fn new(device: &Arc<Device>, sets: u32, per_kind: u32) -> Result<DescriptorPool> {
+        let sizes = KINDS.map(|ty| vk::DescriptorPoolSize {
+            ty,
+            descriptor_count: per_kind,
+        });
+        let info = vk::DescriptorPoolCreateInfo::default()
+            .max_sets(sets)
             .pool_sizes(&sizes);
         // SAFETY: valid create info on a live device.
-        let pool = unsafe { device.raw.create_descriptor_pool(&pool_info, None) }
+        let raw = unsafe { device.raw.create_descriptor_pool(&info, None) }
             .map_err(Error::vk("vkCreateDescriptorPool"))?;
-        let mut set = DescriptorSet {
+        Ok(DescriptorPool {
             device: Arc::clone(device),
-            pool,
-            raw: vk::DescriptorSet::null(),
-        };
-        let layouts = [pipeline.set_layout];
-        let alloc = vk::DescriptorSetAllocateInfo::default()
-            .descriptor_pool(pool)
-            .set_layouts(&layouts);
-        // SAFETY: the pool was sized for exactly this layout.
-        set.raw = unsafe { device.raw.allocate_descriptor_sets(&alloc) }
-            .map_err(Error::vk("vkAllocateDescriptorSets"))?[0];
+            raw,
+        })
+    }
 
-        let image_infos: Vec<[vk::DescriptorImageInfo; 1]> = bindings
-            .iter()
-            .map(|b| match b {
-                Binding::Sampled(image, sampler, layout) => [vk::DescriptorImageInfo {
-                    sampler: sampler.raw,
-                    image_view: image.view,
-                    image_layout: *layout,
-                }],
-                Binding::Storage(image) => [vk::DescriptorImageInfo {
-                    sampler: vk::Sampler::null(),
-                    image_view: image.view,
-                    image_layout: vk::ImageLayout::GENERAL,
-                }],
-                _ => [vk::DescriptorImageInfo::default()],
-            })
-            .collect();
-        let buffer_infos: Vec<[vk::DescriptorBufferInfo; 1]> = bindings
-            .iter()
-            .map(|b| match b {
-                Binding::Uniform(buffer) | Binding::StorageBuffer(buffer) => {
-                    [vk::DescriptorBufferInfo {
-                        buffer: buffer.raw,
-                        offset: 0,
-                        range: vk::WHOLE_SIZE,
-                    }]
-                }
-                _ => [vk::DescriptorBufferInfo::default()],
-            })
-            .collect();
-        let writes: Vec<_> = bindings
-            .iter()
-            .zip(&pipeline.bindings)
-            .enumerate()
-            .map(|(i, (b, &ty))| {
-                let write = vk::WriteDescriptorSet::default()
-                    .dst_set(set.raw)
-                    .dst_binding(i as u32)
-                    .descriptor_type(ty);
-                match b {
-                    Binding::Sampled(..) | Binding::Storage(_) => write.image_info(&image_infos[i]),
-                    Binding::Uniform(_) | Binding::StorageBuffer(_) => {
-                        write.buffer_info(&buffer_infos[i])
-                    }
-                }
-            })
-            .collect();
-        // SAFETY: every write targets a binding of the set's layout with live resources.
-        unsafe { device.raw.update_descriptor_sets(&writes, &[]) };
-        Ok(set)
+    /// Frees every set at once; `&mut` proves none is still borrowed.
+    pub fn reset(&mut self) -> Result<()> {
+        // SAFETY: no DescriptorSet of this pool exists (they borrow it), and
+        // every submission that used one has completed (Recorder::submit waits).
+        unsafe {
+            self.device
+                .raw
+                .reset_descriptor_pool(self.raw, vk::DescriptorPoolResetFlags::empty())
+        }
+        .map_err(Error::vk("vkResetDescriptorPool"))
+    }
+
+    /// A set for `pipeline` pointing at `bindings`.
+    pub fn bind<'a, S: Shader>(
+        &'a self,
+        pipeline: &ComputePipeline<S>,
+        bindings: S::Bindings<'a>,
+    ) -> Result<DescriptorSet<'a>> {
+        DescriptorSet::new(self, pipeline, &bindings.list())
     }
 }
 
-impl Drop for DescriptorSet {
+impl Drop for DescriptorPool {
     fn drop(&mut self) {
-        // SAFETY: destroying the pool frees its set; no pending work uses it.
-        unsafe { self.device.raw.destroy_descriptor_pool(self.pool, None) };
+        // SAFETY: destroying the pool frees its sets; none is borrowed (they borrow the pool).
+        unsafe { self.device.raw.destroy_descriptor_pool(self.raw, None) };
     }
+}
+
+/// A descriptor set of one pipeline's layout, valid while its pool and the
+/// resources it points at live (`'a`).
+pub struct DescriptorSet<'a> {
+    pub(crate) raw: vk::DescriptorSet,
+    pub(crate) layout: vk::DescriptorSetLayout,
+    uses: PhantomData<&'a ()>,
+}
+
+impl<'a> DescriptorSet<'a> {
+    /// Allocates a set for `pipeline` and writes `bindings` (binding i =
+    /// bindings[i]), after checking their count and kinds against the layout.
+    pub fn new<S: Shader>(
+        pool: &'a DescriptorPool,
+        pipeline: &ComputePipeline<S>,
+        bindings: &[Binding<'a>],
+    ) -> Result<DescriptorSet<'a>> {
+        check_bindings::<S>(bindings)?;
+        let device = &pool.device;
+        let layouts = [pipeline.set_layout];
+        let alloc = vk::DescriptorSetAllocateInfo::default()
+            .descriptor_pool(pool.raw)
+            .set_layouts(&layouts);
+        // SAFETY: the pool and layout are live; exhaustion is reported.
+        let raw = unsafe { device.raw.allocate_descriptor_sets(&alloc) }
+            .map_err(Error::vk("vkAllocateDescriptorSets"))?[0];
+        write(device, raw, bindings);
+        Ok(DescriptorSet {
+            raw,
+            layout: pipeline.set_layout,
+            uses: PhantomData,
+        })
+    }
+}
+
+/// The bindings must match `S`'s layout one for one, kind for kind.
+fn check_bindings<S: Shader>(bindings: &[Binding]) -> Result<()> {
+    if bindings.len() != S::SLOTS.len() {
+        return Err(Error::Internal(format!(
+            "{} has {} bindings, {} were given",
+            S::NAME,
+            S::SLOTS.len(),
+            bindings.len()
+        )));
+    }
+    for (i, (b, slot)) in bindings.iter().zip(S::SLOTS).enumerate() {
+        if b.kind() != slot.kind {
+            return Err(Error::Internal(format!(
+                "{} binding {i} ({}) is {:?}, a {:?} was given",
+                S::NAME,
+                slot.name,
+                slot.kind,
+                b.kind()
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Writes every binding of a freshly allocated set.
+fn write(device: &Device, set: vk::DescriptorSet, bindings: &[Binding]) {
+    let image_infos: Vec<[vk::DescriptorImageInfo; 1]> = bindings
+        .iter()
+        .map(|b| match b {
+            Binding::Sampled(s) => [vk::DescriptorImageInfo {
+                sampler: s.sampler.raw,
+                image_view: s.image.view,
+                image_layout: s.layout,
+            }],
+            Binding::Storage(image) => [vk::DescriptorImageInfo {
+                sampler: vk::Sampler::null(),
+                image_view: image.view,
+                image_layout: vk::ImageLayout::GENERAL,
+            }],
+            _ => [vk::DescriptorImageInfo::default()],
+        })
+        .collect();
+    let buffer_infos: Vec<[vk::DescriptorBufferInfo; 1]> = bindings
+        .iter()
+        .map(|b| match b {
+            Binding::Uniform(buffer) | Binding::StorageBuffer(buffer) => {
+                [vk::DescriptorBufferInfo {
+                    buffer: buffer.raw,
+                    offset: 0,
+                    range: vk::WHOLE_SIZE,
+                }]
+            }
+            _ => [vk::DescriptorBufferInfo::default()],
+        })
+        .collect();
+    let writes: Vec<_> = (0u32..)
+        .zip(bindings)
+        .map(|(i, b)| {
+            let write = vk::WriteDescriptorSet::default()
+                .dst_set(set)
+                .dst_binding(i)
+                .descriptor_type(b.kind());
+            match b {
+                Binding::Sampled(_) | Binding::Storage(_) => {
+                    write.image_info(&image_infos[i as usize])
+                }
+                Binding::Uniform(_) | Binding::StorageBuffer(_) => {
+                    write.buffer_info(&buffer_infos[i as usize])
+                }
+            }
+        })
+        .collect();
+    // SAFETY: every write targets a binding of the set's layout (checked) with live resources.
+    unsafe { device.raw.update_descriptor_sets(&writes, &[]) };
 }

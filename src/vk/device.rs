@@ -1,8 +1,9 @@
-//! Physical device choice, the logical device, its compute queue and command pool.
+//! Physical device choice, the logical device and its compute queue.
 
-use std::sync::Arc;
+use std::ffi::CString;
+use std::sync::{Arc, Mutex};
 
-use ash::vk;
+use ash::{ext::debug_utils, vk};
 
 use super::instance::Instance;
 use crate::error::{Error, Result};
@@ -55,8 +56,11 @@ pub struct Limits {
 pub struct Device {
     pub(crate) raw: ash::Device,
     pub(crate) physical: vk::PhysicalDevice,
-    pub(crate) queue: vk::Queue,
-    pub(crate) command_pool: vk::CommandPool,
+    /// Vulkan requires submissions to one queue to be externally synchronised.
+    queue: Mutex<vk::Queue>,
+    pub(crate) queue_family: u32,
+    /// Names objects for validation messages (only while validating).
+    debug_names: Option<debug_utils::Device>,
     pub(crate) memory_properties: vk::PhysicalDeviceMemoryProperties,
     pub info: DeviceInfo,
     pub limits: Limits,
@@ -198,18 +202,9 @@ impl Device {
             .map_err(Error::vk("vkCreateDevice"))?;
         // SAFETY: queue 0 of a family we asked for exists.
         let queue = unsafe { raw.get_device_queue(queue_family, 0) };
-        let pool_info = vk::CommandPoolCreateInfo::default()
-            .queue_family_index(queue_family)
-            .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
-        // SAFETY: valid device and create info.
-        let command_pool = match unsafe { raw.create_command_pool(&pool_info, None) } {
-            Ok(p) => p,
-            Err(e) => {
-                // SAFETY: nothing else was created from the device yet.
-                unsafe { raw.destroy_device(None) };
-                return Err(Error::vk("vkCreateCommandPool")(e));
-            }
-        };
+        let debug_names = instance
+            .validating()
+            .then(|| debug_utils::Device::new(&instance.raw, &raw));
         // SAFETY: property query on a live physical device.
         let memory_properties = unsafe {
             instance
@@ -219,8 +214,9 @@ impl Device {
         Ok(Arc::new(Device {
             raw,
             physical: c.physical,
-            queue,
-            command_pool,
+            queue: Mutex::new(queue),
+            queue_family,
+            debug_names,
             memory_properties,
             info: describe(index, c),
             limits,
@@ -255,6 +251,34 @@ impl Device {
     pub fn name(&self) -> &str {
         &self.info.name
     }
+
+    /// Submits `submit` to the compute queue, holding the queue's lock.
+    pub(crate) fn submit(&self, submit: &vk::SubmitInfo, fence: vk::Fence) -> Result<()> {
+        let queue = self
+            .queue
+            .lock()
+            .map_err(|_| Error::Internal("the queue lock was poisoned".into()))?;
+        // SAFETY: the lock serialises access to the queue; the caller keeps
+        // what the submission uses alive until `fence` signals.
+        unsafe {
+            self.raw
+                .queue_submit(*queue, std::slice::from_ref(submit), fence)
+        }
+        .map_err(Error::vk("vkQueueSubmit"))
+    }
+
+    /// Names `handle` for validation messages (a no-op without validation).
+    pub(crate) fn name_object<H: vk::Handle>(&self, handle: H, name: &str) {
+        let (Some(names), Ok(name)) = (&self.debug_names, CString::new(name)) else {
+            return;
+        };
+        let info = vk::DebugUtilsObjectNameInfoEXT::default()
+            .object_handle(handle)
+            .object_name(&name);
+        // SAFETY: `handle` is a live object of this device; the name outlives the call.
+        // Naming is best effort: a failure only loses the name.
+        let _ = unsafe { names.set_debug_utils_object_name(&info) };
+    }
 }
 
 impl Drop for Device {
@@ -262,7 +286,6 @@ impl Drop for Device {
         // SAFETY: all resources holding an Arc<Device> are gone; wait for the queue, then destroy.
         unsafe {
             let _ = self.raw.device_wait_idle();
-            self.raw.destroy_command_pool(self.command_pool, None);
             self.raw.destroy_device(None);
         }
     }

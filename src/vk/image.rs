@@ -185,6 +185,7 @@ impl Image {
         // SAFETY: valid create info on a live device.
         let raw =
             unsafe { device.raw.create_image(&info, None) }.map_err(Error::vk("vkCreateImage"))?;
+        device.name_object(raw, what);
         // SAFETY: `raw` was just created from this device.
         let requirements = unsafe { device.raw.get_image_memory_requirements(raw) };
         let memory = match Memory::allocate(

@@ -2,6 +2,10 @@
 //!
 //! Ownership mirrors Vulkan's: resources hold an `Arc<Device>`, the device
 //! holds an `Arc<Instance>`, and `Drop` destroys children before parents.
+//! Lifetimes carry the rest: a [`DescriptorSet`] borrows its pool and the
+//! resources it points at, a [`Recorder`] borrows everything its commands
+//! use until `submit` has waited for them, and pipelines, sets, push
+//! constants and dispatches are typed by the [`Shader`] they serve.
 
 mod buffer;
 mod commands;
@@ -11,15 +15,19 @@ mod image;
 mod instance;
 mod memory;
 mod pipeline;
+mod shader;
 
 pub use ash::vk::{
     AccessFlags, BufferUsageFlags, DescriptorType, Format, FormatFeatureFlags, ImageLayout,
     ImageUsageFlags, PipelineStageFlags,
 };
 pub use buffer::Buffer;
-pub use commands::{QueryPool, Recorder, Transition};
-pub use descriptors::{Binding, DescriptorSet};
+pub use commands::{QueryPool, Recorder, SetId, Transition};
+pub use descriptors::{DescriptorPool, DescriptorSet};
 pub use device::{list_devices, Device, DeviceInfo, Limits};
 pub use image::{Image, ImageDesc, Sampler};
 pub use instance::{Instance, MessageLog};
-pub use pipeline::{ComputePipeline, PipelineDesc};
+pub use pipeline::ComputePipeline;
+pub use shader::{
+    group_count, Binding, BindingList, Bool32, Sampled, Shader, Slot, Specialization,
+};

@@ -1,100 +1,79 @@
-//! Compute pipelines: a SPIR-V module, its descriptor-set layout, push
-//! constants and specialization constants (workgroup size, mode switches).
+//! Compute pipelines, typed by the shader they run: the layout comes from
+//! the shader's reflected bindings and push block, the specialisation data
+//! from its generated `Spec` struct.
 
 use std::io::Cursor;
+use std::marker::PhantomData;
 use std::sync::Arc;
 
 use ash::vk;
 
 use super::device::Device;
+use super::shader::{Shader, Specialization};
 use crate::error::{Error, Result};
 
-/// How a pipeline is built: bindings are numbered by their position.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct PipelineDesc<'a> {
-    pub spirv: &'a [u8],
-    pub bindings: &'a [vk::DescriptorType],
-    pub push_constant_bytes: u32,
-    /// Specialization constants, `constant_id` = index, 32 bits each.
-    pub specialization: &'a [u32],
-}
-
-pub struct ComputePipeline {
+pub struct ComputePipeline<S: Shader> {
     device: Arc<Device>,
     pub(crate) raw: vk::Pipeline,
     pub(crate) layout: vk::PipelineLayout,
     pub(crate) set_layout: vk::DescriptorSetLayout,
-    pub(crate) bindings: Vec<vk::DescriptorType>,
+    shader: PhantomData<S>,
 }
 
-impl ComputePipeline {
-    pub fn new(device: &Arc<Device>, desc: &PipelineDesc) -> Result<ComputePipeline> {
-        let words = ash::util::read_spv(&mut Cursor::new(desc.spirv))
-            .map_err(|e| Error::Unsupported(format!("embedded SPIR-V is malformed: {e}")))?;
-        let layout_bindings: Vec<_> = desc
-            .bindings
-            .iter()
-            .enumerate()
-            .map(|(i, &ty)| {
-                vk::DescriptorSetLayoutBinding::default()
-                    .binding(i as u32)
-                    .descriptor_type(ty)
-                    .descriptor_count(1)
-                    .stage_flags(vk::ShaderStageFlags::COMPUTE)
-            })
-            .collect();
+/// Bytes of `S`'s push-constant range.
+pub(crate) fn push_bytes<S: Shader>() -> u32 {
+    std::mem::size_of::<S::Push>() as u32
+}
+
+impl<S: Shader> ComputePipeline<S> {
+    /// Builds `S` with its specialisation constants set to `spec`.
+    pub fn new(device: &Arc<Device>, spec: &S::Spec) -> Result<ComputePipeline<S>> {
+        let words = ash::util::read_spv(&mut Cursor::new(S::SPIRV))
+            .map_err(|e| Error::Internal(format!("{}.spv is malformed: {e}", S::NAME)))?;
+        let max_push = device.limits.max_push_constants_bytes;
+        if push_bytes::<S>() > max_push {
+            return Err(Error::DeviceLimit {
+                what: format!("{}'s push constants", S::NAME),
+                detail: format!(
+                    "{} bytes, maxPushConstantsSize is {max_push}",
+                    push_bytes::<S>()
+                ),
+            });
+        }
         let mut pipeline = ComputePipeline {
             device: Arc::clone(device),
             raw: vk::Pipeline::null(),
             layout: vk::PipelineLayout::null(),
             set_layout: vk::DescriptorSetLayout::null(),
-            bindings: desc.bindings.to_vec(),
+            shader: PhantomData,
         };
-        let set_info = vk::DescriptorSetLayoutCreateInfo::default().bindings(&layout_bindings);
-        // SAFETY: valid create info; partially built objects are destroyed by Drop.
-        pipeline.set_layout = unsafe { device.raw.create_descriptor_set_layout(&set_info, None) }
-            .map_err(Error::vk("vkCreateDescriptorSetLayout"))?;
-
-        let ranges = [vk::PushConstantRange::default()
-            .stage_flags(vk::ShaderStageFlags::COMPUTE)
-            .size(desc.push_constant_bytes)];
-        let set_layouts = [pipeline.set_layout];
-        let mut layout_info = vk::PipelineLayoutCreateInfo::default().set_layouts(&set_layouts);
-        if desc.push_constant_bytes > 0 {
-            layout_info = layout_info.push_constant_ranges(&ranges);
-        }
-        // SAFETY: as above.
-        pipeline.layout = unsafe { device.raw.create_pipeline_layout(&layout_info, None) }
-            .map_err(Error::vk("vkCreatePipelineLayout"))?;
-
+        pipeline.set_layout = create_set_layout::<S>(device)?;
+        pipeline.layout = create_layout::<S>(device, pipeline.set_layout)?;
         let module_info = vk::ShaderModuleCreateInfo::default().code(&words);
-        // SAFETY: `words` is SPIR-V compiled by build.rs.
+        // SAFETY: `words` is SPIR-V compiled and reflected by build.rs.
         let module = unsafe { device.raw.create_shader_module(&module_info, None) }
             .map_err(Error::vk("vkCreateShaderModule"))?;
-        let entries: Vec<_> = (0..desc.specialization.len() as u32)
-            .map(|i| vk::SpecializationMapEntry {
-                constant_id: i,
-                offset: i * 4,
+        let entries: Vec<_> = (0u32..)
+            .zip(S::Spec::IDS)
+            .map(|(i, &constant_id)| vk::SpecializationMapEntry {
+                constant_id,
+                offset: 4 * i,
                 size: 4,
             })
             .collect();
-        let data: Vec<u8> = desc
-            .specialization
-            .iter()
-            .flat_map(|v| v.to_le_bytes())
-            .collect();
-        let spec = vk::SpecializationInfo::default()
+        let data = bytemuck::bytes_of(spec);
+        let spec_info = vk::SpecializationInfo::default()
             .map_entries(&entries)
-            .data(&data);
+            .data(data);
         let stage = vk::PipelineShaderStageCreateInfo::default()
             .stage(vk::ShaderStageFlags::COMPUTE)
             .module(module)
             .name(c"main")
-            .specialization_info(&spec);
+            .specialization_info(&spec_info);
         let info = [vk::ComputePipelineCreateInfo::default()
             .stage(stage)
             .layout(pipeline.layout)];
-        // SAFETY: module, layout and specialization data live across the call.
+        // SAFETY: module, layout and specialisation data live across the call.
         let created = unsafe {
             device
                 .raw
@@ -107,11 +86,53 @@ impl ComputePipeline {
             .first()
             .copied()
             .unwrap_or_default();
+        device.name_object(pipeline.raw, S::NAME);
         Ok(pipeline)
+    }
+
+    /// The workgroups that cover `threads` invocations.
+    pub fn groups(&self, threads: [u32; 3]) -> [u32; 3] {
+        super::shader::group_count(threads, S::LOCAL_SIZE)
     }
 }
 
-impl Drop for ComputePipeline {
+/// Set 0's layout: binding i is `S::SLOTS[i]`, one descriptor each.
+fn create_set_layout<S: Shader>(device: &Device) -> Result<vk::DescriptorSetLayout> {
+    let bindings: Vec<_> = (0u32..)
+        .zip(S::SLOTS)
+        .map(|(i, slot)| {
+            vk::DescriptorSetLayoutBinding::default()
+                .binding(i)
+                .descriptor_type(slot.kind)
+                .descriptor_count(1)
+                .stage_flags(vk::ShaderStageFlags::COMPUTE)
+        })
+        .collect();
+    let info = vk::DescriptorSetLayoutCreateInfo::default().bindings(&bindings);
+    // SAFETY: valid create info; the caller's Drop destroys it.
+    unsafe { device.raw.create_descriptor_set_layout(&info, None) }
+        .map_err(Error::vk("vkCreateDescriptorSetLayout"))
+}
+
+/// The pipeline layout: set 0 and, when the shader has one, the push block.
+fn create_layout<S: Shader>(
+    device: &Device,
+    set_layout: vk::DescriptorSetLayout,
+) -> Result<vk::PipelineLayout> {
+    let ranges = [vk::PushConstantRange::default()
+        .stage_flags(vk::ShaderStageFlags::COMPUTE)
+        .size(push_bytes::<S>())];
+    let set_layouts = [set_layout];
+    let mut info = vk::PipelineLayoutCreateInfo::default().set_layouts(&set_layouts);
+    if push_bytes::<S>() > 0 {
+        info = info.push_constant_ranges(&ranges);
+    }
+    // SAFETY: valid create info; the caller's Drop destroys it.
+    unsafe { device.raw.create_pipeline_layout(&info, None) }
+        .map_err(Error::vk("vkCreatePipelineLayout"))
+}
+
+impl<S: Shader> Drop for ComputePipeline<S> {
     fn drop(&mut self) {
         // SAFETY: no pending work uses the pipeline; null handles are ignored by Vulkan.
         unsafe {

@@ -1,4 +1,5 @@
 //! Scalar volumes on a regular grid: the data, its readers and the phantoms.
+#![forbid(unsafe_code)]
 
 mod dicom;
 mod load;

@@ -5,43 +5,23 @@ use std::f64::consts::PI;
 use super::{DType, Volume};
 use crate::error::{Error, Result};
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Phantom {
-    /// CT-like head: 3D Shepp–Logan ellipsoids inside a skull shell, in HU.
-    Head,
-    /// Marschner–Lobb (fM = 6, α = 0.25) on [−1, 1]³; 0.5 is the classic isovalue.
-    MarschnerLobb,
-    /// Gaussian blob, σ = N/6, peak 1 at the centre.
-    Blob,
-    /// Signed distance to a sphere of radius 0.375·N voxels (positive inside).
-    Sphere,
-    /// Homogeneous slab: 1 for x in [N/4, 3N/4), 0 elsewhere.
-    Slab,
+named_enum! {
+    /// The procedural volumes `--phantom` names.
+    pub enum Phantom {
+        /// CT-like head: 3D Shepp–Logan ellipsoids inside a skull shell, in HU.
+        Head = 0 => "head": "CT-like head in HU (Shepp-Logan ellipsoids, skull), 256³",
+        /// Marschner–Lobb (fM = 6, α = 0.25) on [−1, 1]³; 0.5 is the classic isovalue.
+        MarschnerLobb = 1 => "marschner-lobb": "Marschner-Lobb test field, 41³",
+        /// Gaussian blob, σ = N/6, peak 1 at the centre.
+        Blob = 2 => "blob": "Gaussian blob, peak 1, 64³",
+        /// Signed distance to a sphere of radius 0.375·N voxels (positive inside).
+        Sphere = 3 => "sphere": "signed distance to a sphere (positive inside), 64³",
+        /// Homogeneous slab: 1 for x in [N/4, 3N/4), 0 elsewhere.
+        Slab = 4 => "slab": "homogeneous slab of 1 across the middle half of x, 64³",
+    }
 }
 
 impl Phantom {
-    pub const ALL: [Phantom; 5] = [
-        Phantom::Head,
-        Phantom::MarschnerLobb,
-        Phantom::Blob,
-        Phantom::Sphere,
-        Phantom::Slab,
-    ];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Phantom::Head => "head",
-            Phantom::MarschnerLobb => "marschner-lobb",
-            Phantom::Blob => "blob",
-            Phantom::Sphere => "sphere",
-            Phantom::Slab => "slab",
-        }
-    }
-
-    pub fn parse(name: &str) -> Option<Phantom> {
-        Phantom::ALL.into_iter().find(|p| p.name() == name)
-    }
-
     /// The size used when none is given.
     pub fn default_size(self) -> u32 {
         match self {

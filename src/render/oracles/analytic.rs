@@ -7,12 +7,12 @@
 
 use glam::DVec3;
 
-use super::camera::{clip_to_box, Camera};
-use super::march::MarchParams;
-use super::reference::shade;
-use super::scene::{Mode, Scene};
-use super::texels::Normalization;
 use crate::error::{Error, Result};
+use crate::render::camera::{clip_to_box, Camera};
+use crate::render::march::MarchParams;
+use crate::render::reference::shade;
+use crate::render::scene::{Mode, Scene};
+use crate::render::texels::Normalization;
 use crate::volume::{Phantom, Volume};
 
 /// Integration step in voxels.

@@ -5,12 +5,12 @@
 use glam::DVec3;
 use half::f16;
 
-use super::camera::{clip_to_box, jitter_phase, Camera};
-use super::gradient::central_difference;
-use super::march::{sample_lattice, MarchParams};
-use super::scene::{Compositing, Mode, Scene};
-use super::texels::{Normalization, TexelFormat};
-use super::transfer::lookup;
+use crate::render::camera::{clip_to_box, jitter_phase, Camera};
+use crate::render::march::{sample_lattice, MarchParams};
+use crate::render::passes::gradient::central_difference;
+use crate::render::scene::{Compositing, Mode, Scene};
+use crate::render::texels::{Normalization, TexelFormat};
+use crate::render::transfer::lookup;
 use crate::volume::Volume;
 
 /// The volume as the device stores it: quantised values and, if needed,

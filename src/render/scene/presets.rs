@@ -5,7 +5,7 @@
 //! turned into control points by [`slicer`]. Their shading coefficients are
 //! not applied: `--ambient/--diffuse/--specular` stay the user's.
 
-use super::transfer::{slicer, TransferFunction};
+use crate::render::transfer::{slicer, TransferFunction};
 
 /// One preset: opacity `x a …` and colour `x r g b …`, flat, as Slicer lists them.
 pub struct SlicerPreset {

@@ -3,30 +3,19 @@
 
 use glam::DVec3;
 
-/// Which face an axis view looks at: `Z` sits on the +z side looking down −z.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum ViewAxis {
-    X,
-    NegX,
-    Y,
-    NegY,
-    Z,
-    NegZ,
+named_enum! {
+    /// Which face an axis view looks at: `Z` sits on the +z side looking down −z.
+    pub enum ViewAxis {
+        X = 0 => "x" | "+x": "from +x, looking down -x",
+        NegX = 1 => "-x": "from -x, looking down +x",
+        Y = 2 => "y" | "+y": "from +y, looking down -y",
+        NegY = 3 => "-y": "from -y, looking down +y",
+        Z = 4 => "z" | "+z": "from +z, looking down -z",
+        NegZ = 5 => "-z": "from -z, looking down +z",
+    }
 }
 
 impl ViewAxis {
-    pub fn parse(s: &str) -> Option<ViewAxis> {
-        Some(match s {
-            "x" | "+x" => ViewAxis::X,
-            "-x" => ViewAxis::NegX,
-            "y" | "+y" => ViewAxis::Y,
-            "-y" => ViewAxis::NegY,
-            "z" | "+z" => ViewAxis::Z,
-            "-z" => ViewAxis::NegZ,
-            _ => return None,
-        })
-    }
-
     /// (forward, image up). Image right is forward × up.
     fn basis(self) -> (DVec3, DVec3) {
         match self {

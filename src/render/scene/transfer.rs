@@ -24,7 +24,7 @@ pub struct TransferFunction {
 }
 
 /// voxray's own presets, with where their numbers came from; Slicer's
-/// follow in [`super::presets`]. `ct-skin` is Slicer's CT-Soft-Tissue.
+/// follow in [`crate::render::presets`]. `ct-skin` is Slicer's CT-Soft-Tissue.
 pub const OWN_PRESETS: [(&str, &str); 4] = [
     (
         "gray",
@@ -47,7 +47,7 @@ pub fn preset_names() -> Vec<(String, String)> {
     OWN_PRESETS
         .iter()
         .map(|(n, s)| (n.to_string(), s.to_string()))
-        .chain(super::presets::SLICER.iter().map(|p| {
+        .chain(crate::render::presets::SLICER.iter().map(|p| {
             (
                 p.name.to_lowercase(),
                 format!("3D Slicer presets.xml '{}'", p.name),
@@ -131,7 +131,7 @@ impl TransferFunction {
                     rgba: [1.0; 4],
                 }],
             },
-            "ct-skin" => super::presets::find("CT-Soft-Tissue")?.transfer_function(),
+            "ct-skin" => crate::render::presets::find("CT-Soft-Tissue")?.transfer_function(),
             "head" => TransferFunction {
                 points: vec![
                     cp(-1000.0, [0.0, 0.0, 0.0, 0.0]),
@@ -145,7 +145,7 @@ impl TransferFunction {
                     cp(1000.0, [1.0, 0.97, 0.9, 0.3]),
                 ],
             },
-            other => super::presets::find(other)?.transfer_function(),
+            other => crate::render::presets::find(other)?.transfer_function(),
         })
     }
 
@@ -178,9 +178,9 @@ impl TransferFunction {
             ))
         };
         let tf = if content.trim_start().starts_with('<') {
-            super::transfer_import::slicer_presets(&content, name)
+            crate::render::scene::transfer_import::slicer_presets(&content, name)
         } else if content.contains("\"RGBPoints\"") {
-            super::transfer_import::paraview(&content, name)
+            crate::render::scene::transfer_import::paraview(&content, name)
         } else {
             TransferFunction::from_json(&content)
         };

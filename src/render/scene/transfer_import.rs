@@ -3,8 +3,8 @@
 
 use serde_json::Value;
 
-use super::transfer::{slicer, TransferFunction};
 use crate::error::{Error, Result};
+use crate::render::transfer::{slicer, TransferFunction};
 
 fn bad(message: impl Into<String>) -> Error {
     Error::TransferFunction(message.into())

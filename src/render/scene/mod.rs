@@ -1,174 +1,17 @@
-//! What to render: the ray function and its parameters.
+//! What to render: the ray function and its parameters, the camera, the
+//! transfer functions (1D, 2D, presets, imports).
 
-use super::transfer::TransferFunction;
+pub mod camera;
+mod options;
+pub mod presets;
+pub mod tf2d;
+pub mod transfer;
+pub(crate) mod transfer_import;
+
+pub use options::{Classification, Compositing, Gradients, Mode, Sampling, Shadows};
+
 use crate::error::{Error, Result};
-
-/// The ray function that reduces the samples along each ray.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Mode {
-    /// Emission–absorption, front to back.
-    Composite,
-    /// Maximum intensity projection.
-    Mip,
-    /// Minimum intensity projection.
-    Minip,
-    /// Mean of the samples (X-ray / DRR look).
-    Average,
-    /// Distance from the ray's entry to the first s ≥ σ.
-    Distance,
-    /// First hit of s ≥ σ, shaded.
-    Iso,
-}
-
-impl Mode {
-    pub const ALL: [Mode; 6] = [
-        Mode::Composite,
-        Mode::Mip,
-        Mode::Minip,
-        Mode::Average,
-        Mode::Distance,
-        Mode::Iso,
-    ];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Mode::Composite => "composite",
-            Mode::Mip => "mip",
-            Mode::Minip => "minip",
-            Mode::Average => "average",
-            Mode::Distance => "distance",
-            Mode::Iso => "iso",
-        }
-    }
-
-    pub fn parse(s: &str) -> Option<Mode> {
-        Mode::ALL.into_iter().find(|m| m.name() == s)
-    }
-
-    /// The specialization constant selecting the ray function in march.comp.
-    pub fn shader_id(self) -> u32 {
-        self as u32
-    }
-
-    /// Whether the mode looks for the first s ≥ σ.
-    pub fn finds_surface(self) -> bool {
-        matches!(self, Mode::Distance | Mode::Iso)
-    }
-}
-
-/// The compositing order of `composite`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
-pub enum Compositing {
-    /// Front to back ("under"), with early ray termination and skipping.
-    #[default]
-    Under,
-    /// Back to front ("over"): every sample, no early termination, no skipping.
-    Over,
-}
-
-/// Where composite applies the transfer function.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
-pub enum Classification {
-    /// Interpolate values, then classify each sample (the default).
-    #[default]
-    Post,
-    /// Classify voxels, then interpolate premultiplied colours (Wittenbrink
-    /// et al.): cheaper TFs can blur or lose thin opaque features.
-    Pre,
-    /// Pre-integrated segments between consecutive samples (Engel et al.):
-    /// a narrow TF peak between two samples is not missed.
-    Preint,
-}
-
-impl Classification {
-    pub const ALL: [Classification; 3] = [
-        Classification::Post,
-        Classification::Pre,
-        Classification::Preint,
-    ];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Classification::Post => "post",
-            Classification::Pre => "pre",
-            Classification::Preint => "preint",
-        }
-    }
-
-    pub fn parse(s: &str) -> Option<Classification> {
-        Classification::ALL.into_iter().find(|c| c.name() == s)
-    }
-}
-
-/// Where composite's gradients come from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
-pub enum Gradients {
-    /// The precomputed RGBA16F (gradient, value) texture: one fetch per
-    /// sample, 8 bytes per voxel and a pass over the volume (the default).
-    #[default]
-    Texture,
-    /// Central differences at each sample: six more value fetches, no
-    /// memory, no pass (the seed's trade-off).
-    OnTheFly,
-}
-
-/// Volumetric shadows from the light (composite).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
-pub enum Shadows {
-    #[default]
-    Off,
-    /// A secondary march toward the light from every sample (the reference; slow).
-    Ray,
-    /// A precomputed transmittance volume, sampled trilinearly.
-    Volume,
-}
-
-impl Shadows {
-    pub const ALL: [Shadows; 3] = [Shadows::Off, Shadows::Ray, Shadows::Volume];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Shadows::Off => "off",
-            Shadows::Ray => "ray",
-            Shadows::Volume => "volume",
-        }
-    }
-
-    pub fn parse(s: &str) -> Option<Shadows> {
-        Shadows::ALL.into_iter().find(|c| c.name() == s)
-    }
-}
-
-/// Where the samples along a ray lie.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
-pub enum Sampling {
-    /// Every δ along each ray from its entry into the box (the default).
-    #[default]
-    Ray,
-    /// On planes perpendicular to the view direction, δ apart: what
-    /// view-aligned slice-based (3D-texture) rendering samples.
-    ViewSlices,
-    /// On the volume's axis planes across the axis closest to the view
-    /// direction, δ apart: axis-aligned 2D-texture slicing. A ray at angle θ
-    /// to that axis steps δ/cos θ while opacity stays corrected for δ.
-    ObjectSlices,
-}
-
-impl Sampling {
-    pub const ALL: [Sampling; 3] = [Sampling::Ray, Sampling::ViewSlices, Sampling::ObjectSlices];
-
-    pub fn name(self) -> &'static str {
-        match self {
-            Sampling::Ray => "ray",
-            Sampling::ViewSlices => "view-slices",
-            Sampling::ObjectSlices => "object-slices",
-        }
-    }
-
-    pub fn parse(s: &str) -> Option<Sampling> {
-        Sampling::ALL.into_iter().find(|c| c.name() == s)
-    }
-}
+use transfer::TransferFunction;
 
 /// Blinn–Phong coefficients and the light: a headlight along the view
 /// direction, or a directional light.
@@ -211,7 +54,7 @@ pub struct Scene {
     /// Empty-space skipping over a brick map; never moves a sample.
     pub skip: bool,
     /// The bricks of the skipping map (default: 8 along the finest axis, near cubic in world units).
-    pub brick: super::bricks::Brick,
+    pub brick: crate::render::passes::bricks::Brick,
     /// Per-pixel sample phase from a hash of this seed (None: phase ½).
     pub jitter: Option<u32>,
     pub compositing: Compositing,
@@ -224,7 +67,7 @@ pub struct Scene {
     pub shadows: Shadows,
     pub gradients: Gradients,
     /// Composite: classify by (value, |∇v|) with this 2D TF instead of `tf`.
-    pub tf2d: Option<std::sync::Arc<super::tf2d::TransferFunction2D>>,
+    pub tf2d: Option<std::sync::Arc<tf2d::TransferFunction2D>>,
     /// Bisection steps refining iso/distance hits; None: enough for 1e-4 voxel.
     pub refine: Option<u32>,
 }
@@ -242,7 +85,7 @@ impl Scene {
             lighting: Lighting::default(),
             early_exit: 0.99,
             skip: true,
-            brick: super::bricks::Brick::Cubic(8),
+            brick: crate::render::passes::bricks::Brick::Cubic(8),
             jitter: None,
             compositing: Compositing::Under,
             gradient_opacity: None,
@@ -298,7 +141,7 @@ impl Scene {
             return Err(Error::Scene(format!(
                 "brick {:?}: must be 4, 8 or 16 voxels along the finest axis, or edges of 1 to {}",
                 self.brick,
-                super::bricks::MAX_BRICK_EDGE
+                crate::render::passes::bricks::MAX_BRICK_EDGE
             )));
         }
         let l = self.lighting;

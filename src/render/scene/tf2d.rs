@@ -9,8 +9,8 @@ use std::path::Path;
 
 use serde::Deserialize;
 
-use super::transfer::TransferFunction;
 use crate::error::{Error, Result};
+use crate::render::transfer::TransferFunction;
 
 /// Table columns (value axis) when built from bands.
 const BAND_COLUMNS: usize = 1024;
@@ -32,7 +32,7 @@ pub struct TransferFunction2D {
 #[derive(Deserialize)]
 struct Band {
     gradient: f64,
-    points: Vec<super::transfer::ControlPoint>,
+    points: Vec<crate::render::transfer::ControlPoint>,
 }
 
 #[derive(Deserialize)]

@@ -5,21 +5,16 @@
 use std::sync::Arc;
 
 use super::brick_distance::empty_distance;
-use super::classification::PREINT_SIZE;
+use super::classify::PREINT_SIZE;
 use super::march::MarchParams;
-use super::scene::{Classification, Mode, Scene};
+use super::shaders::{bricks, Bricks};
+use super::OneOff;
 use crate::error::Result;
+use crate::render::scene::{Classification, Mode, Scene};
 use crate::vk::{
-    AccessFlags, Binding, Buffer, BufferUsageFlags, ComputePipeline, DescriptorSet, DescriptorType,
-    Device, Image, ImageLayout, PipelineStageFlags, QueryPool, Recorder, Sampler,
+    AccessFlags, Buffer, BufferUsageFlags, ComputePipeline, Device, Image, PipelineStageFlags,
+    Sampled, Sampler,
 };
-
-pub const SPIRV: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/bricks.spv"));
-
-pub const BINDINGS: [DescriptorType; 2] = [
-    DescriptorType::COMBINED_IMAGE_SAMPLER,
-    DescriptorType::STORAGE_BUFFER,
-];
 
 /// Brick edges `--brick` accepts along the finest axis.
 pub const BRICK_SIZES: [u32; 3] = [4, 8, 16];
@@ -82,6 +77,53 @@ pub struct BrickMap {
     occupancy: Option<(u64, Buffer)>,
 }
 
+/// The brick pass (`bricks.comp`) and the map it made last.
+#[derive(Default)]
+pub struct BrickPass {
+    pipeline: Option<ComputePipeline<Bricks>>,
+    map: Option<BrickMap>,
+}
+
+impl BrickPass {
+    /// The map, when one was built.
+    pub fn map(&self) -> Option<&BrickMap> {
+        self.map.as_ref()
+    }
+
+    /// Builds the map for `edges` unless the last one has them; returns
+    /// whether it ran now.
+    pub fn ensure(
+        &mut self,
+        device: &Arc<Device>,
+        value: (&Image, &Sampler),
+        edges: [u32; 3],
+    ) -> Result<bool> {
+        if self.map.as_ref().is_some_and(|m| m.edges == edges) {
+            return Ok(false);
+        }
+        let pipeline = super::built(&mut self.pipeline, || ComputePipeline::new(device, &()))?;
+        self.map = None;
+        self.map = Some(BrickMap::build(device, pipeline, value, edges)?);
+        Ok(true)
+    }
+
+    /// This scene's occupancy on the map (see [`BrickMap::prepare_occupancy`]).
+    pub fn prepare_occupancy(
+        &mut self,
+        device: &Arc<Device>,
+        scene: &Scene,
+        params: &MarchParams,
+        tables: &super::Tables,
+    ) -> Result<()> {
+        match &mut self.map {
+            Some(map) => {
+                map.prepare_occupancy(device, scene, params, &tables.table, tables.tf2d.as_ref())
+            }
+            None => Ok(()),
+        }
+    }
+}
+
 /// Bricks per axis for `edges` over `dims` voxels: brick b holds the samples
 /// between centres b·E and (b + 1)·E, and the last one reaches the last centre.
 pub fn brick_grid(dims: [u32; 3], edges: [u32; 3]) -> [u32; 3] {
@@ -94,11 +136,10 @@ impl BrickMap {
     }
 
     /// Runs the brick pass over `value` (dims voxels).
-    pub fn build(
+    fn build(
         device: &Arc<Device>,
-        pipeline: &ComputePipeline,
-        value: &Image,
-        sampler: &Sampler,
+        pipeline: &ComputePipeline<Bricks>,
+        (value, sampler): (&Image, &Sampler),
         edges: [u32; 3],
     ) -> Result<BrickMap> {
         let dims = value.desc.extent;
@@ -110,29 +151,22 @@ impl BrickMap {
             BufferUsageFlags::STORAGE_BUFFER,
             "brick map",
         )?;
-        let set = DescriptorSet::new(
-            device,
+        let one = OneOff::new(device)?;
+        let mut rec = one.begin()?;
+        let set = rec.bind(
+            &one.pool,
             pipeline,
-            &[
-                Binding::Sampled(value, sampler, ImageLayout::SHADER_READ_ONLY_OPTIMAL),
-                Binding::StorageBuffer(&ranges),
-            ],
+            bricks::Bindings {
+                value: Sampled::read_only(value, sampler),
+                ranges: &ranges,
+            },
         )?;
-        let push: Vec<u8> = dims
-            .iter()
-            .chain(&[0])
-            .chain(&edges)
-            .chain(&[0])
-            .chain(&grid)
-            .chain(&[0])
-            .flat_map(|v| (*v as i32).to_le_bytes())
-            .collect();
-        let queries = QueryPool::timestamps(device, 2)?;
-        let mut rec = Recorder::begin(device)?;
-        rec.reset_queries(&queries);
-        rec.timestamp(&queries, 0);
-        rec.dispatch(pipeline, &set, &push, grid.map(|g| g.div_ceil(4)));
-        rec.timestamp(&queries, 1);
+        let push = bricks::Push {
+            dims: super::ivec4(dims, 0),
+            edges: super::ivec4(edges, 0),
+            grid: super::ivec4(grid, 0),
+        };
+        rec.dispatch(pipeline, set, &push, grid)?;
         rec.memory_barrier(
             (
                 PipelineStageFlags::COMPUTE_SHADER,
@@ -143,18 +177,8 @@ impl BrickMap {
                 AccessFlags::HOST_READ | AccessFlags::SHADER_READ,
             ),
         );
-        rec.submit()?;
-        let build_ms = queries.elapsed_ms()?.first().copied().unwrap_or(0.0);
-        let host_ranges = ranges
-            .read()
-            .chunks_exact(8)
-            .map(|c| {
-                [
-                    f32::from_le_bytes([c[0], c[1], c[2], c[3]]),
-                    f32::from_le_bytes([c[4], c[5], c[6], c[7]]),
-                ]
-            })
-            .collect();
+        let build_ms = one.finish(rec)?;
+        let host_ranges = bytemuck::pod_collect_to_vec::<u8, [f32; 2]>(ranges.read());
         Ok(BrickMap {
             edges,
             grid,
@@ -195,7 +219,9 @@ impl BrickMap {
             Some((baked, columns)) => self.occupancy(
                 scene,
                 params,
-                &super::tf2d::TransferFunction2D::alpha_over_gradients(baked, *columns),
+                &crate::render::scene::tf2d::TransferFunction2D::alpha_over_gradients(
+                    baked, *columns,
+                ),
             ),
             None => self.occupancy(scene, params, table),
         };
@@ -276,11 +302,11 @@ fn occupancy_key(
     let tf_map = [params.tf_map[0], params.tf_map[1]];
     let tables = match tf2d {
         Some((baked, columns)) => (
-            super::classification::key(scene.classification, baked, tf_map),
+            super::classify::key(scene.classification, baked, tf_map),
             Some(*columns),
         ),
         None => (
-            super::classification::key(scene.classification, table, tf_map),
+            super::classify::key(scene.classification, table, tf_map),
             None,
         ),
     };

@@ -1,8 +1,8 @@
 //! Image error against a reference: RMSE, largest error, PSNR and SSIM, on
 //! the premultiplied RGB a frame shows over black (what a PNG of it holds).
 
-use super::frame::Frame;
 use crate::error::{Error, Result};
+use crate::render::frame::Frame;
 
 /// How far a frame is from its reference.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]

@@ -1,67 +1,42 @@
-//! The march pass: its bindings, specialization and per-frame parameters.
+//! The march pass (`march.comp`): its per-frame parameters (f64, shared with
+//! the CPU reference, and as the shader's generated `Params` block), its
+//! specialisation, its targets and its dispatch.
 
+use std::collections::hash_map::{Entry, HashMap};
 use std::sync::Arc;
 
 use glam::DVec3;
 
-use super::camera::RayFrame;
-use super::classification::PREINT_SIZE;
-use super::scene::{Compositing, Gradients, Mode, Sampling, Scene};
-use super::texels::Normalization;
-use super::transfer::LUT_SIZE;
+use super::classify::PREINT_SIZE;
+use super::shaders::{march, March};
+use super::shared;
 use crate::error::Result;
+use crate::render::camera::RayFrame;
+use crate::render::scene::{Compositing, Gradients, Mode, Sampling, Scene};
+use crate::render::texels::Normalization;
+use crate::render::transfer::LUT_SIZE;
 use crate::vk::{
-    AccessFlags, Buffer, BufferUsageFlags, DescriptorType, Device, Format, Image, ImageDesc,
-    ImageLayout, ImageUsageFlags, PipelineStageFlags, Recorder, Transition,
+    AccessFlags, Buffer, BufferUsageFlags, ComputePipeline, DescriptorPool, Device, Format, Image,
+    ImageDesc, ImageLayout, ImageUsageFlags, PipelineStageFlags, Recorder, Sampled, Sampler,
+    Shader, Transition,
 };
 
-pub const SPIRV: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/march.spv"));
+/// Tile (workgroup) size in pixels, one ray each: march.comp's local size.
+pub const TILE: [u32; 2] = [March::LOCAL_SIZE[0], March::LOCAL_SIZE[1]];
 
-/// Tile (workgroup) size: 8×8 pixels, one ray each.
-pub const TILE: [u32; 2] = [8, 8];
-
-pub const BINDINGS: [DescriptorType; 10] = [
-    DescriptorType::COMBINED_IMAGE_SAMPLER, // value
-    DescriptorType::COMBINED_IMAGE_SAMPLER, // gradient + value (or value again)
-    DescriptorType::COMBINED_IMAGE_SAMPLER, // transfer-function table
-    DescriptorType::STORAGE_IMAGE,          // output RGBA32F
-    DescriptorType::STORAGE_BUFFER,         // samples per image row
-    DescriptorType::UNIFORM_BUFFER,         // Params
-    DescriptorType::STORAGE_BUFFER,         // brick ranges
-    DescriptorType::STORAGE_BUFFER,         // brick occupancy
-    DescriptorType::COMBINED_IMAGE_SAMPLER, // pre-integrated table or pre-classified volume
-    DescriptorType::COMBINED_IMAGE_SAMPLER, // shadow volume
-];
-
-/// Counters per image row: samples, bricks visited, bricks skipped.
-pub const ROW_COUNTERS: u64 = 3;
-
-/// The march shader's specialization constants, also its pipeline's cache key.
-pub type Specialization = [u32; 10];
-
-/// march.comp's CLASSIFY for a 2D transfer function (after post, pre, preint).
-const CLASSIFY_TF2D: u32 = 3;
-
-/// Specialization constants: tile size, ray function, shading, skipping,
-/// back-to-front compositing, gradient opacity, classification, shadows,
-/// gradients on the fly.
-pub fn specialization(scene: &Scene) -> Specialization {
-    [
-        TILE[0],
-        TILE[1],
-        scene.mode.shader_id(),
-        scene.shaded() as u32,
-        scene.skips() as u32,
-        (scene.compositing == Compositing::Over) as u32,
-        (scene.mode == Mode::Composite && scene.gradient_opacity.is_some()) as u32,
-        if scene.tf2d.is_some() {
-            CLASSIFY_TF2D
-        } else {
-            scene.classification as u32
-        },
-        scene.shadows as u32,
-        (scene.gradients == Gradients::OnTheFly) as u32,
-    ]
+/// The specialisation constants of `scene`'s pipeline (also its cache key).
+pub fn specialization(scene: &Scene) -> march::Spec {
+    march::Spec {
+        mode: scene.mode.shader_id(),
+        shading: scene.shaded().into(),
+        skip: scene.skips().into(),
+        over: (scene.compositing == Compositing::Over).into(),
+        gradient_opacity: (scene.mode == Mode::Composite && scene.gradient_opacity.is_some())
+            .into(),
+        classify: scene.classification.shader_id(scene.tf2d.is_some()),
+        shadows: scene.shadows as u32,
+        gradients_on_the_fly: (scene.gradients == Gradients::OnTheFly).into(),
+    }
 }
 
 /// The affine maps from the shader's quantity q to table coordinates:
@@ -95,7 +70,7 @@ pub fn sample_lattice(
     phase: f64,
 ) -> (f64, f64, f64, u32) {
     let Some((axis, anchor, h)) = p.slices else {
-        let n = super::camera::sample_count(exit - entry, p.world_step, phase);
+        let n = crate::render::camera::sample_count(exit - entry, p.world_step, phase);
         return (entry, p.world_step, phase, n);
     };
     let c = dir.dot(axis);
@@ -112,7 +87,7 @@ pub fn sample_lattice(
         start,
         dt,
         0.5,
-        super::camera::sample_count(exit - start, dt, 0.5),
+        crate::render::camera::sample_count(exit - start, dt, 0.5),
     )
 }
 
@@ -181,7 +156,7 @@ impl MarchParams {
             refine_iterations: scene.refine_iterations(),
             to_voxel: spacing.map(|s| 1.0 / s),
             brick,
-            grid: super::bricks::brick_grid(dims, brick),
+            grid: crate::render::bricks::brick_grid(dims, brick),
             jitter: scene.jitter,
             // |∇v| = |∇s|·span: the ramp on stored values is |∇s|·span/(HI−LO) − LO/(HI−LO).
             gradient_opacity: scene.gradient_opacity.map_or([0.0, 1.0], |[lo, hi]| {
@@ -216,92 +191,60 @@ impl MarchParams {
         }
     }
 
-    /// The std140 bytes of `Params` in shaders/include/params.glsl.
-    pub fn to_std140(&self) -> Vec<u8> {
+    /// The shader's `Params` block (shaders/include/params.glsl), in f32.
+    pub fn to_gpu(&self) -> march::Params {
         let f = &self.frame;
-        let v4 = |v: DVec3, w: f64| [v.x, v.y, v.z, w];
-        let floats: [[f64; 4]; 11] = [
-            v4(f.eye, 0.0),
-            v4(f.origin_dx, 0.0),
-            v4(f.origin_dy, 0.0),
-            v4(f.dir, 0.0),
-            v4(f.dir_dx, 0.0),
-            v4(f.dir_dy, 0.0),
-            v4(self.extent, self.world_step),
-            v4(self.light, 0.0),
-            self.material,
-            self.tf_map,
-            [self.surface[0], self.surface[1], 0.0, 0.0],
-        ];
-        let mut bytes: Vec<u8> = floats
-            .iter()
-            .flatten()
-            .flat_map(|&x| (x as f32).to_le_bytes())
-            .collect();
-        let uints = [
-            self.width,
-            self.height,
-            self.refine_iterations,
-            LUT_SIZE as u32,
-        ];
-        bytes.extend(uints.iter().flat_map(|u| u.to_le_bytes()));
-        let v = self.to_voxel;
-        bytes.extend(
-            [v[0], v[1], v[2], 0.0]
-                .iter()
-                .flat_map(|x| (*x as f32).to_le_bytes()),
-        );
-        bytes.extend(
-            [self.grid[0], self.grid[1], self.grid[2], 0]
-                .iter()
-                .flat_map(|u| u.to_le_bytes()),
-        );
-        bytes.extend(
-            [self.brick[0], self.brick[1], self.brick[2], 0]
-                .iter()
-                .flat_map(|&e| (e as f32).to_le_bytes()),
-        );
-        let jitter = [self.jitter.unwrap_or(0), self.jitter.is_some() as u32, 0, 0];
-        bytes.extend(jitter.iter().flat_map(|u| u.to_le_bytes()));
-        let g = [self.gradient_opacity[0], self.gradient_opacity[1], 0.0, 0.0];
-        bytes.extend(g.iter().flat_map(|x| (*x as f32).to_le_bytes()));
+        let v4 = |v: DVec3, w: f64| super::vec4(v.to_array(), w);
+        let f4 = |v: [f64; 4]| v.map(|x| x as f32);
         let n = PREINT_SIZE as f64;
-        let preint = [(n - 1.0) / n, 0.5 / n, 0.0, 0.0];
-        bytes.extend(preint.iter().flat_map(|x| (*x as f32).to_le_bytes()));
         let (axis, anchor, h) = self.slices.unwrap_or((DVec3::Z, DVec3::ZERO, 1.0));
-        let on = self.slices.is_some() as u32 as f64;
-        for v in [v4(axis, on), v4(anchor, h), self.tf2d] {
-            bytes.extend(v.iter().flat_map(|x| (*x as f32).to_le_bytes()));
+        march::Params {
+            eye: v4(f.eye, 0.0),
+            origin_dx: v4(f.origin_dx, 0.0),
+            origin_dy: v4(f.origin_dy, 0.0),
+            dir: v4(f.dir, 0.0),
+            dir_dx: v4(f.dir_dx, 0.0),
+            dir_dy: v4(f.dir_dy, 0.0),
+            r#box: v4(self.extent, self.world_step),
+            light: v4(self.light, 0.0),
+            material: f4(self.material),
+            tf_map: f4(self.tf_map),
+            surface: f4([self.surface[0], self.surface[1], 0.0, 0.0]),
+            image: [
+                self.width,
+                self.height,
+                self.refine_iterations,
+                LUT_SIZE as u32,
+            ],
+            voxel: super::vec4(self.to_voxel, 0.0),
+            grid: [self.grid[0], self.grid[1], self.grid[2], 0],
+            brick_edge: super::vec4(self.brick.map(f64::from), 0.0),
+            jitter: [self.jitter.unwrap_or(0), self.jitter.is_some() as u32, 0, 0],
+            gradient_opacity: f4([self.gradient_opacity[0], self.gradient_opacity[1], 0.0, 0.0]),
+            preint: f4([(n - 1.0) / n, 0.5 / n, 0.0, 0.0]),
+            slice_axis: v4(axis, self.slices.is_some() as u32 as f64),
+            slice_anchor: v4(anchor, h),
+            tf2d: f4(self.tf2d),
         }
-        bytes
     }
 }
 
-/// What one frame writes: the RGBA32F image, its readback buffer, the
-/// per-row sample counters and the parameter block.
+/// What a frame of one size writes: the RGBA32F image, its readback
+/// buffer and the per-row counters; kept while the size stays.
 pub struct Targets {
     pub output: Image,
     pub readback: Buffer,
     pub counters: Buffer,
-    pub params: Buffer,
 }
 
 impl Targets {
-    pub fn new(device: &Arc<Device>, params: &MarchParams) -> Result<Targets> {
+    pub fn new(device: &Arc<Device>, (width, height): (u32, u32)) -> Result<Targets> {
         let desc = ImageDesc::plane(
-            params.width,
-            params.height,
+            width,
+            height,
             Format::R32G32B32A32_SFLOAT,
             ImageUsageFlags::STORAGE | ImageUsageFlags::TRANSFER_SRC,
         );
-        let bytes = params.to_std140();
-        let mut block = Buffer::host(
-            device,
-            bytes.len() as u64,
-            BufferUsageFlags::UNIFORM_BUFFER,
-            "parameters",
-        )?;
-        block.write(&bytes);
         Ok(Targets {
             output: Image::new(device, desc, "output image")?,
             readback: Buffer::host(
@@ -312,22 +255,27 @@ impl Targets {
             )?,
             counters: Buffer::host(
                 device,
-                params.height as u64 * 4 * ROW_COUNTERS,
+                height as u64 * 4 * shared::ROW_COUNTERS as u64,
                 BufferUsageFlags::STORAGE_BUFFER | BufferUsageFlags::TRANSFER_DST,
-                "sample counters",
+                "row counters",
             )?,
-            params: block,
         })
     }
 
+    /// The image size these targets hold.
+    pub fn size(&self) -> (u32, u32) {
+        let [w, h, _] = self.output.desc.extent;
+        (w, h)
+    }
+
     /// Zeroes the counters and readies the output for the shader's writes.
-    pub fn record_clear(&self, rec: &mut Recorder) {
+    pub fn record_clear<'a>(&'a self, rec: &mut Recorder<'a>) {
         rec.fill_buffer(&self.counters, 0);
         rec.transition(&self.output, Transition::TO_STORAGE_WRITE);
     }
 
     /// Copies the finished image to the readback buffer, visible to the host.
-    pub fn record_readback(&self, rec: &mut Recorder) {
+    pub fn record_readback<'a>(&'a self, rec: &mut Recorder<'a>) -> Result<()> {
         rec.transition(
             &self.output,
             Transition {
@@ -343,31 +291,87 @@ impl Targets {
             &self.output,
             ImageLayout::TRANSFER_SRC_OPTIMAL,
             &self.readback,
-        );
+        )?;
         rec.memory_barrier(
             (PipelineStageFlags::TRANSFER, AccessFlags::TRANSFER_WRITE),
             (PipelineStageFlags::HOST, AccessFlags::HOST_READ),
         );
+        Ok(())
     }
 
     /// The image, row 0 at the top, after the frame's submission finished.
     pub fn pixels(&self) -> Vec<[f32; 4]> {
-        self.readback
-            .read()
-            .chunks_exact(16)
-            .map(|c| {
-                let f = |i: usize| f32::from_le_bytes([c[i], c[i + 1], c[i + 2], c[i + 3]]);
-                [f(0), f(4), f(8), f(12)]
-            })
-            .collect()
+        bytemuck::pod_collect_to_vec(self.readback.read())
     }
 
     /// Samples taken, bricks visited and bricks skipped, summed over the rows.
     pub fn counts(&self) -> [u64; 3] {
-        let mut total = [0u64; 3];
-        for (i, c) in self.counters.read().chunks_exact(4).enumerate() {
-            total[i % 3] += u32::from_le_bytes([c[0], c[1], c[2], c[3]]) as u64;
+        let rows: Vec<[u32; shared::ROW_COUNTERS as usize]> =
+            bytemuck::pod_collect_to_vec(self.counters.read());
+        let sum = |c: u32| rows.iter().map(|r| r[c as usize] as u64).sum();
+        [
+            sum(shared::COUNTER_SAMPLES),
+            sum(shared::COUNTER_BRICKS_VISITED),
+            sum(shared::COUNTER_BRICKS_SKIPPED),
+        ]
+    }
+}
+
+/// What the march reads beside the value texture: each binding that a
+/// scene leaves unused gets a stand-in its pipeline never reads.
+pub struct Inputs<'a> {
+    pub value: &'a Image,
+    pub sampler: &'a Sampler,
+    pub gradient: Sampled<'a>,
+    pub lut: &'a Image,
+    pub targets: &'a Targets,
+    pub params: &'a Buffer,
+    pub ranges: &'a Buffer,
+    pub occupancy: &'a Buffer,
+    pub classified: Sampled<'a>,
+    pub shadow: Sampled<'a>,
+}
+
+/// The march pipelines, one per specialisation, built as scenes ask.
+#[derive(Default)]
+pub struct MarchPass {
+    pipelines: HashMap<march::Spec, ComputePipeline<March>>,
+}
+
+impl MarchPass {
+    /// Builds the pipeline for `spec` unless it exists.
+    pub fn ensure(&mut self, device: &Arc<Device>, spec: march::Spec) -> Result<()> {
+        if let Entry::Vacant(slot) = self.pipelines.entry(spec) {
+            slot.insert(ComputePipeline::new(device, &spec)?);
         }
-        total
+        Ok(())
+    }
+
+    /// Records the march of every pixel with the pipeline for `spec`.
+    pub fn record<'a>(
+        &'a self,
+        rec: &mut Recorder<'a>,
+        pool: &'a DescriptorPool,
+        spec: march::Spec,
+        i: Inputs<'a>,
+    ) -> Result<()> {
+        let pipeline = self.pipelines.get(&spec).ok_or_else(|| {
+            crate::Error::Internal("march recorded before its pipeline was built".into())
+        })?;
+        let bindings = march::Bindings {
+            value: Sampled::read_only(i.value, i.sampler),
+            gradient: i.gradient,
+            tf: Sampled::read_only(i.lut, i.sampler),
+            out: &i.targets.output,
+            counters: &i.targets.counters,
+            params: i.params,
+            ranges: i.ranges,
+            occupancy: i.occupancy,
+            classified: i.classified,
+            shadow: i.shadow,
+        };
+        let set = rec.bind(pool, pipeline, bindings)?;
+        let (w, h) = i.targets.size();
+        rec.dispatch(pipeline, set, &(), [w, h, 1])
     }
 }

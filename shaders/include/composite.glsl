@@ -1,0 +1,198 @@
+// Emission-absorption compositing (march.comp, MODE_COMPOSITE): classification
+// (post, pre, pre-integrated, 2D TF), gradient opacity, lighting, shadows,
+// and the front-to-back and back-to-front loops.
+
+// Runs of useful bricks composite remembers per ray (more merge into the last).
+const uint MAX_SPANS = 16u;
+
+// The stored value and, when the scene needs it, the gradient at p: one
+// RGBA16F fetch with normals or gradient opacity, else one R32F fetch.
+vec4 gradient_value(vec3 p) {
+    if (NEEDS_GRADIENT && GRADIENTS_ON_THE_FLY) {
+        return vec4(gradient_at(p), textureLod(u_value, p, 0.0).r);
+    } else if (NEEDS_GRADIENT) {
+        return textureLod(u_gradient, p, 0.0);
+    }
+    return vec4(0.0, 0.0, 0.0, textureLod(u_value, p, 0.0).r);
+}
+
+// The pre-integrated segment between stored values front and back.
+vec4 preint_segment(float front, float back) {
+    vec2 u = clamp(vec2(front, back) * P.tf_map.x + P.tf_map.y, 0.0, 1.0);
+    return textureLod(u_classified, vec3(u * P.preint.x + P.preint.y, 0.5), 0.0);
+}
+
+// The light's transmittance from texture coordinate p: a march toward the
+// light from one step past p to the box, with the same table and step.
+float shadow_ray(vec3 p) {
+    vec3 x = p * P.box.xyz;
+    float dt = P.box.w;
+    float exit = clip_to_box(x, P.light.xyz, P.box.xyz).y;
+    uint n = uint(max(ceil(exit / dt) - 1.0, 0.0));
+    vec3 step_tc = dt * P.light.xyz / P.box.xyz;
+    float t = 1.0;
+    for (uint k = 1u; k <= n; ++k) {
+        t *= 1.0 - tf_sample(textureLod(u_value, p + float(k) * step_tc, 0.0).r).a;
+        if (t < 1e-3) {
+            break;
+        }
+    }
+    return t;
+}
+
+// How much of the light reaches texture coordinate p.
+float visibility(vec3 p) {
+    if (SHADOWS == SHADOWS_VOLUME) {
+        return textureLod(u_shadow, p, 0.0).r;
+    } else if (SHADOWS == SHADOWS_RAY) {
+        return shadow_ray(p);
+    }
+    return 1.0;
+}
+
+// Gradient opacity, lighting and shadows on a straight (not premultiplied)
+// colour c at texture coordinate p with gradient g; returns it premultiplied.
+// Shadows dim what the light adds (diffuse, specular) or, unshaded,
+// everything but the ambient share.
+vec4 light_straight(vec4 c, vec3 g, vec3 to_eye, vec3 p) {
+    if (GRADIENT_OPACITY) {
+        c.a *= clamp(length(g) * P.gradient_opacity.x + P.gradient_opacity.y, 0.0, 1.0);
+    }
+    float vis = SHADOWS != SHADOWS_OFF ? visibility(p) : 1.0;
+    if (SHADING) {
+        c.rgb = shade_lit(c.rgb, g, to_eye, vis);
+    } else if (SHADOWS != SHADOWS_OFF) {
+        c.rgb *= P.material.x + (1.0 - P.material.x) * vis;
+    }
+    return vec4(c.rgb * c.a, c.a);
+}
+
+// The same for a colour that arrives premultiplied (pre-classified voxels,
+// pre-integrated segments).
+vec4 light(vec4 c, vec3 g, vec3 to_eye, vec3 p) {
+    if (!SHADING && !GRADIENT_OPACITY && SHADOWS == SHADOWS_OFF) {
+        return c;
+    }
+    return light_straight(vec4(c.rgb / max(c.a, 1e-12), c.a), g, to_eye, p);
+}
+
+// One composite sample at texture coordinate p, premultiplied: the TF
+// colour and step-corrected opacity (classified here, or before
+// interpolation for PRE), times the gradient-opacity ramp, lit if shading.
+// PREINT takes the segment from the previous stored value `front` instead.
+vec4 classify(vec3 p, vec3 to_eye, inout float front) {
+    vec4 gv = gradient_value(p);
+    if (CLASSIFY == CLASSIFY_PREINT) {
+        vec4 c = preint_segment(front, gv.a);
+        front = gv.a;
+        return light(c, gv.rgb, to_eye, p);
+    } else if (CLASSIFY == CLASSIFY_PRE) {
+        return light(textureLod(u_classified, p, 0.0), gv.rgb, to_eye, p);
+    } else if (CLASSIFY == CLASSIFY_TF2D) {
+        float u = clamp(gv.a * P.tf_map.x + P.tf_map.y, 0.0, 1.0);
+        float rows = P.tf2d.w;
+        float g = clamp(length(gv.rgb) * P.tf2d.z, 0.0, 1.0) * (rows - 1.0) / rows + 0.5 / rows;
+        vec4 c = textureLod(u_classified, vec3(u * P.tf2d.x + P.tf2d.y, g, 0.5), 0.0);
+        return light_straight(c, gv.rgb, to_eye, p);
+    }
+    return light_straight(tf_sample(gv.a), gv.rgb, to_eye, p);
+}
+
+// Front-to-back emission-absorption with the "under" operator. The table
+// holds opacity already corrected for the step, so no pow per sample.
+// With SKIP only the runs of useful bricks are sampled (see below).
+// PREINT composites the segments between consecutive samples: the first
+// sample of the ray, and the first after a jump, only start a segment (the
+// one they end lies in a brick whose neighbourhood the TF leaves empty).
+vec4 march_composite(vec3 origin, vec3 dir, float t0, float dt, uint n, out uint taken) {
+    vec4 acc = vec4(0.0);
+    float stop = P.surface.y;
+    vec3 tc = g_origin_tc + (t0 + g_phase * dt) * g_dir_tc;
+    vec3 dtc = dt * g_dir_tc;
+    vec3 to_eye = -dir;
+    taken = 0u;
+    if (OVER) {
+        // Back to front with the "over" operator: no early termination, no skipping.
+        if (CLASSIFY == CLASSIFY_PREINT) {
+            // Segments (k − 1, k), lit with the gradient at their back end as below.
+            vec4 back = gradient_value(tc + float(n - 1u) * dtc);
+            for (uint k = n - 1u; k > 0u; --k) {
+                vec4 front = gradient_value(tc + float(k - 1u) * dtc);
+                vec4 c = light(preint_segment(front.a, back.a), back.rgb, to_eye, tc + float(k) * dtc);
+                acc = c + (1.0 - c.a) * acc;
+                back = front;
+            }
+        } else {
+            for (uint j = n; j > 0u; --j) {
+                float unused = 0.0;
+                vec4 c = classify(tc + float(j - 1u) * dtc, to_eye, unused);
+                acc = c + (1.0 - c.a) * acc;
+            }
+        }
+        taken = n;
+        return acc;
+    }
+    float front = 0.0;
+    bool fresh = true;
+    if (SKIP) {
+        // Two phases. First the brick walk alone (no fetch but the brick
+        // flags) gathers the runs of useful bricks as sample ranges; then a
+        // sample loop with no walk code in it runs through those ranges.
+        // Interleaving the two made every lane pay the walk, under the lane
+        // mask, whenever any of its 8 neighbours crossed a brick.
+        uint span_start[MAX_SPANS];
+        uint span_end[MAX_SPANS];
+        uint spans = 0u;
+        for (uint k = 0u; k < n;) {
+            uint distance;
+            uint e = brick_span(t0, dt, k, n, 0.0, distance);
+            if (distance != 0u) {
+                g_bricks_skipped += 1u;
+            } else if (spans > 0u && span_end[spans - 1u] == k) {
+                span_end[spans - 1u] = e; // continues the last run
+            } else if (spans < MAX_SPANS) {
+                span_start[spans] = k;
+                span_end[spans] = e;
+                spans += 1u;
+            } else {
+                // Out of room: the last run extends over the gap. Samples in
+                // empty bricks are transparent, so the image is unchanged.
+                span_end[MAX_SPANS - 1u] = e;
+            }
+            k = e;
+        }
+        uint s = 0u;
+        uint k = spans > 0u ? span_start[0] : n;
+        uint end = spans > 0u ? span_end[0] : n;
+        while (s < spans) {
+            vec4 c = classify(tc + float(k) * dtc, to_eye, front);
+            c = CLASSIFY == CLASSIFY_PREINT && fresh ? vec4(0.0) : c;
+            fresh = false;
+            acc += (1.0 - acc.a) * c;
+            taken += 1u;
+            k += 1u;
+            if (acc.a >= stop) {
+                break;
+            }
+            if (k >= end) {
+                s += 1u;
+                uint next = min(s, MAX_SPANS - 1u);
+                fresh = span_start[next] != k;
+                k = span_start[next];
+                end = span_end[next];
+            }
+        }
+        return acc;
+    }
+    for (uint k = 0u; k < n; ++k) {
+        vec4 c = classify(tc + float(k) * dtc, to_eye, front);
+        c = CLASSIFY == CLASSIFY_PREINT && fresh ? vec4(0.0) : c;
+        fresh = false;
+        acc += (1.0 - acc.a) * c;
+        taken += 1u;
+        if (acc.a >= stop) {
+            break;
+        }
+    }
+    return acc;
+}

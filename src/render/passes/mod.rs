@@ -1,0 +1,98 @@
+//! The GPU passes. Each module owns its pipeline(s), fills its shader's
+//! generated push or uniform struct, and records its dispatches:
+//!
+//! | pass | shader | module | rebuilt when |
+//! |---|---|---|---|
+//! | upload | — (copies) | [`upload`] | a new `Renderer` (the volume) |
+//! | gradient | `gradient.comp` | [`gradient`] | never: once per volume, when a scene first needs normals |
+//! | brick map | `bricks.comp` | [`bricks`] | the brick edges change (occupancy: TF, window, σ, mode, step) |
+//! | classification | `classify.comp`, `preint.comp` | [`classify`] | the method, TF, window or step changes |
+//! | shadow volume | `shadow.comp` | [`shadow`] | the light, TF, window or step changes |
+//! | march | `march.comp` | [`march`] | every frame (pipelines cached per specialisation) |
+//!
+//! [`shared`] holds the numbers Rust and GLSL share; [`shaders`] the
+//! interfaces reflected from the SPIR-V.
+
+pub(crate) mod brick_distance;
+pub mod bricks;
+pub mod classify;
+pub mod gradient;
+pub mod march;
+pub mod shaders;
+pub mod shadow;
+pub mod shared;
+pub mod upload;
+
+use std::sync::Arc;
+
+use crate::error::Result;
+use crate::vk::{DescriptorPool, Device, QueryPool, Recorder};
+
+/// The value in `slot`, made by `make` the first time.
+pub(crate) fn built<T>(slot: &mut Option<T>, make: impl FnOnce() -> Result<T>) -> Result<&mut T> {
+    let value = match slot.take() {
+        Some(v) => v,
+        None => make()?,
+    };
+    Ok(slot.insert(value))
+}
+
+/// Three values and a fourth as a GLSL `ivec4`.
+pub(crate) fn ivec4(xyz: [u32; 3], w: i32) -> [i32; 4] {
+    [xyz[0] as i32, xyz[1] as i32, xyz[2] as i32, w]
+}
+
+/// Three values and a fourth as a GLSL `vec4`.
+pub(crate) fn vec4(xyz: [f64; 3], w: f64) -> [f32; 4] {
+    [xyz[0] as f32, xyz[1] as f32, xyz[2] as f32, w as f32]
+}
+
+/// A pass run once in a submission of its own (the gradient texture, the
+/// brick map), timed by two timestamps around it.
+pub(crate) struct OneOff {
+    device: Arc<Device>,
+    pub pool: DescriptorPool,
+    queries: QueryPool,
+}
+
+impl OneOff {
+    pub fn new(device: &Arc<Device>) -> Result<OneOff> {
+        Ok(OneOff {
+            device: Arc::clone(device),
+            pool: DescriptorPool::new(device, 1, 4)?,
+            queries: QueryPool::timestamps(device, 2)?,
+        })
+    }
+
+    /// A recorder whose first command is the start timestamp.
+    pub fn begin(&self) -> Result<Recorder<'_>> {
+        let mut rec = Recorder::begin(&self.device)?;
+        rec.reset_queries(&self.queries);
+        rec.timestamp(&self.queries, 0)?;
+        Ok(rec)
+    }
+
+    /// Writes the end timestamp, submits, waits; the pass' GPU milliseconds.
+    pub fn finish<'a>(&'a self, mut rec: Recorder<'a>) -> Result<f64> {
+        rec.timestamp(&self.queries, 1)?;
+        rec.submit()?;
+        Ok(self.queries.elapsed_ms()?.first().copied().unwrap_or(0.0))
+    }
+}
+
+/// A frame's baked tables: the 1D TF (opacity corrected for the step in
+/// composite mode only) and, with a 2D TF, its table and column count.
+pub struct Tables {
+    pub table: Vec<[f64; 4]>,
+    pub tf2d: Option<(Vec<[f64; 4]>, usize)>,
+}
+
+impl Tables {
+    pub fn bake(scene: &crate::render::Scene) -> Tables {
+        let correction = (scene.mode == crate::render::Mode::Composite).then_some(scene.step);
+        Tables {
+            table: scene.tf.bake(correction),
+            tf2d: scene.tf2d.as_ref().map(|t| (t.bake(scene.step), t.columns)),
+        }
+    }
+}

@@ -1,0 +1,55 @@
+//! Numbers the shaders and the host must agree on, defined once.
+//!
+//! `build.rs` includes this file too and serves every constant to the
+//! shaders as `#include "shared.glsl"` (`const uint NAME = V;`), so GLSL
+//! and Rust read the same definition; the Rust enums take their
+//! discriminants from here ([`Mode`](crate::render::Mode) and friends).
+
+/// Defines each `NAME = VALUE;` as a `u32` and lists them all in [`GLSL`].
+macro_rules! shared {
+    ($( $(#[$doc:meta])* $name:ident = $value:expr; )*) => {
+        $( $(#[$doc])* pub const $name: u32 = $value; )*
+        /// Every constant by name, for the shaders' generated include.
+        pub const GLSL: &[(&str, u32)] = &[$( (stringify!($name), $name) ),*];
+    };
+}
+
+shared! {
+    /// march.comp's ray function (`MODE`): emission–absorption.
+    MODE_COMPOSITE = 0;
+    /// Maximum intensity projection.
+    MODE_MIP = 1;
+    /// Minimum intensity projection.
+    MODE_MINIP = 2;
+    /// Mean of the samples.
+    MODE_AVERAGE = 3;
+    /// Distance to the first s ≥ σ.
+    MODE_DISTANCE = 4;
+    /// First hit of s ≥ σ, shaded.
+    MODE_ISO = 5;
+
+    /// march.comp's `CLASSIFY`: the TF applied to interpolated values.
+    CLASSIFY_POST = 0;
+    /// Interpolated pre-classified voxels (binding `classified`).
+    CLASSIFY_PRE = 1;
+    /// Pre-integrated segments (binding `classified`).
+    CLASSIFY_PREINT = 2;
+    /// A 2D TF over (value, |∇v|) (binding `classified`).
+    CLASSIFY_TF2D = 3;
+
+    /// march.comp's `SHADOWS`: none.
+    SHADOWS_OFF = 0;
+    /// A secondary march toward the light per sample.
+    SHADOWS_RAY = 1;
+    /// The light's transmittance, precomputed (binding `shadow`).
+    SHADOWS_VOLUME = 2;
+
+    /// Counters march.comp adds up per image row, in this order.
+    ROW_COUNTERS = 3;
+    /// Row counter: samples taken.
+    COUNTER_SAMPLES = 0;
+    /// Row counter: steps of the brick walk.
+    COUNTER_BRICKS_VISITED = 1;
+    /// Row counter: walk steps that jumped empty bricks.
+    COUNTER_BRICKS_SKIPPED = 2;
+}

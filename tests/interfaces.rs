@@ -1,0 +1,224 @@
+//! The shader interfaces build.rs reflects from SPIR-V, held against an
+//! independent reading of the GLSL source: every binding (number, name,
+//! kind), local size, push and uniform block member (name, order, std140 /
+//! std430 offset) and specialisation constant (name, constant_id). The
+//! generated Rust structs are asserted against the reflection at compile
+//! time; this test catches a reflection or generator that misreads the
+//! shaders.
+
+use std::path::Path;
+
+use voxray::render::passes::shaders::{
+    bricks, classify, gradient, march, preint, shadow, Bricks, Classify, Gradient, March, Preint,
+    Shadow,
+};
+use voxray::render::passes::shared;
+use voxray::vk::{DescriptorType, Shader, Specialization};
+
+/// The shader's source with its includes spliced in and comments removed.
+fn source(stem: &str) -> String {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
+    let text = std::fs::read_to_string(dir.join(format!("{stem}.comp"))).unwrap();
+    flatten(&text, &dir.join("include"))
+}
+
+fn flatten(text: &str, include: &Path) -> String {
+    let mut out = String::new();
+    for line in text.lines() {
+        let line = line.split("//").next().unwrap_or("");
+        match line.trim().strip_prefix("#include \"") {
+            Some(name) if name != "shared.glsl\"" => {
+                let name = name.trim_end_matches('"');
+                let inner = std::fs::read_to_string(include.join(name)).unwrap();
+                out.push_str(&flatten(&inner, include));
+            }
+            Some(_) => {}
+            None => {
+                out.push_str(line);
+                out.push('\n');
+            }
+        }
+    }
+    out
+}
+
+/// `key = value` pairs of a `layout(...)` qualifier.
+fn layout_value(line: &str, key: &str) -> Option<u32> {
+    let inside = line.split_once("layout(")?.1.split_once(')')?.0;
+    inside.split(',').find_map(|kv| {
+        let (k, v) = kv.split_once('=')?;
+        (k.trim() == key).then(|| v.trim().parse().ok())?
+    })
+}
+
+/// Size and alignment of a block member type (std140 = std430 for these).
+fn size_align(ty: &str) -> (usize, usize) {
+    let n = ty.chars().last().and_then(|c| c.to_digit(10)).unwrap_or(1) as usize;
+    let n = if ty.contains("vec") { n } else { 1 };
+    (4 * n, if n == 3 { 16 } else { 4 * n })
+}
+
+/// The members of the block whose declaration line contains `opening`,
+/// with the offsets std140/std430 give them.
+fn block_members(src: &str, opening: &str) -> Vec<(String, usize)> {
+    let start = src.find(opening).expect("block declared") + opening.len();
+    let body = &src[start..start + src[start..].find('}').unwrap()];
+    let mut at = 0usize;
+    body.split(';')
+        .filter_map(|m| {
+            let mut words = m.split_whitespace();
+            let (ty, name) = (words.next()?, words.next()?);
+            let (size, align) = size_align(ty);
+            at = at.div_ceil(align) * align;
+            let offset = at;
+            at += size;
+            Some((name.to_string(), offset))
+        })
+        .collect()
+}
+
+/// Every `binding = N` declaration: (N, name, kind).
+fn bindings(src: &str) -> Vec<(u32, String, DescriptorType)> {
+    let mut out: Vec<_> = src
+        .lines()
+        .filter_map(|line| {
+            let binding = layout_value(line, "binding")?;
+            let decl = line.split_once(')')?.1.trim();
+            let words: Vec<&str> = decl
+                .split(|c: char| c.is_whitespace() || c == ';' || c == '{')
+                .filter(|w| !w.is_empty() && !["readonly", "writeonly"].contains(w))
+                .collect();
+            let (kind, name) = match words.as_slice() {
+                ["uniform", ty, name, ..] if ty.starts_with("sampler") => {
+                    (DescriptorType::COMBINED_IMAGE_SAMPLER, *name)
+                }
+                ["uniform", ty, name, ..] if ty.starts_with("image") => {
+                    (DescriptorType::STORAGE_IMAGE, *name)
+                }
+                ["uniform", block, ..] => (DescriptorType::UNIFORM_BUFFER, *block),
+                ["buffer", block, ..] => (DescriptorType::STORAGE_BUFFER, *block),
+                other => panic!("unread declaration {other:?}"),
+            };
+            Some((binding, name.to_string(), kind))
+        })
+        .collect();
+    out.sort_by_key(|b| b.0);
+    out
+}
+
+/// `layout(constant_id = N) const T NAME`: (N, NAME) in id order.
+fn spec_constants(src: &str) -> Vec<(u32, String)> {
+    let mut out: Vec<_> = src
+        .lines()
+        .filter_map(|line| {
+            let id = layout_value(line, "constant_id")?;
+            let name = line.split_once(')')?.1.split_whitespace().nth(2)?;
+            Some((id, name.to_string()))
+        })
+        .collect();
+    out.sort();
+    out
+}
+
+fn local_size(src: &str) -> [u32; 3] {
+    let line = src.lines().find(|l| l.contains("local_size_x")).unwrap();
+    ["local_size_x", "local_size_y", "local_size_z"].map(|k| layout_value(line, k).unwrap_or(1))
+}
+
+/// Holds `S`'s generated interface against `stem.comp`'s source.
+fn check<S: Shader>(stem: &str, push: &[(&str, usize)]) {
+    let src = source(stem);
+    assert_eq!(S::NAME, stem);
+    assert_eq!(S::LOCAL_SIZE, local_size(&src), "{stem}: local size");
+    let slots: Vec<_> = (0u32..)
+        .zip(S::SLOTS)
+        .map(|(i, s)| (i, s.name.to_string(), s.kind))
+        .collect();
+    assert_eq!(slots, bindings(&src), "{stem}: bindings");
+    let expected_push = if src.contains("push_constant") {
+        block_members(&src, "uniform Push {")
+    } else {
+        Vec::new()
+    };
+    let push: Vec<_> = push.iter().map(|(n, o)| (n.to_string(), *o)).collect();
+    assert_eq!(push, expected_push, "{stem}: push block");
+    assert_eq!(
+        std::mem::size_of::<S::Push>(),
+        push_end(&src),
+        "{stem}: push range"
+    );
+}
+
+/// Where the push block's last member ends: the push range.
+fn push_end(src: &str) -> usize {
+    if !src.contains("push_constant") {
+        return 0;
+    }
+    let start = src.find("uniform Push {").unwrap();
+    let body = &src[start..start + src[start..].find('}').unwrap()];
+    let last_type = body
+        .split(';')
+        .filter_map(|m| m.split_whitespace().next())
+        .next_back()
+        .unwrap_or("float");
+    let members = block_members(src, "uniform Push {");
+    members
+        .last()
+        .map_or(0, |(_, o)| o + size_align(last_type).0)
+}
+
+#[test]
+fn every_shader_interface_matches_its_source() {
+    check::<Bricks>("bricks", bricks::Push::FIELDS);
+    check::<Classify>("classify", classify::Push::FIELDS);
+    check::<Gradient>("gradient", gradient::Push::FIELDS);
+    check::<March>("march", &[]);
+    check::<Preint>("preint", preint::Push::FIELDS);
+    check::<Shadow>("shadow", shadow::Push::FIELDS);
+}
+
+#[test]
+fn the_march_params_block_matches_params_glsl() {
+    let src = source("march");
+    let expected = block_members(&src, "uniform Params {");
+    let generated: Vec<_> = march::Params::FIELDS
+        .iter()
+        .map(|(n, o)| (n.to_string(), *o))
+        .collect();
+    assert_eq!(generated, expected);
+    assert_eq!(std::mem::size_of::<march::Params>(), 16 * expected.len());
+}
+
+#[test]
+fn march_specialisation_constants_keep_their_ids() {
+    let expected = spec_constants(&source("march"));
+    let ids: Vec<u32> = expected.iter().map(|(id, _)| *id).collect();
+    assert_eq!(<march::Spec as Specialization>::IDS, ids.as_slice());
+    let names: Vec<(u32, String)> = march::Spec::FIELDS
+        .iter()
+        .zip(<march::Spec as Specialization>::IDS)
+        .map(|((n, offset), &id)| {
+            assert_eq!(*offset as u32 % 4, 0);
+            (id, n.to_string())
+        })
+        .collect();
+    assert_eq!(names, expected);
+    assert_eq!(std::mem::size_of::<march::Spec>(), 4 * expected.len());
+}
+
+/// The ids the Rust enums carry are the shared ones march.comp compares
+/// against, and distinct.
+#[test]
+fn shared_constants_are_the_enums() {
+    use voxray::render::{Classification, Mode, Shadows};
+    assert_eq!(Mode::Iso as u32, shared::MODE_ISO);
+    assert_eq!(Classification::Preint as u32, shared::CLASSIFY_PREINT);
+    assert_eq!(Classification::Post.shader_id(true), shared::CLASSIFY_TF2D);
+    assert_eq!(Shadows::Volume as u32, shared::SHADOWS_VOLUME);
+    let values: std::collections::HashSet<u32> = Mode::ALL.iter().map(|m| *m as u32).collect();
+    assert_eq!(
+        values.len(),
+        Mode::ALL.len(),
+        "ray-function ids are distinct"
+    );
+}
