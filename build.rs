@@ -20,14 +20,15 @@ use glslang::{
     Compiler, CompilerOptions, ShaderInput, ShaderSource, ShaderStage, SourceLanguage,
     SpirvVersion, Target, VulkanVersion,
 };
-use std::collections::HashMap;
-
-use rspirv::dr::{Instruction, Module, Operand};
-use rspirv::spirv::{Decoration, ExecutionMode, Op, StorageClass};
 
 #[allow(dead_code)]
 #[path = "src/render/passes/shared.rs"]
 mod shared;
+
+#[path = "shaders/reflect.rs"]
+mod reflect;
+
+use reflect::{Field, Interface};
 
 /// `shared.glsl`: every shared constant as a GLSL constant.
 fn shared_glsl() -> String {
@@ -105,143 +106,6 @@ fn file_name(path: &Path) -> String {
         .into_owned()
 }
 
-/// A field of a generated struct: name, Rust type, offset and size in bytes.
-struct Field {
-    /// The GLSL name.
-    glsl: String,
-    /// The Rust field name.
-    name: String,
-    ty: String,
-    offset: usize,
-    size: usize,
-}
-
-/// The names, decorations and type declarations of one SPIR-V module.
-struct Reflection<'m> {
-    names: HashMap<u32, String>,
-    member_names: HashMap<(u32, u32), String>,
-    offsets: HashMap<(u32, u32), usize>,
-    /// (target, decoration) → the decoration's literal operand (0 if none).
-    decorations: HashMap<(u32, Decoration), u32>,
-    defs: HashMap<u32, &'m Instruction>,
-}
-
-fn literal(op: Option<&Operand>) -> u32 {
-    match op {
-        Some(Operand::LiteralBit32(v)) => *v,
-        _ => 0,
-    }
-}
-
-fn id(op: Option<&Operand>) -> u32 {
-    match op {
-        Some(Operand::IdRef(v)) => *v,
-        _ => 0,
-    }
-}
-
-impl<'m> Reflection<'m> {
-    fn new(module: &'m Module) -> Reflection<'m> {
-        let mut r = Reflection {
-            names: HashMap::new(),
-            member_names: HashMap::new(),
-            offsets: HashMap::new(),
-            decorations: HashMap::new(),
-            defs: HashMap::new(),
-        };
-        for inst in &module.debug_names {
-            let o = &inst.operands;
-            match (inst.class.opcode, o.last()) {
-                (Op::Name, Some(Operand::LiteralString(n))) => {
-                    r.names.insert(id(o.first()), n.clone());
-                }
-                (Op::MemberName, Some(Operand::LiteralString(n))) => {
-                    r.member_names
-                        .insert((id(o.first()), literal(o.get(1))), n.clone());
-                }
-                _ => {}
-            }
-        }
-        for inst in &module.annotations {
-            let o = &inst.operands;
-            match (inst.class.opcode, o.get(1), o.get(2)) {
-                (Op::Decorate, Some(Operand::Decoration(d)), value) => {
-                    r.decorations.insert((id(o.first()), *d), literal(value));
-                }
-                (Op::MemberDecorate, _, Some(Operand::Decoration(Decoration::Offset))) => {
-                    let key = (id(o.first()), literal(o.get(1)));
-                    r.offsets.insert(key, literal(o.get(3)) as usize);
-                }
-                _ => {}
-            }
-        }
-        for inst in &module.types_global_values {
-            if let Some(result) = inst.result_id {
-                r.defs.insert(result, inst);
-            }
-        }
-        r
-    }
-
-    fn def(&self, type_id: u32) -> Result<&'m Instruction, String> {
-        self.defs
-            .get(&type_id)
-            .copied()
-            .ok_or_else(|| format!("undefined id {type_id}"))
-    }
-
-    fn name(&self, target: u32) -> String {
-        self.names.get(&target).cloned().unwrap_or_default()
-    }
-
-    /// The Rust type of a 32-bit scalar or vector block member, with its size.
-    fn rust_type(&self, type_id: u32) -> Result<(String, usize), String> {
-        let t = self.def(type_id)?;
-        let o = &t.operands;
-        match (t.class.opcode, literal(o.first()), literal(o.get(1))) {
-            (Op::TypeFloat, 32, _) => Ok(("f32".into(), 4)),
-            (Op::TypeInt, 32, 1) => Ok(("i32".into(), 4)),
-            (Op::TypeInt, 32, 0) => Ok(("u32".into(), 4)),
-            (Op::TypeVector, _, n) => {
-                let (scalar, size) = self.rust_type(id(o.first()))?;
-                Ok((format!("[{scalar}; {n}]"), size * n as usize))
-            }
-            (op, ..) => Err(format!("unsupported block member type {op:?}")),
-        }
-    }
-
-    /// The members of a uniform or push block, at their decorated offsets.
-    fn block_fields(&self, struct_id: u32) -> Result<Vec<Field>, String> {
-        let block = self.name(struct_id);
-        let t = self.def(struct_id)?;
-        if t.class.opcode != Op::TypeStruct {
-            return Err(format!("{block} is not a block"));
-        }
-        (0..t.operands.len() as u32)
-            .map(|m| {
-                let name = self
-                    .member_names
-                    .get(&(struct_id, m))
-                    .cloned()
-                    .ok_or_else(|| format!("{block}: member {m} has no name"))?;
-                let offset = *self
-                    .offsets
-                    .get(&(struct_id, m))
-                    .ok_or_else(|| format!("{block}.{name}: no offset"))?;
-                let (ty, size) = self
-                    .rust_type(id(t.operands.get(m as usize)))
-                    .map_err(|e| format!("{block}.{name}: {e}"))?;
-                Ok(Field {
-                    glsl: name.clone(),
-                    name,
-                    ty,
-                    offset,
-                    size,
-                })
-            })
-            .collect()
-    }
-}
 /// A `#[repr(C)]` Pod struct with explicit padding where the block has
 /// gaps, and compile-time checks of every offset and the size.
 fn write_struct(out: &mut String, name: &str, doc: &str, fields: &[Field], derives: &str) {
@@ -302,130 +166,6 @@ fn field_name(name: &str) -> String {
     }
 }
 
-/// snake_case of a block's type name (`Counters` → `counters`).
-fn snake(name: &str) -> String {
-    let mut out = String::new();
-    for (i, c) in name.chars().enumerate() {
-        if c.is_uppercase() && i > 0 {
-            out.push('_');
-        }
-        out.extend(c.to_lowercase());
-    }
-    out
-}
-
-/// What build.rs found in one module.
-#[derive(Default)]
-struct Interface {
-    local_size: Option<[u32; 3]>,
-    /// (binding, field name, GLSL name, descriptor kind)
-    slots: Vec<(u32, String, String, &'static str)>,
-    uniforms: Vec<(String, Vec<Field>)>,
-    push: Option<Vec<Field>>,
-    /// (spec id, field name, GLSL name, Rust type)
-    spec: Vec<(u32, String, String, &'static str)>,
-}
-
-fn reflect(words: &[u32], shader: &str) -> Result<Interface, String> {
-    let module =
-        rspirv::dr::load_words(words).map_err(|e| format!("{shader}: unreadable SPIR-V: {e}"))?;
-    let r = Reflection::new(&module);
-    let mut out = Interface::default();
-    for inst in &module.execution_modes {
-        let o = &inst.operands;
-        if let Some(Operand::ExecutionMode(ExecutionMode::LocalSize)) = o.get(1) {
-            out.local_size = Some([2, 3, 4].map(|i| literal(o.get(i))));
-        }
-    }
-    for inst in &module.types_global_values {
-        reflect_global(&r, inst, &mut out).map_err(|e| format!("{shader}: {e}"))?;
-    }
-    out.slots.sort_by_key(|s| s.0);
-    out.spec.sort_by_key(|s| s.0);
-    for (i, slot) in out.slots.iter().enumerate() {
-        if slot.0 != i as u32 {
-            return Err(format!(
-                "{shader}: bindings must be numbered 0, 1, 2 … without gaps ({} is binding {})",
-                slot.2, slot.0
-            ));
-        }
-    }
-    Ok(out)
-}
-
-/// Records a descriptor, push block or specialisation constant.
-fn reflect_global(r: &Reflection, inst: &Instruction, out: &mut Interface) -> Result<(), String> {
-    let Some(result) = inst.result_id else {
-        return Ok(());
-    };
-    let spec_type = match inst.class.opcode {
-        Op::SpecConstantTrue | Op::SpecConstantFalse => Some("crate::vk::Bool32"),
-        Op::SpecConstant => Some(r.rust_type(inst.result_type.unwrap_or(0))?.0)
-            .filter(|t| t == "u32" || t == "i32")
-            .map(|t| if t == "u32" { "u32" } else { "i32" }),
-        _ => None,
-    };
-    if let Some(rust) = spec_type {
-        let name = r.name(result);
-        let Some(&spec_id) = r.decorations.get(&(result, Decoration::SpecId)) else {
-            return Ok(()); // a constant folded from specialisation constants
-        };
-        if name.is_empty() {
-            return Err(format!("specialisation constant {spec_id} has no name"));
-        }
-        out.spec.push((spec_id, name.to_lowercase(), name, rust));
-        return Ok(());
-    }
-    if inst.class.opcode != Op::Variable {
-        return Ok(());
-    }
-    let pointer = r.def(inst.result_type.unwrap_or(0))?;
-    let pointee = id(pointer.operands.get(1));
-    let class = match inst.operands.first() {
-        Some(Operand::StorageClass(c)) => *c,
-        _ => return Ok(()),
-    };
-    let pointee_def = r.def(pointee)?;
-    let kind = match (class, pointee_def.class.opcode) {
-        (StorageClass::PushConstant, _) => {
-            out.push = Some(r.block_fields(pointee)?);
-            return Ok(());
-        }
-        (StorageClass::UniformConstant, Op::TypeSampledImage) => "COMBINED_IMAGE_SAMPLER",
-        (StorageClass::UniformConstant, Op::TypeImage) => "STORAGE_IMAGE",
-        (StorageClass::Uniform, _)
-            if r.decorations
-                .contains_key(&(pointee, Decoration::BufferBlock)) =>
-        {
-            "STORAGE_BUFFER"
-        }
-        (StorageClass::Uniform, _) => "UNIFORM_BUFFER",
-        (StorageClass::StorageBuffer, _) => "STORAGE_BUFFER",
-        _ => return Ok(()),
-    };
-    if r.decorations.get(&(result, Decoration::DescriptorSet)) != Some(&0) {
-        return Err(format!("{} is not in descriptor set 0", r.name(result)));
-    }
-    let binding = r
-        .decorations
-        .get(&(result, Decoration::Binding))
-        .copied()
-        .ok_or_else(|| format!("{} has no binding", r.name(result)))?;
-    // Blocks are named by their type, images by their variable (u_ dropped).
-    let (glsl, field) = if pointee_def.class.opcode == Op::TypeStruct {
-        let n = r.name(pointee);
-        (n.clone(), snake(&n))
-    } else {
-        let n = r.name(result);
-        (n.clone(), n.trim_start_matches("u_").to_string())
-    };
-    if kind == "UNIFORM_BUFFER" {
-        out.uniforms.push((glsl.clone(), r.block_fields(pointee)?));
-    }
-    out.slots.push((binding, field, glsl, kind));
-    Ok(())
-}
-
 /// `march` → `March`.
 fn type_name(stem: &str) -> String {
     stem.split('_')
@@ -438,60 +178,36 @@ fn type_name(stem: &str) -> String {
         .collect()
 }
 
-fn generate(stem: &str, i: &Interface) -> Result<String, String> {
-    let local = i
-        .local_size
-        .ok_or_else(|| format!("{stem}: no literal local size"))?;
-    let ty = type_name(stem);
-    let mut m = String::new();
-    let _ = writeln!(m, "/// The interface of `shaders/{stem}.comp`.");
-    let _ = writeln!(m, "pub mod {stem} {{");
-    for (name, fields) in &i.uniforms {
-        write_struct(
-            &mut m,
-            name,
-            &format!("Uniform block `{name}` (std140)."),
-            fields,
-            "",
-        );
+/// The `Spec` struct of a shader's specialisation constants; its type path.
+fn write_spec(m: &mut String, stem: &str, i: &Interface) -> String {
+    if i.spec.is_empty() {
+        return "()".to_string();
     }
-    let push = match &i.push {
-        Some(fields) => {
-            write_struct(&mut m, "Push", "The push-constant block.", fields, "");
-            format!("{stem}::Push")
-        }
-        None => "()".to_string(),
-    };
-    let spec = if i.spec.is_empty() {
-        "()".to_string()
-    } else {
-        let fields: Vec<Field> = i
-            .spec
-            .iter()
-            .enumerate()
-            .map(|(n, (_, name, glsl, rust))| Field {
-                glsl: glsl.clone(),
-                name: name.clone(),
-                ty: rust.to_string(),
-                offset: 4 * n,
-                size: 4,
-            })
-            .collect();
-        write_struct(
-            &mut m,
-            "Spec",
-            "Specialisation constants, by name.",
-            &fields,
-            ", Eq, Hash",
-        );
-        let ids: Vec<String> = i.spec.iter().map(|s| s.0.to_string()).collect();
-        let _ = writeln!(
-            m,
-            "    impl crate::vk::Specialization for Spec {{ const IDS: &'static [u32] = &[{}]; }}",
-            ids.join(", ")
-        );
-        format!("{stem}::Spec")
-    };
+    let fields: Vec<Field> = i
+        .spec
+        .iter()
+        .enumerate()
+        .map(|(n, (_, name, glsl, rust))| Field {
+            glsl: glsl.clone(),
+            name: name.clone(),
+            ty: rust.to_string(),
+            offset: 4 * n,
+            size: 4,
+        })
+        .collect();
+    let doc = "Specialisation constants, by name.";
+    write_struct(m, "Spec", doc, &fields, ", Eq, Hash");
+    let ids: Vec<String> = i.spec.iter().map(|s| s.0.to_string()).collect();
+    let _ = writeln!(
+        m,
+        "    impl crate::vk::Specialization for Spec {{ const IDS: &'static [u32] = &[{}]; }}",
+        ids.join(", ")
+    );
+    format!("{stem}::Spec")
+}
+
+/// The `Bindings` struct: one named field per binding, listed in order.
+fn write_bindings(m: &mut String, i: &Interface) {
     let _ = writeln!(m, "    /// Each binding, by name, in binding order.");
     let _ = writeln!(m, "    pub struct Bindings<'a> {{");
     for (b, field, glsl, kind) in &i.slots {
@@ -525,7 +241,32 @@ fn generate(stem: &str, i: &Interface) -> Result<String, String> {
             "                crate::vk::Binding::{variant}(self.{field}),"
         );
     }
-    let _ = writeln!(m, "            ]\n        }}\n    }}\n}}");
+    let _ = writeln!(m, "            ]\n        }}\n    }}");
+}
+
+/// The Rust side of `shaders/{stem}.comp`: a module with its structs and a
+/// type implementing `vk::Shader`.
+fn generate(stem: &str, i: &Interface) -> Result<String, String> {
+    let local = i
+        .local_size
+        .ok_or_else(|| format!("{stem}: no literal local size"))?;
+    let mut m = String::new();
+    let _ = writeln!(m, "/// The interface of `shaders/{stem}.comp`.");
+    let _ = writeln!(m, "pub mod {stem} {{");
+    for (name, fields) in &i.uniforms {
+        let doc = format!("Uniform block `{name}` (std140).");
+        write_struct(&mut m, name, &doc, fields, "");
+    }
+    let push = match &i.push {
+        Some(fields) => {
+            write_struct(&mut m, "Push", "The push-constant block.", fields, "");
+            format!("{stem}::Push")
+        }
+        None => "()".to_string(),
+    };
+    let spec = write_spec(&mut m, stem, i);
+    write_bindings(&mut m, i);
+    let _ = writeln!(m, "}}");
     let slots: Vec<String> = i
         .slots
         .iter()
@@ -533,6 +274,7 @@ fn generate(stem: &str, i: &Interface) -> Result<String, String> {
             format!("crate::vk::Slot {{ name: \"{glsl}\", kind: ash::vk::DescriptorType::{kind} }}")
         })
         .collect();
+    let ty = type_name(stem);
     let _ = writeln!(m, "/// `shaders/{stem}.comp`.");
     let _ = writeln!(m, "pub struct {ty};");
     let _ = writeln!(m, "impl crate::vk::Shader for {ty} {{");
@@ -578,7 +320,7 @@ fn main() {
         let generated = compile(compiler, path, &include_dir).and_then(|words| {
             let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
             fs::write(out.join(format!("{stem}.spv")), bytes).expect("OUT_DIR is writable");
-            generate(&stem, &reflect(&words, &file_name(path))?)
+            generate(&stem, &reflect::reflect(&words, &file_name(path))?)
         });
         match generated {
             Ok(text) => code.push_str(&text),

@@ -1,6 +1,6 @@
 #version 450
 // Brick map: the min and max of the voxels each brick's samples can
-// interpolate. Bricks sit on the grid of voxel centres (render/bricks.rs):
+// interpolate. Bricks sit on the grid of voxel centres (render/passes/bricks/):
 // brick b covers voxels b·E … (b + 1)·E per axis. One invocation per brick.
 
 layout(local_size_x = 4, local_size_y = 4, local_size_z = 4) in;

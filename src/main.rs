@@ -7,8 +7,30 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
+/// A command-line error in one line: clap's message and hints, without the
+/// blank lines and the `--help` tip (help and version print as they are).
+fn usage_error(e: clap::Error) -> ExitCode {
+    if !e.use_stderr() {
+        let _ = e.print();
+        return ExitCode::SUCCESS;
+    }
+    let text = e.render().to_string();
+    let line: Vec<&str> = text
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty() && !l.starts_with("For more information"))
+        .collect();
+    let line = line.join(" ");
+    let message = line.strip_prefix("error: ").unwrap_or(&line);
+    eprintln!("voxray: error: {message}");
+    ExitCode::from(2)
+}
+
 fn main() -> ExitCode {
-    let args = cli::Cli::parse();
+    let args = match cli::Cli::try_parse() {
+        Ok(args) => args,
+        Err(e) => return usage_error(e),
+    };
     match cli::run(args) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

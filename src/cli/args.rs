@@ -4,7 +4,13 @@ use std::path::PathBuf;
 
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use voxray::render::bricks::MAX_BRICK_EDGE;
-use voxray::render::Brick;
+use voxray::render::{
+    Brick, Classification, Compositing, Gradients, Mode, Sampling, Shadows, TexelFormat, ViewAxis,
+};
+use voxray::volume::{Component, DType, NanPolicy, Phantom};
+
+use super::named::Named;
+use super::sweep::Method;
 
 #[derive(Parser, Debug)]
 #[command(
@@ -64,8 +70,8 @@ pub struct ReadArgs {
     #[arg(long, value_parser = parse_u32x3)]
     pub dims: Option<[u32; 3]>,
     /// Raw volume: element type (u8 i8 u16 i16 u32 i32 f32 f64).
-    #[arg(long)]
-    pub dtype: Option<String>,
+    #[arg(long, value_parser = parse_dtype)]
+    pub dtype: Option<DType>,
     /// Voxel spacing SX,SY,SZ (raw volumes; default 1,1,1).
     #[arg(long, value_parser = parse_f64x3)]
     pub spacing: Option<[f64; 3]>,
@@ -79,12 +85,12 @@ pub struct ReadArgs {
     #[arg(long, default_value_t = 1)]
     pub components: u32,
     /// Of a vector volume, render component N (from 0) or `magnitude` (the default).
-    #[arg(long, default_value = "magnitude")]
-    pub component: String,
+    #[arg(long, default_value = "magnitude", value_parser = parse_component)]
+    pub component: Component,
     /// NaN/Inf voxels: `reject` the file (default), or map NaN to `zero`, `min`
     /// (the smallest finite value) or a number; ±Inf become the largest/smallest finite value.
-    #[arg(long, default_value = "reject", allow_hyphen_values = true)]
-    pub nan: String,
+    #[arg(long, default_value = "reject", allow_hyphen_values = true, value_parser = parse_nan)]
+    pub nan: NanPolicy,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -122,6 +128,15 @@ pub struct BenchArgs {
     pub json: Option<PathBuf>,
 }
 
+/// What `voxray sweep` measures error against.
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Reference {
+    /// Post-classification at --reference-step.
+    Fine,
+    /// A phantom's analytic field, ray cast in f64 on the CPU.
+    Exact,
+}
+
 #[derive(Args, Debug)]
 pub struct SweepArgs {
     #[command(flatten)]
@@ -136,12 +151,12 @@ pub struct SweepArgs {
     /// Methods: post, pre, preint (composite classification), jitter (post with --jitter 1),
     /// view-slices, object-slices (post with that --sampling), norefine (iso/distance
     /// with --refine 0; `post` is the refined default), shadow-ray, shadow-volume.
-    #[arg(long, default_value = "post,preint,pre", value_delimiter = ',')]
-    pub methods: Vec<String>,
+    #[arg(long, default_value = "post,preint,pre", value_delimiter = ',', value_parser = Named::<Method>::new())]
+    pub methods: Vec<Method>,
     /// Reference image: `fine` (post-classification at --reference-step) or `exact`
     /// (a phantom's analytic field ray cast in f64 on the CPU: blob, sphere, slab, marschner-lobb).
-    #[arg(long, default_value = "fine", value_parser = ["fine", "exact"])]
-    pub reference: String,
+    #[arg(long, value_enum, default_value = "fine")]
+    pub reference: Reference,
     /// Step of the `fine` reference, in voxels (with shadow methods: shadow rays at this step).
     #[arg(long, default_value_t = 1.0 / 32.0)]
     pub reference_step: f64,
@@ -166,8 +181,8 @@ pub struct SceneArgs {
     #[arg(long, default_value = "512x512", value_parser = parse_size)]
     pub size: (u32, u32),
     /// Ray function.
-    #[arg(long, default_value = "composite", value_parser = ["composite", "mip", "minip", "average", "distance", "iso"])]
-    pub mode: String,
+    #[arg(long, default_value = "composite", value_parser = Named::<Mode>::new())]
+    pub mode: Mode,
     /// Transfer function: a preset name or a JSON file.
     #[arg(long)]
     pub tf: Option<String>,
@@ -188,9 +203,10 @@ pub struct SceneArgs {
         long,
         visible_alias = "light-dir",
         default_value = "headlight",
-        allow_hyphen_values = true
+        allow_hyphen_values = true,
+        value_parser = parse_light
     )]
-    pub light: String,
+    pub light: Light,
     /// Blinn–Phong ambient coefficient.
     #[arg(long, default_value_t = 0.15)]
     pub ambient: f32,
@@ -215,9 +231,9 @@ pub struct SceneArgs {
     /// Orthographic instead of perspective.
     #[arg(long)]
     pub ortho: bool,
-    /// Axis view framing one face exactly (orthographic): x, -x, y, -y, z, -z.
-    #[arg(long, allow_hyphen_values = true)]
-    pub view: Option<String>,
+    /// Axis view framing one face exactly (orthographic).
+    #[arg(long, allow_hyphen_values = true, value_parser = Named::<ViewAxis>::new())]
+    pub view: Option<ViewAxis>,
     /// Background R,G,B in [0, 1] for PNG output.
     #[arg(long, default_value = "0,0,0", value_parser = parse_f64x3)]
     pub background: [f64; 3],
@@ -234,28 +250,28 @@ pub struct SceneArgs {
     #[arg(long)]
     pub jitter: Option<u32>,
     /// Composite front to back ("under", early termination) or back to front ("over").
-    #[arg(long, default_value = "under", value_parser = ["under", "over"])]
-    pub compositing: String,
+    #[arg(long, default_value = "under", value_parser = Named::<Compositing>::new())]
+    pub compositing: Compositing,
     /// Composite classification: after interpolation (post), of voxels before it (pre),
     /// or pre-integrated segments between samples (preint).
-    #[arg(long, default_value = "post", value_parser = ["post", "pre", "preint"])]
-    pub classification: String,
+    #[arg(long, default_value = "post", value_parser = Named::<Classification>::new())]
+    pub classification: Classification,
     /// Where samples lie: every step along each ray, on planes facing the viewer
     /// (view-slices), or on the volume's axis planes (object-slices, 2D-texture slicing).
-    #[arg(long, default_value = "ray", value_parser = ["ray", "view-slices", "object-slices"])]
-    pub sampling: String,
+    #[arg(long, default_value = "ray", value_parser = Named::<Sampling>::new())]
+    pub sampling: Sampling,
     /// A 2D transfer function over (value, gradient magnitude) for composite, replacing --tf:
     /// JSON bands, or JSON naming a PNG with its value and gradient ranges.
     #[arg(long)]
     pub tf2d: Option<PathBuf>,
     /// Composite gradients: the precomputed RGBA16F texture (8 bytes/voxel and a pass),
     /// or central differences at each sample (6 more fetches, no memory).
-    #[arg(long, default_value = "texture", value_parser = ["texture", "on-the-fly"])]
-    pub gradients: String,
+    #[arg(long, default_value = "texture", value_parser = Named::<Gradients>::new())]
+    pub gradients: Gradients,
     /// Volumetric shadows (composite): a march toward the light per sample (ray, slow),
     /// or a precomputed transmittance volume (volume, 4 bytes per voxel).
-    #[arg(long, default_value = "off", value_parser = ["off", "ray", "volume"])]
-    pub shadows: String,
+    #[arg(long, default_value = "off", value_parser = Named::<Shadows>::new())]
+    pub shadows: Shadows,
     /// Bisection steps refining iso/distance hits (0: the first sample inside);
     /// default: enough for 1e-4 voxel.
     #[arg(long)]
@@ -270,20 +286,49 @@ pub struct SceneArgs {
     /// Device index or name fragment (see `voxray devices`).
     #[arg(long)]
     pub device: Option<String>,
-    /// Render a phantom: head, marschner-lobb, blob, sphere, slab.
-    #[arg(long)]
-    pub phantom: Option<String>,
+    /// Render a phantom instead of a file (default without VOLUME: head).
+    #[arg(long, value_parser = Named::<Phantom>::new())]
+    pub phantom: Option<Phantom>,
     /// Phantom edge length in voxels.
     #[arg(long)]
     pub phantom_size: Option<u32>,
     /// Box-filter the volume by N along each axis before upload (for volumes over the device's limits).
     #[arg(long, default_value_t = 1)]
     pub downsample: u32,
-    /// Texel format on the device: r32f (exact) or r16 (half the memory). Default: by memory budget.
-    #[arg(long)]
-    pub format: Option<String>,
+    /// Texel format on the device. Default: r32f unless it and a gradient texture would not fit.
+    #[arg(long, value_parser = Named::<TexelFormat>::new())]
+    pub format: Option<TexelFormat>,
     #[command(flatten)]
     pub read: ReadArgs,
+}
+
+/// `--light`: the headlight, or a direction toward a directional light.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Light {
+    Headlight,
+    Toward([f64; 3]),
+}
+
+fn parse_light(s: &str) -> Result<Light, String> {
+    if s == "headlight" {
+        return Ok(Light::Headlight);
+    }
+    numbers::<3>(s, ',')
+        .map(Light::Toward)
+        .map_err(|_| format!("--light '{s}' must be headlight or X,Y,Z"))
+}
+
+fn parse_dtype(s: &str) -> Result<DType, String> {
+    DType::parse(s).ok_or_else(|| format!("unknown --dtype '{s}' (u8 i8 u16 i16 u32 i32 f32 f64)"))
+}
+
+fn parse_component(s: &str) -> Result<Component, String> {
+    Component::parse(s).ok_or_else(|| format!("--component '{s}': expected a number or magnitude"))
+}
+
+fn parse_nan(s: &str) -> Result<NanPolicy, String> {
+    NanPolicy::parse(s)
+        .ok_or_else(|| format!("--nan '{s}': expected reject, zero, min or a finite number"))
 }
 
 fn numbers<const N: usize>(s: &str, sep: char) -> Result<[f64; N], String> {

@@ -1,6 +1,7 @@
 //! The `voxray` binary's commands.
 
 mod args;
+mod named;
 
 use std::path::Path;
 
@@ -12,13 +13,15 @@ mod sweep;
 mod sweep_chart;
 mod tf_plot;
 
-pub use args::{BenchArgs, Cli, Command, OnOff, ReadArgs, RenderArgs, SceneArgs, Skip, SweepArgs};
+pub use args::{
+    BenchArgs, Cli, Command, Light, OnOff, ReadArgs, Reference, RenderArgs, SceneArgs, Skip,
+    SweepArgs,
+};
 use voxray::render::tf2d::TransferFunction2D;
 use voxray::render::{
-    Camera, Classification, Compositing, Gpu, Gradients, Lighting, Mode, OutputKind, Renderer,
-    Sampling, Scene, Shadows, TexelFormat, TransferFunction, ViewAxis,
+    Camera, Gpu, Lighting, Mode, OutputKind, Renderer, Scene, TexelFormat, TransferFunction,
 };
-use voxray::volume::{Component, DType, NanPolicy, Phantom, RawLayout, ReadOptions, Volume};
+use voxray::volume::{Phantom, RawLayout, ReadOptions, Volume};
 
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
@@ -38,13 +41,11 @@ pub fn run(cli: Cli) -> Result<()> {
 }
 
 fn read_options(read: &ReadArgs) -> Result<ReadOptions> {
-    let layout = match (read.dims, &read.dtype) {
+    let layout = match (read.dims, read.dtype) {
         (None, None) => None,
         (Some(dims), Some(dtype)) => Some(RawLayout {
             dims,
-            dtype: DType::parse(dtype).with_context(|| {
-                format!("unknown --dtype '{dtype}' (u8 i8 u16 i16 u32 i32 f32 f64)")
-            })?,
+            dtype,
             spacing: read.spacing.unwrap_or([1.0; 3]),
             header_bytes: read.header_bytes,
             big_endian: read.big_endian,
@@ -52,22 +53,10 @@ fn read_options(read: &ReadArgs) -> Result<ReadOptions> {
         }),
         _ => bail!("--dims and --dtype go together"),
     };
-    let component = Component::parse(&read.component).with_context(|| {
-        format!(
-            "--component '{}': expected a number or magnitude",
-            read.component
-        )
-    })?;
-    let nan = NanPolicy::parse(&read.nan).with_context(|| {
-        format!(
-            "--nan '{}': expected reject, zero, min or a finite number",
-            read.nan
-        )
-    })?;
     Ok(ReadOptions {
         layout,
-        component,
-        nan,
+        component: read.component,
+        nan: read.nan,
     })
 }
 
@@ -87,11 +76,7 @@ fn load(args: &SceneArgs) -> Result<(Volume, Option<(Phantom, u32)>)> {
         }
         return Ok((read_volume(path, &args.read)?, None));
     }
-    let name = args.phantom.as_deref().unwrap_or("head");
-    let phantom = Phantom::parse(name).with_context(|| {
-        let names: Vec<_> = Phantom::ALL.iter().map(|p| p.name()).collect();
-        format!("unknown --phantom '{name}' (one of {})", names.join(", "))
-    })?;
+    let phantom = args.phantom.unwrap_or(Phantom::Head);
     let n = args.phantom_size.unwrap_or(phantom.default_size());
     Ok((phantom.generate(n)?, Some((phantom, n))))
 }
@@ -144,13 +129,6 @@ fn resolve_tf(name: &str, window: (f64, f64)) -> Result<TransferFunction> {
 }
 
 fn camera(args: &SceneArgs) -> Result<Camera> {
-    let view = match &args.view {
-        Some(v) => Some(
-            ViewAxis::parse(v)
-                .with_context(|| format!("--view '{v}' must be x, -x, y, -y, z or -z"))?,
-        ),
-        None => None,
-    };
     if !(args.zoom.is_finite() && args.zoom > 0.0) {
         bail!("--zoom must be positive");
     }
@@ -163,7 +141,7 @@ fn camera(args: &SceneArgs) -> Result<Camera> {
         zoom: args.zoom,
         fov: args.fov,
         orthographic: args.ortho,
-        view,
+        view: args.view,
     })
 }
 
@@ -184,26 +162,9 @@ pub struct Prepared {
     pub phantom: Option<(Phantom, u32)>,
 }
 
-fn parse_direction(text: &str) -> Result<[f64; 3]> {
-    let v: Vec<f64> = text
-        .split(',')
-        .map(|t| t.trim().parse::<f64>())
-        .collect::<Result<_, _>>()
-        .ok()
-        .filter(|v: &Vec<f64>| v.len() == 3 && v.iter().all(|x| x.is_finite()))
-        .with_context(|| format!("--light '{text}' must be headlight or X,Y,Z"))?;
-    Ok([v[0], v[1], v[2]])
-}
-
 pub fn prepare(args: &SceneArgs) -> Result<Prepared> {
-    let mode = Mode::parse(&args.mode).context("unknown --mode")?;
+    let mode = args.mode;
     let camera = camera(args)?;
-    let format = match &args.format {
-        Some(f) => Some(
-            TexelFormat::parse(f).with_context(|| format!("--format '{f}' must be r32f or r16"))?,
-        ),
-        None => None,
-    };
     let started = std::time::Instant::now();
     let (volume, phantom) = load(args)?;
     let volume = volume.downsample(args.downsample)?;
@@ -231,9 +192,9 @@ pub fn prepare(args: &SceneArgs) -> Result<Prepared> {
             diffuse: args.diffuse,
             specular: args.specular,
             shininess: args.shininess,
-            toward_light: match args.light.as_str() {
-                "headlight" => None,
-                dir => Some(parse_direction(dir)?),
+            toward_light: match args.light {
+                Light::Headlight => None,
+                Light::Toward(dir) => Some(dir),
             },
         },
         early_exit: args.early_exit,
@@ -241,19 +202,11 @@ pub fn prepare(args: &SceneArgs) -> Result<Prepared> {
         brick: args.brick,
         jitter: args.jitter,
         gradient_opacity: args.gradient_opacity,
-        compositing: if args.compositing == "over" {
-            Compositing::Over
-        } else {
-            Compositing::Under
-        },
-        classification: Classification::parse(&args.classification).unwrap_or(Classification::Post),
-        sampling: Sampling::parse(&args.sampling).unwrap_or(Sampling::Ray),
-        shadows: Shadows::parse(&args.shadows).unwrap_or(Shadows::Off),
-        gradients: if args.gradients == "on-the-fly" {
-            Gradients::OnTheFly
-        } else {
-            Gradients::Texture
-        },
+        compositing: args.compositing,
+        classification: args.classification,
+        sampling: args.sampling,
+        shadows: args.shadows,
+        gradients: args.gradients,
         tf2d: args
             .tf2d
             .as_deref()
@@ -265,7 +218,7 @@ pub fn prepare(args: &SceneArgs) -> Result<Prepared> {
     scene.validate()?;
     let label = match &args.volume {
         Some(path) => path.display().to_string(),
-        None => format!("phantom {}", args.phantom.as_deref().unwrap_or("head")),
+        None => format!("phantom {}", args.phantom.unwrap_or(Phantom::Head).name()),
     };
     Ok(Prepared {
         volume,
@@ -273,7 +226,7 @@ pub fn prepare(args: &SceneArgs) -> Result<Prepared> {
         scene,
         camera,
         size: args.size,
-        format,
+        format: args.format,
         validate: args.validate || std::env::var("VOXRAY_VALIDATE").is_ok_and(|v| v == "1"),
         read_ms: started.elapsed().as_secs_f64() * 1e3,
         phantom,
@@ -325,7 +278,7 @@ fn info(path: &Path, read: &ReadArgs) -> Result<()> {
             "tilt_degrees": o.tilt_degrees,
         })),
         "components": volume.components,
-        "component": if volume.components > 1 { read.component.as_str() } else { "scalar" },
+        "component": if volume.components > 1 { read.component.label() } else { "scalar".into() },
         "non_finite_replaced": volume.non_finite,
         "value_range": [lo, hi],
         "voxels": volume.voxels(),

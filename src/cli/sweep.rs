@@ -9,7 +9,7 @@ use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use super::bench::median;
-use super::{prepare, sweep_chart, SweepArgs};
+use super::{prepare, sweep_chart, Reference, SweepArgs};
 use voxray::render::metrics::ImageError;
 use voxray::render::{Classification, Frame, Gpu, Renderer, Sampling, Scene, Shadows};
 
@@ -28,18 +28,18 @@ pub enum Method {
 }
 
 impl Method {
-    fn parse(name: &str) -> Option<Method> {
-        match name.trim() {
-            "jitter" => Some(Method::Jitter),
-            "norefine" => Some(Method::NoRefine),
-            "shadow-ray" => Some(Method::Shadows(Shadows::Ray)),
-            "shadow-volume" => Some(Method::Shadows(Shadows::Volume)),
-            "ray" | "refine" => Some(Method::Classification(Classification::Post)),
-            other => Classification::parse(other)
-                .map(Method::Classification)
-                .or_else(|| Sampling::parse(other).map(Method::Sampling)),
-        }
-    }
+    /// Every method, in the order `--help` lists them.
+    const ALL: [Method; 9] = [
+        Method::Classification(Classification::Post),
+        Method::Classification(Classification::Pre),
+        Method::Classification(Classification::Preint),
+        Method::Jitter,
+        Method::Sampling(Sampling::ViewSlices),
+        Method::Sampling(Sampling::ObjectSlices),
+        Method::NoRefine,
+        Method::Shadows(Shadows::Ray),
+        Method::Shadows(Shadows::Volume),
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -71,6 +71,21 @@ impl Method {
     }
 }
 
+impl clap::ValueEnum for Method {
+    fn value_variants<'a>() -> &'a [Self] {
+        &Method::ALL
+    }
+
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        let value = clap::builder::PossibleValue::new(self.name());
+        Some(match self {
+            // `ray` and `refine` were the post method's names for sampling and iso sweeps.
+            Method::Classification(Classification::Post) => value.aliases(["ray", "refine"]),
+            _ => value,
+        })
+    }
+}
+
 /// One method at one step.
 #[derive(Debug, Clone)]
 pub struct Point {
@@ -86,18 +101,9 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     if args.repeat == 0 || args.steps.is_empty() || args.methods.is_empty() {
         bail!("--repeat must be at least 1, and --steps and --methods must name something");
     }
-    let methods: Vec<Method> = args
-        .methods
-        .iter()
-        .map(|m| {
-            Method::parse(m)
-                .with_context(|| {
-                    format!("unknown method '{m}' (post, pre, preint, jitter, view-slices, object-slices, norefine, shadow-ray, shadow-volume)")
-                })
-        })
-        .collect::<Result<_>>()?;
+    let methods = &args.methods;
     let p = prepare(&args.scene)?;
-    for &method in &methods {
+    for &method in methods {
         for &step in &args.steps {
             method.apply(&p.scene, step).validate()?;
         }
@@ -111,8 +117,8 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         ProgressStyle::with_template("{bar:40} {pos}/{len} renders, {elapsed} {msg}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let reference = match args.reference.as_str() {
-        "exact" => {
+    let reference = match args.reference {
+        Reference::Exact => {
             let Some((phantom, n)) = p.phantom else {
                 bail!("--reference exact needs an analytic phantom (--phantom blob|sphere|slab|marschner-lobb); use fine");
             };
@@ -131,7 +137,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
                 pixels: pixels.iter().map(|c| c.map(|v| v as f32)).collect(),
             }
         }
-        _ => {
+        Reference::Fine => {
             let step = args.reference_step;
             bar.set_message(format!("reference at step {step}"));
             let mut scene = Method::Classification(Classification::Post).apply(&p.scene, step);
@@ -145,7 +151,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     bar.inc(1);
 
     let mut points = Vec::new();
-    for &method in &methods {
+    for &method in methods {
         for &step in &args.steps {
             bar.set_message(format!("{} step {step}", method.name()));
             let scene = method.apply(&p.scene, step);

@@ -15,16 +15,16 @@ use super::passes::gradient::GradientPass;
 use super::passes::march::{self, MarchParams, MarchPass, Targets};
 use super::passes::shaders;
 use super::passes::shadow::{self, ShadowPass};
-use super::passes::upload::{self, TableImage, Upload};
-use super::passes::{OneOff, Tables};
+use super::passes::upload::{TableImage, ValueTexture};
+use super::passes::Tables;
 use super::scene::Scene;
 use super::stats::{FrameStats, Measured, MemoryUse, OneOffs};
-use super::texels::{self, Normalization, TexelFormat};
+use super::texels::{Normalization, TexelFormat};
 use super::transfer::LUT_SIZE;
 use crate::error::{Error, Result};
 use crate::vk::{
-    AccessFlags, Buffer, BufferUsageFlags, DescriptorPool, Device, ImageDesc, ImageUsageFlags,
-    PipelineStageFlags, QueryPool, Recorder, Sampled, Sampler,
+    AccessFlags, Buffer, BufferUsageFlags, DescriptorPool, Device, PipelineStageFlags, QueryPool,
+    Recorder, Sampled, Sampler,
 };
 use crate::volume::Volume;
 
@@ -33,18 +33,6 @@ pub const MAX_IMAGE_SIDE: u32 = 16384;
 
 /// Timestamps per frame: around the TF upload, classification, shadow, march, readback.
 const FRAME_TIMESTAMPS: u32 = 6;
-
-/// The value texture and what it was made from.
-struct ValueTexture {
-    image: crate::vk::Image,
-    dims: [u32; 3],
-    spacing: [f64; 3],
-    norm: Normalization,
-    format: TexelFormat,
-    upload_ms: f64,
-    /// Staging memory the upload took (0 when written in place).
-    staging_bytes: u64,
-}
 
 /// What every frame uses and no frame changes the size of.
 struct FrameResources {
@@ -83,7 +71,7 @@ impl Renderer {
     /// device-local heap.
     pub fn new(gpu: &Gpu, volume: &Volume, format: Option<TexelFormat>) -> Result<Renderer> {
         let device = Arc::clone(&gpu.device);
-        let value = upload_volume(&device, volume, format)?;
+        let value = ValueTexture::upload(&device, volume, format)?;
         let frame = FrameResources {
             table: TableImage::new(&device, LUT_SIZE)?,
             params: Buffer::host(
@@ -146,29 +134,12 @@ impl Renderer {
         );
         let tables = Tables::bake(scene);
         let plan = self.prepare(scene, &params, &tables)?;
-        let once = OneOffs {
-            upload_ms: self.value.upload_ms,
-            gradient_ms: plan.built_gradient.then_some(self.gradient.ms),
-            brick_map_ms: self
-                .bricks
-                .map()
-                .filter(|_| plan.built_bricks)
-                .map(|b| b.build_ms),
-            classification: false,
-            shadow: false,
-        };
-        let (classification, shadow) = self.record(scene, &params, plan)?;
-        let once = OneOffs {
-            classification,
-            shadow,
-            ..once
-        };
-        let times = self.frame.queries.elapsed_ms()?;
+        let built = (plan.built_gradient, plan.built_bricks);
+        let ran = self.record(scene, &params, plan)?;
         let targets = self.targets()?;
-        let pixels = targets.pixels();
         let measured = Measured {
-            times,
-            once,
+            times: self.frame.queries.elapsed_ms()?,
+            once: self.one_offs(built, ran),
             counts: targets.counts(),
             bricks: self
                 .bricks
@@ -189,9 +160,21 @@ impl Renderer {
         let frame = Frame {
             width,
             height,
-            pixels,
+            pixels: targets.pixels(),
         };
         Ok((frame, stats))
+    }
+
+    /// The one-off passes' times: those that ran this frame (`built`:
+    /// gradient, bricks; `ran`: classification, shadow), not reused.
+    fn one_offs(&self, built: (bool, bool), ran: (bool, bool)) -> OneOffs {
+        OneOffs {
+            upload_ms: self.value.upload_ms,
+            gradient_ms: built.0.then_some(self.gradient.ms),
+            brick_map_ms: self.bricks.map().filter(|_| built.1).map(|b| b.build_ms),
+            classification: ran.0,
+            shadow: ran.1,
+        }
     }
 
     /// Builds, or finds cached, everything `scene` needs before its frame is
@@ -370,48 +353,6 @@ impl Renderer {
             readback_buffer: targets.map_or(0, |t| t.readback.size()),
         }
     }
-}
-
-/// The value texture of `volume`, uploaded and ready for shader reads.
-fn upload_volume(
-    device: &Arc<Device>,
-    volume: &Volume,
-    format: Option<TexelFormat>,
-) -> Result<ValueTexture> {
-    let format = texels::choose_format(device, volume, format)?;
-    let norm = Normalization::of(volume);
-    let desc = ImageDesc::volume(volume.dims, format.vk(), ImageUsageFlags::SAMPLED);
-    let row_len = volume.dims[0] as usize;
-    let upload = upload::volume_image(device, desc, "value texture", |row, bytes| {
-        let values = &volume.data[row * row_len..(row + 1) * row_len];
-        match format {
-            TexelFormat::R32F => {
-                for (dst, &v) in bytes.chunks_exact_mut(4).zip(values) {
-                    dst.copy_from_slice(&norm.r32(v).to_le_bytes());
-                }
-            }
-            TexelFormat::R16 => {
-                for (dst, &v) in bytes.chunks_exact_mut(2).zip(values) {
-                    dst.copy_from_slice(&norm.r16(v).to_le_bytes());
-                }
-            }
-        }
-    })?;
-    let staging_bytes = upload.staging_bytes();
-    let Upload { image, staging } = upload;
-    let one = OneOff::new(device)?;
-    let mut rec = one.begin()?;
-    Upload::record(&image, staging, &mut rec)?;
-    let upload_ms = one.finish(rec)?;
-    Ok(ValueTexture {
-        image,
-        dims: volume.dims,
-        spacing: volume.spacing,
-        norm,
-        format,
-        upload_ms,
-        staging_bytes,
-    })
 }
 
 fn check_size(width: u32, height: u32) -> Result<()> {

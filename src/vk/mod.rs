@@ -15,6 +15,7 @@ mod image;
 mod instance;
 mod memory;
 mod pipeline;
+mod queries;
 mod shader;
 
 pub use ash::vk::{
@@ -22,12 +23,13 @@ pub use ash::vk::{
     ImageUsageFlags, PipelineStageFlags,
 };
 pub use buffer::Buffer;
-pub use commands::{QueryPool, Recorder, SetId, Transition};
+pub use commands::{Recorder, SetId, Transition};
 pub use descriptors::{DescriptorPool, DescriptorSet};
 pub use device::{list_devices, Device, DeviceInfo, Limits};
 pub use image::{Image, ImageDesc, Sampler};
 pub use instance::{Instance, MessageLog};
 pub use pipeline::ComputePipeline;
+pub use queries::QueryPool;
 pub use shader::{
     group_count, Binding, BindingList, Bool32, Sampled, Shader, Slot, Specialization,
 };

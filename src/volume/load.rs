@@ -28,6 +28,14 @@ impl Component {
             n => n.parse().ok().map(Component::Index),
         }
     }
+
+    /// `magnitude`, or the component's number.
+    pub fn label(self) -> String {
+        match self {
+            Component::Magnitude => "magnitude".into(),
+            Component::Index(i) => i.to_string(),
+        }
+    }
 }
 
 /// What to do with NaN and ±Inf voxels.

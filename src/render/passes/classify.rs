@@ -106,14 +106,7 @@ impl ClassifyPass {
         }
         self.output = None;
         if let (Some((baked, columns)), Some(t)) = (&tables.tf2d, &scene.tf2d) {
-            let desc = ImageDesc::volume(
-                [*columns as u32, t.rows as u32, 1],
-                Format::R32G32B32A32_SFLOAT,
-                ImageUsageFlags::SAMPLED,
-            );
-            let (image, staging) = upload::staged_image(device, desc, "2D TF table", |bytes| {
-                upload::write_rgba32f(bytes, baked)
-            })?;
+            let (image, staging) = tf2d_table(device, baked, [*columns as u32, t.rows as u32])?;
             let layout = ImageLayout::SHADER_READ_ONLY_OPTIMAL;
             self.output = Some(Output { key, image, layout });
             return Ok(Pending::Upload(staging));
@@ -218,6 +211,18 @@ impl ClassifyPass {
         );
         Ok(true)
     }
+}
+
+/// The 2D TF's baked table as a columns × rows × 1 RGBA32F image, staged.
+fn tf2d_table(device: &Arc<Device>, baked: &[[f64; 4]], size: [u32; 2]) -> Result<(Image, Buffer)> {
+    let desc = ImageDesc::volume(
+        [size[0], size[1], 1],
+        Format::R32G32B32A32_SFLOAT,
+        ImageUsageFlags::SAMPLED,
+    );
+    upload::staged_image(device, desc, "2D TF table", |bytes| {
+        upload::write_rgba32f(bytes, baked)
+    })
 }
 
 fn storage() -> ImageUsageFlags {

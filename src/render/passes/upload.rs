@@ -3,11 +3,14 @@
 
 use std::sync::Arc;
 
+use super::OneOff;
 use crate::error::Result;
+use crate::render::texels::{self, Normalization, TexelFormat};
 use crate::vk::{
     AccessFlags, Buffer, BufferUsageFlags, Device, Format, Image, ImageDesc, ImageLayout,
     ImageUsageFlags, PipelineStageFlags, Recorder, Transition,
 };
+use crate::volume::Volume;
 
 const TO_TRANSFER_DST: Transition = Transition {
     old: ImageLayout::UNDEFINED,
@@ -190,5 +193,61 @@ impl TableImage {
 
     pub fn record<'a>(&'a self, rec: &mut Recorder<'a>) -> Result<()> {
         record_copy(rec, &self.staging, &self.image)
+    }
+}
+
+/// The value texture and what it was made from.
+pub struct ValueTexture {
+    pub image: Image,
+    pub dims: [u32; 3],
+    pub spacing: [f64; 3],
+    pub norm: Normalization,
+    pub format: TexelFormat,
+    pub upload_ms: f64,
+    /// Staging memory the upload took (0 when written in place).
+    pub staging_bytes: u64,
+}
+
+impl ValueTexture {
+    /// The value texture of `volume`, uploaded and ready for shader reads.
+    pub fn upload(
+        device: &Arc<Device>,
+        volume: &Volume,
+        format: Option<TexelFormat>,
+    ) -> Result<ValueTexture> {
+        let format = texels::choose_format(device, volume, format)?;
+        let norm = Normalization::of(volume);
+        let desc = ImageDesc::volume(volume.dims, format.vk(), ImageUsageFlags::SAMPLED);
+        let row_len = volume.dims[0] as usize;
+        let upload = volume_image(device, desc, "value texture", |row, bytes| {
+            let values = &volume.data[row * row_len..(row + 1) * row_len];
+            match format {
+                TexelFormat::R32F => {
+                    for (dst, &v) in bytes.chunks_exact_mut(4).zip(values) {
+                        dst.copy_from_slice(&norm.r32(v).to_le_bytes());
+                    }
+                }
+                TexelFormat::R16 => {
+                    for (dst, &v) in bytes.chunks_exact_mut(2).zip(values) {
+                        dst.copy_from_slice(&norm.r16(v).to_le_bytes());
+                    }
+                }
+            }
+        })?;
+        let staging_bytes = upload.staging_bytes();
+        let Upload { image, staging } = upload;
+        let one = OneOff::new(device)?;
+        let mut rec = one.begin()?;
+        Upload::record(&image, staging, &mut rec)?;
+        let upload_ms = one.finish(rec)?;
+        Ok(ValueTexture {
+            image,
+            dims: volume.dims,
+            spacing: volume.spacing,
+            norm,
+            format,
+            upload_ms,
+            staging_bytes,
+        })
     }
 }

@@ -4,13 +4,15 @@
 
 use std::sync::Arc;
 
-use super::brick_distance::empty_distance;
-use super::classify::PREINT_SIZE;
+mod occupancy;
+
+pub use occupancy::RangeMax;
+
 use super::march::MarchParams;
 use super::shaders::{bricks, Bricks};
 use super::OneOff;
 use crate::error::Result;
-use crate::render::scene::{Classification, Mode, Scene};
+use crate::render::scene::Scene;
 use crate::vk::{
     AccessFlags, Buffer, BufferUsageFlags, ComputePipeline, Device, Image, PipelineStageFlags,
     Sampled, Sampler,
@@ -197,176 +199,6 @@ impl BrickMap {
     /// The occupancy buffer `prepare_occupancy` made last.
     pub fn occupancy_buffer(&self) -> Option<&Buffer> {
         self.occupancy.as_ref().map(|(_, b)| b)
-    }
-
-    /// Makes this scene's occupancy buffer, each brick's distance to the
-    /// nearest useful one (0: useful; see [`empty_distance`]; a 2D TF counts
-    /// each value at its most opaque gradient), unless the last scene's key
-    /// (mode, classification, step, tables and their maps) was the same.
-    pub fn prepare_occupancy(
-        &mut self,
-        device: &Arc<Device>,
-        scene: &Scene,
-        params: &MarchParams,
-        table: &[[f64; 4]],
-        tf2d: Option<&(Vec<[f64; 4]>, usize)>,
-    ) -> Result<()> {
-        let key = occupancy_key(scene, params, table, tf2d);
-        if self.occupancy.as_ref().is_some_and(|(k, _)| *k == key) {
-            return Ok(());
-        }
-        let useful = match tf2d {
-            Some((baked, columns)) => self.occupancy(
-                scene,
-                params,
-                &crate::render::scene::tf2d::TransferFunction2D::alpha_over_gradients(
-                    baked, *columns,
-                ),
-            ),
-            None => self.occupancy(scene, params, table),
-        };
-        let distance = empty_distance(&useful, self.grid);
-        let bytes: Vec<u8> = distance.iter().flat_map(|d| d.to_le_bytes()).collect();
-        let mut buffer = Buffer::host(
-            device,
-            bytes.len() as u64,
-            BufferUsageFlags::STORAGE_BUFFER,
-            "brick occupancy",
-        )?;
-        buffer.write(&bytes);
-        self.occupancy = Some((key, buffer));
-        Ok(())
-    }
-
-    /// Which bricks can change `scene`'s image. MIP and MinIP have no static
-    /// emptiness: all useful, the shader skips by comparing each brick's
-    /// range with the ray's running result.
-    fn occupancy(&self, scene: &Scene, params: &MarchParams, table: &[[f64; 4]]) -> Vec<bool> {
-        let ranges = self.ranges();
-        match scene.mode {
-            Mode::Mip | Mode::Minip => vec![true; ranges.len()],
-            Mode::Average => ranges
-                .iter()
-                .map(|r| !(r[0] == 0.0 && r[1] == 0.0))
-                .collect(),
-            Mode::Distance | Mode::Iso => {
-                let sigma = params.surface[0] as f32;
-                ranges.iter().map(|r| r[1] >= sigma).collect()
-            }
-            Mode::Composite => {
-                let alpha = RangeMax::new(table.iter().map(|c| c[3]).collect());
-                let last = (table.len() - 1) as f64;
-                // Table index of stored value q, as the shader computes it.
-                let index = |q: f32| {
-                    (q as f64 * params.tf_map[0] + params.tf_map[1]).clamp(0.0, 1.0) * last
-                };
-                // Three entries of margin each side: f32 rounding, and the
-                // RGBA16F value (rounded toward zero) of shaded scenes.
-                let mut margin = 3;
-                let mut ranges = std::borrow::Cow::Borrowed(ranges);
-                if scene.classification == Classification::Preint {
-                    // A segment runs between samples in neighbouring bricks:
-                    // a brick is empty only if the TF is clear over its
-                    // neighbourhood's range. The table's bilinear filter
-                    // reaches one of its entries further.
-                    // Conservative: a step is at most `scene.step` voxels along any axis.
-                    let reach = self
-                        .edges
-                        .map(|e| (scene.step / e as f64).ceil().max(1.0) as usize);
-                    ranges = dilate(&ranges, params.grid, reach).into();
-                    margin += table.len().div_ceil(PREINT_SIZE as usize - 1);
-                }
-                ranges
-                    .iter()
-                    .map(|r| {
-                        let lo = (index(r[0]).floor() as usize).saturating_sub(margin);
-                        let hi = ((index(r[1]).ceil() as usize) + margin).min(table.len() - 1);
-                        alpha.max(lo, hi) > 0.0
-                    })
-                    .collect()
-            }
-        }
-    }
-}
-
-/// What a scene's occupancy depends on beside the brick map.
-fn occupancy_key(
-    scene: &Scene,
-    params: &MarchParams,
-    table: &[[f64; 4]],
-    tf2d: Option<&(Vec<[f64; 4]>, usize)>,
-) -> u64 {
-    use std::hash::{Hash, Hasher};
-    let mut h = std::collections::hash_map::DefaultHasher::new();
-    // The classification pass' key covers the method and the table with its map.
-    let tf_map = [params.tf_map[0], params.tf_map[1]];
-    let tables = match tf2d {
-        Some((baked, columns)) => (
-            super::classify::key(scene.classification, baked, tf_map),
-            Some(*columns),
-        ),
-        None => (
-            super::classify::key(scene.classification, table, tf_map),
-            None,
-        ),
-    };
-    tables.hash(&mut h);
-    scene.mode.hash(&mut h);
-    [scene.step, params.surface[0]]
-        .map(f64::to_bits)
-        .hash(&mut h);
-    h.finish()
-}
-
-/// Each brick's range widened to the hull of the ranges within `reach`
-/// bricks along each axis (a separable min/max filter over the grid).
-fn dilate(ranges: &[[f32; 2]], grid: [u32; 3], reach: [usize; 3]) -> Vec<[f32; 2]> {
-    let [nx, ny, nz] = grid.map(|g| g as usize);
-    let mut out = ranges.to_vec();
-    for (axis, stride, len) in [(0, 1, nx), (1, nx, ny), (2, nx * ny, nz)] {
-        let src = out.clone();
-        for (i, r) in out.iter_mut().enumerate() {
-            let at = [i % nx, (i / nx) % ny, i / (nx * ny)][axis];
-            let first = at.saturating_sub(reach[axis]);
-            let last = (at + reach[axis]).min(len - 1);
-            for other in first..=last {
-                let o = &src[i - at * stride + other * stride];
-                r[0] = r[0].min(o[0]);
-                r[1] = r[1].max(o[1]);
-            }
-        }
-    }
-    out
-}
-
-/// Range-maximum queries over a table in O(1) (a sparse table): the exact
-/// largest opacity the TF takes between two table entries.
-pub struct RangeMax {
-    levels: Vec<Vec<f64>>,
-}
-
-impl RangeMax {
-    pub fn new(values: Vec<f64>) -> RangeMax {
-        let mut levels = vec![values];
-        let mut width = 1;
-        while width * 2 <= levels[0].len() {
-            let prev = &levels[levels.len() - 1];
-            let next: Vec<f64> = (0..prev.len() - width)
-                .map(|i| prev[i].max(prev[i + width]))
-                .collect();
-            levels.push(next);
-            width *= 2;
-        }
-        RangeMax { levels }
-    }
-
-    /// The maximum over entries lo..=hi.
-    pub fn max(&self, lo: usize, hi: usize) -> f64 {
-        let (lo, hi) = (lo.min(hi), hi.max(lo));
-        let span = hi - lo + 1;
-        let level = (usize::BITS - 1 - span.leading_zeros()) as usize;
-        let row = &self.levels[level];
-        row[lo].max(row[hi + 1 - (1 << level)])
     }
 }
 
