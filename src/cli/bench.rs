@@ -119,7 +119,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     drop(gpu);
     Gpu::check_validation(&log)?;
 
-    println!(
+    out!(
         "{:>6} {:>4} {:>10} {:>10} {:>8} {:>12} {:>10} {:>9} {:>12} {:>12} {:>8}",
         "step",
         "skip",
@@ -134,7 +134,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         "speedup"
     );
     for r in &rows {
-        println!(
+        out!(
             "{:>6} {:>4} {:>10.1} {:>10.1} {:>8.1} {:>12} {:>10.1} {:>8.1}% {:>12} {:>12} {:>7.2}x",
             r.step,
             if r.skip { "on" } else { "off" },

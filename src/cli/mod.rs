@@ -1,5 +1,13 @@
 //! The `voxray` binary's commands.
 
+/// `println!` that reports a failed write (a closed pipe, a full disk) as
+/// an error instead of panicking; `main` exits quietly on a closed pipe.
+macro_rules! out {
+    ($($arg:tt)*) => {
+        $crate::cli::write_line(format_args!($($arg)*))?
+    };
+}
+
 mod args;
 mod named;
 
@@ -22,6 +30,23 @@ use voxray::render::{
     Camera, Gpu, Lighting, Mode, OutputKind, Renderer, Scene, TexelFormat, TransferFunction,
 };
 use voxray::volume::{Phantom, RawLayout, ReadOptions, Volume};
+
+/// Writes one line to standard output.
+pub fn write_line(line: std::fmt::Arguments) -> Result<()> {
+    use std::io::Write;
+    let mut stdout = std::io::stdout().lock();
+    writeln!(stdout, "{line}")
+        .and_then(|()| stdout.flush())
+        .context("writing to standard output")
+}
+
+/// Whether `e` is a write to a reader that went away (`voxray info | head -1`).
+pub fn is_broken_pipe(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| {
+        c.downcast_ref::<std::io::Error>()
+            .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+    })
+}
 
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
@@ -256,7 +281,7 @@ fn render(args: &RenderArgs) -> Result<()> {
         match target {
             Some(path) => std::fs::write(path, text + "\n")
                 .with_context(|| format!("writing stats to {}", path.display()))?,
-            None => println!("{text}"),
+            None => out!("{text}"),
         }
     }
     Ok(())
@@ -284,7 +309,7 @@ fn info(path: &Path, read: &ReadArgs) -> Result<()> {
         "voxels": volume.voxels(),
         "bytes": volume.voxels() * volume.dtype.bytes() as u64,
     });
-    println!("{}", serde_json::to_string_pretty(&out)?);
+    out!("{}", serde_json::to_string_pretty(&out)?);
     Ok(())
 }
 
@@ -313,7 +338,7 @@ fn write_tf(
         Some(path) => std::fs::write(path, tf.to_json() + "\n")
             .with_context(|| format!("writing {}", path.display())),
         None => {
-            println!("{}", tf.to_json());
+            out!("{}", tf.to_json());
             Ok(())
         }
     }
@@ -321,7 +346,7 @@ fn write_tf(
 
 fn devices() -> Result<()> {
     for d in Gpu::devices()? {
-        println!(
+        out!(
             "{}: {} [{}] Vulkan {}, maxImageDimension3D {}, device-local heap {:.1} GiB",
             d.index,
             d.name,

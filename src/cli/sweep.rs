@@ -197,13 +197,13 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     }
     std::fs::write(&args.output, &csv)
         .with_context(|| format!("writing {}", args.output.display()))?;
-    println!(
+    out!(
         "{:>8} {:>7} {:>10} {:>12} {:>10} {:>10} {:>8} {:>8}",
         "method", "step", "ms", "samples", "RMSE", "max err", "PSNR", "SSIM"
     );
     for q in &points {
         let e = q.error;
-        println!(
+        out!(
             "{:>8} {:>7} {:>10.1} {:>12} {:>10.2e} {:>10.2e} {:>8.2} {:>8.4}",
             q.method.name(),
             q.step,

@@ -216,10 +216,15 @@ pub fn voxel_count(dims: [u32; 3]) -> Result<u64> {
     if dims.contains(&0) {
         return Err(Error::InvalidVolume(format!("zero dimension in {dims:?}")));
     }
-    let n = dims.iter().map(|&d| d as u64).product::<u64>();
+    // Checked: three u32 sides can hold 2^96 voxels, past any u64.
+    let n = dims
+        .iter()
+        .try_fold(1u64, |n, &d| n.checked_mul(d as u64))
+        .unwrap_or(u64::MAX);
     if n > MAX_VOXELS {
         return Err(Error::InvalidVolume(format!(
-            "dims {dims:?} give {n} voxels, over the {MAX_VOXELS} voxray reads"
+            "dims {dims:?} give {:.3e} voxels, over the {MAX_VOXELS} voxray reads",
+            dims.iter().map(|&d| d as f64).product::<f64>()
         )));
     }
     Ok(n)
