@@ -28,7 +28,7 @@ mod shared;
 #[path = "shaders/reflect.rs"]
 mod reflect;
 
-use reflect::{Field, Interface};
+use reflect::{Field, Interface, Kind};
 
 /// `shared.glsl`: every shared constant as a GLSL constant.
 fn shared_glsl() -> String {
@@ -56,21 +56,16 @@ impl IncludeHandler for Includes {
         } else {
             fs::read_to_string(self.dir.join(header_name)).ok()?
         };
-        Some(IncludeResult {
-            name: format!("shaders/include/{header_name}"),
-            data,
-        })
+        let name = match header_name {
+            "shared.glsl" => "shared.glsl (generated from src/render/passes/shared.rs)".to_string(),
+            _ => format!("shaders/include/{header_name}"),
+        };
+        Some(IncludeResult { name, data })
     }
 }
 
 fn compile(compiler: &Compiler, path: &Path, include_dir: &Path) -> Result<Vec<u32>, String> {
     let text = fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    if text.contains("local_size_x_id") {
-        return Err(format!(
-            "{}: local sizes must be literals so build.rs can reflect them",
-            path.display()
-        ));
-    }
     let source = ShaderSource::from(text);
     let options = CompilerOptions {
         source_language: SourceLanguage::GLSL,
@@ -113,7 +108,7 @@ fn write_struct(out: &mut String, name: &str, doc: &str, fields: &[Field], deriv
     let _ = writeln!(out, "    #[repr(C)]");
     let _ = writeln!(
         out,
-        "    #[derive(Debug, Clone, Copy, Default, PartialEq, bytemuck::Pod, bytemuck::Zeroable{derives})]"
+        "    #[derive(Debug, Clone, Copy, PartialEq, bytemuck::Pod, bytemuck::Zeroable{derives})]"
     );
     let _ = writeln!(out, "    pub struct {name} {{");
     let mut at = 0;
@@ -156,8 +151,10 @@ fn write_struct(out: &mut String, name: &str, doc: &str, fields: &[Field], deriv
 
 /// A GLSL name as a Rust field: Rust keywords (`box`) get the raw prefix.
 fn field_name(name: &str) -> String {
-    const KEYWORDS: [&str; 12] = [
+    const KEYWORDS: [&str; 24] = [
         "box", "type", "match", "mod", "move", "ref", "self", "struct", "fn", "impl", "in", "loop",
+        "use", "let", "where", "crate", "super", "trait", "enum", "mut", "pub", "as", "dyn",
+        "yield",
     ];
     if KEYWORDS.contains(&name) {
         format!("r#{name}")
@@ -187,17 +184,17 @@ fn write_spec(m: &mut String, stem: &str, i: &Interface) -> String {
         .spec
         .iter()
         .enumerate()
-        .map(|(n, (_, name, glsl, rust))| Field {
-            glsl: glsl.clone(),
-            name: name.clone(),
-            ty: rust.to_string(),
+        .map(|(n, s)| Field {
+            glsl: s.glsl.clone(),
+            name: s.field.clone(),
+            ty: s.rust.to_string(),
             offset: 4 * n,
             size: 4,
         })
         .collect();
     let doc = "Specialisation constants, by name.";
     write_struct(m, "Spec", doc, &fields, ", Eq, Hash");
-    let ids: Vec<String> = i.spec.iter().map(|s| s.0.to_string()).collect();
+    let ids: Vec<String> = i.spec.iter().map(|s| s.id.to_string()).collect();
     let _ = writeln!(
         m,
         "    impl crate::vk::Specialization for Spec {{ const IDS: &'static [u32] = &[{}]; }}",
@@ -210,14 +207,14 @@ fn write_spec(m: &mut String, stem: &str, i: &Interface) -> String {
 fn write_bindings(m: &mut String, i: &Interface) {
     let _ = writeln!(m, "    /// Each binding, by name, in binding order.");
     let _ = writeln!(m, "    pub struct Bindings<'a> {{");
-    for (b, field, glsl, kind) in &i.slots {
-        let rust = match *kind {
-            "COMBINED_IMAGE_SAMPLER" => "crate::vk::Sampled<'a>",
-            "STORAGE_IMAGE" => "&'a crate::vk::Image",
-            _ => "&'a crate::vk::Buffer",
+    for s in &i.slots {
+        let rust = match s.kind {
+            Kind::CombinedImageSampler => "crate::vk::Sampled<'a>",
+            Kind::StorageImage => "&'a crate::vk::Image",
+            Kind::UniformBuffer | Kind::StorageBuffer => "&'a crate::vk::Buffer",
         };
-        let _ = writeln!(m, "        /// binding {b}: `{glsl}`");
-        let _ = writeln!(m, "        pub {field}: {rust},");
+        let _ = writeln!(m, "        /// binding {}: `{}`", s.binding, s.glsl);
+        let _ = writeln!(m, "        pub {}: {rust},", s.field);
     }
     let _ = writeln!(m, "    }}");
     let _ = writeln!(
@@ -229,16 +226,17 @@ fn write_bindings(m: &mut String, i: &Interface) {
         "        fn list(&self) -> Vec<crate::vk::Binding<'a>> {{"
     );
     let _ = writeln!(m, "            vec![");
-    for (_, field, _, kind) in &i.slots {
-        let variant = match *kind {
-            "COMBINED_IMAGE_SAMPLER" => "Sampled",
-            "STORAGE_IMAGE" => "Storage",
-            "UNIFORM_BUFFER" => "Uniform",
-            _ => "StorageBuffer",
+    for s in &i.slots {
+        let variant = match s.kind {
+            Kind::CombinedImageSampler => "Sampled",
+            Kind::StorageImage => "Storage",
+            Kind::UniformBuffer => "Uniform",
+            Kind::StorageBuffer => "StorageBuffer",
         };
         let _ = writeln!(
             m,
-            "                crate::vk::Binding::{variant}(self.{field}),"
+            "                crate::vk::Binding::{variant}(self.{}),",
+            s.field
         );
     }
     let _ = writeln!(m, "            ]\n        }}\n    }}");
@@ -270,8 +268,16 @@ fn generate(stem: &str, i: &Interface) -> Result<String, String> {
     let slots: Vec<String> = i
         .slots
         .iter()
-        .map(|(_, _, glsl, kind)| {
-            format!("crate::vk::Slot {{ name: \"{glsl}\", kind: ash::vk::DescriptorType::{kind} }}")
+        .map(|s| {
+            let format = s
+                .format
+                .map_or("None".to_string(), |f| format!("Some(ash::vk::Format::{f})"));
+            format!(
+                "crate::vk::Slot {{ name: \"{}\", kind: ash::vk::DescriptorType::{}, dimensions: {}, format: {format} }}",
+                s.glsl,
+                s.kind.vk(),
+                s.dimensions
+            )
         })
         .collect();
     let ty = type_name(stem);
@@ -334,5 +340,4 @@ fn main() {
         panic!("{} shader(s) failed to build (see above)", failures.len());
     }
     fs::write(out.join("shaders.rs"), code).expect("OUT_DIR is writable");
-    fs::write(out.join("shared.glsl"), shared_glsl()).expect("OUT_DIR is writable");
 }

@@ -21,9 +21,8 @@ layout(constant_id = 5) const uint CLASSIFY = 0u;  // CLASSIFY_*
 layout(constant_id = 6) const uint SHADOWS = 0u;   // SHADOWS_*
 // Composite gradients by central differences at each sample, not the texture.
 layout(constant_id = 7) const bool GRADIENTS_ON_THE_FLY = false;
-
-// Whether composite samples need the gradient (Scene::needs_gradients).
-#define NEEDS_GRADIENT (SHADING || GRADIENT_OPACITY || CLASSIFY == CLASSIFY_TF2D)
+// Whether composite samples need the gradient: Scene::needs_gradients.
+layout(constant_id = 8) const bool NEEDS_GRADIENT = false;
 
 layout(set = 0, binding = 0) uniform sampler3D u_value;
 // RGBA16F (gradient, value) when the scene needs normals; otherwise the value

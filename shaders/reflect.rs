@@ -97,6 +97,44 @@ impl<'m> Reflection<'m> {
         self.names.get(&target).cloned().unwrap_or_default()
     }
 
+    /// An image binding's dimensionality and, for a storage image, its
+    /// `vk::Format`; (0, None) for buffers.
+    fn image_facts(
+        &self,
+        kind: Kind,
+        def: &Instruction,
+        name: &str,
+    ) -> Result<(u8, Option<&'static str>), String> {
+        use rspirv::spirv::{Dim, ImageFormat as F};
+        let image = match kind {
+            Kind::CombinedImageSampler => self.def(id(def.operands.first()))?,
+            Kind::StorageImage => def,
+            _ => return Ok((0, None)),
+        };
+        let o = &image.operands;
+        let dimensions = match o.get(1) {
+            Some(Operand::Dim(Dim::Dim1D)) => 1,
+            Some(Operand::Dim(Dim::Dim2D)) => 2,
+            Some(Operand::Dim(Dim::Dim3D)) => 3,
+            other => return Err(format!("{name}: unsupported image dimension {other:?}")),
+        };
+        if kind == Kind::CombinedImageSampler {
+            return Ok((dimensions, None));
+        }
+        if literal(o.get(5)) != 2 {
+            return Err(format!(
+                "{name}: a separate sampled image (use a combined sampler)"
+            ));
+        }
+        let format = match o.get(6) {
+            Some(Operand::ImageFormat(F::Rgba32f)) => "R32G32B32A32_SFLOAT",
+            Some(Operand::ImageFormat(F::Rgba16f)) => "R16G16B16A16_SFLOAT",
+            Some(Operand::ImageFormat(F::R32f)) => "R32_SFLOAT",
+            other => return Err(format!("{name}: unsupported storage format {other:?}")),
+        };
+        Ok((dimensions, Some(format)))
+    }
+
     /// The Rust type of a 32-bit scalar or vector block member, with its size.
     fn rust_type(&self, type_id: u32) -> Result<(String, usize), String> {
         let t = self.def(type_id)?;
@@ -161,12 +199,55 @@ fn snake(name: &str) -> String {
 #[derive(Default)]
 pub struct Interface {
     pub local_size: Option<[u32; 3]>,
-    /// (binding, field name, GLSL name, descriptor kind)
-    pub slots: Vec<(u32, String, String, &'static str)>,
+    pub slots: Vec<SlotInfo>,
     pub uniforms: Vec<(String, Vec<Field>)>,
     pub push: Option<Vec<Field>>,
-    /// (spec id, field name, GLSL name, Rust type)
-    pub spec: Vec<(u32, String, String, &'static str)>,
+    pub spec: Vec<SpecInfo>,
+}
+
+/// The descriptor kinds voxray's shaders use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    CombinedImageSampler,
+    StorageImage,
+    UniformBuffer,
+    StorageBuffer,
+}
+
+impl Kind {
+    /// The `vk::DescriptorType` constant's name.
+    pub fn vk(self) -> &'static str {
+        match self {
+            Kind::CombinedImageSampler => "COMBINED_IMAGE_SAMPLER",
+            Kind::StorageImage => "STORAGE_IMAGE",
+            Kind::UniformBuffer => "UNIFORM_BUFFER",
+            Kind::StorageBuffer => "STORAGE_BUFFER",
+        }
+    }
+}
+
+/// One binding of set 0.
+pub struct SlotInfo {
+    pub binding: u32,
+    /// The Rust field name in `Bindings`.
+    pub field: String,
+    /// The GLSL name (a block's type name, or the variable's).
+    pub glsl: String,
+    pub kind: Kind,
+    /// An image's dimensionality (1, 2, 3); 0 for buffers.
+    pub dimensions: u8,
+    /// A storage image's `vk::Format` constant name.
+    pub format: Option<&'static str>,
+}
+
+/// One specialisation constant.
+pub struct SpecInfo {
+    pub id: u32,
+    /// The Rust field name in `Spec`.
+    pub field: String,
+    pub glsl: String,
+    /// `u32`, `i32` or `crate::vk::Bool32`.
+    pub rust: &'static str,
 }
 
 pub fn reflect(words: &[u32], shader: &str) -> Result<Interface, String> {
@@ -176,20 +257,43 @@ pub fn reflect(words: &[u32], shader: &str) -> Result<Interface, String> {
     let mut out = Interface::default();
     for inst in &module.execution_modes {
         let o = &inst.operands;
-        if let Some(Operand::ExecutionMode(ExecutionMode::LocalSize)) = o.get(1) {
-            out.local_size = Some([2, 3, 4].map(|i| literal(o.get(i))));
+        match o.get(1) {
+            Some(Operand::ExecutionMode(ExecutionMode::LocalSize)) => {
+                out.local_size = Some([2, 3, 4].map(|i| literal(o.get(i))));
+            }
+            Some(Operand::ExecutionMode(ExecutionMode::LocalSizeId)) => {
+                return Err(format!("{shader}: local sizes must be literals"));
+            }
+            _ => {}
         }
+    }
+    // local_size_*_id makes the size a specialisation constant: the
+    // WorkgroupSize built-in is then a spec-constant composite, which
+    // overrides the literal mode.
+    let spec_sized = module.annotations.iter().any(|a| {
+        let built_in = a
+            .operands
+            .iter()
+            .any(|o| matches!(o, Operand::BuiltIn(rspirv::spirv::BuiltIn::WorkgroupSize)));
+        built_in
+            && r.def(id(a.operands.first()))
+                .is_ok_and(|d| d.class.opcode == Op::SpecConstantComposite)
+    });
+    if spec_sized {
+        return Err(format!(
+            "{shader}: local sizes must be literals (no local_size_*_id)"
+        ));
     }
     for inst in &module.types_global_values {
         reflect_global(&r, inst, &mut out).map_err(|e| format!("{shader}: {e}"))?;
     }
-    out.slots.sort_by_key(|s| s.0);
-    out.spec.sort_by_key(|s| s.0);
+    out.slots.sort_by_key(|s| s.binding);
+    out.spec.sort_by_key(|s| s.id);
     for (i, slot) in out.slots.iter().enumerate() {
-        if slot.0 != i as u32 {
+        if slot.binding != i as u32 {
             return Err(format!(
                 "{shader}: bindings must be numbered 0, 1, 2 … without gaps ({} is binding {})",
-                slot.2, slot.0
+                slot.glsl, slot.binding
             ));
         }
     }
@@ -229,7 +333,12 @@ fn reflect_spec(
     if name.is_empty() {
         return Err(format!("specialisation constant {spec_id} has no name"));
     }
-    out.spec.push((spec_id, name.to_lowercase(), name, rust));
+    out.spec.push(SpecInfo {
+        id: spec_id,
+        field: name.to_lowercase(),
+        glsl: name,
+        rust,
+    });
     Ok(())
 }
 
@@ -255,13 +364,21 @@ fn reflect_variable(
             out.push = Some(r.block_fields(pointee)?);
             return Ok(());
         }
-        (StorageClass::UniformConstant, Op::TypeSampledImage) => "COMBINED_IMAGE_SAMPLER",
-        (StorageClass::UniformConstant, Op::TypeImage) => "STORAGE_IMAGE",
-        (StorageClass::Uniform, _) if buffer_block => "STORAGE_BUFFER",
-        (StorageClass::Uniform, _) => "UNIFORM_BUFFER",
-        (StorageClass::StorageBuffer, _) => "STORAGE_BUFFER",
-        _ => return Ok(()),
+        (StorageClass::UniformConstant, Op::TypeSampledImage) => Kind::CombinedImageSampler,
+        (StorageClass::UniformConstant, Op::TypeImage) => Kind::StorageImage,
+        (StorageClass::Uniform, _) if buffer_block => Kind::StorageBuffer,
+        (StorageClass::Uniform, _) => Kind::UniformBuffer,
+        (StorageClass::StorageBuffer, _) => Kind::StorageBuffer,
+        (StorageClass::Input | StorageClass::Output | StorageClass::Private, _) => return Ok(()),
+        (StorageClass::Workgroup | StorageClass::Function, _) => return Ok(()),
+        (other, op) => {
+            return Err(format!(
+                "{}: unsupported resource {other:?} {op:?}",
+                r.name(result)
+            ))
+        }
     };
+    let (dimensions, format) = r.image_facts(kind, pointee_def, &r.name(result))?;
     if r.decorations.get(&(result, Decoration::DescriptorSet)) != Some(&0) {
         return Err(format!("{} is not in descriptor set 0", r.name(result)));
     }
@@ -278,9 +395,16 @@ fn reflect_variable(
         let n = r.name(result);
         (n.clone(), n.trim_start_matches("u_").to_string())
     };
-    if kind == "UNIFORM_BUFFER" {
+    if kind == Kind::UniformBuffer {
         out.uniforms.push((glsl.clone(), r.block_fields(pointee)?));
     }
-    out.slots.push((binding, field, glsl, kind));
+    out.slots.push(SlotInfo {
+        binding,
+        field,
+        glsl,
+        kind,
+        dimensions,
+        format,
+    });
     Ok(())
 }

@@ -13,7 +13,7 @@ use voxray::render::passes::shaders::{
     Shadow,
 };
 use voxray::render::passes::shared;
-use voxray::vk::{DescriptorType, Shader, Specialization};
+use voxray::vk::{DescriptorType, Format, Shader, Specialization};
 
 /// The shader's source with its includes spliced in and comments removed.
 fn source(stem: &str) -> String {
@@ -77,8 +77,31 @@ fn block_members(src: &str, opening: &str) -> Vec<(String, usize)> {
         .collect()
 }
 
-/// Every `binding = N` declaration: (N, name, kind).
-fn bindings(src: &str) -> Vec<(u32, String, DescriptorType)> {
+/// A binding as the GLSL declares it.
+type Declared = (u32, String, DescriptorType, u8, Option<Format>);
+
+/// An image type's dimensionality (`sampler3D`, `image2D`): 1, 2 or 3.
+fn dimensions(ty: &str) -> u8 {
+    ty.trim_end_matches('D')
+        .chars()
+        .last()
+        .and_then(|c| c.to_digit(10))
+        .unwrap_or(0) as u8
+}
+
+/// A storage image's format from its layout qualifier.
+fn storage_format(line: &str) -> Option<Format> {
+    let inside = line.split_once("layout(")?.1.split_once(')')?.0;
+    inside.split(',').find_map(|q| match q.trim() {
+        "rgba32f" => Some(Format::R32G32B32A32_SFLOAT),
+        "rgba16f" => Some(Format::R16G16B16A16_SFLOAT),
+        "r32f" => Some(Format::R32_SFLOAT),
+        _ => None,
+    })
+}
+
+/// Every `binding = N` declaration: (N, name, kind, image dimensions, storage format).
+fn bindings(src: &str) -> Vec<Declared> {
     let mut out: Vec<_> = src
         .lines()
         .filter_map(|line| {
@@ -88,18 +111,24 @@ fn bindings(src: &str) -> Vec<(u32, String, DescriptorType)> {
                 .split(|c: char| c.is_whitespace() || c == ';' || c == '{')
                 .filter(|w| !w.is_empty() && !["readonly", "writeonly"].contains(w))
                 .collect();
-            let (kind, name) = match words.as_slice() {
-                ["uniform", ty, name, ..] if ty.starts_with("sampler") => {
-                    (DescriptorType::COMBINED_IMAGE_SAMPLER, *name)
-                }
-                ["uniform", ty, name, ..] if ty.starts_with("image") => {
-                    (DescriptorType::STORAGE_IMAGE, *name)
-                }
-                ["uniform", block, ..] => (DescriptorType::UNIFORM_BUFFER, *block),
-                ["buffer", block, ..] => (DescriptorType::STORAGE_BUFFER, *block),
+            let (kind, name, dims, format) = match words.as_slice() {
+                ["uniform", ty, name, ..] if ty.starts_with("sampler") => (
+                    DescriptorType::COMBINED_IMAGE_SAMPLER,
+                    *name,
+                    dimensions(ty),
+                    None,
+                ),
+                ["uniform", ty, name, ..] if ty.starts_with("image") => (
+                    DescriptorType::STORAGE_IMAGE,
+                    *name,
+                    dimensions(ty),
+                    storage_format(line),
+                ),
+                ["uniform", block, ..] => (DescriptorType::UNIFORM_BUFFER, *block, 0, None),
+                ["buffer", block, ..] => (DescriptorType::STORAGE_BUFFER, *block, 0, None),
                 other => panic!("unread declaration {other:?}"),
             };
-            Some((binding, name.to_string(), kind))
+            Some((binding, name.to_string(), kind, dims, format))
         })
         .collect();
     out.sort_by_key(|b| b.0);
@@ -132,7 +161,7 @@ fn check<S: Shader>(stem: &str, push: &[(&str, usize)]) {
     assert_eq!(S::LOCAL_SIZE, local_size(&src), "{stem}: local size");
     let slots: Vec<_> = (0u32..)
         .zip(S::SLOTS)
-        .map(|(i, s)| (i, s.name.to_string(), s.kind))
+        .map(|(i, s)| (i, s.name.to_string(), s.kind, s.dimensions, s.format))
         .collect();
     assert_eq!(slots, bindings(&src), "{stem}: bindings");
     let expected_push = if src.contains("push_constant") {

@@ -16,7 +16,8 @@ fn scratch(name: &str) -> PathBuf {
 }
 
 fn nrrd(n: u64) -> Vec<u8> {
-    format!("NRRD0004\ntype: uchar\ndimension: 3\nsizes: {n} {n} {n}\nencoding: raw\n\n").into_bytes()
+    format!("NRRD0004\ntype: uchar\ndimension: 3\nsizes: {n} {n} {n}\nencoding: raw\n\n")
+        .into_bytes()
 }
 
 fn metaimage(n: u64) -> Vec<u8> {

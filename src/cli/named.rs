@@ -29,7 +29,7 @@ impl<T: ValueEnum + Clone + Send + Sync + 'static> TypedValueParser for Named<T>
         value: &OsStr,
     ) -> Result<T, clap::Error> {
         let text = value.to_string_lossy();
-        T::from_str(&text, false).map_err(|_| {
+        T::from_str(text.trim(), false).map_err(|_| {
             let flag = arg
                 .and_then(|a| a.get_long())
                 .map_or("value".to_string(), |l| format!("--{l}"));

@@ -133,9 +133,20 @@ impl Renderer {
             (width, height),
         );
         let tables = Tables::bake(scene);
-        let plan = self.prepare(scene, &params, &tables)?;
-        let built = (plan.built_gradient, plan.built_bricks);
-        let ran = self.record(scene, &params, plan)?;
+        let plan = self.prepare(scene, &params, &tables);
+        let ran = plan.and_then(|plan| {
+            let built = (plan.built_gradient, plan.built_bricks);
+            Ok((built, self.record(scene, &params, plan)?))
+        });
+        let (built, ran) = match ran {
+            Ok(done) => done,
+            Err(e) => {
+                // Outputs prepared for this frame may be unwritten: keep none.
+                self.classify.forget();
+                self.shadow.forget();
+                return Err(e);
+            }
+        };
         let targets = self.targets()?;
         let measured = Measured {
             times: self.frame.queries.elapsed_ms()?,
@@ -228,10 +239,7 @@ impl Renderer {
             f.targets = None;
             f.targets = Some(Targets::new(&device, (params.width, params.height))?);
         }
-        if f.table.len() != tables.table.len() {
-            f.table = TableImage::new(&device, tables.table.len())?;
-        }
-        f.table.write(&tables.table);
+        f.table.write(&tables.table)?;
         f.params.write(bytemuck::bytes_of(&params.to_gpu()));
         f.descriptors.reset()?;
         Ok(Plan {
@@ -273,12 +281,9 @@ impl Renderer {
             .classify
             .record(&mut rec, &f.descriptors, plan.classify, inputs)?;
         rec.timestamp(&f.queries, 2)?;
-        let shadowed = self.shadow.record(
-            &mut rec,
-            &f.descriptors,
-            plan.shadow,
-            (value, lut, sampler, tf_map),
-        )?;
+        let shadowed = self
+            .shadow
+            .record(&mut rec, &f.descriptors, plan.shadow, inputs)?;
         rec.timestamp(&f.queries, 3)?;
         let inputs = self.march_inputs(scene, targets);
         self.march

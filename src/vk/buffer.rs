@@ -50,8 +50,11 @@ impl Buffer {
             }
         };
         // SAFETY: fresh buffer, memory sized from its requirements.
-        unsafe { device.raw.bind_buffer_memory(raw, memory.raw, 0) }
-            .map_err(Error::vk("vkBindBufferMemory"))?;
+        if let Err(e) = unsafe { device.raw.bind_buffer_memory(raw, memory.raw, 0) } {
+            // SAFETY: the buffer is unbound and unused; `memory` frees itself.
+            unsafe { device.raw.destroy_buffer(raw, None) };
+            return Err(Error::vk("vkBindBufferMemory")(e));
+        }
         Ok(Buffer {
             device: Arc::clone(device),
             raw,

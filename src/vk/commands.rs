@@ -1,6 +1,6 @@
-//! Recording and submitting one command buffer, and timestamp queries.
+//! Recording and submitting one command buffer.
 
-use std::marker::PhantomData;
+use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 
 use ash::vk;
@@ -37,9 +37,16 @@ impl Transition {
     };
 }
 
-/// A descriptor set held by a [`Recorder`], from [`Recorder::bind`].
+/// A descriptor set held by a [`Recorder`], from [`Recorder::bind`]; it
+/// names its recorder, so another recorder refuses it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct SetId(usize);
+pub struct SetId {
+    recorder: u64,
+    index: usize,
+}
+
+/// Numbers recorders, for [`SetId`].
+static RECORDERS: AtomicU64 = AtomicU64::new(0);
 
 /// Anything a submission keeps alive until its fence signals.
 trait Kept {}
@@ -60,9 +67,12 @@ pub struct Recorder<'a> {
     kept: Vec<Box<dyn Kept + 'a>>,
     /// The descriptor sets bound so far; [`SetId`] indexes them.
     sets: Vec<DescriptorSet<'a>>,
+    /// This recorder's number, which its [`SetId`]s carry.
+    id: u64,
+    /// The query pools reset in this command buffer (timestamps need it).
+    reset: Vec<vk::QueryPool>,
     /// Submitted and not known to have finished: Drop waits for the device.
     in_flight: bool,
-    uses: PhantomData<&'a ()>,
 }
 
 impl<'a> Recorder<'a> {
@@ -74,8 +84,9 @@ impl<'a> Recorder<'a> {
             fence: vk::Fence::null(),
             kept: Vec::new(),
             sets: Vec::new(),
+            id: RECORDERS.fetch_add(1, Ordering::Relaxed),
+            reset: Vec::new(),
             in_flight: false,
-            uses: PhantomData,
         };
         let pool_info = vk::CommandPoolCreateInfo::default()
             .queue_family_index(device.queue_family)
@@ -119,7 +130,10 @@ impl<'a> Recorder<'a> {
         bindings: S::Bindings<'a>,
     ) -> Result<SetId> {
         self.sets.push(pool.bind(pipeline, bindings)?);
-        Ok(SetId(self.sets.len() - 1))
+        Ok(SetId {
+            recorder: self.id,
+            index: self.sets.len() - 1,
+        })
     }
 
     pub fn transition(&mut self, image: &'a Image, t: Transition) {
@@ -253,7 +267,8 @@ impl<'a> Recorder<'a> {
     ) -> Result<()> {
         let set = self
             .sets
-            .get(set.0)
+            .get(set.index)
+            .filter(|_| set.recorder == self.id)
             .ok_or_else(|| Error::Internal("a descriptor set of another recorder".into()))?;
         if set.layout != pipeline.set_layout {
             return Err(Error::Internal(format!(
@@ -297,17 +312,18 @@ impl<'a> Recorder<'a> {
                 .raw
                 .cmd_reset_query_pool(self.raw, queries.raw, 0, queries.count)
         };
+        self.reset.push(queries.raw);
     }
 
     /// Writes timestamp `index` once all earlier commands have finished.
     pub fn timestamp(&mut self, queries: &'a QueryPool, index: u32) -> Result<()> {
-        if index >= queries.count {
+        if index >= queries.count || !self.reset.contains(&queries.raw) {
             return Err(Error::Internal(format!(
-                "timestamp {index} of a pool of {}",
+                "timestamp {index} of a pool of {} not reset in this command buffer",
                 queries.count
             )));
         }
-        // SAFETY: index < count (checked); the pool was reset earlier in this buffer.
+        // SAFETY: index < count and the pool was reset earlier in this buffer (both checked).
         unsafe {
             self.device.raw.cmd_write_timestamp(
                 self.raw,
@@ -366,8 +382,7 @@ impl Drop for Recorder<'_> {
     fn drop(&mut self) {
         if self.in_flight {
             // The wait failed: make sure the device is done before anything goes.
-            // SAFETY: a plain wait on a live device.
-            let _ = unsafe { self.device.raw.device_wait_idle() };
+            self.device.wait_idle();
         }
         // SAFETY: the submission finished (or never happened); destroying the
         // pool frees its command buffer; null handles are ignored.

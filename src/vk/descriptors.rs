@@ -2,6 +2,7 @@
 //! resources it points at, so neither can go while the set lives; a pool is
 //! reset (`&mut`) only once none of its sets is left.
 
+use std::cell::Cell;
 use std::marker::PhantomData;
 use std::sync::Arc;
 
@@ -21,9 +22,12 @@ const KINDS: [vk::DescriptorType; 4] = [
 ];
 
 /// A pool of `sets` sets with up to `per_kind` descriptors of each kind.
+/// Allocating from a pool needs external synchronisation: a pool is `Send`
+/// but not `Sync`, so only one thread at a time can hold it.
 pub struct DescriptorPool {
     device: Arc<Device>,
     raw: vk::DescriptorPool,
+    not_sync: PhantomData<Cell<()>>,
 }
 
 impl DescriptorPool {
@@ -41,6 +45,7 @@ impl DescriptorPool {
         Ok(DescriptorPool {
             device: Arc::clone(device),
             raw,
+            not_sync: PhantomData,
         })
     }
 
@@ -57,7 +62,7 @@ impl DescriptorPool {
     }
 
     /// A set for `pipeline` pointing at `bindings`.
-    pub fn bind<'a, S: Shader>(
+    pub(crate) fn bind<'a, S: Shader>(
         &'a self,
         pipeline: &ComputePipeline<S>,
         bindings: S::Bindings<'a>,
@@ -84,7 +89,7 @@ pub struct DescriptorSet<'a> {
 impl<'a> DescriptorSet<'a> {
     /// Allocates a set for `pipeline` and writes `bindings` (binding i =
     /// bindings[i]), after checking their count and kinds against the layout.
-    pub fn new<S: Shader>(
+    pub(crate) fn new<S: Shader>(
         pool: &'a DescriptorPool,
         pipeline: &ComputePipeline<S>,
         bindings: &[Binding<'a>],
@@ -118,6 +123,25 @@ fn check_bindings<S: Shader>(bindings: &[Binding]) -> Result<()> {
         )));
     }
     for (i, (b, slot)) in bindings.iter().zip(S::SLOTS).enumerate() {
+        let image = match b {
+            Binding::Sampled(s) => Some(s.image),
+            Binding::Storage(image) => Some(*image),
+            _ => None,
+        };
+        if let Some(image) = image {
+            let format = slot.format.unwrap_or(image.desc.format);
+            if image.desc.dimensions != slot.dimensions || image.desc.format != format {
+                return Err(Error::Internal(format!(
+                    "{} binding {i} ({}) is a {}D {:?} image, a {}D {:?} was given",
+                    S::NAME,
+                    slot.name,
+                    slot.dimensions,
+                    slot.format,
+                    image.desc.dimensions,
+                    image.desc.format
+                )));
+            }
+        }
         if b.kind() != slot.kind {
             return Err(Error::Internal(format!(
                 "{} binding {i} ({}) is {:?}, a {:?} was given",

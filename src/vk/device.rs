@@ -267,6 +267,14 @@ impl Device {
         .map_err(Error::vk("vkQueueSubmit"))
     }
 
+    /// Waits until the device is idle, holding the queue's lock (vkDeviceWaitIdle
+    /// needs every queue externally synchronised).
+    pub(crate) fn wait_idle(&self) {
+        let _queue = self.queue.lock();
+        // SAFETY: the queue lock is held; a plain wait on a live device.
+        let _ = unsafe { self.raw.device_wait_idle() };
+    }
+
     /// Names `handle` for validation messages (a no-op without validation).
     pub(crate) fn name_object<H: vk::Handle>(&self, handle: H, name: &str) {
         let (Some(names), Ok(name)) = (&self.debug_names, CString::new(name)) else {

@@ -30,6 +30,7 @@ impl<S: Shader> ComputePipeline<S> {
     pub fn new(device: &Arc<Device>, spec: &S::Spec) -> Result<ComputePipeline<S>> {
         let words = ash::util::read_spv(&mut Cursor::new(S::SPIRV))
             .map_err(|e| Error::Internal(format!("{}.spv is malformed: {e}", S::NAME)))?;
+        check_interface::<S>()?;
         let max_push = device.limits.max_push_constants_bytes;
         if push_bytes::<S>() > max_push {
             return Err(Error::DeviceLimit {
@@ -94,6 +95,22 @@ impl<S: Shader> ComputePipeline<S> {
     pub fn groups(&self, threads: [u32; 3]) -> [u32; 3] {
         super::shader::group_count(threads, S::LOCAL_SIZE)
     }
+}
+
+/// The specialisation data must hold one 4-byte field per constant id, and
+/// the push block whole 4-byte words: the unsafe calls below rely on both.
+fn check_interface<S: Shader>() -> Result<()> {
+    let spec_bytes = std::mem::size_of::<S::Spec>();
+    if spec_bytes != 4 * S::Spec::IDS.len() || !push_bytes::<S>().is_multiple_of(4) {
+        return Err(Error::Internal(format!(
+            "{}: {} specialisation bytes for {} constants, {} push bytes",
+            S::NAME,
+            spec_bytes,
+            S::Spec::IDS.len(),
+            push_bytes::<S>()
+        )));
+    }
+    Ok(())
 }
 
 /// Set 0's layout: binding i is `S::SLOTS[i]`, one descriptor each.

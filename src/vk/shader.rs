@@ -18,6 +18,10 @@ pub struct Slot {
     /// The GLSL name (a block's type name, or the variable's).
     pub name: &'static str,
     pub kind: vk::DescriptorType,
+    /// An image's dimensionality (1, 2 or 3); 0 for buffers.
+    pub dimensions: u8,
+    /// A storage image's format (the GLSL layout qualifier).
+    pub format: Option<vk::Format>,
 }
 
 /// A compute shader's interface, reflected from its SPIR-V by `build.rs`.

@@ -78,6 +78,11 @@ impl ClassifyPass {
         self.output.as_ref().map(|o| (&o.image, o.layout))
     }
 
+    /// Drops the output (a frame that failed may have left it unwritten).
+    pub fn forget(&mut self) {
+        self.output = None;
+    }
+
     /// Bytes the kept output holds on the device.
     pub fn bytes(&self) -> u64 {
         self.output.as_ref().map_or(0, |o| o.image.allocated_bytes)

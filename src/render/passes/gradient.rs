@@ -73,7 +73,9 @@ impl GradientPass {
             dims: super::ivec4(dims, 0),
             spacing: super::vec4(spacing, 0.0),
         };
+        one.start(&mut rec)?;
         rec.dispatch(pipeline, set, &push, dims)?;
+        one.stop(&mut rec)?;
         rec.memory_barrier(
             (
                 PipelineStageFlags::COMPUTE_SHADER,

@@ -18,11 +18,8 @@ use crate::render::transfer::LUT_SIZE;
 use crate::vk::{
     AccessFlags, Buffer, BufferUsageFlags, ComputePipeline, DescriptorPool, Device, Format, Image,
     ImageDesc, ImageLayout, ImageUsageFlags, PipelineStageFlags, Recorder, Sampled, Sampler,
-    Shader, Transition,
+    Transition,
 };
-
-/// Tile (workgroup) size in pixels, one ray each: march.comp's local size.
-pub const TILE: [u32; 2] = [March::LOCAL_SIZE[0], March::LOCAL_SIZE[1]];
 
 /// The specialisation constants of `scene`'s pipeline (also its cache key).
 pub fn specialization(scene: &Scene) -> march::Spec {
@@ -36,6 +33,7 @@ pub fn specialization(scene: &Scene) -> march::Spec {
         classify: scene.classification.shader_id(scene.tf2d.is_some()),
         shadows: scene.shadows as u32,
         gradients_on_the_fly: (scene.gradients == Gradients::OnTheFly).into(),
+        needs_gradient: scene.needs_gradients().into(),
     }
 }
 
@@ -61,7 +59,8 @@ pub fn tf_map(scene: &Scene, norm: &Normalization) -> [f64; 4] {
 /// Where a ray's samples lie: t_k = start + (k + phase)·dt for k < n, given
 /// its span [entry, exit]. Along the ray from the entry, or on planes
 /// (`slices`): the ray then steps h/|cos θ| and starts at the first plane
-/// inside. Mirrors `sample_lattice` in march.comp.
+/// inside. The lattice march.comp's `main` computes, in f64 (the tests hold
+/// the GPU to the CPU reference built on it).
 pub fn sample_lattice(
     p: &MarchParams,
     origin: DVec3,
@@ -292,8 +291,12 @@ impl Targets {
             ImageLayout::TRANSFER_SRC_OPTIMAL,
             &self.readback,
         )?;
+        // The readback copy and the march's counter atomics, for the host.
         rec.memory_barrier(
-            (PipelineStageFlags::TRANSFER, AccessFlags::TRANSFER_WRITE),
+            (
+                PipelineStageFlags::TRANSFER | PipelineStageFlags::COMPUTE_SHADER,
+                AccessFlags::TRANSFER_WRITE | AccessFlags::SHADER_WRITE,
+            ),
             (PipelineStageFlags::HOST, AccessFlags::HOST_READ),
         );
         Ok(())

@@ -1,17 +1,9 @@
-//! The GPU passes. Each module owns its pipeline(s), fills its shader's
-//! generated push or uniform struct, and records its dispatches:
-//!
-//! | pass | shader | module | rebuilt when |
-//! |---|---|---|---|
-//! | upload | — (copies) | [`upload`] | a new `Renderer` (the volume) |
-//! | gradient | `gradient.comp` | [`gradient`] | never: once per volume, when a scene first needs normals |
-//! | brick map | `bricks.comp` | [`bricks`] | the brick edges change (occupancy: TF, window, σ, mode, step) |
-//! | classification | `classify.comp`, `preint.comp` | [`classify`] | the method, TF, window or step changes |
-//! | shadow volume | `shadow.comp` | [`shadow`] | the light, TF, window or step changes |
-//! | march | `march.comp` | [`march`] | every frame (pipelines cached per specialisation) |
-//!
-//! [`shared`] holds the numbers Rust and GLSL share; [`shaders`] the
-//! interfaces reflected from the SPIR-V.
+//! The GPU passes: [`upload`], [`gradient`], [`bricks`], [`classify`],
+//! [`shadow`], [`march`], each `shaders/<pass>.comp` ↔ its module, which owns
+//! its pipeline(s), fills its shader's generated push or uniform struct and
+//! records its dispatches (README, "How it works", has the table of what
+//! invalidates each cache). [`shared`] holds the numbers Rust and GLSL
+//! share; [`shaders`] the interfaces reflected from the SPIR-V.
 
 pub(crate) mod brick_distance;
 pub mod bricks;
@@ -47,8 +39,9 @@ pub(crate) fn vec4(xyz: [f64; 3], w: f64) -> [f32; 4] {
     [xyz[0] as f32, xyz[1] as f32, xyz[2] as f32, w as f32]
 }
 
-/// A pass run once in a submission of its own (the gradient texture, the
-/// brick map), timed by two timestamps around it.
+/// A pass run once in a submission of its own (the value upload, the
+/// gradient texture, the brick map), timed by the two timestamps its caller
+/// writes around the part that counts (`start`, `stop`).
 pub(crate) struct OneOff {
     device: Arc<Device>,
     pub pool: DescriptorPool,
@@ -64,17 +57,25 @@ impl OneOff {
         })
     }
 
-    /// A recorder whose first command is the start timestamp.
+    /// A recorder with the timestamps reset.
     pub fn begin(&self) -> Result<Recorder<'_>> {
         let mut rec = Recorder::begin(&self.device)?;
         rec.reset_queries(&self.queries);
-        rec.timestamp(&self.queries, 0)?;
         Ok(rec)
     }
 
-    /// Writes the end timestamp, submits, waits; the pass' GPU milliseconds.
-    pub fn finish<'a>(&'a self, mut rec: Recorder<'a>) -> Result<f64> {
-        rec.timestamp(&self.queries, 1)?;
+    /// The timestamp before the timed commands.
+    pub fn start<'a>(&'a self, rec: &mut Recorder<'a>) -> Result<()> {
+        rec.timestamp(&self.queries, 0)
+    }
+
+    /// The timestamp after them.
+    pub fn stop<'a>(&'a self, rec: &mut Recorder<'a>) -> Result<()> {
+        rec.timestamp(&self.queries, 1)
+    }
+
+    /// Submits and waits; the GPU milliseconds between `start` and `stop`.
+    pub fn finish(&self, rec: Recorder<'_>) -> Result<f64> {
         rec.submit()?;
         Ok(self.queries.elapsed_ms()?.first().copied().unwrap_or(0.0))
     }

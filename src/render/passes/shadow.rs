@@ -9,6 +9,7 @@ use std::sync::Arc;
 
 use glam::DVec3;
 
+use super::classify::Inputs;
 use super::march::MarchParams;
 use super::shaders::{shadow, Shadow};
 use super::Tables;
@@ -17,7 +18,7 @@ use crate::render::scene::{Classification, Scene, Shadows};
 use crate::render::transfer::LUT_SIZE;
 use crate::vk::{
     AccessFlags, ComputePipeline, DescriptorPool, Device, Format, Image, ImageDesc,
-    ImageUsageFlags, PipelineStageFlags, Recorder, Sampled, Sampler, Transition,
+    ImageUsageFlags, PipelineStageFlags, Recorder, Sampled, Transition,
 };
 
 /// Where the light comes from, in what the pass needs.
@@ -96,6 +97,11 @@ impl ShadowPass {
         self.volume.as_ref().map(|(_, i)| i)
     }
 
+    /// Drops the volume (a frame that failed may have left it unwritten).
+    pub fn forget(&mut self) {
+        self.volume = None;
+    }
+
     /// Bytes the kept volume holds on the device.
     pub fn bytes(&self) -> u64 {
         self.volume().map_or(0, |i| i.allocated_bytes)
@@ -153,8 +159,14 @@ impl ShadowPass {
         rec: &mut Recorder<'a>,
         pool: &'a DescriptorPool,
         light: Option<Light>,
-        (value, lut, sampler, tf_map): (&'a Image, &'a Image, &'a Sampler, [f64; 2]),
+        inputs: Inputs<'a>,
     ) -> Result<bool> {
+        let Inputs {
+            value,
+            lut,
+            sampler,
+            tf_map,
+        } = inputs;
         let (Some(light), Some(image), Some(pipeline)) = (light, self.volume(), &self.pipeline)
         else {
             return Ok(false);

@@ -186,9 +186,18 @@ impl TableImage {
         self.len() == 0
     }
 
-    /// Writes `table` for the next recorded upload (between submissions).
-    pub fn write(&mut self, table: &[[f64; 4]]) {
+    /// Writes `table` for the next recorded upload (between submissions);
+    /// it must have the image's length (the shaders are told `LUT_SIZE`).
+    pub fn write(&mut self, table: &[[f64; 4]]) -> Result<()> {
+        if table.len() != self.len() {
+            return Err(crate::Error::Internal(format!(
+                "a TF table of {} entries for an image of {}",
+                table.len(),
+                self.len()
+            )));
+        }
         write_rgba32f(self.staging.contents_mut(), table);
+        Ok(())
     }
 
     pub fn record<'a>(&'a self, rec: &mut Recorder<'a>) -> Result<()> {
@@ -238,7 +247,9 @@ impl ValueTexture {
         let Upload { image, staging } = upload;
         let one = OneOff::new(device)?;
         let mut rec = one.begin()?;
+        one.start(&mut rec)?;
         Upload::record(&image, staging, &mut rec)?;
+        one.stop(&mut rec)?;
         let upload_ms = one.finish(rec)?;
         Ok(ValueTexture {
             image,

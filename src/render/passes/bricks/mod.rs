@@ -168,7 +168,9 @@ impl BrickMap {
             edges: super::ivec4(edges, 0),
             grid: super::ivec4(grid, 0),
         };
+        one.start(&mut rec)?;
         rec.dispatch(pipeline, set, &push, grid)?;
+        one.stop(&mut rec)?;
         rec.memory_barrier(
             (
                 PipelineStageFlags::COMPUTE_SHADER,
