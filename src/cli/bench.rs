@@ -46,6 +46,9 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     if args.repeat == 0 || args.steps.is_empty() {
         bail!("--repeat must be at least 1 and --steps must name a step");
     }
+    if let Some(path) = &args.json {
+        super::check_outputs(&[path], &super::inputs(&args.scene))?;
+    }
     let p = prepare(&args.scene)?;
     for &step in &args.steps {
         voxray::render::Scene {
@@ -150,8 +153,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         );
     }
     if let Some(path) = &args.json {
-        std::fs::write(path, serde_json::to_string_pretty(&rows)? + "\n")
-            .with_context(|| format!("writing {}", path.display()))?;
+        let text = serde_json::to_string_pretty(&rows)? + "\n";
+        voxray::output::write_atomically(path, text.as_bytes())?;
     }
     Ok(())
 }

@@ -11,7 +11,7 @@ macro_rules! out {
 mod args;
 mod named;
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use serde_json::json;
@@ -258,31 +258,72 @@ pub fn prepare(args: &SceneArgs) -> Result<Prepared> {
     })
 }
 
+/// The files a scene reads: the volume (and a raw file's sidecar), TF files.
+fn inputs(args: &SceneArgs) -> Vec<PathBuf> {
+    let mut files: Vec<PathBuf> = args.volume.iter().cloned().collect();
+    if let Some(v) = &args.volume {
+        files.push(v.with_extension("json"));
+    }
+    files.extend(args.tf.iter().map(PathBuf::from).filter(|p| p.is_file()));
+    files.extend(args.tf2d.iter().cloned());
+    files
+}
+
+/// Refuses, before any work, outputs that cannot be written, that name the
+/// same file twice, or that would overwrite an input.
+pub fn check_outputs(outputs: &[&Path], inputs: &[PathBuf]) -> Result<()> {
+    for (i, out) in outputs.iter().enumerate() {
+        voxray::output::check_target(out)?;
+        if let Some(input) = inputs
+            .iter()
+            .find(|input| voxray::output::same_file(out, input))
+        {
+            bail!(
+                "{}: the output would overwrite the input {}",
+                out.display(),
+                input.display()
+            );
+        }
+        if outputs[..i]
+            .iter()
+            .any(|o| voxray::output::same_file(out, o))
+        {
+            bail!("{}: named for two outputs", out.display());
+        }
+    }
+    Ok(())
+}
+
 fn render(args: &RenderArgs) -> Result<()> {
-    OutputKind::of(&args.output)?;
+    let kind = OutputKind::of(&args.output)?;
+    let stats_file = args.stats.as_ref().and_then(|s| s.as_deref());
+    let outputs: Vec<&Path> = std::iter::once(args.output.as_path())
+        .chain(stats_file)
+        .collect();
+    check_outputs(&outputs, &inputs(&args.scene))?;
     let p = prepare(&args.scene)?;
     let gpu = Gpu::new(p.validate, args.scene.device.as_deref())?;
     let log = gpu.message_log();
     let mut renderer = Renderer::new(&gpu, &p.volume, p.format).context(p.label.clone())?;
     let (frame, stats) = renderer.render(&p.scene, &p.camera, p.size.0, p.size.1)?;
-    Gpu::check_validation(&log)?;
-    let bg = args.scene.background.map(|c| c as f32);
-    frame.save(&args.output, bg)?;
     drop(renderer);
     drop(gpu);
-    if let Err(e) = Gpu::check_validation(&log) {
-        let _ = std::fs::remove_file(&args.output);
-        return Err(e.into());
-    }
-    if let Some(target) = &args.stats {
-        let mut value = serde_json::to_value(&stats)?;
-        value["read_ms"] = json!(p.read_ms);
-        let text = serde_json::to_string_pretty(&value)?;
-        match target {
-            Some(path) => std::fs::write(path, text + "\n")
-                .with_context(|| format!("writing stats to {}", path.display()))?,
-            None => out!("{text}"),
+    // Teardown reports (leaks) count too: nothing is written before this.
+    Gpu::check_validation(&log)?;
+    let image = frame.encode(kind, args.scene.background.map(|c| c as f32))?;
+    let mut value = serde_json::to_value(&stats)?;
+    value["read_ms"] = json!(p.read_ms);
+    let text = serde_json::to_string_pretty(&value)? + "\n";
+    match &args.stats {
+        Some(Some(path)) => voxray::output::write_all_atomically(&[
+            (&args.output, &image),
+            (path, text.as_bytes()),
+        ])?,
+        Some(None) => {
+            voxray::output::write_atomically(&args.output, &image)?;
+            out!("{}", text.trim_end());
         }
+        None => voxray::output::write_atomically(&args.output, &image)?,
     }
     Ok(())
 }
@@ -320,6 +361,10 @@ fn write_tf(
     volume: Option<&Path>,
     read: &ReadArgs,
 ) -> Result<()> {
+    if let Some(out) = output {
+        let inputs: Vec<PathBuf> = volume.iter().map(|p| p.to_path_buf()).collect();
+        check_outputs(&[out], &inputs)?;
+    }
     let volume = volume.map(|p| read_volume(p, read)).transpose()?;
     let window = match (window, &volume) {
         (Some([lo, hi]), _) => (lo, hi),
@@ -335,8 +380,10 @@ fn write_tf(
         {
             tf_plot::write(&tf, volume.as_ref(), path)
         }
-        Some(path) => std::fs::write(path, tf.to_json() + "\n")
-            .with_context(|| format!("writing {}", path.display())),
+        Some(path) => Ok(voxray::output::write_atomically(
+            path,
+            (tf.to_json() + "\n").as_bytes(),
+        )?),
         None => {
             out!("{}", tf.to_json());
             Ok(())

@@ -4,6 +4,7 @@
 //! to a plot of error against time and error against step.
 
 use std::fmt::Write as _;
+use std::path::Path;
 
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -102,6 +103,10 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         bail!("--repeat must be at least 1, and --steps and --methods must name something");
     }
     let methods = &args.methods;
+    let outputs: Vec<&Path> = std::iter::once(args.output.as_path())
+        .chain(args.chart.as_deref())
+        .collect();
+    super::check_outputs(&outputs, &super::inputs(&args.scene))?;
     let p = prepare(&args.scene)?;
     for &method in methods {
         for &step in &args.steps {
@@ -195,11 +200,27 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             e.ssim
         );
     }
-    std::fs::write(&args.output, &csv)
-        .with_context(|| format!("writing {}", args.output.display()))?;
+    let chart = match &args.chart {
+        Some(path) => Some((path, sweep_chart::draw(&points, &p.label)?)),
+        None => None,
+    };
+    let mut files: Vec<(&Path, &[u8])> = vec![(&args.output, csv.as_bytes())];
+    files.extend(
+        chart
+            .iter()
+            .map(|(path, png)| (path.as_path(), png.as_slice())),
+    );
+    voxray::output::write_all_atomically(&files)?;
     out!(
         "{:>8} {:>7} {:>10} {:>12} {:>10} {:>10} {:>8} {:>8}",
-        "method", "step", "ms", "samples", "RMSE", "max err", "PSNR", "SSIM"
+        "method",
+        "step",
+        "ms",
+        "samples",
+        "RMSE",
+        "max err",
+        "PSNR",
+        "SSIM"
     );
     for q in &points {
         let e = q.error;
@@ -214,9 +235,6 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             e.psnr,
             e.ssim
         );
-    }
-    if let Some(path) = &args.chart {
-        sweep_chart::draw(&points, &p.label, path)?;
     }
     Ok(())
 }

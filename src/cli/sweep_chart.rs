@@ -68,7 +68,11 @@ fn plotted(rmse: f64) -> f64 {
     rmse.max(1e-6)
 }
 
-pub fn draw(points: &[Point], label: &str, path: &Path) -> Result<()> {
+/// The chart's size in pixels.
+const SIZE: (u32, u32) = (1200, 520);
+
+/// The chart as PNG bytes: error against time, and error against step.
+pub fn draw(points: &[Point], label: &str) -> Result<Vec<u8>> {
     if points.is_empty() {
         bail!("nothing to chart");
     }
@@ -79,84 +83,93 @@ pub fn draw(points: &[Point], label: &str, path: &Path) -> Result<()> {
             methods.push(p.method);
         }
     }
-    let err = |e: plotters::drawing::DrawingAreaErrorKind<_>| anyhow!("drawing the chart: {e}");
-    let root = BitMapBackend::new(path, (1200, 520)).into_drawing_area();
-    root.fill(&WHITE).map_err(err)?;
-    let (title, body) = root.split_vertically(36);
-    title
-        .titled(&format!("voxray sweep: {label}"), ("sans-serif", 20))
-        .map_err(err)?;
-    let (left, right) = body.split_horizontally(600);
-    let rmse_range = log_range(points.iter().map(|p| plotted(p.error.rmse)));
-    for (area, by_time) in [(&left, true), (&right, false)] {
-        let x_of = |p: &Point| if by_time { p.ms.max(1e-3) } else { p.step };
-        let x_range = log_range(points.iter().map(x_of));
-        let mut chart = ChartBuilder::on(area)
-            .caption(
-                if by_time {
-                    "error against time (points: step δ in voxels)"
-                } else {
-                    "error against step"
-                },
-                ("sans-serif", 16),
-            )
-            .margin(14)
-            .x_label_area_size(40)
-            .y_label_area_size(64)
-            .build_cartesian_2d(x_range.log_scale(), rmse_range.clone().log_scale())
+    let mut rgb = vec![0u8; (SIZE.0 * SIZE.1 * 3) as usize];
+    {
+        let err = |e: plotters::drawing::DrawingAreaErrorKind<_>| anyhow!("drawing the chart: {e}");
+        let root = BitMapBackend::with_buffer(&mut rgb, SIZE).into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        let (title, body) = root.split_vertically(36);
+        title
+            .titled(&format!("voxray sweep: {label}"), ("sans-serif", 20))
             .map_err(err)?;
-        chart
-            .configure_mesh()
-            .x_desc(if by_time {
-                "GPU ms per frame (median)"
-            } else {
-                "step δ (voxels)"
-            })
-            .y_desc("RMSE against the reference")
-            .x_labels(6)
-            .y_labels(6)
-            .x_label_formatter(&|v| short(*v))
-            .y_label_formatter(&|v| format!("{v:.0e}"))
-            .light_line_style(RGBColor(236, 236, 236))
-            .draw()
-            .map_err(err)?;
-        for (i, &method) in methods.iter().enumerate() {
-            let colour = Palette99::pick(i).to_rgba();
-            let mine: Vec<&Point> = points.iter().filter(|p| p.method == method).collect();
-            let xy = |p: &&Point| (x_of(p), plotted(p.error.rmse));
-            chart
-                .draw_series(LineSeries::new(mine.iter().map(xy), colour.stroke_width(2)))
-                .map_err(err)?
-                .label(method.name())
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
-                });
-            chart
-                .draw_series(mine.iter().map(|p| Circle::new(xy(p), 4, colour.filled())))
+        let (left, right) = body.split_horizontally(600);
+        let rmse_range = log_range(points.iter().map(|p| plotted(p.error.rmse)));
+        for (area, by_time) in [(&left, true), (&right, false)] {
+            let x_of = |p: &Point| if by_time { p.ms.max(1e-3) } else { p.step };
+            let x_range = log_range(points.iter().map(x_of));
+            let mut chart = ChartBuilder::on(area)
+                .caption(
+                    if by_time {
+                        "error against time (points: step δ in voxels)"
+                    } else {
+                        "error against step"
+                    },
+                    ("sans-serif", 16),
+                )
+                .margin(14)
+                .x_label_area_size(40)
+                .y_label_area_size(64)
+                .build_cartesian_2d(x_range.log_scale(), rmse_range.clone().log_scale())
                 .map_err(err)?;
-            if by_time {
+            chart
+                .configure_mesh()
+                .x_desc(if by_time {
+                    "GPU ms per frame (median)"
+                } else {
+                    "step δ (voxels)"
+                })
+                .y_desc("RMSE against the reference")
+                .x_labels(6)
+                .y_labels(6)
+                .x_label_formatter(&|v| short(*v))
+                .y_label_formatter(&|v| format!("{v:.0e}"))
+                .light_line_style(RGBColor(236, 236, 236))
+                .draw()
+                .map_err(err)?;
+            for (i, &method) in methods.iter().enumerate() {
+                let colour = Palette99::pick(i).to_rgba();
+                let mine: Vec<&Point> = points.iter().filter(|p| p.method == method).collect();
+                let xy = |p: &&Point| (x_of(p), plotted(p.error.rmse));
                 chart
-                    .draw_series(
-                        mine.iter()
-                            .map(|p| Text::new(format!(" {}", p.step), xy(p), ("sans-serif", 12))),
-                    )
+                    .draw_series(LineSeries::new(mine.iter().map(xy), colour.stroke_width(2)))
+                    .map_err(err)?
+                    .label(method.name())
+                    .legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+                    });
+                chart
+                    .draw_series(mine.iter().map(|p| Circle::new(xy(p), 4, colour.filled())))
                     .map_err(err)?;
+                if by_time {
+                    chart
+                        .draw_series(
+                            mine.iter().map(|p| {
+                                Text::new(format!(" {}", p.step), xy(p), ("sans-serif", 12))
+                            }),
+                        )
+                        .map_err(err)?;
+                }
             }
+            chart
+                .configure_series_labels()
+                // Where the curves are not: error falls toward the lower right in
+                // time, and rises with the step.
+                .position(if by_time {
+                    SeriesLabelPosition::LowerLeft
+                } else {
+                    SeriesLabelPosition::LowerRight
+                })
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .draw()
+                .map_err(err)?;
         }
-        chart
-            .configure_series_labels()
-            // Where the curves are not: error falls toward the lower right in
-            // time, and rises with the step.
-            .position(if by_time {
-                SeriesLabelPosition::LowerLeft
-            } else {
-                SeriesLabelPosition::LowerRight
-            })
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(err)?;
+        root.present().map_err(err)?;
     }
-    root.present().map_err(err)?;
-    Ok(())
+    let mut png = std::io::Cursor::new(Vec::new());
+    image::RgbImage::from_raw(SIZE.0, SIZE.1, rgb)
+        .context("chart buffer")?
+        .write_to(&mut png, image::ImageFormat::Png)
+        .context("encoding the chart")?;
+    Ok(png.into_inner())
 }

@@ -62,6 +62,8 @@ pub fn write(tf: &TransferFunction, volume: Option<&Volume>, path: &Path) -> Res
             img.put_pixel(x, y, rgb);
         }
     }
-    img.save(path)
-        .with_context(|| format!("writing {}", path.display()))
+    let mut png = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut png, image::ImageFormat::Png)
+        .context("encoding the TF picture")?;
+    Ok(voxray::output::write_atomically(path, &png.into_inner())?)
 }

@@ -56,31 +56,34 @@ impl Frame {
             .collect()
     }
 
-    /// Writes `.png` (over `background`) or `.exr` (linear RGBA32F). On failure
-    /// no partial file is left behind.
-    pub fn save(&self, path: &Path, background: [f32; 3]) -> Result<()> {
-        let kind = OutputKind::of(path)?;
-        let result = match kind {
+    /// The file bytes of `.png` (8-bit over `background`) or `.exr` (linear RGBA32F).
+    pub fn encode(&self, kind: OutputKind, background: [f32; 3]) -> Result<Vec<u8>> {
+        let mut bytes = std::io::Cursor::new(Vec::new());
+        let encoded = match kind {
             OutputKind::Png => {
                 let rgb: Vec<u8> = self.over(background).into_iter().flatten().collect();
                 ImageBuffer::<Rgb<u8>, _>::from_raw(self.width, self.height, rgb)
-                    .map(|img| img.save(path))
+                    .map(|img| img.write_to(&mut bytes, image::ImageFormat::Png))
             }
             OutputKind::Exr => {
                 let rgba: Vec<f32> = self.pixels.iter().flatten().copied().collect();
                 ImageBuffer::<Rgba<f32>, _>::from_raw(self.width, self.height, rgba)
-                    .map(|img| img.save(path))
+                    .map(|img| img.write_to(&mut bytes, image::ImageFormat::OpenExr))
             }
         };
-        let failure = match result {
-            Some(Ok(())) => return Ok(()),
-            Some(Err(e)) => e.to_string(),
-            None => "pixel buffer does not match the image size".to_string(),
-        };
-        let _ = std::fs::remove_file(path);
-        Err(Error::Output {
-            path: path.to_path_buf(),
-            message: failure,
-        })
+        match encoded {
+            Some(Ok(())) => Ok(bytes.into_inner()),
+            Some(Err(e)) => Err(Error::Scene(format!("encoding the image: {e}"))),
+            None => Err(Error::Internal(
+                "pixel buffer does not match the image size".into(),
+            )),
+        }
+    }
+
+    /// Writes `.png` (over `background`) or `.exr` (linear RGBA32F), whole or
+    /// not at all: a failure leaves no partial file and an old one in place.
+    pub fn save(&self, path: &Path, background: [f32; 3]) -> Result<()> {
+        let bytes = self.encode(OutputKind::of(path)?, background)?;
+        crate::output::write_atomically(path, &bytes)
     }
 }

@@ -1,0 +1,168 @@
+//! Writing outputs so that a failure never leaves a partial file or
+//! clobbers an existing one: the bytes go to a temporary file beside the
+//! target, which is renamed over it only once complete and flushed to disk.
+//! A target that is not a regular file (`/dev/stdout`, a FIFO, `/dev/full`)
+//! is written in place, and its errors reported.
+#![forbid(unsafe_code)]
+
+use std::fs::{self, OpenOptions};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use crate::error::{Error, Result};
+
+fn failed(path: &Path, what: &str, e: std::io::Error) -> Error {
+    Error::Output {
+        path: path.to_path_buf(),
+        message: format!("{what}: {}", io_message(&e)),
+    }
+}
+
+/// An OS error's text once, without Rust's " (os error N)" suffix.
+pub fn io_message(e: &std::io::Error) -> String {
+    let text = e.to_string();
+    match text.find(" (os error") {
+        Some(i) => text[..i].to_string(),
+        None => text,
+    }
+}
+
+/// Refuses, before any work, an output whose folder does not exist or is
+/// not a folder, or that names a folder.
+pub fn check_target(path: &Path) -> Result<()> {
+    let refuse = |message: &str| Error::Output {
+        path: path.to_path_buf(),
+        message: message.to_string(),
+    };
+    if path.is_dir() {
+        return Err(refuse("is a folder"));
+    }
+    let parent = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    match fs::metadata(parent) {
+        Ok(m) if m.is_dir() => Ok(()),
+        Ok(_) => Err(refuse("its folder is not a folder")),
+        Err(e) => Err(failed(path, "its folder", e)),
+    }
+}
+
+/// Whether two paths name the same file (the same target once resolved).
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    let resolve = |p: &Path| -> PathBuf {
+        if let Ok(c) = fs::canonicalize(p) {
+            return c;
+        }
+        // Not there yet: its folder resolved, and its name.
+        let parent = p.parent().filter(|q| !q.as_os_str().is_empty());
+        let dir = parent.map_or_else(|| fs::canonicalize("."), fs::canonicalize);
+        match (dir, p.file_name()) {
+            (Ok(d), Some(n)) => d.join(n),
+            _ => p.to_path_buf(),
+        }
+    };
+    resolve(a) == resolve(b)
+}
+
+/// Writes `bytes` to `path` whole or not at all (see the module).
+pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
+    if fs::metadata(path).is_ok_and(|m| !m.is_file()) {
+        return write_in_place(path, bytes);
+    }
+    let temp = write_temp(path, bytes)?;
+    fs::rename(&temp, path).map_err(|e| {
+        let _ = fs::remove_file(&temp);
+        failed(path, "replacing", e)
+    })
+}
+
+/// `bytes` in a new temporary file beside `path`, flushed to disk; on
+/// failure nothing is left.
+fn write_temp(path: &Path, bytes: &[u8]) -> Result<PathBuf> {
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
+    let name = path.file_name().map_or_else(
+        || "output".to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    );
+    let temp = path.with_file_name(format!(
+        ".{name}.{}.{}.tmp",
+        std::process::id(),
+        COUNTER.fetch_add(1, Ordering::Relaxed)
+    ));
+    let written = OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&temp)
+        .and_then(|mut f| {
+            f.write_all(bytes)?;
+            f.sync_all()
+        });
+    match written {
+        Ok(()) => Ok(temp),
+        Err(e) => {
+            let _ = fs::remove_file(&temp);
+            Err(failed(path, "writing", e))
+        }
+    }
+}
+
+/// Writes several outputs all or none: every temporary file is written,
+/// then the outputs that are not regular files, before the first temporary
+/// is renamed into place.
+pub fn write_all_atomically(outputs: &[(&Path, &[u8])]) -> Result<()> {
+    let (regular, special): (Vec<_>, Vec<_>) = outputs
+        .iter()
+        .partition(|(p, _)| fs::metadata(p).map_or(true, |m| m.is_file()));
+    let mut temps = Vec::new();
+    let discard = |temps: &[(PathBuf, &Path)]| {
+        for (temp, _) in temps {
+            let _ = fs::remove_file(temp);
+        }
+    };
+    for (path, bytes) in &regular {
+        match write_temp(path, bytes) {
+            Ok(temp) => temps.push((temp, *path)),
+            Err(e) => {
+                discard(&temps);
+                return Err(e);
+            }
+        }
+    }
+    for (path, bytes) in special {
+        if let Err(e) = write_in_place(path, bytes) {
+            discard(&temps);
+            return Err(e);
+        }
+    }
+    for (i, (temp, path)) in temps.iter().enumerate() {
+        if let Err(e) = fs::rename(temp, path) {
+            discard(&temps[i..]);
+            return Err(failed(path, "replacing", e));
+        }
+    }
+    Ok(())
+}
+
+fn write_in_place(path: &Path, bytes: &[u8]) -> Result<()> {
+    OpenOptions::new()
+        .write(true)
+        .open(path)
+        .and_then(|mut f| {
+            f.write_all(bytes)?;
+            f.flush()
+        })
+        .map_err(|e| failed(path, "writing", e))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn io_messages_say_it_once() {
+        let e = std::io::Error::from_raw_os_error(2);
+        assert_eq!(io_message(&e), "No such file or directory");
+    }
+}

@@ -1,0 +1,120 @@
+//! Outputs are written whole or not at all, and checked before any work: a
+//! failed write is an error (never a 0-byte file with exit 0), outputs that
+//! collide with each other or with an input are refused before rendering,
+//! and a failure leaves an existing file as it was.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn voxray(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_voxray"))
+        .args(args)
+        .output()
+        .expect("the voxray binary runs")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("voxray-outputs-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(name);
+    let _ = std::fs::remove_file(&path);
+    path
+}
+
+fn fails_with(args: &[&str], message: &str) {
+    let o = voxray(args);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "voxray {args:?} should fail");
+    assert_eq!(stderr.trim().lines().count(), 1, "one line: {stderr}");
+    assert!(stderr.contains(message), "'{message}' not in: {stderr}");
+}
+
+const SMALL: [&str; 4] = ["--size", "16x12", "--phantom-size", "16"];
+
+fn render(out: &Path, extra: &[&str]) -> Vec<String> {
+    let mut args: Vec<String> = ["render", "-o", out.to_str().unwrap()]
+        .iter()
+        .chain(&SMALL)
+        .map(|s| s.to_string())
+        .collect();
+    args.extend(extra.iter().map(|s| s.to_string()));
+    args
+}
+
+fn refs(args: &[String]) -> Vec<&str> {
+    args.iter().map(String::as_str).collect()
+}
+
+#[test]
+fn a_write_that_fails_is_an_error_and_leaves_the_old_file() {
+    if !Path::new("/dev/full").exists() {
+        eprintln!("note: no /dev/full; skipped");
+        return;
+    }
+    let full = scratch("full.png");
+    std::os::unix::fs::symlink("/dev/full", &full).unwrap();
+    fails_with(&refs(&render(&full, &[])), "No space left on device");
+    // The image would be fine, its statistics cannot be written: neither is.
+    let kept = scratch("kept.png");
+    std::fs::write(&kept, b"old").unwrap();
+    let stats = scratch("stats.json");
+    std::os::unix::fs::symlink("/dev/full", &stats).unwrap();
+    let args = render(&kept, &["--stats", stats.to_str().unwrap()]);
+    fails_with(&refs(&args), "No space left on device");
+    assert_eq!(std::fs::read(&kept).unwrap(), b"old");
+    let dir = kept.parent().unwrap();
+    let leftovers: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
+        .collect();
+    assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
+}
+
+#[test]
+fn colliding_or_unwritable_outputs_are_refused_before_rendering() {
+    let out = scratch("same.png");
+    let o = out.to_str().unwrap();
+    fails_with(
+        &refs(&render(&out, &["--stats", o])),
+        "named for two outputs",
+    );
+    assert!(!out.exists());
+    let nowhere = "/nonexistent-voxray-dir/stats.json";
+    let png = scratch("nowhere.png");
+    fails_with(&refs(&render(&png, &["--stats", nowhere])), "its folder");
+    assert!(!png.exists());
+    let in_nowhere = Path::new("/nonexistent-voxray-dir/x.png");
+    fails_with(&refs(&render(in_nowhere, &[])), "its folder");
+    // A raw volume's sidecar is an input: --stats must not overwrite it.
+    let raw = scratch("vol.raw");
+    let sidecar = scratch("vol.json");
+    std::fs::write(&raw, [0u8, 1, 2, 3, 4, 5, 6, 7]).unwrap();
+    let meta = br#"{"raw_file": "vol.raw", "dims_xyz": [2, 2, 2], "dtype": "uint8"}"#;
+    std::fs::write(&sidecar, meta).unwrap();
+    let png = scratch("vol.png");
+    let args = [
+        "render",
+        raw.to_str().unwrap(),
+        "-o",
+        png.to_str().unwrap(),
+        "--stats",
+        sidecar.to_str().unwrap(),
+    ];
+    fails_with(&args, "would overwrite the input");
+    assert_eq!(std::fs::read(&sidecar).unwrap(), meta);
+    assert!(!png.exists());
+}
+
+#[test]
+fn outputs_are_complete_files() {
+    let png = scratch("whole.png");
+    let stats = scratch("whole.json");
+    let args = render(&png, &["--stats", stats.to_str().unwrap()]);
+    let o = voxray(&refs(&args));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let img = image::open(&png).unwrap();
+    assert_eq!((img.width(), img.height()), (16, 12));
+    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(&stats).unwrap()).unwrap();
+    assert_eq!(json["image"], serde_json::json!([16, 12]));
+}
