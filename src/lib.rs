@@ -11,6 +11,7 @@
 mod named_enum;
 
 pub mod error;
+pub mod input;
 pub mod output;
 pub mod render;
 pub mod vk;

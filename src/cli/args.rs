@@ -121,7 +121,7 @@ pub struct BenchArgs {
     #[arg(long, default_value_t = 5)]
     pub repeat: u32,
     /// Ray steps (voxels) to time, comma separated.
-    #[arg(long, default_value = "0.25,0.5,1,2", value_delimiter = ',')]
+    #[arg(long, default_value = "0.25,0.5,1,2", value_delimiter = ',', value_parser = finite_f64)]
     pub steps: Vec<f64>,
     /// Also write the results as JSON.
     #[arg(long)]
@@ -146,7 +146,7 @@ pub struct SweepArgs {
         long,
         default_value = "0.0625,0.125,0.25,0.5,1,2,4",
         value_delimiter = ','
-    )]
+, value_parser = finite_f64)]
     pub steps: Vec<f64>,
     /// Methods: post, pre, preint (composite classification), jitter (post with --jitter 1),
     /// view-slices, object-slices (post with that --sampling), norefine (iso/distance
@@ -158,7 +158,7 @@ pub struct SweepArgs {
     #[arg(long, value_enum, default_value = "fine")]
     pub reference: Reference,
     /// Step of the `fine` reference, in voxels (with shadow methods: shadow rays at this step).
-    #[arg(long, default_value_t = 1.0 / 32.0)]
+    #[arg(long, default_value_t = 1.0 / 32.0, value_parser = finite_f64)]
     pub reference_step: f64,
     /// Timed renders per point (median), after one warm-up.
     #[arg(long, default_value_t = 3)]
@@ -190,10 +190,10 @@ pub struct SceneArgs {
     #[arg(long, value_parser = parse_f64x2, allow_hyphen_values = true)]
     pub window: Option<[f64; 2]>,
     /// Isovalue σ for distance and iso (data units).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true, value_parser = finite_f64)]
     pub iso: Option<f64>,
     /// Ray step in voxels (of the smallest spacing).
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, default_value_t = 0.5, value_parser = finite_f64)]
     pub step: f64,
     /// Gradient-normal shading (composite and iso).
     #[arg(long, value_enum, default_value = "on")]
@@ -208,25 +208,25 @@ pub struct SceneArgs {
     )]
     pub light: Light,
     /// Blinn–Phong ambient coefficient.
-    #[arg(long, default_value_t = 0.15)]
+    #[arg(long, default_value_t = 0.15, value_parser = finite_f32)]
     pub ambient: f32,
     /// Blinn–Phong diffuse coefficient.
-    #[arg(long, default_value_t = 0.7)]
+    #[arg(long, default_value_t = 0.7, value_parser = finite_f32)]
     pub diffuse: f32,
     /// Blinn–Phong specular coefficient.
-    #[arg(long, default_value_t = 0.25)]
+    #[arg(long, default_value_t = 0.25, value_parser = finite_f32)]
     pub specular: f32,
     /// Blinn–Phong specular exponent.
-    #[arg(long, default_value_t = 24.0)]
+    #[arg(long, default_value_t = 24.0, value_parser = finite_f32)]
     pub shininess: f32,
-    #[arg(long, default_value_t = 30.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 30.0, allow_hyphen_values = true, value_parser = finite_f64)]
     pub azimuth: f64,
-    #[arg(long, default_value_t = 20.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 20.0, allow_hyphen_values = true, value_parser = finite_f64)]
     pub elevation: f64,
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, value_parser = finite_f64)]
     pub zoom: f64,
     /// Vertical field of view of the perspective camera, degrees.
-    #[arg(long, default_value_t = 30.0)]
+    #[arg(long, default_value_t = 30.0, value_parser = finite_f64)]
     pub fov: f64,
     /// Orthographic instead of perspective.
     #[arg(long)]
@@ -238,7 +238,7 @@ pub struct SceneArgs {
     #[arg(long, default_value = "0,0,0", value_parser = parse_f64x3)]
     pub background: [f64; 3],
     /// Composite stops at this accumulated opacity; 1 disables early termination.
-    #[arg(long, default_value_t = 0.99)]
+    #[arg(long, default_value_t = 0.99, value_parser = finite_f64)]
     pub early_exit: f64,
     /// Empty-space skipping over a min/max brick map (never moves a sample).
     #[arg(long, value_enum, default_value = "auto")]
@@ -316,6 +316,19 @@ fn parse_light(s: &str) -> Result<Light, String> {
     numbers::<3>(s, ',')
         .map(Light::Toward)
         .map_err(|_| format!("--light '{s}' must be headlight or X,Y,Z"))
+}
+
+fn finite_f64(s: &str) -> Result<f64, String> {
+    numbers::<1>(s, ',').map(|[v]| v)
+}
+
+fn finite_f32(s: &str) -> Result<f32, String> {
+    finite_f64(s).and_then(|v| {
+        let v = v as f32;
+        v.is_finite()
+            .then_some(v)
+            .ok_or_else(|| format!("'{s}' is not a finite number"))
+    })
 }
 
 fn parse_dtype(s: &str) -> Result<DType, String> {

@@ -367,6 +367,7 @@ fn write_tf(
     }
     let volume = volume.map(|p| read_volume(p, read)).transpose()?;
     let window = match (window, &volume) {
+        (Some([lo, hi]), _) if hi <= lo => bail!("--window {lo},{hi}: HI must exceed LO"),
         (Some([lo, hi]), _) => (lo, hi),
         (None, Some(v)) => v.value_range(),
         (None, None) => (0.0, 1.0),

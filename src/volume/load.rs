@@ -106,6 +106,24 @@ pub(crate) struct Decoded {
     pub data: Vec<f32>,
 }
 
+/// Reads a compressed stream to its end after its voxels, so that gzip's
+/// trailers (CRC-32 and length of every member) are checked; refuses more
+/// than `limit` further decoded bytes (data the header does not describe).
+pub(crate) fn drain_compressed(reader: &mut dyn Read, limit: u64, path: &Path) -> Result<()> {
+    let rest = std::io::copy(
+        &mut reader.take(limit.saturating_add(1)),
+        &mut std::io::sink(),
+    )
+    .map_err(|e| Error::volume(path, format!("compressed data are damaged: {e}")))?;
+    if rest > limit {
+        return Err(Error::volume(
+            path,
+            format!("the compressed data hold more than the header's {limit} bytes of voxels"),
+        ));
+    }
+    Ok(())
+}
+
 /// Decodes `voxels` voxels of `components` from `reader`, keeping the one
 /// component (or the magnitude) `pick` asks for; never holds the other
 /// components' values beyond one chunk.

@@ -3,8 +3,7 @@
 //! channels (`ElementNumberOfChannels`); `TransformMatrix` in LPS.
 
 use std::collections::HashMap;
-use std::fs::File;
-use std::io::{BufRead, BufReader, Read};
+use std::io::{BufRead, BufReader, Read, Seek, SeekFrom};
 use std::path::Path;
 
 use flate2::read::ZlibDecoder;
@@ -39,7 +38,7 @@ fn numbers(path: &Path, key: &str, text: &str) -> Result<Vec<f64>> {
 }
 
 pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
-    let file = File::open(path).map_err(|e| Error::volume(path, e.to_string()))?;
+    let file = crate::input::open_regular(path)?;
     let mut reader = BufReader::new(file);
     let mut fields = HashMap::new();
     let mut line = String::new();
@@ -135,39 +134,38 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
     let big_endian = msb("BinaryDataByteOrderMSB") || msb("ElementByteOrderMSB");
     let compressed = msb("CompressedData");
     let data_file = get("ElementDataFile")?.clone();
-    let mut source: Box<dyn Read> = if data_file == "LOCAL" {
-        Box::new(reader)
+    let need = count * channels as u64 * dtype.bytes() as u64;
+    let io = |p: &Path, e: std::io::Error| Error::volume(p, e.to_string());
+    let (mut data, data_path, base) = if data_file == "LOCAL" {
+        let at = reader.stream_position().map_err(|e| io(path, e))?;
+        (reader, path.to_path_buf(), at)
     } else {
         let data_path = path.parent().unwrap_or(Path::new(".")).join(&data_file);
-        let f = File::open(&data_path).map_err(|e| Error::volume(&data_path, e.to_string()))?;
-        Box::new(BufReader::new(f))
+        let f = crate::input::open_regular(&data_path)?;
+        (BufReader::new(f), data_path, 0)
     };
-    if compressed {
-        let available = if data_file == "LOCAL" {
-            std::fs::metadata(path).map_or(0, |m| m.len())
-        } else {
-            let data_path = path.parent().unwrap_or(Path::new(".")).join(&data_file);
-            std::fs::metadata(&data_path).map_or(0, |m| m.len())
-        };
-        check_compressed_fits(
-            path,
-            count * channels as u64 * dtype.bytes() as u64,
-            available,
-        )?;
-        source = Box::new(ZlibDecoder::new(source));
-    } else if data_file != "LOCAL" {
-        let data_path = path.parent().unwrap_or(Path::new(".")).join(&data_file);
-        let available = std::fs::metadata(&data_path).map_or(0, |m| m.len());
-        if available < count * channels as u64 * dtype.bytes() as u64 {
-            return Err(Error::volume(
-                &data_path,
-                format!(
-                    "{available} bytes, DimSize {dims:?} × {channels} of {type_name} needs {}",
-                    count * channels as u64 * dtype.bytes() as u64
-                ),
-            ));
-        }
-    }
+    let len = data
+        .get_ref()
+        .metadata()
+        .map_err(|e| io(&data_path, e))?
+        .len();
+    let start = data_start(path, &fields, compressed, (base, len, need))?;
+    data.seek(SeekFrom::Start(start))
+        .map_err(|e| io(&data_path, e))?;
+    let mut source: Box<dyn Read> = if compressed {
+        check_compressed_fits(path, need, len - start)?;
+        Box::new(ZlibDecoder::new(data))
+    } else if start + need > len {
+        return Err(Error::volume(
+            &data_path,
+            format!(
+                "data ends early: {} bytes after the header, DimSize {dims:?} × {channels} of {type_name} needs {need}",
+                len - start
+            ),
+        ));
+    } else {
+        Box::new(data)
+    };
     let data = decode_voxels(
         &mut source,
         (dtype, big_endian),
@@ -216,4 +214,35 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
         data,
     };
     finish(path, decoded, options)
+}
+
+/// Where the data start in a file of `len` bytes whose data would follow
+/// `base` (the header's end, or 0 in a data file of their own): `HeaderSize
+/// = N` bytes later, or with `HeaderSize = -1` (uncompressed) the last
+/// `need` bytes of the file.
+fn data_start(
+    path: &Path,
+    fields: &HashMap<String, String>,
+    compressed: bool,
+    (base, len, need): (u64, u64, u64),
+) -> Result<u64> {
+    let Some(text) = fields.get("HeaderSize") else {
+        return Ok(base);
+    };
+    let start = match text.trim().parse::<i64>() {
+        Ok(-1) if !compressed => len.checked_sub(need).filter(|&s| s >= base),
+        Ok(n) if n >= 0 => base.checked_add(n as u64).filter(|&s| s <= len),
+        _ => {
+            return Err(Error::volume(
+                path,
+                format!("MetaImage HeaderSize = {text}: a whole number ≥ 0, or -1 (uncompressed)"),
+            ))
+        }
+    };
+    start.ok_or_else(|| {
+        Error::volume(
+            path,
+            format!("MetaImage HeaderSize = {text} lies past the end of the {len}-byte data"),
+        )
+    })
 }

@@ -92,10 +92,18 @@ impl Volume {
                 .map(|e| e.to_string_lossy().to_lowercase())
                 .unwrap_or_default()
         };
-        if !path.exists() {
-            return Err(Error::volume(path, "no such file"));
+        let meta = std::fs::metadata(path).map_err(|e| match e.kind() {
+            std::io::ErrorKind::NotFound => Error::volume(path, "no such file"),
+            _ => Error::volume(path, crate::output::io_message(&e)),
+        })?;
+        let known = ["nrrd", "nhdr", "nii", "hdr", "mha", "mhd", "json", "raw"];
+        if meta.is_dir() && known.contains(&ext.as_str()) {
+            return Err(Error::volume(
+                path,
+                format!("is a folder, not a .{ext} file"),
+            ));
         }
-        if path.is_dir() {
+        if meta.is_dir() {
             return dicom::read(path, options);
         }
         let sidecar = path.with_extension("json");

@@ -6,13 +6,12 @@
 //! The header is parsed here rather than by the `nifti` crate, which reads
 //! NIfTI-1 only; the two versions differ in field widths, not in meaning.
 
-use std::fs::File;
 use std::io::{BufReader, Read};
 use std::path::{Path, PathBuf};
 
-use flate2::read::GzDecoder;
+use flate2::read::MultiGzDecoder;
 
-use super::load::{decode_voxels, finish, Components, Decoded, ReadOptions};
+use super::load::{decode_voxels, drain_compressed, finish, Components, Decoded, ReadOptions};
 use super::orientation::Placement;
 use super::raw::{check_compressed_fits, DType};
 use super::{voxel_count, Volume};
@@ -206,10 +205,10 @@ fn directions(h: &Header) -> Option<[[f64; 3]; 3]> {
 }
 
 fn open(path: &Path) -> Result<Box<dyn Read>> {
-    let file = File::open(path).map_err(|e| Error::volume(path, e.to_string()))?;
+    let file = crate::input::open_regular(path)?;
     let gz = path.to_string_lossy().to_lowercase().ends_with(".gz");
     Ok(if gz {
-        Box::new(GzDecoder::new(BufReader::new(file)))
+        Box::new(MultiGzDecoder::new(BufReader::new(file)))
     } else {
         Box::new(BufReader::new(file))
     })
@@ -289,6 +288,18 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
     let count = voxel_count(dims).map_err(|e| Error::volume(path, e.to_string()))?;
     let bytes = count * components.count as u64 * dtype.bytes() as u64;
 
+    // A single file's voxels start past the header and its 4-byte extension
+    // flag (352 / 544 bytes): an offset inside them would read header bytes.
+    if h.single_file && h.vox_offset < header_len + 4 {
+        return Err(Error::volume(
+            path,
+            format!(
+                "NIfTI vox_offset {} lies inside the {}-byte header",
+                h.vox_offset,
+                header_len + 4
+            ),
+        ));
+    }
     // Voxels follow the header (skipping extensions up to vox_offset) or sit in the .img.
     let (mut data_reader, data_path, skip): (Box<dyn Read>, PathBuf, u64) = if h.single_file {
         let skip = h.vox_offset.max(header_len).saturating_sub(got as u64);
@@ -306,13 +317,14 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
     let on_disk = std::fs::metadata(&data_path).map_or(0, |m| m.len());
     if data_path.to_string_lossy().to_lowercase().ends_with(".gz") {
         check_compressed_fits(&data_path, bytes, on_disk)?;
-    } else if on_disk < bytes {
+    } else if on_disk < h.vox_offset.saturating_add(bytes) {
         return Err(Error::volume(
             &data_path,
             format!(
-                "{on_disk} bytes, but dims {dims:?} × {} of {} need {bytes}",
+                "{on_disk} bytes, but dims {dims:?} × {} of {} need {bytes} after vox_offset {}",
                 components.count,
-                dtype.name()
+                dtype.name(),
+                h.vox_offset
             ),
         ));
     }
@@ -326,6 +338,9 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
         options.component,
         &data_path,
     )?;
+    if data_path.to_string_lossy().to_lowercase().ends_with(".gz") {
+        drain_compressed(&mut data_reader, bytes, &data_path)?;
+    }
     // scl_slope = 0 means "no scaling" (NIfTI standard).
     let (slope, inter) = (h.scl_slope as f32, h.scl_inter as f32);
     if slope != 0.0 && slope.is_finite() && inter.is_finite() && (slope != 1.0 || inter != 0.0) {
@@ -333,14 +348,23 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
             *v = *v * slope + inter;
         }
     }
-    let spacing = [1, 2, 3].map(|a| {
-        let s = h.pixdim[a].abs();
+    // A spacing along an axis of one voxel is never used; elsewhere it must be real.
+    let mut spacing = [1.0; 3];
+    for a in 0..3 {
+        let s = h.pixdim[a + 1].abs();
         if s > 0.0 && s.is_finite() {
-            s
-        } else {
-            1.0
+            spacing[a] = s;
+        } else if dims[a] > 1 {
+            return Err(Error::volume(
+                path,
+                format!(
+                    "NIfTI pixdim[{}] = {}: a voxel spacing must be positive and finite",
+                    a + 1,
+                    h.pixdim[a + 1]
+                ),
+            ));
         }
-    });
+    }
     let origin_ras = if h.sform_code > 0 {
         [h.srow[0][3], h.srow[1][3], h.srow[2][3]]
     } else {

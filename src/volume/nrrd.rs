@@ -4,12 +4,14 @@
 
 use std::collections::HashMap;
 use std::fs::File;
-use std::io::{BufRead, BufReader, Read};
-use std::path::{Path, PathBuf};
+use std::io::{BufRead, BufReader, Read, Seek, SeekFrom};
+use std::path::Path;
 
-use flate2::read::GzDecoder;
+use flate2::read::MultiGzDecoder;
 
-use super::load::{decode_voxels, finish, Components, Decoded, Directions, ReadOptions};
+use super::load::{
+    decode_voxels, drain_compressed, finish, Components, Decoded, Directions, ReadOptions,
+};
 use super::orientation::Placement;
 use super::raw::{check_compressed_fits, DType};
 use super::{dims_from, triple, voxel_count, Volume};
@@ -25,7 +27,7 @@ struct Header {
 }
 
 fn read_header(path: &Path) -> Result<Header> {
-    let file = File::open(path).map_err(|e| Error::volume(path, e.to_string()))?;
+    let file = crate::input::open_regular(path)?;
     let mut reader = BufReader::new(file);
     let mut line = String::new();
     let mut offset = 0u64;
@@ -237,62 +239,42 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
         .map(String::as_str)
         .unwrap_or("raw");
 
-    let (data_path, skip): (PathBuf, u64) = match h
+    let (data_path, base) = match h
         .fields
         .get("data file")
         .or_else(|| h.fields.get("datafile"))
     {
-        Some(name) => (
-            path.parent().unwrap_or(Path::new(".")).join(name),
-            h.fields
-                .get("byte skip")
-                .and_then(|s| s.parse().ok())
-                .unwrap_or(0),
-        ),
+        Some(name) => (path.parent().unwrap_or(Path::new(".")).join(name), 0),
         None => (path.to_path_buf(), h.data_offset),
     };
-    let file = File::open(&data_path).map_err(|e| Error::volume(&data_path, e.to_string()))?;
+    let skips = Skips::of(path, &h, encoding)?;
+    let file = crate::input::open_regular(&data_path)?;
     let file_len = file
         .metadata()
         .map_err(|e| Error::volume(&data_path, e.to_string()))?
         .len();
     let bytes = count * components.count as u64 * dtype.bytes() as u64;
     let mut reader = BufReader::new(file);
-    let volume_data = match encoding {
-        "raw" => {
-            if file_len < skip + bytes {
+    let raw = encoding == "raw";
+    let start = skips.position(&mut reader, &data_path, (base, file_len, bytes), raw)?;
+    let mut source: Box<dyn Read + '_> = match encoding {
+        "raw" => Box::new(reader),
+        "gzip" | "gz" => {
+            check_compressed_fits(&data_path, bytes, file_len.saturating_sub(start))?;
+            let mut gz = MultiGzDecoder::new(reader);
+            // A compressed file's byte skip counts decoded bytes (teem).
+            let skipped = std::io::copy(&mut (&mut gz).take(skips.bytes), &mut std::io::sink())
+                .map_err(|e| Error::volume(&data_path, e.to_string()))?;
+            if skipped < skips.bytes {
                 return Err(Error::volume(
                     &data_path,
                     format!(
-                        "{file_len} bytes, but sizes {dims:?} of {} need {bytes} after {skip} header bytes",
-                        dtype.name()
+                        "byte skip: {} is past the end of the decoded data",
+                        skips.bytes
                     ),
                 ));
             }
-            std::io::copy(&mut (&mut reader).take(skip), &mut std::io::sink())
-                .map_err(|e| Error::volume(&data_path, e.to_string()))?;
-            decode_voxels(
-                &mut reader,
-                (dtype, big_endian),
-                count,
-                components,
-                options.component,
-                &data_path,
-            )?
-        }
-        "gzip" | "gz" => {
-            check_compressed_fits(&data_path, bytes, file_len.saturating_sub(skip))?;
-            std::io::copy(&mut (&mut reader).take(skip), &mut std::io::sink())
-                .map_err(|e| Error::volume(&data_path, e.to_string()))?;
-            let mut gz = GzDecoder::new(reader);
-            decode_voxels(
-                &mut gz,
-                (dtype, big_endian),
-                count,
-                components,
-                options.component,
-                &data_path,
-            )?
+            Box::new(gz)
         }
         other => {
             return Err(Error::volume(
@@ -301,6 +283,17 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
             ))
         }
     };
+    let volume_data = decode_voxels(
+        &mut source,
+        (dtype, big_endian),
+        count,
+        components,
+        options.component,
+        &data_path,
+    )?;
+    if !raw {
+        drain_compressed(&mut source, bytes, &data_path)?;
+    }
     let origin = match h.fields.get("space origin") {
         Some(text) => triple(&numbers(path, "space origin", text)?)
             .ok_or_else(|| Error::volume(path, "NRRD 'space origin' needs 3 values"))?,
@@ -324,4 +317,99 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
         data: volume_data,
     };
     finish(path, decoded, options)
+}
+
+/// Where the data start (the NRRD spec's `line skip` and `byte skip`):
+/// after `lines` lines, then `bytes` bytes (of the file for raw data, of the
+/// decoded stream for gzip), or, for raw data with `byte skip: -1`, at the
+/// end of the file less the data.
+struct Skips {
+    lines: u64,
+    bytes: u64,
+    from_end: bool,
+}
+
+impl Skips {
+    fn of(path: &Path, h: &Header, encoding: &str) -> Result<Skips> {
+        let field = |name: &str| h.fields.get(name).map(|v| v.trim());
+        let bad = |name: &str, value: &str| {
+            Error::volume(
+                path,
+                format!("NRRD '{name}: {value}' must be a whole number ≥ 0"),
+            )
+        };
+        let lines = match field("line skip").or_else(|| field("lineskip")) {
+            Some(v) => v.parse::<u64>().map_err(|_| bad("line skip", v))?,
+            None => 0,
+        };
+        let (bytes, from_end) = match field("byte skip").or_else(|| field("byteskip")) {
+            Some("-1") if encoding == "raw" => (0, true),
+            Some("-1") => {
+                return Err(Error::volume(
+                    path,
+                    format!("NRRD 'byte skip: -1' is for raw data, not {encoding}"),
+                ))
+            }
+            Some(v) => (v.parse::<u64>().map_err(|_| bad("byte skip", v))?, false),
+            None => (0, false),
+        };
+        Ok(Skips {
+            lines,
+            bytes,
+            from_end,
+        })
+    }
+
+    /// Moves `reader` (over a file of `len` bytes whose NRRD data start at
+    /// `base` before the skips) to the `need` bytes of raw data, or to the
+    /// compressed stream; returns that position. Refuses skips past the end.
+    fn position(
+        &self,
+        reader: &mut BufReader<File>,
+        path: &Path,
+        (base, len, need): (u64, u64, u64),
+        raw: bool,
+    ) -> Result<u64> {
+        let io = |e: std::io::Error| Error::volume(path, e.to_string());
+        reader.seek(SeekFrom::Start(base)).map_err(io)?;
+        let mut at = base;
+        let mut line = Vec::new();
+        for n in 0..self.lines {
+            line.clear();
+            let read = (&mut *reader)
+                .take(MAX_HEADER_BYTES)
+                .read_until(b'\n', &mut line)
+                .map_err(io)?;
+            if read == 0 || !line.ends_with(b"\n") {
+                return Err(Error::volume(
+                    path,
+                    format!("line skip: {} but the data end after {n} lines", self.lines),
+                ));
+            }
+            at += read as u64;
+        }
+        if self.from_end {
+            return match len.checked_sub(need).filter(|&start| start >= at) {
+                Some(start) => reader.seek(SeekFrom::Start(start)).map_err(io),
+                None => Err(Error::volume(
+                    path,
+                    format!("{len} bytes cannot end in {need} bytes of data after {at} bytes"),
+                )),
+            };
+        }
+        if !raw {
+            return Ok(at); // the byte skip counts decoded bytes
+        }
+        let start = at.saturating_add(self.bytes);
+        if start.saturating_add(need) > len {
+            return Err(Error::volume(
+                path,
+                format!(
+                    "{len} bytes, but the data need {need} after {at} header bytes and a byte skip of {}",
+                    self.bytes
+                ),
+            ));
+        }
+        reader.seek(SeekFrom::Start(start)).map_err(io)
+    }
 }

@@ -158,7 +158,16 @@ pub(crate) fn decode_chunks(
 
 pub(crate) fn read(path: &Path, layout: &RawLayout, options: &ReadOptions) -> Result<Volume> {
     let voxels = voxel_count(layout.dims)?;
-    let components = layout.components.max(1);
+    if layout.components == 0 || layout.components > 64 {
+        return Err(Error::volume(
+            path,
+            format!(
+                "components {}: a voxel has 1 to 64 values",
+                layout.components
+            ),
+        ));
+    }
+    let components = layout.components;
     let wanted = layout
         .data_bytes()?
         .checked_mul(components as u64)
@@ -166,7 +175,12 @@ pub(crate) fn read(path: &Path, layout: &RawLayout, options: &ReadOptions) -> Re
     let size = std::fs::metadata(path)
         .map_err(|e| Error::volume(path, e.to_string()))?
         .len();
-    let expected = wanted + layout.header_bytes;
+    let expected = wanted.checked_add(layout.header_bytes).ok_or_else(|| {
+        Error::volume(
+            path,
+            format!("header bytes {} lie past any file", layout.header_bytes),
+        )
+    })?;
     if size != expected {
         return Err(Error::volume(
             path,
@@ -179,7 +193,7 @@ pub(crate) fn read(path: &Path, layout: &RawLayout, options: &ReadOptions) -> Re
             ),
         ));
     }
-    let file = std::fs::File::open(path).map_err(|e| Error::volume(path, e.to_string()))?;
+    let file = crate::input::open_regular(path)?;
     let mut reader = std::io::BufReader::new(file);
     std::io::copy(
         &mut (&mut reader).take(layout.header_bytes),
@@ -232,7 +246,7 @@ pub(crate) fn read_sidecar(path: &Path, options: &ReadOptions) -> Result<Volume>
     fn unit_spacing() -> [f64; 3] {
         [1.0; 3]
     }
-    let text = std::fs::read_to_string(path).map_err(|e| Error::volume(path, e.to_string()))?;
+    let text = crate::input::read_text(path, 1 << 20)?;
     let meta: Sidecar = serde_json::from_str(&text)
         .map_err(|e| Error::volume(path, format!("not a raw-volume sidecar: {e}")))?;
     let dtype = DType::parse(&meta.dtype)

@@ -134,8 +134,11 @@ impl Scene {
         if !self.iso.is_finite() {
             return Err(Error::Scene("iso value must be finite".into()));
         }
-        if !(self.early_exit.is_finite() && self.early_exit > 0.0) {
-            return Err(Error::Scene("early-exit opacity must be in (0, 1]".into()));
+        if !(self.early_exit.is_finite() && self.early_exit > 0.0 && self.early_exit <= 1.0) {
+            return Err(Error::Scene(format!(
+                "early-exit opacity {}: must be in (0, 1] (1 never stops)",
+                self.early_exit
+            )));
         }
         if !self.brick.is_valid() {
             return Err(Error::Scene(format!(

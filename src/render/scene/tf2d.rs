@@ -55,10 +55,7 @@ fn invalid(message: impl Into<String>) -> Error {
 impl TransferFunction2D {
     /// Reads the JSON form (bands, or an image with its ranges).
     pub fn load(path: &Path) -> Result<TransferFunction2D> {
-        let text = std::fs::read_to_string(path).map_err(|source| Error::Io {
-            path: path.to_path_buf(),
-            source,
-        })?;
+        let text = crate::input::read_text(path, crate::input::MAX_TEXT_BYTES)?;
         let value: serde_json::Value =
             serde_json::from_str(&text).map_err(|e| invalid(format!("{}: {e}", path.display())))?;
         if value.get("bands").is_none() && value.get("image").is_none() {

@@ -166,10 +166,7 @@ impl TransferFunction {
             Some((f, n)) => (Path::new(f), Some(n)),
             None => (path, None),
         };
-        let content = std::fs::read_to_string(file).map_err(|source| Error::Io {
-            path: file.to_path_buf(),
-            source,
-        })?;
+        let content = crate::input::read_text(file, crate::input::MAX_TEXT_BYTES)?;
         let located = |e: Error| {
             Error::TransferFunction(format!(
                 "{}: {}",
