@@ -66,8 +66,17 @@ pub fn same_file(a: &Path, b: &Path) -> bool {
     resolve(a) == resolve(b)
 }
 
+/// Where an output goes: a symbolic link's target (the link stays a link).
+fn target(path: &Path) -> PathBuf {
+    match fs::symlink_metadata(path) {
+        Ok(m) if m.file_type().is_symlink() => fs::canonicalize(path).unwrap_or(path.into()),
+        _ => path.to_path_buf(),
+    }
+}
+
 /// Writes `bytes` to `path` whole or not at all (see the module).
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
+    let path = &target(path);
     if fs::metadata(path).is_ok_and(|m| !m.is_file()) {
         return write_in_place(path, bytes);
     }
@@ -82,24 +91,28 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
 /// failure nothing is left.
 fn write_temp(path: &Path, bytes: &[u8]) -> Result<PathBuf> {
     static COUNTER: AtomicU64 = AtomicU64::new(0);
-    let name = path.file_name().map_or_else(
-        || "output".to_string(),
-        |n| n.to_string_lossy().into_owned(),
-    );
+    // At most 200 bytes of the name, so the temporary name stays under 255.
+    let name: String = path
+        .file_name()
+        .map_or_else(|| "output".into(), |n| n.to_string_lossy().into_owned())
+        .chars()
+        .scan(0, |bytes, c| {
+            *bytes += c.len_utf8();
+            (*bytes <= 200).then_some(c)
+        })
+        .collect();
     let temp = path.with_file_name(format!(
         ".{name}.{}.{}.tmp",
         std::process::id(),
         COUNTER.fetch_add(1, Ordering::Relaxed)
     ));
-    let written = OpenOptions::new()
+    // create_new: a file of that name that is not ours is never touched.
+    let mut file = OpenOptions::new()
         .write(true)
         .create_new(true)
         .open(&temp)
-        .and_then(|mut f| {
-            f.write_all(bytes)?;
-            f.sync_all()
-        });
-    match written {
+        .map_err(|e| failed(path, "writing", e))?;
+    match file.write_all(bytes).and_then(|()| file.sync_all()) {
         Ok(()) => Ok(temp),
         Err(e) => {
             let _ = fs::remove_file(&temp);
@@ -110,10 +123,14 @@ fn write_temp(path: &Path, bytes: &[u8]) -> Result<PathBuf> {
 
 /// Writes several outputs all or none: every temporary file is written,
 /// then the outputs that are not regular files, before the first temporary
-/// is renamed into place.
+/// is renamed into place. (Only a rename failing after another succeeded,
+/// which writing the temporaries beside their targets makes unlikely, can
+/// leave some outputs replaced and not others.)
 pub fn write_all_atomically(outputs: &[(&Path, &[u8])]) -> Result<()> {
-    let (regular, special): (Vec<_>, Vec<_>) = outputs
+    let targets: Vec<(PathBuf, &[u8])> = outputs.iter().map(|(p, b)| (target(p), *b)).collect();
+    let (regular, special): (Vec<_>, Vec<_>) = targets
         .iter()
+        .map(|(p, b)| (p.as_path(), *b))
         .partition(|(p, _)| fs::metadata(p).map_or(true, |m| m.is_file()));
     let mut temps = Vec::new();
     let discard = |temps: &[(PathBuf, &Path)]| {

@@ -3,17 +3,14 @@
 //! sizes past any file, non-finite or out-of-range numbers on the command
 //! line, and TF windows that `render` would refuse later.
 
+mod common;
+
 use std::path::PathBuf;
-use std::process::Command;
 
 use voxray::volume::{DType, RawLayout, ReadOptions, Volume};
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("voxray-contra-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join(name);
-    let _ = std::fs::remove_file(&path);
-    path
+    common::scratch_in("contra", name)
 }
 
 fn refused(result: voxray::Result<Volume>, message: &str) {
@@ -25,20 +22,7 @@ fn refused(result: voxray::Result<Volume>, message: &str) {
 
 /// A single-file NIfTI-1 of 2×2×2 uint8 with `pixdim[1..4]`.
 fn nifti(pixdim: [f32; 3]) -> Vec<u8> {
-    let mut h = vec![0u8; 352];
-    h[0..4].copy_from_slice(&348i32.to_le_bytes());
-    for (i, d) in [3i16, 2, 2, 2, 1, 1, 1, 1].into_iter().enumerate() {
-        h[40 + 2 * i..42 + 2 * i].copy_from_slice(&d.to_le_bytes());
-    }
-    h[70..72].copy_from_slice(&2i16.to_le_bytes());
-    h[72..74].copy_from_slice(&8i16.to_le_bytes());
-    for (i, p) in [1.0f32, pixdim[0], pixdim[1], pixdim[2]].iter().enumerate() {
-        h[76 + 4 * i..80 + 4 * i].copy_from_slice(&p.to_le_bytes());
-    }
-    h[108..112].copy_from_slice(&352f32.to_le_bytes());
-    h[344..348].copy_from_slice(b"n+1\0");
-    h.extend([0u8, 1, 2, 3, 4, 5, 6, 7]);
-    h
+    common::nifti1([2, 2, 2], (2, 8), pixdim, 352.0, &[0, 1, 2, 3, 4, 5, 6, 7])
 }
 
 #[test]
@@ -111,10 +95,7 @@ fn command_line_numbers_are_finite_and_in_range() {
             flag,
             value,
         ];
-        let run = Command::new(env!("CARGO_BIN_EXE_voxray"))
-            .args(args)
-            .output()
-            .unwrap();
+        let run = common::voxray(&args);
         let stderr = String::from_utf8_lossy(&run.stderr);
         assert!(!run.status.success(), "{flag} {value} accepted");
         assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
@@ -122,10 +103,7 @@ fn command_line_numbers_are_finite_and_in_range() {
     }
     let tf = scratch("t.json");
     let args = ["tf", "gray", "--window", "10,0", "-o", tf.to_str().unwrap()];
-    let run = Command::new(env!("CARGO_BIN_EXE_voxray"))
-        .args(args)
-        .output()
-        .unwrap();
+    let run = common::voxray(&args);
     assert!(!run.status.success());
     assert!(String::from_utf8_lossy(&run.stderr).contains("HI must exceed LO"));
     assert!(!tf.exists());

@@ -5,6 +5,8 @@
 //! voxels 0…23 (4×3×2 int16) behind junk that a reader ignoring the field
 //! would take for data.
 
+mod common;
+
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -13,9 +15,7 @@ use flate2::Compression;
 use voxray::volume::{ReadOptions, Volume};
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("voxray-offsets-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir.join(name)
+    common::scratch_in("offsets", name)
 }
 
 fn voxels() -> Vec<u8> {
@@ -124,10 +124,17 @@ fn metaimage(fields: &str, data_file: &str) -> Vec<u8> {
 
 #[test]
 fn metaimage_header_size_is_honoured() {
-    let mut f = metaimage("HeaderSize = 100\n", "LOCAL");
+    // HeaderSize counts from the start of the file (ITK seeks there), past
+    // the header: here 100 bytes of junk after it.
+    let header_len = metaimage("HeaderSize = 0000\n", "LOCAL").len();
+    let mut f = metaimage(&format!("HeaderSize = {:04}\n", header_len + 100), "LOCAL");
+    assert_eq!(f.len(), header_len);
     f.extend(junk(100));
     f.extend(voxels());
     assert_voxels("skip.mha", &f);
+    let mut f = metaimage("HeaderSize = 10\n", "LOCAL");
+    f.extend(voxels());
+    refused("inside.mha", &f, "inside the");
     let mut data = junk(21);
     data.extend(voxels());
     std::fs::write(scratch("tail.dat"), &data).unwrap();
@@ -140,23 +147,9 @@ fn metaimage_header_size_is_honoured() {
     refused("neg.mha", &f, "HeaderSize = -7");
 }
 
-/// A single-file NIfTI-1 with `vox_offset` and the voxels there.
+/// A single-file NIfTI-1 of the voxels (int16) at `vox_offset`.
 fn nifti(vox_offset: f32) -> Vec<u8> {
-    let mut h = vec![0u8; 352];
-    h[0..4].copy_from_slice(&348i32.to_le_bytes());
-    for (i, d) in [3i16, 4, 3, 2, 1, 1, 1, 1].into_iter().enumerate() {
-        h[40 + 2 * i..42 + 2 * i].copy_from_slice(&d.to_le_bytes());
-    }
-    h[70..72].copy_from_slice(&4i16.to_le_bytes());
-    h[72..74].copy_from_slice(&16i16.to_le_bytes());
-    for i in 0..4 {
-        h[76 + 4 * i..80 + 4 * i].copy_from_slice(&1f32.to_le_bytes());
-    }
-    h[108..112].copy_from_slice(&vox_offset.to_le_bytes());
-    h[344..348].copy_from_slice(b"n+1\0");
-    h.resize((vox_offset as usize).max(352), 0);
-    h.extend(voxels());
-    h
+    common::nifti1([4, 3, 2], (4, 16), [1.0; 3], vox_offset, &voxels())
 }
 
 #[test]
@@ -168,6 +161,43 @@ fn nifti_vox_offset_is_honoured_or_refused() {
     sorted.sort_by(f32::total_cmp);
     assert_eq!(sorted, (0..24).map(|i| i as f32).collect::<Vec<_>>());
     refused("inside.nii", &nifti(348.0), "vox_offset 348 lies inside");
+    refused("negative.nii", &nifti(-16.0), "vox_offset -16");
+    refused("fraction.nii", &nifti(352.5), "vox_offset 352.5");
+    // 0 in a single file means right after the header (niftilib, nibabel).
+    let mut zero = nifti(352.0);
+    zero[108..112].copy_from_slice(&0f32.to_le_bytes());
+    assert_eq!(read("zero.nii", &zero).unwrap().data, reference.data);
+}
+
+/// zlib-compressed MetaImage data and gzip NIfTI are read to their end:
+/// a checksum that does not match, or data the header does not describe,
+/// is refused.
+#[test]
+fn compressed_data_are_checked_to_the_end() {
+    let zlib = |data: &[u8]| {
+        let mut z = flate2::write::ZlibEncoder::new(Vec::new(), Compression::default());
+        z.write_all(data).unwrap();
+        z.finish().unwrap()
+    };
+    let mut longer = voxels();
+    longer.extend(junk(10));
+    let mut f = metaimage("CompressedData = True\n", "LOCAL");
+    f.extend(zlib(&longer));
+    refused("longer.mha", &f, "more than the header");
+    let mut f = metaimage("CompressedData = True\n", "LOCAL");
+    let mut z = zlib(&voxels());
+    let last = z.len() - 1;
+    z[last] ^= 0xff; // the Adler-32
+    f.extend(z);
+    refused("adler.mha", &f, "corrupt");
+    let mut gz = gzip(&nifti(352.0));
+    let crc_at = gz.len() - 8;
+    gz[crc_at] ^= 0xff;
+    refused("crc.nii.gz", &gz, "checksum");
+    // Padding after the last gzip member is ignored, as gzip(1) does.
+    let mut padded = gzip(&nifti(352.0));
+    padded.extend([0u8; 16]);
+    assert!(read("padded.nii.gz", &padded).is_ok());
 }
 
 /// A gzip member whose CRC-32 does not match its data is refused, not read.

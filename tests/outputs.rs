@@ -3,22 +3,14 @@
 //! collide with each other or with an input are refused before rendering,
 //! and a failure leaves an existing file as it was.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn voxray(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_voxray"))
-        .args(args)
-        .output()
-        .expect("the voxray binary runs")
-}
+use std::path::{Path, PathBuf};
+
+use common::voxray;
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("voxray-outputs-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join(name);
-    let _ = std::fs::remove_file(&path);
-    path
+    common::scratch_in("outputs", name)
 }
 
 fn fails_with(args: &[&str], message: &str) {
@@ -66,7 +58,10 @@ fn a_write_that_fails_is_an_error_and_leaves_the_old_file() {
     let leftovers: Vec<_> = std::fs::read_dir(dir)
         .unwrap()
         .filter_map(|e| e.ok())
-        .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
+        .filter(|e| {
+            let name = e.file_name().to_string_lossy().into_owned();
+            name.starts_with(".kept.png.") || name.starts_with(".stats.json.")
+        })
         .collect();
     assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
 }
@@ -104,6 +99,30 @@ fn colliding_or_unwritable_outputs_are_refused_before_rendering() {
     fails_with(&args, "would overwrite the input");
     assert_eq!(std::fs::read(&sidecar).unwrap(), meta);
     assert!(!png.exists());
+}
+
+/// `--stats vol.json` beside a NRRD volume is no sidecar: it is written.
+#[test]
+fn a_json_beside_a_header_volume_is_an_output() {
+    let vol = scratch("vol.nrrd");
+    let mut f = b"NRRD0004\ntype: uchar\ndimension: 3\nsizes: 2 2 2\nencoding: raw\n\n".to_vec();
+    f.extend([0u8, 10, 20, 30, 40, 50, 60, 70]);
+    std::fs::write(&vol, f).unwrap();
+    let stats = scratch("vol.json");
+    let png = scratch("vol.png");
+    let args = [
+        "render",
+        vol.to_str().unwrap(),
+        "-o",
+        png.to_str().unwrap(),
+        "--size",
+        "8x8",
+        "--stats",
+        stats.to_str().unwrap(),
+    ];
+    let o = voxray(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(stats.exists() && png.exists());
 }
 
 #[test]

@@ -3,6 +3,8 @@
 //! memory), text files are capped, and a folder or a link loop is named as
 //! what it is.
 
+mod common;
+
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -11,11 +13,7 @@ use voxray::render::TransferFunction;
 use voxray::volume::{ReadOptions, Volume};
 
 fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("voxray-unbounded-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join(name);
-    let _ = std::fs::remove_file(&path);
-    path
+    common::scratch_in("unbounded", name)
 }
 
 fn quickly<T>(what: &str, f: impl FnOnce() -> voxray::Result<T>) -> String {

@@ -122,6 +122,10 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     drop(gpu);
     Gpu::check_validation(&log)?;
 
+    if let Some(path) = &args.json {
+        let text = serde_json::to_string_pretty(&rows)? + "\n";
+        voxray::output::write_atomically(path, text.as_bytes())?;
+    }
     out!(
         "{:>6} {:>4} {:>10} {:>10} {:>8} {:>12} {:>10} {:>9} {:>12} {:>12} {:>8}",
         "step",
@@ -151,10 +155,6 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             r.bricks_skipped,
             r.speedup
         );
-    }
-    if let Some(path) = &args.json {
-        let text = serde_json::to_string_pretty(&rows)? + "\n";
-        voxray::output::write_atomically(path, text.as_bytes())?;
     }
     Ok(())
 }

@@ -37,15 +37,26 @@ pub fn write_line(line: std::fmt::Arguments) -> Result<()> {
     let mut stdout = std::io::stdout().lock();
     writeln!(stdout, "{line}")
         .and_then(|()| stdout.flush())
-        .context("writing to standard output")
+        .map_err(|e| StdoutError(e).into())
 }
+
+/// A failed write to standard output, said once.
+#[derive(Debug)]
+pub struct StdoutError(std::io::Error);
+
+impl std::fmt::Display for StdoutError {
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        let message = voxray::output::io_message(&self.0);
+        write!(f, "writing to standard output: {message}")
+    }
+}
+
+impl std::error::Error for StdoutError {}
 
 /// Whether `e` is a write to a reader that went away (`voxray info | head -1`).
 pub fn is_broken_pipe(e: &anyhow::Error) -> bool {
-    e.chain().any(|c| {
-        c.downcast_ref::<std::io::Error>()
-            .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
-    })
+    e.downcast_ref::<StdoutError>()
+        .is_some_and(|s| s.0.kind() == std::io::ErrorKind::BrokenPipe)
 }
 
 pub fn run(cli: Cli) -> Result<()> {
@@ -258,15 +269,26 @@ pub fn prepare(args: &SceneArgs) -> Result<Prepared> {
     })
 }
 
-/// The files a scene reads: the volume (and a raw file's sidecar), TF files.
+/// The files a scene reads: the volume (and a raw file's sidecar beside
+/// it), TF files (without a `#NAME` suffix).
 fn inputs(args: &SceneArgs) -> Vec<PathBuf> {
     let mut files: Vec<PathBuf> = args.volume.iter().cloned().collect();
-    if let Some(v) = &args.volume {
+    if let Some(v) = args
+        .volume
+        .as_ref()
+        .filter(|v| v.extension().is_some_and(|e| e == "raw"))
+    {
         files.push(v.with_extension("json"));
     }
-    files.extend(args.tf.iter().map(PathBuf::from).filter(|p| p.is_file()));
+    files.retain(|f| f.is_file());
+    files.extend(args.tf.iter().map(|t| tf_file(t)).filter(|p| p.is_file()));
     files.extend(args.tf2d.iter().cloned());
     files
+}
+
+/// The file a `--tf` names: the value, less a `#NAME` entry suffix.
+fn tf_file(tf: &str) -> PathBuf {
+    PathBuf::from(tf.rsplit_once('#').map_or(tf, |(f, _)| f))
 }
 
 /// Refuses, before any work, outputs that cannot be written, that name the
@@ -362,7 +384,8 @@ fn write_tf(
     read: &ReadArgs,
 ) -> Result<()> {
     if let Some(out) = output {
-        let inputs: Vec<PathBuf> = volume.iter().map(|p| p.to_path_buf()).collect();
+        let mut inputs: Vec<PathBuf> = volume.iter().map(|p| p.to_path_buf()).collect();
+        inputs.extend(Some(tf_file(name)).filter(|p| p.is_file()));
         check_outputs(&[out], &inputs)?;
     }
     let volume = volume.map(|p| read_volume(p, read)).transpose()?;

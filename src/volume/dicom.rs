@@ -126,7 +126,8 @@ fn geometry(path: &Path, obj: &InMemDicomObject) -> Result<Geometry> {
 /// elements dicom-rs cannot parse (seen in the shared MR series: 332 bytes
 /// after the pixels). The last (7FE0,0010) whose length fits the file wins.
 fn pixel_data_by_scan(path: &Path, explicit_vr: bool) -> Result<Vec<u8>> {
-    let bytes = std::fs::read(path).map_err(|e| Error::volume(path, e.to_string()))?;
+    let bytes =
+        std::fs::read(path).map_err(|e| Error::volume(path, crate::output::io_message(&e)))?;
     let tag = [0xE0, 0x7F, 0x10, 0x00];
     let header = if explicit_vr { 12 } else { 8 };
     let found = (0..bytes.len().saturating_sub(header)).rev().find_map(|i| {
@@ -144,6 +145,7 @@ fn pixel_data_by_scan(path: &Path, explicit_vr: bool) -> Result<Vec<u8>> {
 
 /// The frames of one file, values rescaled.
 fn frames(path: &Path) -> Result<(Geometry, Vec<Slice>)> {
+    drop(crate::input::open_regular(path)?); // a FIFO would block dicom-rs
     let whole = open_file(path);
     let (obj, scanned) = match whole {
         Ok(obj) => (obj, None),
@@ -233,7 +235,7 @@ fn frames(path: &Path) -> Result<(Geometry, Vec<Slice>)> {
 pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
     let files: Vec<PathBuf> = if path.is_dir() {
         let mut v: Vec<PathBuf> = std::fs::read_dir(path)
-            .map_err(|e| Error::volume(path, e.to_string()))?
+            .map_err(|e| Error::volume(path, crate::output::io_message(&e)))?
             .filter_map(|e| e.ok().map(|e| e.path()))
             .filter(|p| p.is_file())
             .collect();

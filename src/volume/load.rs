@@ -106,19 +106,60 @@ pub(crate) struct Decoded {
     pub data: Vec<f32>,
 }
 
-/// Reads a compressed stream to its end after its voxels, so that gzip's
-/// trailers (CRC-32 and length of every member) are checked; refuses more
-/// than `limit` further decoded bytes (data the header does not describe).
+/// A multi-member gzip stream (every member read, as zcat does) that ends,
+/// as gzip(1) does, at bytes after a member that are not another member
+/// (padding); each member's CRC-32 and length are checked by flate2.
+pub(crate) struct GzStream<R: Read> {
+    inner: flate2::read::MultiGzDecoder<R>,
+    ended: bool,
+}
+
+impl<R: Read> GzStream<R> {
+    pub fn new(reader: R) -> Self {
+        GzStream {
+            inner: flate2::read::MultiGzDecoder::new(reader),
+            ended: false,
+        }
+    }
+}
+
+impl<R: Read> Read for GzStream<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        if self.ended {
+            return Ok(0);
+        }
+        match self.inner.read(buf) {
+            Err(e) if e.to_string().contains("invalid gzip header") => {
+                self.ended = true;
+                Ok(0)
+            }
+            other => other,
+        }
+    }
+}
+
+/// Reads a compressed stream to its end after its voxels, so that the
+/// checksums (gzip's CRC-32 and length of every member, zlib's Adler-32)
+/// are checked; refuses more than `limit` further decoded bytes (data the
+/// header does not describe). Bytes after the last gzip member that are
+/// not another member (padding) are ignored, as gzip(1) does.
 pub(crate) fn drain_compressed(reader: &mut dyn Read, limit: u64, path: &Path) -> Result<()> {
-    let rest = std::io::copy(
-        &mut reader.take(limit.saturating_add(1)),
-        &mut std::io::sink(),
-    )
-    .map_err(|e| Error::volume(path, format!("compressed data are damaged: {e}")))?;
+    let mut rest = reader.take(limit.saturating_add(1));
+    let rest = match std::io::copy(&mut rest, &mut std::io::sink()) {
+        Ok(n) => n,
+        Err(e) if e.to_string().contains("invalid gzip header") => 0,
+        Err(e) => {
+            let message = crate::output::io_message(&e);
+            return Err(Error::volume(
+                path,
+                format!("compressed data are damaged: {message}"),
+            ));
+        }
+    };
     if rest > limit {
         return Err(Error::volume(
             path,
-            format!("the compressed data hold more than the header's {limit} bytes of voxels"),
+            "the compressed data hold more than the header's sizes describe",
         ));
     }
     Ok(())

@@ -8,7 +8,7 @@ use std::path::Path;
 
 use flate2::read::ZlibDecoder;
 
-use super::load::{decode_voxels, finish, Components, Decoded, ReadOptions};
+use super::load::{decode_voxels, drain_compressed, finish, Components, Decoded, ReadOptions};
 use super::orientation::Placement;
 use super::raw::{check_compressed_fits, DType};
 use super::{dims_from, triple, voxel_count, Volume};
@@ -135,7 +135,7 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
     let compressed = msb("CompressedData");
     let data_file = get("ElementDataFile")?.clone();
     let need = count * channels as u64 * dtype.bytes() as u64;
-    let io = |p: &Path, e: std::io::Error| Error::volume(p, e.to_string());
+    let io = |p: &Path, e: std::io::Error| Error::volume(p, crate::output::io_message(&e));
     let (mut data, data_path, base) = if data_file == "LOCAL" {
         let at = reader.stream_position().map_err(|e| io(path, e))?;
         (reader, path.to_path_buf(), at)
@@ -174,6 +174,9 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
         options.component,
         path,
     )?;
+    if compressed {
+        drain_compressed(&mut source, 0, path)?;
+    }
     let origin = match ["Offset", "Origin", "Position"]
         .iter()
         .find_map(|k| fields.get(*k))
@@ -217,9 +220,10 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
 }
 
 /// Where the data start in a file of `len` bytes whose data would follow
-/// `base` (the header's end, or 0 in a data file of their own): `HeaderSize
-/// = N` bytes later, or with `HeaderSize = -1` (uncompressed) the last
-/// `need` bytes of the file.
+/// `base` (the header's end, or 0 in a data file of their own): with
+/// `HeaderSize = N`, N bytes from the start of that file (as ITK seeks; for
+/// LOCAL data N cannot lie inside the header), with `HeaderSize = -1`
+/// (uncompressed) the last `need` bytes of the file.
 fn data_start(
     path: &Path,
     fields: &HashMap<String, String>,
@@ -231,7 +235,13 @@ fn data_start(
     };
     let start = match text.trim().parse::<i64>() {
         Ok(-1) if !compressed => len.checked_sub(need).filter(|&s| s >= base),
-        Ok(n) if n >= 0 => base.checked_add(n as u64).filter(|&s| s <= len),
+        Ok(n) if n >= 0 && (n as u64) < base => {
+            return Err(Error::volume(
+                path,
+                format!("MetaImage HeaderSize = {n} lies inside the {base}-byte header"),
+            ))
+        }
+        Ok(n) if n >= 0 => Some(n as u64).filter(|&s| s <= len),
         _ => {
             return Err(Error::volume(
                 path,

@@ -9,9 +9,9 @@
 use std::io::{BufReader, Read};
 use std::path::{Path, PathBuf};
 
-use flate2::read::MultiGzDecoder;
-
-use super::load::{decode_voxels, drain_compressed, finish, Components, Decoded, ReadOptions};
+use super::load::{
+    decode_voxels, drain_compressed, finish, Components, Decoded, GzStream, ReadOptions,
+};
 use super::orientation::Placement;
 use super::raw::{check_compressed_fits, DType};
 use super::{voxel_count, Volume};
@@ -97,6 +97,16 @@ fn parse_header(bytes: &[u8]) -> std::result::Result<Header, String> {
             ))
         }
     };
+    // vox_offset is a byte count (a float in NIfTI-1): whole and ≥ 0.
+    let offset = |v: f64| {
+        if v.is_finite() && v >= 0.0 && v.fract() == 0.0 {
+            Ok(v as u64)
+        } else {
+            Err(format!(
+                "vox_offset {v} must be a whole number of bytes ≥ 0"
+            ))
+        }
+    };
     let f = Fields { bytes, big };
     if version == 1 {
         let magic = &bytes[344..348];
@@ -109,7 +119,7 @@ fn parse_header(bytes: &[u8]) -> std::result::Result<Header, String> {
             dim: std::array::from_fn(|i| f.i16(40 + 2 * i) as i64),
             datatype: f.i16(70),
             pixdim: std::array::from_fn(|i| f.f32(76 + 4 * i)),
-            vox_offset: f.f32(108).max(0.0) as u64,
+            vox_offset: offset(f.f32(108))?,
             scl_slope: f.f32(112),
             scl_inter: f.f32(116),
             qform_code: f.i16(252) as i32,
@@ -136,7 +146,7 @@ fn parse_header(bytes: &[u8]) -> std::result::Result<Header, String> {
             dim: std::array::from_fn(|i| f.i64(16 + 8 * i)),
             datatype: f.i16(12),
             pixdim: std::array::from_fn(|i| f.f64(104 + 8 * i)),
-            vox_offset: f.i64(168).max(0) as u64,
+            vox_offset: offset(f.i64(168) as f64)?,
             scl_slope: f.f64(176),
             scl_inter: f.f64(184),
             qform_code: f.i32(344),
@@ -208,7 +218,7 @@ fn open(path: &Path) -> Result<Box<dyn Read>> {
     let file = crate::input::open_regular(path)?;
     let gz = path.to_string_lossy().to_lowercase().ends_with(".gz");
     Ok(if gz {
-        Box::new(MultiGzDecoder::new(BufReader::new(file)))
+        Box::new(GzStream::new(BufReader::new(file)))
     } else {
         Box::new(BufReader::new(file))
     })
@@ -289,21 +299,26 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
     let bytes = count * components.count as u64 * dtype.bytes() as u64;
 
     // A single file's voxels start past the header and its 4-byte extension
-    // flag (352 / 544 bytes): an offset inside them would read header bytes.
-    if h.single_file && h.vox_offset < header_len + 4 {
+    // flag (352 / 544 bytes): 0 means there (niftilib, nibabel); another
+    // offset inside them would read header bytes.
+    let vox_offset = match h.vox_offset {
+        0 if h.single_file => header_len + 4,
+        v => v,
+    };
+    if h.single_file && vox_offset < header_len + 4 {
         return Err(Error::volume(
             path,
             format!(
                 "NIfTI vox_offset {} lies inside the {}-byte header",
-                h.vox_offset,
+                vox_offset,
                 header_len + 4
             ),
         ));
     }
     // Voxels follow the header (skipping extensions up to vox_offset) or sit in the .img.
     let (mut data_reader, data_path, skip): (Box<dyn Read>, PathBuf, u64) = if h.single_file {
-        let skip = h.vox_offset.max(header_len).saturating_sub(got as u64);
-        let start = head.len().min(h.vox_offset.max(header_len) as usize);
+        let skip = vox_offset.max(header_len).saturating_sub(got as u64);
+        let start = head.len().min(vox_offset.max(header_len) as usize);
         let rest = head[start..].to_vec();
         (
             Box::new(std::io::Cursor::new(rest).chain(reader)),
@@ -312,24 +327,24 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
         )
     } else {
         let img = image_file(path)?;
-        (open(&img)?, img, h.vox_offset)
+        (open(&img)?, img, vox_offset)
     };
     let on_disk = std::fs::metadata(&data_path).map_or(0, |m| m.len());
     if data_path.to_string_lossy().to_lowercase().ends_with(".gz") {
         check_compressed_fits(&data_path, bytes, on_disk)?;
-    } else if on_disk < h.vox_offset.saturating_add(bytes) {
+    } else if on_disk < vox_offset.saturating_add(bytes) {
         return Err(Error::volume(
             &data_path,
             format!(
                 "{on_disk} bytes, but dims {dims:?} × {} of {} need {bytes} after vox_offset {}",
                 components.count,
                 dtype.name(),
-                h.vox_offset
+                vox_offset
             ),
         ));
     }
     std::io::copy(&mut (&mut data_reader).take(skip), &mut std::io::sink())
-        .map_err(|e| Error::volume(&data_path, e.to_string()))?;
+        .map_err(|e| Error::volume(&data_path, crate::output::io_message(&e)))?;
     let mut data = decode_voxels(
         &mut data_reader,
         (dtype, h.big_endian),
@@ -339,7 +354,7 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
         &data_path,
     )?;
     if data_path.to_string_lossy().to_lowercase().ends_with(".gz") {
-        drain_compressed(&mut data_reader, bytes, &data_path)?;
+        drain_compressed(&mut data_reader, 0, &data_path)?;
     }
     // scl_slope = 0 means "no scaling" (NIfTI standard).
     let (slope, inter) = (h.scl_slope as f32, h.scl_inter as f32);

@@ -7,10 +7,8 @@ use std::fs::File;
 use std::io::{BufRead, BufReader, Read, Seek, SeekFrom};
 use std::path::Path;
 
-use flate2::read::MultiGzDecoder;
-
 use super::load::{
-    decode_voxels, drain_compressed, finish, Components, Decoded, Directions, ReadOptions,
+    decode_voxels, drain_compressed, finish, Components, Decoded, Directions, GzStream, ReadOptions,
 };
 use super::orientation::Placement;
 use super::raw::{check_compressed_fits, DType};
@@ -251,7 +249,7 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
     let file = crate::input::open_regular(&data_path)?;
     let file_len = file
         .metadata()
-        .map_err(|e| Error::volume(&data_path, e.to_string()))?
+        .map_err(|e| Error::volume(&data_path, crate::output::io_message(&e)))?
         .len();
     let bytes = count * components.count as u64 * dtype.bytes() as u64;
     let mut reader = BufReader::new(file);
@@ -261,10 +259,10 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
         "raw" => Box::new(reader),
         "gzip" | "gz" => {
             check_compressed_fits(&data_path, bytes, file_len.saturating_sub(start))?;
-            let mut gz = MultiGzDecoder::new(reader);
+            let mut gz = GzStream::new(reader);
             // A compressed file's byte skip counts decoded bytes (teem).
             let skipped = std::io::copy(&mut (&mut gz).take(skips.bytes), &mut std::io::sink())
-                .map_err(|e| Error::volume(&data_path, e.to_string()))?;
+                .map_err(|e| Error::volume(&data_path, crate::output::io_message(&e)))?;
             if skipped < skips.bytes {
                 return Err(Error::volume(
                     &data_path,
@@ -292,7 +290,7 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
         &data_path,
     )?;
     if !raw {
-        drain_compressed(&mut source, bytes, &data_path)?;
+        drain_compressed(&mut source, 0, &data_path)?;
     }
     let origin = match h.fields.get("space origin") {
         Some(text) => triple(&numbers(path, "space origin", text)?)
@@ -370,7 +368,7 @@ impl Skips {
         (base, len, need): (u64, u64, u64),
         raw: bool,
     ) -> Result<u64> {
-        let io = |e: std::io::Error| Error::volume(path, e.to_string());
+        let io = |e: std::io::Error| Error::volume(path, crate::output::io_message(&e));
         reader.seek(SeekFrom::Start(base)).map_err(io)?;
         let mut at = base;
         let mut line = Vec::new();

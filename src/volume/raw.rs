@@ -173,7 +173,7 @@ pub(crate) fn read(path: &Path, layout: &RawLayout, options: &ReadOptions) -> Re
         .checked_mul(components as u64)
         .ok_or_else(|| Error::volume(path, "dims × components overflow"))?;
     let size = std::fs::metadata(path)
-        .map_err(|e| Error::volume(path, e.to_string()))?
+        .map_err(|e| Error::volume(path, crate::output::io_message(&e)))?
         .len();
     let expected = wanted.checked_add(layout.header_bytes).ok_or_else(|| {
         Error::volume(
@@ -199,7 +199,7 @@ pub(crate) fn read(path: &Path, layout: &RawLayout, options: &ReadOptions) -> Re
         &mut (&mut reader).take(layout.header_bytes),
         &mut std::io::sink(),
     )
-    .map_err(|e| Error::volume(path, e.to_string()))?;
+    .map_err(|e| Error::volume(path, crate::output::io_message(&e)))?;
     let data = decode_voxels(
         &mut reader,
         (layout.dtype, layout.big_endian),

@@ -103,3 +103,49 @@ pub fn against_reference(
     let (err, _) = max_abs_diff(&frame, &expected);
     (frame, err)
 }
+
+/// A fresh path `name` in this test process' scratch folder for `group`
+/// (one folder per test file, emptied of `name` first).
+pub fn scratch_in(group: &str, name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("voxray-{group}-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(name);
+    let _ = std::fs::remove_file(&path);
+    path
+}
+
+/// The voxray binary run with `args`, its output captured.
+pub fn voxray(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_voxray"))
+        .args(args)
+        .output()
+        .expect("the voxray binary runs")
+}
+
+/// A single-file NIfTI-1: the 352-byte header (dims, datatype with its
+/// bits per voxel, pixdim[1..4], vox_offset), zeros up to `vox_offset`,
+/// then `data`.
+pub fn nifti1(
+    dims: [i16; 3],
+    (datatype, bitpix): (i16, i16),
+    pixdim: [f32; 3],
+    vox_offset: f32,
+    data: &[u8],
+) -> Vec<u8> {
+    let mut h = vec![0u8; 352];
+    h[0..4].copy_from_slice(&348i32.to_le_bytes());
+    let dim = [3, dims[0], dims[1], dims[2], 1, 1, 1, 1];
+    for (i, d) in dim.into_iter().enumerate() {
+        h[40 + 2 * i..42 + 2 * i].copy_from_slice(&d.to_le_bytes());
+    }
+    h[70..72].copy_from_slice(&datatype.to_le_bytes());
+    h[72..74].copy_from_slice(&bitpix.to_le_bytes());
+    for (i, p) in [1.0f32, pixdim[0], pixdim[1], pixdim[2]].iter().enumerate() {
+        h[76 + 4 * i..80 + 4 * i].copy_from_slice(&p.to_le_bytes());
+    }
+    h[108..112].copy_from_slice(&vox_offset.to_le_bytes());
+    h[344..348].copy_from_slice(b"n+1\0");
+    h.resize((vox_offset as usize).max(352), 0);
+    h.extend(data);
+    h
+}

@@ -141,6 +141,7 @@ impl TransferFunction2D {
         value_range: (f64, f64),
         gradient_max: f64,
     ) -> Result<TransferFunction2D> {
+        drop(crate::input::open_regular(path)?);
         let img = image::open(path)
             .map_err(|e| invalid(format!("{}: {e}", path.display())))?
             .to_rgba8();
