@@ -34,11 +34,6 @@ pub enum Error {
     InvalidVolume(String),
     #[error("transfer function: {0}")]
     TransferFunction(String),
-    #[error("{}: {source}", path.display())]
-    Io {
-        path: PathBuf,
-        source: std::io::Error,
-    },
     #[error("{}: {message}", path.display())]
     Output { path: PathBuf, message: String },
     #[error("invalid scene: {0}")]

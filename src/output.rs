@@ -76,49 +76,7 @@ fn target(path: &Path) -> PathBuf {
 
 /// Writes `bytes` to `path` whole or not at all (see the module).
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
-    let path = &target(path);
-    if fs::metadata(path).is_ok_and(|m| !m.is_file()) {
-        return write_in_place(path, bytes);
-    }
-    let temp = write_temp(path, bytes)?;
-    fs::rename(&temp, path).map_err(|e| {
-        let _ = fs::remove_file(&temp);
-        failed(path, "replacing", e)
-    })
-}
-
-/// `bytes` in a new temporary file beside `path`, flushed to disk; on
-/// failure nothing is left.
-fn write_temp(path: &Path, bytes: &[u8]) -> Result<PathBuf> {
-    static COUNTER: AtomicU64 = AtomicU64::new(0);
-    // At most 200 bytes of the name, so the temporary name stays under 255.
-    let name: String = path
-        .file_name()
-        .map_or_else(|| "output".into(), |n| n.to_string_lossy().into_owned())
-        .chars()
-        .scan(0, |bytes, c| {
-            *bytes += c.len_utf8();
-            (*bytes <= 200).then_some(c)
-        })
-        .collect();
-    let temp = path.with_file_name(format!(
-        ".{name}.{}.{}.tmp",
-        std::process::id(),
-        COUNTER.fetch_add(1, Ordering::Relaxed)
-    ));
-    // create_new: a file of that name that is not ours is never touched.
-    let mut file = OpenOptions::new()
-        .write(true)
-        .create_new(true)
-        .open(&temp)
-        .map_err(|e| failed(path, "writing", e))?;
-    match file.write_all(bytes).and_then(|()| file.sync_all()) {
-        Ok(()) => Ok(temp),
-        Err(e) => {
-            let _ = fs::remove_file(&temp);
-            Err(failed(path, "writing", e))
-        }
-    }
+    write_all_atomically(&[(path, bytes)])
 }
 
 /// Writes several outputs all or none: every temporary file is written,
@@ -160,6 +118,40 @@ pub fn write_all_atomically(outputs: &[(&Path, &[u8])]) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// `bytes` in a new temporary file beside `path`, flushed to disk; on
+/// failure nothing is left.
+fn write_temp(path: &Path, bytes: &[u8]) -> Result<PathBuf> {
+    static COUNTER: AtomicU64 = AtomicU64::new(0);
+    // At most 200 bytes of the name, so the temporary name stays under 255.
+    let name: String = path
+        .file_name()
+        .map_or_else(|| "output".into(), |n| n.to_string_lossy().into_owned())
+        .chars()
+        .scan(0, |bytes, c| {
+            *bytes += c.len_utf8();
+            (*bytes <= 200).then_some(c)
+        })
+        .collect();
+    let temp = path.with_file_name(format!(
+        ".{name}.{}.{}.tmp",
+        std::process::id(),
+        COUNTER.fetch_add(1, Ordering::Relaxed)
+    ));
+    // create_new: a file of that name that is not ours is never touched.
+    let mut file = OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&temp)
+        .map_err(|e| failed(path, "writing", e))?;
+    match file.write_all(bytes).and_then(|()| file.sync_all()) {
+        Ok(()) => Ok(temp),
+        Err(e) => {
+            let _ = fs::remove_file(&temp);
+            Err(failed(path, "writing", e))
+        }
+    }
 }
 
 fn write_in_place(path: &Path, bytes: &[u8]) -> Result<()> {

@@ -44,7 +44,7 @@ pub enum Command {
         /// A preset name or a TF file.
         tf: String,
         /// Window LO,HI of the gray preset (default: the volume's range, else 0,1).
-        #[arg(long, value_parser = parse_f64x2, allow_hyphen_values = true)]
+        #[arg(long, value_parser = parse_window, allow_hyphen_values = true)]
         window: Option<[f64; 2]>,
         /// Output: .json (the TF file format) or .png (a picture over the volume's histogram);
         /// standard output (JSON) when absent.
@@ -187,7 +187,7 @@ pub struct SceneArgs {
     #[arg(long)]
     pub tf: Option<String>,
     /// Window LO,HI of the gray preset (data units; world units in distance mode).
-    #[arg(long, value_parser = parse_f64x2, allow_hyphen_values = true)]
+    #[arg(long, value_parser = parse_window, allow_hyphen_values = true)]
     pub window: Option<[f64; 2]>,
     /// Isovalue σ for distance and iso (data units).
     #[arg(long, allow_hyphen_values = true, value_parser = finite_f64)]
@@ -366,6 +366,15 @@ fn numbers<const N: usize>(s: &str, sep: char) -> Result<[f64; N], String> {
 
 fn parse_f64x3(s: &str) -> Result<[f64; 3], String> {
     numbers::<3>(s, ',')
+}
+
+/// `--window LO,HI` with HI > LO.
+fn parse_window(s: &str) -> Result<[f64; 2], String> {
+    let [lo, hi] = parse_f64x2(s)?;
+    if hi <= lo {
+        return Err(format!("--window {lo},{hi}: HI must exceed LO"));
+    }
+    Ok([lo, hi])
 }
 
 fn parse_f64x2(s: &str) -> Result<[f64; 2], String> {

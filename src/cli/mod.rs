@@ -124,12 +124,7 @@ fn transfer_function(
     phantom: Option<Phantom>,
 ) -> Result<TransferFunction> {
     let window = match (args.window, mode) {
-        (Some([lo, hi]), _) => {
-            if hi <= lo {
-                bail!("--window {lo},{hi}: HI must exceed LO");
-            }
-            (lo, hi)
-        }
+        (Some([lo, hi]), _) => (lo, hi),
         (None, Mode::Distance) => {
             let e = volume.extent();
             (0.0, (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt())
@@ -150,7 +145,7 @@ fn resolve_tf(name: &str, window: (f64, f64)) -> Result<TransferFunction> {
         return Ok(tf);
     }
     // A file, perhaps with #NAME picking one entry of a presets file.
-    let file = Path::new(name.rsplit_once('#').map_or(name, |(f, _)| f));
+    let file = tf_file(name);
     if file.extension().is_some_and(|e| e == "json" || e == "xml") || file.exists() {
         return Ok(TransferFunction::load(Path::new(name))?);
     }
@@ -390,7 +385,6 @@ fn write_tf(
     }
     let volume = volume.map(|p| read_volume(p, read)).transpose()?;
     let window = match (window, &volume) {
-        (Some([lo, hi]), _) if hi <= lo => bail!("--window {lo},{hi}: HI must exceed LO"),
         (Some([lo, hi]), _) => (lo, hi),
         (None, Some(v)) => v.value_range(),
         (None, None) => (0.0, 1.0),

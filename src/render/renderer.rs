@@ -111,7 +111,7 @@ impl Renderer {
     }
 
     fn extent(&self) -> [f64; 3] {
-        [0, 1, 2].map(|a| self.value.dims[a] as f64 * self.value.spacing[a])
+        [0, 1, 2].map(|a| self.value.dims()[a] as f64 * self.value.spacing[a])
     }
 
     /// Renders `scene` seen by `camera` into a `width` × `height` frame.
@@ -128,7 +128,7 @@ impl Renderer {
         let params = MarchParams::new(
             scene,
             camera.frame(self.extent(), width, height),
-            (self.value.dims, self.value.spacing),
+            (self.value.dims(), self.value.spacing),
             &self.value.norm,
             (width, height),
         );
@@ -162,7 +162,7 @@ impl Renderer {
         };
         let stats = FrameStats::collect(
             self.device.name(),
-            (self.value.dims, self.value.spacing, self.value.format),
+            (self.value.dims(), self.value.spacing, self.value.format),
             scene,
             params.brick,
             [width, height],
@@ -219,7 +219,7 @@ impl Renderer {
             &device,
             scene,
             tables,
-            (self.value.dims, tf_map),
+            (self.value.dims(), tf_map),
             classify_left,
         )?;
         let shadow_left = heap.saturating_sub(used + self.classify.bytes());
@@ -227,7 +227,7 @@ impl Renderer {
             &device,
             scene,
             (params, tables),
-            (self.value.dims, self.value.spacing),
+            (self.value.dims(), self.value.spacing),
             shadow_left,
         )?;
 
@@ -302,10 +302,9 @@ impl Renderer {
         let value = &self.value.image;
         let sampler = &self.sampler;
         let stand_in = Sampled::read_only(value, sampler);
-        let gradient = match (self.gradient.texture(), scene.needs_gradient_texture()) {
-            (Some(g), true) => Sampled::general(g, sampler),
-            _ => stand_in,
-        };
+        let gradient = self
+            .scene_gradient(scene)
+            .map_or(stand_in, |g| Sampled::general(g, sampler));
         let classified = match self.classify.output() {
             Some((image, layout)) => Sampled {
                 image,
@@ -335,6 +334,13 @@ impl Renderer {
         }
     }
 
+    /// The gradient texture, when this scene reads it.
+    fn scene_gradient(&self, scene: &Scene) -> Option<&crate::vk::Image> {
+        self.gradient
+            .texture()
+            .filter(|_| scene.needs_gradient_texture())
+    }
+
     fn targets(&self) -> Result<&Targets> {
         self.frame
             .targets
@@ -347,10 +353,7 @@ impl Renderer {
         MemoryUse {
             value_texture: self.value.image.allocated_bytes,
             upload_staging: self.value.staging_bytes,
-            gradient_texture: match (self.gradient.texture(), scene.needs_gradient_texture()) {
-                (Some(g), true) => g.allocated_bytes,
-                _ => 0,
-            },
+            gradient_texture: self.scene_gradient(scene).map_or(0, |g| g.allocated_bytes),
             transfer_function: self.frame.table.image.allocated_bytes,
             classification: self.classify.bytes(),
             shadow_volume: self.shadow.bytes(),

@@ -141,13 +141,12 @@ impl<R: Read> Read for GzStream<R> {
 /// Reads a compressed stream to its end after its voxels, so that the
 /// checksums (gzip's CRC-32 and length of every member, zlib's Adler-32)
 /// are checked; refuses more than `limit` further decoded bytes (data the
-/// header does not describe). Bytes after the last gzip member that are
-/// not another member (padding) are ignored, as gzip(1) does.
+/// header does not describe). ([`GzStream`] ends at padding after the last
+/// gzip member.)
 pub(crate) fn drain_compressed(reader: &mut dyn Read, limit: u64, path: &Path) -> Result<()> {
     let mut rest = reader.take(limit.saturating_add(1));
     let rest = match std::io::copy(&mut rest, &mut std::io::sink()) {
         Ok(n) => n,
-        Err(e) if e.to_string().contains("invalid gzip header") => 0,
         Err(e) => {
             let message = crate::output::io_message(&e);
             return Err(Error::volume(

@@ -15,8 +15,8 @@ use crate::error::{Error, Result};
 use crate::render::scene::{Classification, Scene};
 use crate::render::transfer::LUT_SIZE;
 use crate::vk::{
-    AccessFlags, Buffer, ComputePipeline, DescriptorPool, Device, Format, Image, ImageDesc,
-    ImageLayout, ImageUsageFlags, PipelineStageFlags, Recorder, Sampled, Sampler, Transition,
+    Buffer, ComputePipeline, DescriptorPool, Device, Format, Image, ImageDesc, ImageLayout,
+    ImageUsageFlags, Recorder, Sampled, Sampler, Transition,
 };
 
 /// Entries per axis of the pre-integrated table.
@@ -207,13 +207,7 @@ impl ClassifyPass {
             };
             rec.dispatch(pipeline, set, &push, dims)?;
         }
-        rec.memory_barrier(
-            (
-                PipelineStageFlags::COMPUTE_SHADER,
-                AccessFlags::SHADER_WRITE,
-            ),
-            (PipelineStageFlags::COMPUTE_SHADER, AccessFlags::SHADER_READ),
-        );
+        super::after_compute_writes(rec, false);
         Ok(true)
     }
 }

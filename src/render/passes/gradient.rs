@@ -7,8 +7,8 @@ use super::shaders::{gradient, Gradient};
 use super::OneOff;
 use crate::error::{Error, Result};
 use crate::vk::{
-    AccessFlags, ComputePipeline, Device, Format, Image, ImageDesc, ImageUsageFlags,
-    PipelineStageFlags, Sampled, Sampler, Transition,
+    ComputePipeline, Device, Format, Image, ImageDesc, ImageUsageFlags, Sampled, Sampler,
+    Transition,
 };
 
 /// The pass, its pipeline and its output, built on first use.
@@ -73,16 +73,8 @@ impl GradientPass {
             dims: super::ivec4(dims, 0),
             spacing: super::vec4(spacing, 0.0),
         };
-        one.start(&mut rec)?;
-        rec.dispatch(pipeline, set, &push, dims)?;
-        one.stop(&mut rec)?;
-        rec.memory_barrier(
-            (
-                PipelineStageFlags::COMPUTE_SHADER,
-                AccessFlags::SHADER_WRITE,
-            ),
-            (PipelineStageFlags::COMPUTE_SHADER, AccessFlags::SHADER_READ),
-        );
+        one.dispatch(&mut rec, (pipeline, set), &push, dims)?;
+        super::after_compute_writes(&mut rec, false);
         self.ms = one.finish(rec)?;
         self.texture = Some(image);
         Ok(true)

@@ -18,7 +18,10 @@ pub mod upload;
 use std::sync::Arc;
 
 use crate::error::Result;
-use crate::vk::{DescriptorPool, Device, QueryPool, Recorder};
+use crate::vk::{
+    AccessFlags, ComputePipeline, DescriptorPool, Device, PipelineStageFlags, QueryPool, Recorder,
+    SetId, Shader,
+};
 
 /// The value in `slot`, made by `make` the first time.
 pub(crate) fn built<T>(slot: &mut Option<T>, make: impl FnOnce() -> Result<T>) -> Result<&mut T> {
@@ -27,6 +30,26 @@ pub(crate) fn built<T>(slot: &mut Option<T>, make: impl FnOnce() -> Result<T>) -
         None => make()?,
     };
     Ok(slot.insert(value))
+}
+
+/// Makes a compute pass' shader writes visible to the compute passes after it
+/// (`also_host`: and to the host).
+pub(crate) fn after_compute_writes(rec: &mut Recorder<'_>, also_host: bool) {
+    let (stages, access) = if also_host {
+        (
+            PipelineStageFlags::HOST | PipelineStageFlags::COMPUTE_SHADER,
+            AccessFlags::HOST_READ | AccessFlags::SHADER_READ,
+        )
+    } else {
+        (PipelineStageFlags::COMPUTE_SHADER, AccessFlags::SHADER_READ)
+    };
+    rec.memory_barrier(
+        (
+            PipelineStageFlags::COMPUTE_SHADER,
+            AccessFlags::SHADER_WRITE,
+        ),
+        (stages, access),
+    );
 }
 
 /// Three values and a fourth as a GLSL `ivec4`.
@@ -72,6 +95,19 @@ impl OneOff {
     /// The timestamp after them.
     pub fn stop<'a>(&'a self, rec: &mut Recorder<'a>) -> Result<()> {
         rec.timestamp(&self.queries, 1)
+    }
+
+    /// One dispatch between the two timestamps.
+    pub fn dispatch<'a, S: Shader>(
+        &'a self,
+        rec: &mut Recorder<'a>,
+        (pipeline, set): (&'a ComputePipeline<S>, SetId),
+        push: &S::Push,
+        threads: [u32; 3],
+    ) -> Result<()> {
+        self.start(rec)?;
+        rec.dispatch(pipeline, set, push, threads)?;
+        self.stop(rec)
     }
 
     /// Submits and waits; the GPU milliseconds between `start` and `stop`.

@@ -208,7 +208,6 @@ impl TableImage {
 /// The value texture and what it was made from.
 pub struct ValueTexture {
     pub image: Image,
-    pub dims: [u32; 3],
     pub spacing: [f64; 3],
     pub norm: Normalization,
     pub format: TexelFormat,
@@ -218,6 +217,11 @@ pub struct ValueTexture {
 }
 
 impl ValueTexture {
+    /// Voxels per axis.
+    pub fn dims(&self) -> [u32; 3] {
+        self.image.desc.extent
+    }
+
     /// The value texture of `volume`, uploaded and ready for shader reads.
     pub fn upload(
         device: &Arc<Device>,
@@ -253,7 +257,6 @@ impl ValueTexture {
         let upload_ms = one.finish(rec)?;
         Ok(ValueTexture {
             image,
-            dims: volume.dims,
             spacing: volume.spacing,
             norm,
             format,

@@ -13,10 +13,7 @@ use super::shaders::{bricks, Bricks};
 use super::OneOff;
 use crate::error::Result;
 use crate::render::scene::Scene;
-use crate::vk::{
-    AccessFlags, Buffer, BufferUsageFlags, ComputePipeline, Device, Image, PipelineStageFlags,
-    Sampled, Sampler,
-};
+use crate::vk::{Buffer, BufferUsageFlags, ComputePipeline, Device, Image, Sampled, Sampler};
 
 /// Brick edges `--brick` accepts along the finest axis.
 pub const BRICK_SIZES: [u32; 3] = [4, 8, 16];
@@ -168,19 +165,8 @@ impl BrickMap {
             edges: super::ivec4(edges, 0),
             grid: super::ivec4(grid, 0),
         };
-        one.start(&mut rec)?;
-        rec.dispatch(pipeline, set, &push, grid)?;
-        one.stop(&mut rec)?;
-        rec.memory_barrier(
-            (
-                PipelineStageFlags::COMPUTE_SHADER,
-                AccessFlags::SHADER_WRITE,
-            ),
-            (
-                PipelineStageFlags::HOST | PipelineStageFlags::COMPUTE_SHADER,
-                AccessFlags::HOST_READ | AccessFlags::SHADER_READ,
-            ),
-        );
+        one.dispatch(&mut rec, (pipeline, set), &push, grid)?;
+        super::after_compute_writes(&mut rec, true);
         let build_ms = one.finish(rec)?;
         let host_ranges = bytemuck::pod_collect_to_vec::<u8, [f32; 2]>(ranges.read());
         Ok(BrickMap {
