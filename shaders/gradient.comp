@@ -1,6 +1,8 @@
 #version 450
 // Gradient pass: central differences of the value texture, spacing-aware and
 // one-sided at the borders, written with the value as RGBA16F (g, s).
+// C.spacing is relative to the finest axis (gradient.rs: relative_spacing):
+// g is per finest voxel, the same for a file in metres or micrometres.
 
 layout(local_size_x = 4, local_size_y = 4, local_size_z = 4) in;
 

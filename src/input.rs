@@ -42,3 +42,12 @@ pub fn read_text(path: &Path, cap: u64) -> Result<String> {
     }
     String::from_utf8(bytes).map_err(|_| Error::volume(path, "not UTF-8 text"))
 }
+
+/// The memory the kernel says a process can still take without swapping
+/// (`MemAvailable` in /proc/meminfo), where it says.
+pub fn available_memory() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    kib.checked_mul(1024)
+}

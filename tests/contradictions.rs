@@ -108,3 +108,39 @@ fn command_line_numbers_are_finite_and_in_range() {
     assert!(String::from_utf8_lossy(&run.stderr).contains("HI must exceed LO"));
     assert!(!tf.exists());
 }
+
+/// A finite f64 past f32's range is named as such, not counted as NaN/Inf;
+/// the file's own ±Inf still go to the `--nan` policy.
+#[test]
+fn doubles_past_the_f32_range_are_named() {
+    let path = scratch("big.f64");
+    let read = |values: [f64; 8]| {
+        let bytes: Vec<u8> = values.iter().flat_map(|v| v.to_le_bytes()).collect();
+        std::fs::write(&path, bytes).unwrap();
+        let layout = RawLayout {
+            dims: [2, 2, 2],
+            dtype: DType::F64,
+            spacing: [1.0; 3],
+            header_bytes: 0,
+            big_endian: false,
+            components: 1,
+        };
+        Volume::read(
+            &path,
+            &ReadOptions {
+                layout: Some(layout),
+                ..ReadOptions::default()
+            },
+        )
+    };
+    let big = [0.0, 1.0, 2.0, -1e300, 4.0, 5.0, 6.0, 7.0];
+    refused(
+        read(big),
+        "element 3 is -1e300, beyond the 32-bit float range",
+    );
+    let inf = [0.0, 1.0, 2.0, f64::INFINITY, 4.0, 5.0, 6.0, 7.0];
+    refused(read(inf), "1 NaN/Inf voxel(s), the first at index 3");
+    // The largest f32 itself is in range.
+    let edge = [0.0, 1.0, 2.0, f32::MAX as f64, 4.0, 5.0, 6.0, 7.0];
+    assert_eq!(read(edge).unwrap().data[3], f32::MAX);
+}

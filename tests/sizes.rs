@@ -1,11 +1,15 @@
 //! Size fields past anything voxray reads: every reader, given a header-only
 //! file whose sides are 2^31, 2^32 or 2^63, refuses it in one line within a
 //! second, before reading data (the product of three sides overflows u64).
+//! Sizes a device cannot hold are refused from the header too, before a
+//! voxel is read, naming the `--downsample` that would fit.
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use voxray::volume::{ReadOptions, Volume};
+use voxray::volume::{ReadOptions, SizeLimit, Volume};
+
+mod common;
 
 const SIDES: [u64; 3] = [1 << 31, 1 << 32, 1 << 63];
 
@@ -47,11 +51,15 @@ fn sidecar(n: u64, data: &str) -> Vec<u8> {
         .into_bytes()
 }
 
-fn refused_quickly(name: &str, bytes: &[u8]) {
+fn refused_quickly(name: &str, bytes: &[u8]) -> String {
+    refused_quickly_with(name, bytes, ReadOptions::default())
+}
+
+fn refused_quickly_with(name: &str, bytes: &[u8], options: ReadOptions) -> String {
     let path = scratch(name);
     std::fs::write(&path, bytes).unwrap();
     let started = Instant::now();
-    let result = Volume::read(&path, &ReadOptions::default());
+    let result = Volume::read(&path, &options);
     let took = started.elapsed();
     let err = match result {
         Ok(v) => panic!("{name}: read {} voxels of {:?}", v.voxels(), v.dims),
@@ -59,6 +67,98 @@ fn refused_quickly(name: &str, bytes: &[u8]) {
     };
     assert!(!err.contains('\n'), "{name}: one line, got {err}");
     assert!(took < Duration::from_secs(1), "{name}: took {took:?}");
+    err
+}
+
+/// A device that takes 100 voxels a side and 10^5 voxels in all: a 200^3
+/// header (no data follow it) is refused by every reader from the header,
+/// with the smallest factor that fits: 200/4 = 50 per side and 50^3 =
+/// 125000 > 10^5, so 5 (40^3 = 64000).
+#[test]
+fn device_limits_are_checked_from_the_header() {
+    let limit = SizeLimit {
+        device_side: 100,
+        device_voxels: 100_000,
+        ..SizeLimit::downsample(1)
+    };
+    let options = ReadOptions {
+        limit: Some(limit),
+        ..ReadOptions::default()
+    };
+    std::fs::write(scratch("none.raw"), b"").unwrap();
+    for (name, bytes) in [
+        ("200.nrrd", nrrd(200)),
+        ("200.mha", metaimage(200)),
+        ("200.nii", nifti2(200)),
+        ("200.json", sidecar(200, "none.raw")),
+    ] {
+        let err = refused_quickly_with(name, &bytes, options.clone());
+        assert!(err.contains("--downsample 5 would fit"), "{name}: {err}");
+        // A sidecar's message names the data file it describes.
+        let file = if name.ends_with(".json") {
+            "none.raw"
+        } else {
+            name
+        };
+        assert!(err.contains(file), "{name}: names the file: {err}");
+    }
+    // Downsampled by 2 the sides fit (100), the count does not (10^6 > 10^5).
+    let err = refused_quickly_with(
+        "200-by-2.nrrd",
+        &nrrd(200),
+        ReadOptions {
+            limit: Some(SizeLimit {
+                downsample: 2,
+                ..limit
+            }),
+            ..options.clone()
+        },
+    );
+    assert!(err.contains("downsampled by 2 to [100, 100, 100]"), "{err}");
+    assert!(err.contains("at most 100000"), "{err}");
+    // The host limit is checked before downsampling: 8e6 voxels > 10^6.
+    let host = SizeLimit {
+        host_voxels: 1_000_000,
+        ..SizeLimit::downsample(4)
+    };
+    let err = refused_quickly_with(
+        "host.nrrd",
+        &nrrd(200),
+        ReadOptions {
+            limit: Some(host),
+            ..options
+        },
+    );
+    assert!(err.contains("host memory"), "{err}");
+}
+
+/// The binary checks lavapipe's own limits (2 GiB heap: a shaded 1024^3
+/// needs 10 bytes a voxel) before reading or building anything.
+#[test]
+fn the_binary_refuses_before_loading() {
+    let raw = scratch("huge.raw");
+    std::fs::write(&raw, b"").unwrap();
+    let out = scratch("huge.png");
+    let raw_args = [
+        raw.to_str().unwrap(),
+        "--dims",
+        "1024,1024,1024",
+        "--dtype",
+        "u8",
+    ];
+    let phantom_args = ["--phantom-size", "1024"];
+    for args in [&raw_args[..], &phantom_args[..]] {
+        let started = Instant::now();
+        let mut full = vec!["render", "-o", out.to_str().unwrap()];
+        full.extend_from_slice(args);
+        let run = common::voxray(&full);
+        let took = started.elapsed();
+        let err = String::from_utf8_lossy(&run.stderr);
+        assert_eq!(run.status.code(), Some(1), "{args:?}: {err}");
+        assert!(err.contains("--downsample 2 would fit"), "{args:?}: {err}");
+        assert!(took < Duration::from_secs(5), "{args:?}: took {took:?}");
+        assert!(!out.exists());
+    }
 }
 
 #[test]

@@ -9,16 +9,18 @@ float value_at(float t) {
     return textureLod(u_value, g_origin_tc + t * g_dir_tc, 0.0).r;
 }
 
-// Central differences one voxel either side of texture coordinate tc, in
-// world units (six taps): the iso normal, once per ray, needs no texture.
+// Central differences one voxel either side of texture coordinate tc (six
+// taps), per finest voxel as the gradient pass stores them: the iso normal,
+// once per ray, needs no texture.
 vec3 gradient_at(vec3 tc) {
     vec3 texel = 1.0 / (P.box.xyz * P.voxel.xyz); // one voxel in texture coordinates
+    float finest = max(P.voxel.x, max(P.voxel.y, P.voxel.z)); // voxels per world unit
     vec3 g;
     for (int a = 0; a < 3; ++a) {
         vec3 step = vec3(0.0);
         step[a] = texel[a];
         g[a] = (textureLod(u_value, tc + step, 0.0).r - textureLod(u_value, tc - step, 0.0).r)
-             * (0.5 * P.voxel[a]);
+             * (0.5 * P.voxel[a] / finest);
     }
     return g;
 }

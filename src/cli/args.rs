@@ -91,6 +91,14 @@ pub struct ReadArgs {
     /// (the smallest finite value) or a number; ±Inf become the largest/smallest finite value.
     #[arg(long, default_value = "reject", allow_hyphen_values = true, value_parser = parse_nan)]
     pub nan: NanPolicy,
+    /// DICOM folder holding several series: the one to read, by Series
+    /// Instance UID or by its number in the list voxray prints.
+    #[arg(long)]
+    pub series: Option<String>,
+    /// Refuse data files a header names outside its own folder (links
+    /// followed), for services that render uploaded files.
+    #[arg(long)]
+    pub confine_data: bool,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]

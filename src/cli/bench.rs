@@ -5,7 +5,7 @@ use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
-use super::{prepare, BenchArgs};
+use super::{open_gpu, prepare, BenchArgs};
 use voxray::render::{Gpu, Renderer};
 
 #[derive(Debug, Serialize)]
@@ -49,7 +49,11 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     if let Some(path) = &args.json {
         super::check_outputs(&[path], &super::inputs(&args.scene))?;
     }
-    let p = prepare(&args.scene)?;
+    let gpu = open_gpu(&args.scene)?;
+    let p = prepare(&args.scene, &gpu)?;
+    if let Some(path) = &args.json {
+        super::check_outputs(&[path], &p.volume.files)?;
+    }
     for &step in &args.steps {
         voxray::render::Scene {
             step,
@@ -57,7 +61,6 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         }
         .validate()?;
     }
-    let gpu = Gpu::new(p.validate, args.scene.device.as_deref())?;
     let log = gpu.message_log();
     let mut renderer = Renderer::new(&gpu, &p.volume, p.format).context(p.label.clone())?;
     let (w, h) = p.size;

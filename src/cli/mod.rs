@@ -27,9 +27,11 @@ pub use args::{
 };
 use voxray::render::tf2d::TransferFunction2D;
 use voxray::render::{
-    Camera, Gpu, Lighting, Mode, OutputKind, Renderer, Scene, TexelFormat, TransferFunction,
+    Camera, Gpu, Gradients, Lighting, Mode, OutputKind, Renderer, Scene, TexelFormat,
+    TransferFunction,
 };
-use voxray::volume::{Phantom, RawLayout, ReadOptions, Volume};
+use voxray::vk::Limits;
+use voxray::volume::{Phantom, RawLayout, ReadOptions, SizeLimit, Volume};
 
 /// Writes one line to standard output.
 pub fn write_line(line: std::fmt::Arguments) -> Result<()> {
@@ -93,27 +95,58 @@ fn read_options(read: &ReadArgs) -> Result<ReadOptions> {
         layout,
         component: read.component,
         nan: read.nan,
+        series: read.series.clone(),
+        limit: None,
+        confine_data: read.confine_data,
     })
 }
 
-fn read_volume(path: &Path, read: &ReadArgs) -> Result<Volume> {
-    let options = read_options(read)?;
+fn read_volume(path: &Path, read: &ReadArgs, limit: Option<SizeLimit>) -> Result<Volume> {
+    let options = ReadOptions {
+        limit,
+        ..read_options(read)?
+    };
     let mut volume = Volume::read(path, &options)?;
+    for warning in &volume.warnings {
+        eprintln!("voxray: warning: {warning}");
+    }
     if let (Some(spacing), None) = (read.spacing, options.layout) {
         volume.spacing = spacing;
     }
     Ok(volume)
 }
 
-fn load(args: &SceneArgs) -> Result<(Volume, Option<(Phantom, u32)>)> {
+/// What the device (and the host) can hold of this scene's volume, known
+/// before it is read.
+fn size_limit(args: &SceneArgs, device: &Limits) -> SizeLimit {
+    let gradients = args.gradients == Gradients::Texture
+        && Scene::samples_gradients(
+            args.mode,
+            args.shading == OnOff::On,
+            args.gradient_opacity.is_some(),
+            args.tf2d.is_some(),
+        );
+    let host_voxels = voxray::input::available_memory().map_or(u64::MAX, |bytes| {
+        bytes / voxray::volume::HOST_BYTES_PER_VOXEL
+    });
+    SizeLimit {
+        downsample: args.downsample,
+        host_voxels,
+        ..voxray::render::texels::size_limit(device, args.format, gradients)
+    }
+}
+
+fn load(args: &SceneArgs, limit: SizeLimit) -> Result<(Volume, Option<(Phantom, u32)>)> {
     if let Some(path) = &args.volume {
         if args.phantom.is_some() {
             bail!("give either a VOLUME file or --phantom, not both");
         }
-        return Ok((read_volume(path, &args.read)?, None));
+        return Ok((read_volume(path, &args.read, Some(limit))?, None));
     }
     let phantom = args.phantom.unwrap_or(Phantom::Head);
     let n = args.phantom_size.unwrap_or(phantom.default_size());
+    let label = format!("--phantom {} --phantom-size {n}", phantom.name());
+    limit.check([n; 3]).context(label)?;
     Ok((phantom.generate(n)?, Some((phantom, n))))
 }
 
@@ -186,18 +219,25 @@ pub struct Prepared {
     pub camera: Camera,
     pub size: (u32, u32),
     pub format: Option<TexelFormat>,
-    pub validate: bool,
     /// Wall time to read (and downsample) the volume, or build the phantom.
     pub read_ms: f64,
     /// The phantom and its size, when the volume is one.
     pub phantom: Option<(Phantom, u32)>,
 }
 
-pub fn prepare(args: &SceneArgs) -> Result<Prepared> {
+/// The device a scene renders on, with validation when asked.
+pub fn open_gpu(args: &SceneArgs) -> Result<Gpu> {
+    let validate = args.validate || std::env::var("VOXRAY_VALIDATE").is_ok_and(|v| v == "1");
+    Ok(Gpu::new(validate, args.device.as_deref())?)
+}
+
+/// Reads the volume (refused from its header when `gpu` cannot hold it)
+/// and resolves the scene.
+pub fn prepare(args: &SceneArgs, gpu: &Gpu) -> Result<Prepared> {
     let mode = args.mode;
     let camera = camera(args)?;
     let started = std::time::Instant::now();
-    let (volume, phantom) = load(args)?;
+    let (volume, phantom) = load(args, size_limit(args, &gpu.limits()))?;
     let volume = volume.downsample(args.downsample)?;
     let tf = transfer_function(args, mode, &volume, phantom.map(|(p, _)| p))?;
     let iso = args.iso.or(volume.natural_iso).unwrap_or_else(|| {
@@ -258,23 +298,16 @@ pub fn prepare(args: &SceneArgs) -> Result<Prepared> {
         camera,
         size: args.size,
         format: args.format,
-        validate: args.validate || std::env::var("VOXRAY_VALIDATE").is_ok_and(|v| v == "1"),
         read_ms: started.elapsed().as_secs_f64() * 1e3,
         phantom,
     })
 }
 
-/// The files a scene reads: the volume (and a raw file's sidecar beside
-/// it), TF files (without a `#NAME` suffix).
+/// The files a scene names: the volume, TF files (without a `#NAME`
+/// suffix). The files a reader finds through them (a data file, a sidecar,
+/// slices) are in `Volume::files` once read.
 fn inputs(args: &SceneArgs) -> Vec<PathBuf> {
     let mut files: Vec<PathBuf> = args.volume.iter().cloned().collect();
-    if let Some(v) = args
-        .volume
-        .as_ref()
-        .filter(|v| v.extension().is_some_and(|e| e == "raw"))
-    {
-        files.push(v.with_extension("json"));
-    }
     files.retain(|f| f.is_file());
     files.extend(args.tf.iter().map(|t| tf_file(t)).filter(|p| p.is_file()));
     files.extend(args.tf2d.iter().cloned());
@@ -318,8 +351,9 @@ fn render(args: &RenderArgs) -> Result<()> {
         .chain(stats_file)
         .collect();
     check_outputs(&outputs, &inputs(&args.scene))?;
-    let p = prepare(&args.scene)?;
-    let gpu = Gpu::new(p.validate, args.scene.device.as_deref())?;
+    let gpu = open_gpu(&args.scene)?;
+    let p = prepare(&args.scene, &gpu)?;
+    check_outputs(&outputs, &p.volume.files)?;
     let log = gpu.message_log();
     let mut renderer = Renderer::new(&gpu, &p.volume, p.format).context(p.label.clone())?;
     let (frame, stats) = renderer.render(&p.scene, &p.camera, p.size.0, p.size.1)?;
@@ -346,7 +380,7 @@ fn render(args: &RenderArgs) -> Result<()> {
 }
 
 fn info(path: &Path, read: &ReadArgs) -> Result<()> {
-    let volume = read_volume(path, read)?;
+    let volume = read_volume(path, read, None)?;
     let (lo, hi) = volume.value_range();
     let out = json!({
         "path": path.display().to_string(),
@@ -383,7 +417,10 @@ fn write_tf(
         inputs.extend(Some(tf_file(name)).filter(|p| p.is_file()));
         check_outputs(&[out], &inputs)?;
     }
-    let volume = volume.map(|p| read_volume(p, read)).transpose()?;
+    let volume = volume.map(|p| read_volume(p, read, None)).transpose()?;
+    if let (Some(out), Some(v)) = (output, &volume) {
+        check_outputs(&[out], &v.files)?;
+    }
     let window = match (window, &volume) {
         (Some([lo, hi]), _) => (lo, hi),
         (None, Some(v)) => v.value_range(),

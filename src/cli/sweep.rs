@@ -10,7 +10,7 @@ use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use super::bench::median;
-use super::{prepare, sweep_chart, Reference, SweepArgs};
+use super::{open_gpu, prepare, sweep_chart, Reference, SweepArgs};
 use voxray::render::metrics::ImageError;
 use voxray::render::{Classification, Frame, Gpu, Renderer, Sampling, Scene, Shadows};
 
@@ -107,13 +107,14 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         .chain(args.chart.as_deref())
         .collect();
     super::check_outputs(&outputs, &super::inputs(&args.scene))?;
-    let p = prepare(&args.scene)?;
+    let gpu = open_gpu(&args.scene)?;
+    let p = prepare(&args.scene, &gpu)?;
+    super::check_outputs(&outputs, &p.volume.files)?;
     for &method in methods {
         for &step in &args.steps {
             method.apply(&p.scene, step).validate()?;
         }
     }
-    let gpu = Gpu::new(p.validate, args.scene.device.as_deref())?;
     let log = gpu.message_log();
     let mut renderer = Renderer::new(&gpu, &p.volume, p.format).context(p.label.clone())?;
     let (w, h) = p.size;

@@ -3,7 +3,7 @@
 use std::sync::Arc;
 
 use crate::error::{Error, Result};
-use crate::vk::{list_devices, Device, DeviceInfo, Instance, MessageLog};
+use crate::vk::{list_devices, Device, DeviceInfo, Instance, Limits, MessageLog};
 
 /// An instance and the chosen device, plus the validation log when enabled.
 pub struct Gpu {
@@ -24,6 +24,11 @@ impl Gpu {
     pub fn devices() -> Result<Vec<DeviceInfo>> {
         let instance = Instance::new(false)?;
         list_devices(&instance)
+    }
+
+    /// The limits voxray checks itself (lavapipe does not enforce them).
+    pub fn limits(&self) -> Limits {
+        self.device.limits
     }
 
     pub fn info(&self) -> &DeviceInfo {

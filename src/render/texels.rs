@@ -2,7 +2,8 @@
 //! range, as R32_SFLOAT (exact) or R16_UNORM (half the bytes).
 
 use crate::error::{Error, Result};
-use crate::vk::{Device, Format, FormatFeatureFlags};
+use crate::vk::{Device, Format, FormatFeatureFlags, Limits};
+use crate::volume::SizeLimit;
 use crate::volume::Volume;
 
 named_enum! {
@@ -111,31 +112,28 @@ pub fn choose_format(
     Ok(format)
 }
 
-/// Refuses a volume over maxImageDimension3D, maxMemoryAllocationSize or
-/// the heap (lavapipe would accept it), naming the limit and the smallest
-/// `--downsample` that fits.
-fn fits_device(device: &Device, dims: [u32; 3], format: TexelFormat) -> Result<()> {
-    let l = device.limits;
-    let bytes = |d: [u32; 3]| d.iter().map(|&v| v as u64).product::<u64>() * format.bytes();
-    let memory = l.max_allocation_bytes.min(l.device_local_heap_bytes);
-    let fits = |d: [u32; 3]| d.iter().all(|&v| v <= l.max_image_dimension_3d) && bytes(d) <= memory;
-    if fits(dims) {
-        return Ok(());
+/// What a device holds of a volume: values as `format` (None: R16, the
+/// smallest `choose_format` falls back to) and, with `gradients`, the
+/// RGBA16F gradient texture beside them in the device-local heap, each
+/// within maxMemoryAllocationSize and every side within
+/// maxImageDimension3D (lavapipe would accept more). Host and downsampling
+/// are left unlimited for the caller to set.
+pub fn size_limit(limits: &Limits, format: Option<TexelFormat>, gradients: bool) -> SizeLimit {
+    let value = format.unwrap_or(TexelFormat::R16).bytes();
+    let gradient = if gradients { GRADIENT_TEXEL_BYTES } else { 0 };
+    let allocation = limits
+        .max_allocation_bytes
+        .min(limits.device_local_heap_bytes);
+    SizeLimit {
+        device_side: limits.max_image_dimension_3d,
+        device_voxels: (allocation / value.max(gradient))
+            .min(limits.device_local_heap_bytes / (value + gradient)),
+        device_bytes_per_voxel: value + gradient,
+        ..SizeLimit::downsample(1)
     }
-    let factor = (2..=4096)
-        .find(|&n| fits(dims.map(|d| d.div_ceil(n))))
-        .unwrap_or(4096);
-    let limit = if dims.iter().any(|&v| v > l.max_image_dimension_3d) {
-        format!("maxImageDimension3D is {}", l.max_image_dimension_3d)
-    } else {
-        format!(
-            "{} bytes as {}, the device takes at most {memory} in one allocation",
-            bytes(dims),
-            format.name()
-        )
-    };
-    Err(Error::DeviceLimit {
-        what: format!("volume {dims:?}"),
-        detail: format!("{limit}; --downsample {factor} would fit"),
-    })
+}
+
+/// Refuses a volume whose value texture alone does not fit the device.
+fn fits_device(device: &Device, dims: [u32; 3], format: TexelFormat) -> Result<()> {
+    size_limit(&device.limits, Some(format), false).check(dims)
 }

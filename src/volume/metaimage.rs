@@ -8,10 +8,12 @@ use std::path::Path;
 
 use flate2::read::ZlibDecoder;
 
-use super::load::{decode_voxels, drain_compressed, finish, Components, Decoded, ReadOptions};
+use super::load::{
+    admit, decode_voxels, detached, drain_compressed, finish, Components, Decoded, ReadOptions,
+};
 use super::orientation::Placement;
 use super::raw::{check_compressed_fits, DType};
-use super::{dims_from, triple, voxel_count, Volume};
+use super::{dims_from, triple, Volume};
 use crate::error::{Error, Result};
 
 fn dtype(name: &str) -> Option<DType> {
@@ -102,7 +104,7 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
     let sizes = numbers(path, "DimSize", get("DimSize")?)?;
     let dims = dims_from(&sizes)
         .ok_or_else(|| Error::volume(path, "MetaImage DimSize needs 3 whole positive numbers"))?;
-    let count = voxel_count(dims).map_err(|e| Error::volume(path, e.to_string()))?;
+    let count = admit(dims, options, path)?;
     let type_name = get("ElementType")?;
     let dtype = dtype(type_name).ok_or_else(|| {
         Error::volume(
@@ -140,7 +142,7 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
         let at = reader.stream_position().map_err(|e| io(path, e))?;
         (reader, path.to_path_buf(), at)
     } else {
-        let data_path = path.parent().unwrap_or(Path::new(".")).join(&data_file);
+        let data_path = detached(path, &data_file, options)?;
         let f = crate::input::open_regular(&data_path)?;
         (BufReader::new(f), data_path, 0)
     };
@@ -215,6 +217,7 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
         dtype,
         components: channels,
         data,
+        files: vec![path.to_path_buf(), data_path.to_path_buf()],
     };
     finish(path, decoded, options)
 }

@@ -12,7 +12,7 @@ mod raw;
 
 use std::path::Path;
 
-pub use load::{Component, NanPolicy, ReadOptions};
+pub use load::{Component, NanPolicy, ReadOptions, SizeLimit, HOST_BYTES_PER_VOXEL};
 pub use orientation::{Orientation, SignedAxis};
 pub use phantom::Phantom;
 pub use raw::{DType, RawLayout};
@@ -44,6 +44,12 @@ pub struct Volume {
     pub components: u32,
     /// NaN/Inf voxels the `--nan` policy replaced.
     pub non_finite: u64,
+    /// What the reader assumed or skipped (a default spacing, files that
+    /// are not DICOM), one line each, for the caller to show.
+    pub warnings: Vec<String>,
+    /// Every file read (header, data file, sidecar, slices); none for a
+    /// volume built in memory.
+    pub files: Vec<std::path::PathBuf>,
 }
 
 impl Volume {
@@ -73,6 +79,8 @@ impl Volume {
             orientation: None,
             components: 1,
             non_finite: 0,
+            warnings: Vec::new(),
+            files: Vec::new(),
         })
     }
 
@@ -192,6 +200,8 @@ impl Volume {
         out.orientation = self.orientation;
         out.components = self.components;
         out.non_finite = self.non_finite;
+        out.warnings = self.warnings.clone();
+        out.files = self.files.clone();
         Ok(out)
     }
 

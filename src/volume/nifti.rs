@@ -10,11 +10,11 @@ use std::io::{BufReader, Read};
 use std::path::{Path, PathBuf};
 
 use super::load::{
-    decode_voxels, drain_compressed, finish, Components, Decoded, GzStream, ReadOptions,
+    admit, decode_voxels, drain_compressed, finish, Components, Decoded, GzStream, ReadOptions,
 };
 use super::orientation::Placement;
 use super::raw::{check_compressed_fits, DType};
-use super::{voxel_count, Volume};
+use super::Volume;
 use crate::error::{Error, Result};
 
 /// The fields voxray uses, in the widths of NIfTI-2.
@@ -295,7 +295,7 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
             .map_err(|_| Error::volume(path, format!("NIfTI dim[{a}] = {} is too large", size(a))))
     };
     let dims = [fits(1)?, fits(2)?, fits(3)?];
-    let count = voxel_count(dims).map_err(|e| Error::volume(path, e.to_string()))?;
+    let count = admit(dims, options, path)?;
     let bytes = count * components.count as u64 * dtype.bytes() as u64;
 
     // A single file's voxels start past the header and its 4-byte extension
@@ -397,6 +397,7 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
         dtype,
         components: components.count,
         data,
+        files: vec![path.to_path_buf(), data_path],
     };
     finish(path, decoded, options)
 }

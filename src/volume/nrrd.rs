@@ -8,11 +8,12 @@ use std::io::{BufRead, BufReader, Read, Seek, SeekFrom};
 use std::path::Path;
 
 use super::load::{
-    decode_voxels, drain_compressed, finish, Components, Decoded, Directions, GzStream, ReadOptions,
+    admit, decode_voxels, detached, drain_compressed, finish, Components, Decoded, Directions,
+    GzStream, ReadOptions,
 };
 use super::orientation::Placement;
 use super::raw::{check_compressed_fits, DType};
-use super::{dims_from, triple, voxel_count, Volume};
+use super::{dims_from, triple, Volume};
 use crate::error::{Error, Result};
 
 /// Headers longer than this are not NRRD headers.
@@ -228,7 +229,7 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
         },
         None => Components::SCALAR,
     };
-    let count = voxel_count(dims).map_err(|e| Error::volume(path, e.to_string()))?;
+    let count = admit(dims, options, path)?;
     let (spacing, directions) = geometry(path, &h, &spatial)?;
     let big_endian = h.fields.get("endian").is_some_and(|e| e == "big");
     let encoding = h
@@ -242,7 +243,7 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
         .get("data file")
         .or_else(|| h.fields.get("datafile"))
     {
-        Some(name) => (path.parent().unwrap_or(Path::new(".")).join(name), 0),
+        Some(name) => (detached(path, name, options)?, 0),
         None => (path.to_path_buf(), h.data_offset),
     };
     let skips = Skips::of(path, &h, encoding)?;
@@ -313,6 +314,7 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
         dtype,
         components: components.count,
         data: volume_data,
+        files: vec![path.to_path_buf(), data_path],
     };
     finish(path, decoded, options)
 }

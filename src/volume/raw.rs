@@ -3,7 +3,7 @@
 use std::io::Read;
 use std::path::Path;
 
-use super::load::{decode_voxels, finish, Components, Decoded, ReadOptions};
+use super::load::{admit, decode_voxels, detached, finish, Components, Decoded, ReadOptions};
 use super::orientation::Placement;
 use super::{voxel_count, Volume};
 use crate::error::{Error, Result};
@@ -150,14 +150,48 @@ pub(crate) fn decode_chunks(
         })?;
         values.clear();
         dtype.decode(bytes, big_endian, &mut values);
+        if dtype == DType::F64 {
+            beyond_f32(bytes, big_endian, &values, elements - left, path)?;
+        }
         each(&values);
         left -= n as u64;
     }
     Ok(())
 }
 
+/// Refuses a finite f64 that became ±Inf as f32 (|v| > 3.4e38), so it is
+/// not counted with the file's own NaN/Inf voxels.
+fn beyond_f32(
+    bytes: &[u8],
+    big_endian: bool,
+    values: &[f32],
+    first: u64,
+    path: &Path,
+) -> Result<()> {
+    let original = |i: usize| {
+        let a: [u8; 8] = bytes[8 * i..8 * i + 8].try_into().unwrap_or([0; 8]);
+        if big_endian {
+            f64::from_be_bytes(a)
+        } else {
+            f64::from_le_bytes(a)
+        }
+    };
+    let overflow = (0..values.len()).find(|&i| values[i].is_infinite() && original(i).is_finite());
+    match overflow {
+        None => Ok(()),
+        Some(i) => Err(Error::volume(
+            path,
+            format!(
+                "element {} is {:e}, beyond the 32-bit float range voxray renders in (±3.4e38)",
+                first + i as u64,
+                original(i)
+            ),
+        )),
+    }
+}
+
 pub(crate) fn read(path: &Path, layout: &RawLayout, options: &ReadOptions) -> Result<Volume> {
-    let voxels = voxel_count(layout.dims)?;
+    let voxels = admit(layout.dims, options, path)?;
     if layout.components == 0 || layout.components > 64 {
         return Err(Error::volume(
             path,
@@ -221,6 +255,7 @@ pub(crate) fn read(path: &Path, layout: &RawLayout, options: &ReadOptions) -> Re
         dtype: layout.dtype,
         components,
         data,
+        files: vec![path.to_path_buf()],
     };
     finish(path, decoded, options)
 }
@@ -261,7 +296,7 @@ pub(crate) fn read_sidecar(path: &Path, options: &ReadOptions) -> Result<Volume>
             ))
         }
     };
-    let raw = path.parent().unwrap_or(Path::new(".")).join(&meta.raw_file);
+    let raw = detached(path, &meta.raw_file, options)?;
     if !raw.is_file() {
         return Err(Error::volume(
             path,
@@ -276,5 +311,7 @@ pub(crate) fn read_sidecar(path: &Path, options: &ReadOptions) -> Result<Volume>
         big_endian,
         components: meta.components.unwrap_or(1),
     };
-    read(&raw, &layout, options)
+    let mut volume = read(&raw, &layout, options)?;
+    volume.files.insert(0, path.to_path_buf());
+    Ok(volume)
 }

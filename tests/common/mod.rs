@@ -1,6 +1,8 @@
 //! Shared test set-up: a validated GPU context and small scene builders.
 #![allow(dead_code)]
 
+pub mod dicom;
+
 use voxray::render::{Camera, Frame, Gpu, Mode, Renderer, Scene, TexelFormat, TransferFunction};
 use voxray::vk::MessageLog;
 use voxray::volume::Volume;
@@ -67,6 +69,11 @@ pub fn max_abs_diff(frame: &Frame, reference: &[[f64; 4]]) -> (f64, usize) {
         for c in 0..4 {
             let d = (p[c] as f64 - r[c]).abs();
             assert!(p[c].is_finite(), "pixel {i} channel {c} is {}", p[c]);
+            assert!(
+                r[c].is_finite(),
+                "reference pixel {i} channel {c} is {}",
+                r[c]
+            );
             if d > worst.0 {
                 worst = (d, i);
             }

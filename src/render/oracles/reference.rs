@@ -7,7 +7,7 @@ use half::f16;
 
 use crate::render::camera::{clip_to_box, jitter_phase, Camera};
 use crate::render::march::{sample_lattice, MarchParams};
-use crate::render::passes::gradient::central_difference;
+use crate::render::passes::gradient::{central_difference, relative_spacing};
 use crate::render::scene::{Compositing, Mode, Scene};
 use crate::render::texels::{Normalization, TexelFormat};
 use crate::render::transfer::lookup;
@@ -46,12 +46,13 @@ impl ReferenceVolume {
             .map(|&v| norm.stored(v, format))
             .collect();
         let d = volume.dims.map(|d| d as usize);
+        let relative = relative_spacing(volume.spacing);
         let gradient = with_gradient.then(|| {
             let mut out = Vec::with_capacity(values.len());
             for k in 0..d[2] {
                 for j in 0..d[1] {
                     for i in 0..d[0] {
-                        let g = central_difference(&values, volume.dims, volume.spacing, [i, j, k]);
+                        let g = central_difference(&values, volume.dims, relative, [i, j, k]);
                         let s = values[(k * d[1] + j) * d[0] + i];
                         out.push([g[0], g[1], g[2], s].map(round_f16));
                     }
@@ -103,12 +104,13 @@ impl ReferenceVolume {
     }
 
     /// Central differences of the interpolated field one voxel either side
-    /// of `tc`, in world units: what march.comp's `gradient_at` computes.
+    /// of `tc`, per finest voxel: what march.comp's `gradient_at` computes.
     fn gradient_at(&self, tc: DVec3) -> [f64; 3] {
+        let relative = relative_spacing(self.spacing);
         [0, 1, 2].map(|a| {
             let mut step = DVec3::ZERO;
             step[a] = 1.0 / self.dims[a] as f64;
-            (self.value(tc + step) - self.value(tc - step)) / (2.0 * self.spacing[a])
+            (self.value(tc + step) - self.value(tc - step)) / (2.0 * relative[a])
         })
     }
 

@@ -71,7 +71,7 @@ impl GradientPass {
         )?;
         let push = gradient::Push {
             dims: super::ivec4(dims, 0),
-            spacing: super::vec4(spacing, 0.0),
+            spacing: super::vec4(relative_spacing(spacing), 0.0),
         };
         one.dispatch(&mut rec, (pipeline, set), &push, dims)?;
         super::after_compute_writes(&mut rec, false);
@@ -81,8 +81,23 @@ impl GradientPass {
     }
 }
 
+/// World units per gradient unit: the finest spacing. Gradients are
+/// stored per finest voxel (spacing relative to the finest axis), so their
+/// size is the same whatever unit the file's spacing is in (f16 holds
+/// neither 10^6 per µm nor 10^-6 per m) and shading cannot depend on it.
+pub fn gradient_unit(spacing: [f64; 3]) -> f64 {
+    spacing.iter().copied().fold(f64::INFINITY, f64::min)
+}
+
+/// The spacing gradients are differenced over: in finest voxels.
+pub fn relative_spacing(spacing: [f64; 3]) -> [f64; 3] {
+    let unit = gradient_unit(spacing);
+    spacing.map(|s| s / unit)
+}
+
 /// The gradient the pass computes at voxel (i, j, k) of `values` (x fastest),
-/// in f64: central differences, one-sided at borders, zero across a single voxel.
+/// in f64: central differences over `spacing` (the pass uses
+/// [`relative_spacing`]), one-sided at borders, zero across a single voxel.
 pub fn central_difference(
     values: &[f64],
     dims: [u32; 3],

@@ -133,6 +133,7 @@ impl MarchParams {
         let extent = [0, 1, 2].map(|a| dims[a] as f64 * spacing[a]);
         let min_spacing = spacing.iter().copied().fold(f64::INFINITY, f64::min);
         let brick = scene.brick.edges(spacing);
+        let unit = super::gradient::gradient_unit(spacing);
         MarchParams {
             frame,
             extent: DVec3::from_array(extent),
@@ -157,16 +158,17 @@ impl MarchParams {
             brick,
             grid: crate::render::bricks::brick_grid(dims, brick),
             jitter: scene.jitter,
-            // |∇v| = |∇s|·span: the ramp on stored values is |∇s|·span/(HI−LO) − LO/(HI−LO).
+            // |∇v| = |g|·span/unit for a stored gradient g (per finest voxel,
+            // `unit` world units): the ramp is |g|·span/(unit·(HI−LO)) − LO/(HI−LO).
             gradient_opacity: scene.gradient_opacity.map_or([0.0, 1.0], |[lo, hi]| {
-                [norm.span() / (hi - lo), -lo / (hi - lo)]
+                [norm.span() / (unit * (hi - lo)), -lo / (hi - lo)]
             }),
             tf2d: scene.tf2d.as_ref().map_or([1.0, 0.0, 0.0, 1.0], |t| {
                 let c = t.columns as f64;
                 [
                     (c - 1.0) / c,
                     0.5 / c,
-                    norm.span() / t.gradient_max,
+                    norm.span() / (unit * t.gradient_max),
                     t.rows as f64,
                 ]
             }),

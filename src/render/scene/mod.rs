@@ -113,8 +113,23 @@ impl Scene {
     /// that is shaded or modulated by gradient magnitude, at every sample. Iso needs one normal per ray and
     /// takes it from six extra taps at the hit instead (no texture, no pass).
     pub fn needs_gradients(&self) -> bool {
-        self.mode == Mode::Composite
-            && (self.shaded() || self.gradient_opacity.is_some() || self.tf2d.is_some())
+        Scene::samples_gradients(
+            self.mode,
+            self.shading,
+            self.gradient_opacity.is_some(),
+            self.tf2d.is_some(),
+        )
+    }
+
+    /// The rule of [`Scene::needs_gradients`], for callers with no scene
+    /// yet (the size check made before a volume is read).
+    pub fn samples_gradients(
+        mode: Mode,
+        shading: bool,
+        gradient_opacity: bool,
+        tf2d: bool,
+    ) -> bool {
+        mode == Mode::Composite && (shading || gradient_opacity || tf2d)
     }
 
     /// Whether the gradient texture (and its pass) is needed: gradients at

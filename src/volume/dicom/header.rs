@@ -1,0 +1,298 @@
+//! What a DICOM file says before its pixels, read with dicom-rs up to the
+//! Pixel Data element and checked: every field voxray uses is present and
+//! sane, or refused naming the field and its value, or (where a default is
+//! customary) assumed with a warning that names the value.
+
+use std::path::{Path, PathBuf};
+
+use dicom_dictionary_std::tags;
+use dicom_object::mem::{InMemDicomObject, InMemElement};
+use dicom_object::{OpenFileOptions, Tag};
+use glam::DVec3;
+
+use crate::error::{Error, Result};
+use crate::volume::raw::DType;
+
+/// Native (uncompressed) little-endian: implicit VR, explicit VR.
+const NATIVE: [&str; 2] = ["1.2.840.10008.1.2", "1.2.840.10008.1.2.1"];
+
+/// One file's header, checked.
+pub(super) struct Header {
+    pub file: PathBuf,
+    /// Series Instance UID ("" when the file has none).
+    pub series: String,
+    pub description: String,
+    pub rows: u32,
+    pub columns: u32,
+    pub dtype: DType,
+    /// (column spacing = x, row spacing = y); None when the file gives none.
+    pub pixel_spacing: Option<(f64, f64)>,
+    /// Image Orientation Patient: a row's (x) and a column's (y) direction;
+    /// None when the file gives none.
+    pub orientation: Option<(DVec3, DVec3)>,
+    pub thickness: Option<f64>,
+    /// Image Position Patient per frame, where the file gives one.
+    pub positions: Vec<Option<DVec3>>,
+    pub rescale: (f64, f64),
+    pub explicit_vr: bool,
+}
+
+impl Header {
+    pub fn frame_bytes(&self) -> u64 {
+        self.rows as u64 * self.columns as u64 * self.dtype.bytes() as u64
+    }
+
+    /// The slice normal (row × column), axial when the file gives no orientation.
+    pub fn normal(&self) -> DVec3 {
+        self.orientation
+            .map_or(DVec3::Z, |(r, c)| r.cross(c).normalize_or(DVec3::Z))
+    }
+}
+
+/// Whether `bytes` start as a DICOM Part 10 file: a 128-byte preamble, "DICM".
+pub(super) fn is_dicom(bytes: &[u8]) -> bool {
+    bytes.get(128..132) == Some(b"DICM")
+}
+
+fn find(obj: &InMemDicomObject, tag: Tag) -> Option<&InMemElement> {
+    obj.element_opt(tag).ok().flatten()
+}
+
+/// The first item of sequence `seq`, then of `inner` inside it.
+fn nested(obj: &InMemDicomObject, seq: Tag, inner: Tag) -> Option<&InMemDicomObject> {
+    let outer = find(obj, seq)?.items()?.first()?;
+    find(outer, inner)?.items()?.first()
+}
+
+/// Reads fields off one data set, refusing what is present but unusable.
+struct Fields<'a> {
+    path: &'a Path,
+    obj: &'a InMemDicomObject,
+}
+
+impl Fields<'_> {
+    fn text(&self, e: &InMemElement) -> String {
+        e.to_str()
+            .map_or_else(|_| "(unreadable)".into(), |s| s.trim().to_string())
+    }
+
+    fn bad(&self, name: &str, e: &InMemElement, why: &str) -> Error {
+        let value = self.text(e);
+        Error::volume(self.path, format!("DICOM {name} '{value}' {why}"))
+    }
+
+    /// A whole number ≥ `min`; None when absent.
+    fn count(&self, tag: Tag, name: &str, min: u32) -> Result<Option<u32>> {
+        let Some(e) = find(self.obj, tag) else {
+            return Ok(None);
+        };
+        match e.to_int::<i64>() {
+            Ok(n) if n >= min as i64 && n <= u32::MAX as i64 => Ok(Some(n as u32)),
+            _ => Err(self.bad(
+                name,
+                e,
+                &format!("must be a whole number of at least {min}"),
+            )),
+        }
+    }
+
+    fn required(&self, tag: Tag, name: &str, min: u32) -> Result<u32> {
+        self.count(tag, name, min)?
+            .ok_or_else(|| Error::volume(self.path, format!("DICOM lacks {name}")))
+    }
+
+    /// `n` finite numbers from `e`, each passing `ok`.
+    fn numbers(
+        &self,
+        e: &InMemElement,
+        name: &str,
+        n: usize,
+        ok: fn(f64) -> bool,
+        why: &str,
+    ) -> Result<Vec<f64>> {
+        match e.to_multi_float64() {
+            Ok(v) if v.len() == n && v.iter().all(|x| x.is_finite() && ok(*x)) => Ok(v),
+            _ => Err(self.bad(name, e, why)),
+        }
+    }
+}
+
+/// Reads and checks the header of `path` (the caller knows it is DICOM).
+pub(super) fn read(path: &Path) -> Result<Header> {
+    let obj = OpenFileOptions::new()
+        .read_until(tags::PIXEL_DATA)
+        .open_file(path)
+        .map_err(|e| Error::volume(path, format!("not a readable DICOM file: {e}")))?;
+    let syntax = obj
+        .meta()
+        .transfer_syntax()
+        .trim_end_matches('\0')
+        .to_string();
+    if !NATIVE.contains(&syntax.as_str()) {
+        return Err(Error::volume(
+            path,
+            format!("DICOM transfer syntax {syntax} (compressed or big-endian) is not supported; native little-endian only"),
+        ));
+    }
+    let f = Fields { path, obj: &obj };
+    let rows = f.required(tags::ROWS, "Rows", 1)?;
+    let columns = f.required(tags::COLUMNS, "Columns", 1)?;
+    let samples = f
+        .count(tags::SAMPLES_PER_PIXEL, "Samples per Pixel", 1)?
+        .unwrap_or(1);
+    if samples != 1 {
+        return Err(Error::volume(
+            path,
+            format!("DICOM with {samples} samples per pixel: voxray reads grey images"),
+        ));
+    }
+    let frames = f
+        .count(tags::NUMBER_OF_FRAMES, "Number of Frames", 1)?
+        .unwrap_or(1);
+    let (pixel_spacing, orientation, thickness) = geometry(&f)?;
+    Ok(Header {
+        file: path.to_path_buf(),
+        series: string(&obj, tags::SERIES_INSTANCE_UID),
+        description: string(&obj, tags::SERIES_DESCRIPTION),
+        rows,
+        columns,
+        dtype: dtype(&f)?,
+        pixel_spacing,
+        orientation,
+        thickness,
+        positions: positions(&f, frames)?,
+        rescale: rescale(&f)?,
+        explicit_vr: syntax != NATIVE[0],
+    })
+}
+
+fn string(obj: &InMemDicomObject, tag: Tag) -> String {
+    find(obj, tag)
+        .and_then(|e| e.to_str().ok())
+        .map(|s| s.trim_end_matches('\0').trim().to_string())
+        .unwrap_or_default()
+}
+
+fn dtype(f: &Fields) -> Result<DType> {
+    let bits = f.required(tags::BITS_ALLOCATED, "Bits Allocated", 1)?;
+    let signed = f.count(tags::PIXEL_REPRESENTATION, "Pixel Representation", 0)? == Some(1);
+    Ok(match (bits, signed) {
+        (8, false) => DType::U8,
+        (8, true) => DType::I8,
+        (16, false) => DType::U16,
+        (16, true) => DType::I16,
+        (32, false) => DType::U32,
+        (32, true) => DType::I32,
+        _ => {
+            return Err(Error::volume(
+                f.path,
+                format!("DICOM Bits Allocated {bits} is not supported"),
+            ))
+        }
+    })
+}
+
+type Geometry = (Option<(f64, f64)>, Option<(DVec3, DVec3)>, Option<f64>);
+
+/// Pixel spacing, orientation and slice thickness, from the data set or an
+/// enhanced file's shared functional groups.
+fn geometry(f: &Fields) -> Result<Geometry> {
+    let shared = |seq: Tag, tag: Tag| {
+        find(f.obj, tag).or_else(|| {
+            nested(f.obj, tags::SHARED_FUNCTIONAL_GROUPS_SEQUENCE, seq).and_then(|m| find(m, tag))
+        })
+    };
+    let positive = |x: f64| x > 0.0;
+    let spacing = shared(tags::PIXEL_MEASURES_SEQUENCE, tags::PIXEL_SPACING)
+        .map(|e| {
+            f.numbers(
+                e,
+                "Pixel Spacing",
+                2,
+                positive,
+                "must be two positive numbers (row\\column spacing, mm)",
+            )
+        })
+        .transpose()?
+        .map(|v| (v[1], v[0]));
+    let orientation = shared(
+        tags::PLANE_ORIENTATION_SEQUENCE,
+        tags::IMAGE_ORIENTATION_PATIENT,
+    )
+    .map(|e| {
+        let why = "must be two orthogonal unit vectors (six numbers)";
+        let v = f.numbers(e, "Image Orientation Patient", 6, |_| true, why)?;
+        let (row, column) = (DVec3::new(v[0], v[1], v[2]), DVec3::new(v[3], v[4], v[5]));
+        let unit = |d: DVec3| (d.length() - 1.0).abs() < 1e-3;
+        match unit(row) && unit(column) && row.dot(column).abs() < 1e-3 {
+            true => Ok((row.normalize(), column.normalize())),
+            false => Err(f.bad("Image Orientation Patient", e, why)),
+        }
+    })
+    .transpose()?;
+    let thickness = find(f.obj, tags::SPACING_BETWEEN_SLICES)
+        .or_else(|| shared(tags::PIXEL_MEASURES_SEQUENCE, tags::SLICE_THICKNESS))
+        .and_then(|e| f.numbers(e, "Slice Thickness", 1, positive, "").ok())
+        .map(|v| v[0]);
+    Ok((spacing, orientation, thickness))
+}
+
+/// Image Position Patient per frame: an enhanced file's per-frame groups,
+/// else the data set's own (for a single frame).
+fn positions(f: &Fields, frames: u32) -> Result<Vec<Option<DVec3>>> {
+    let why = "must be three finite numbers (mm)";
+    let position = |e: &InMemElement| {
+        f.numbers(e, "Image Position Patient", 3, |_| true, why)
+            .map(|v| DVec3::new(v[0], v[1], v[2]))
+    };
+    let per_frame = find(f.obj, tags::PER_FRAME_FUNCTIONAL_GROUPS_SEQUENCE).and_then(|e| e.items());
+    if let Some(items) = per_frame {
+        if items.len() != frames as usize {
+            return Err(Error::volume(
+                f.path,
+                format!(
+                    "DICOM Number of Frames is {frames}, the Per-frame Functional Groups hold {} items",
+                    items.len()
+                ),
+            ));
+        }
+        return items
+            .iter()
+            .map(|item| {
+                let p = find(item, tags::PLANE_POSITION_SEQUENCE)
+                    .and_then(|s| s.items()?.first())
+                    .and_then(|p| find(p, tags::IMAGE_POSITION_PATIENT));
+                p.map(position).transpose()
+            })
+            .collect();
+    }
+    let own = find(f.obj, tags::IMAGE_POSITION_PATIENT)
+        .map(position)
+        .transpose()?;
+    Ok(match frames {
+        1 => vec![own],
+        n => vec![None; n as usize],
+    })
+}
+
+fn rescale(f: &Fields) -> Result<(f64, f64)> {
+    let one = |tag: Tag, name: &str, default: f64| -> Result<f64> {
+        match find(f.obj, tag) {
+            None => Ok(default),
+            Some(e) => f
+                .numbers(e, name, 1, |_| true, "must be a finite number")
+                .map(|v| v[0]),
+        }
+    };
+    let slope = one(tags::RESCALE_SLOPE, "Rescale Slope", 1.0)?;
+    if slope == 0.0 {
+        return Err(Error::volume(
+            f.path,
+            "DICOM Rescale Slope '0' maps every pixel to one value",
+        ));
+    }
+    Ok((
+        slope,
+        one(tags::RESCALE_INTERCEPT, "Rescale Intercept", 0.0)?,
+    ))
+}

@@ -1,0 +1,99 @@
+//! Small DICOM files written with dicom-rs, for the reader's tests: one
+//! slice of 4 × 3 uint16 pixels, explicit VR little endian, with every
+//! element the reader uses, each replaceable or removable.
+
+use std::path::Path;
+
+use dicom_core::{DataElement, PrimitiveValue, VR};
+use dicom_dictionary_std::tags;
+use dicom_object::{FileMetaTableBuilder, InMemDicomObject, Tag};
+
+pub const COLUMNS: usize = 4;
+pub const ROWS: usize = 3;
+
+pub struct Dicom {
+    elements: Vec<(Tag, VR, String)>,
+    pub pixels: Vec<u8>,
+}
+
+impl Dicom {
+    /// A slice at z (mm) of `series`: Pixel Spacing 0.7\0.5 (rows 0.7 mm
+    /// apart, columns 0.5), axial, pixel (i, j) = 100·z + 10·j + i.
+    pub fn slice(z: f64, series: &str) -> Dicom {
+        let values: Vec<u16> = (0..ROWS * COLUMNS)
+            .map(|p| (100.0 * z) as u16 + 10 * (p / COLUMNS) as u16 + (p % COLUMNS) as u16)
+            .collect();
+        let elements = vec![
+            (
+                tags::SOP_CLASS_UID,
+                VR::UI,
+                "1.2.840.10008.5.1.4.1.1.4".to_string(),
+            ),
+            (tags::SERIES_INSTANCE_UID, VR::UI, series.to_string()),
+            (tags::SERIES_DESCRIPTION, VR::LO, format!("series {series}")),
+            (tags::IMAGE_POSITION_PATIENT, VR::DS, format!("0\\0\\{z}")),
+            (
+                tags::IMAGE_ORIENTATION_PATIENT,
+                VR::DS,
+                "1\\0\\0\\0\\1\\0".into(),
+            ),
+            (tags::SAMPLES_PER_PIXEL, VR::US, "1".into()),
+            (tags::ROWS, VR::US, ROWS.to_string()),
+            (tags::COLUMNS, VR::US, COLUMNS.to_string()),
+            (tags::PIXEL_SPACING, VR::DS, "0.7\\0.5".into()),
+            (tags::BITS_ALLOCATED, VR::US, "16".into()),
+            (tags::PIXEL_REPRESENTATION, VR::US, "0".into()),
+        ];
+        Dicom {
+            elements,
+            pixels: values.iter().flat_map(|v| v.to_le_bytes()).collect(),
+        }
+    }
+
+    /// Sets (or adds) one element, given as its text.
+    pub fn set(mut self, tag: Tag, vr: VR, value: &str) -> Dicom {
+        self.elements.retain(|e| e.0 != tag);
+        self.elements.push((tag, vr, value.to_string()));
+        self
+    }
+
+    pub fn remove(mut self, tag: Tag) -> Dicom {
+        self.elements.retain(|e| e.0 != tag);
+        self
+    }
+
+    pub fn write(&self, path: &Path) {
+        let mut obj = InMemDicomObject::new_empty();
+        for (tag, vr, text) in &self.elements {
+            let value = match vr {
+                VR::US => PrimitiveValue::from(text.parse::<u16>().expect("a US value")),
+                _ => PrimitiveValue::from(text.as_str()),
+            };
+            obj.put(DataElement::new(*tag, *vr, value));
+        }
+        obj.put(DataElement::new(
+            tags::PIXEL_DATA,
+            VR::OB,
+            PrimitiveValue::from(self.pixels.clone()),
+        ));
+        let meta = FileMetaTableBuilder::new()
+            .transfer_syntax("1.2.840.10008.1.2.1")
+            .media_storage_sop_class_uid("1.2.840.10008.5.1.4.1.1.4")
+            .media_storage_sop_instance_uid(format!("1.2.3.{}", path.display().to_string().len()));
+        obj.with_meta(meta)
+            .expect("a file meta group")
+            .write_to_file(path)
+            .expect("the DICOM file is written");
+    }
+}
+
+/// Overwrites the Pixel Data element's declared length in a written file.
+pub fn patch_pixel_length(path: &Path, length: u32) {
+    let mut bytes = std::fs::read(path).unwrap();
+    let at = bytes
+        .windows(4)
+        .rposition(|w| w == [0xE0, 0x7F, 0x10, 0x00])
+        .expect("a Pixel Data element");
+    bytes[at + 8..at + 12].copy_from_slice(&length.to_le_bytes());
+    std::fs::write(path, bytes).unwrap();
+}

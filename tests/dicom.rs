@@ -1,0 +1,282 @@
+//! The DICOM reader on series written for the purpose (tests/common/dicom.rs):
+//! slices ordered by position whatever their file names, folders with other
+//! files and several series, and every contradiction refused naming the
+//! field and its value — checked from the headers, before any pixels.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use common::dicom::{patch_pixel_length, Dicom, COLUMNS, ROWS};
+use dicom_core::VR;
+use dicom_dictionary_std::tags;
+use voxray::volume::{ReadOptions, SizeLimit, Volume};
+
+/// A fresh folder holding `slices` as `name` → file.
+fn folder(test: &str, slices: &[(&str, Dicom)]) -> PathBuf {
+    let dir = common::scratch_in("dicom", test);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    for (name, d) in slices {
+        d.write(&dir.join(name));
+    }
+    dir
+}
+
+fn read(path: &Path) -> voxray::Result<Volume> {
+    Volume::read(path, &ReadOptions::default())
+}
+
+fn refused(path: &Path, options: &ReadOptions) -> String {
+    let started = Instant::now();
+    let err = match Volume::read(path, options) {
+        Ok(v) => panic!("{}: read {:?}", path.display(), v.dims),
+        Err(e) => e.to_string(),
+    };
+    assert!(started.elapsed() < Duration::from_secs(1), "{err}");
+    assert!(!err.contains('\n'), "one line: {err}");
+    err
+}
+
+/// Three slices 2 mm apart, named out of order: stacked by position, the
+/// spacing from the positions and Pixel Spacing (x = column spacing).
+#[test]
+fn a_series_is_ordered_by_position() {
+    let dir = folder(
+        "ordered",
+        &[
+            ("b.dcm", Dicom::slice(0.0, "1.2.3")),
+            ("a.dcm", Dicom::slice(4.0, "1.2.3")),
+            ("c.dcm", Dicom::slice(2.0, "1.2.3")),
+        ],
+    );
+    let v = read(&dir).unwrap();
+    assert_eq!(v.dims, [COLUMNS as u32, ROWS as u32, 3]);
+    assert_eq!(v.spacing, [0.5, 0.7, 2.0]);
+    for (k, z) in [0.0, 2.0, 4.0].iter().enumerate() {
+        for j in 0..ROWS {
+            for i in 0..COLUMNS {
+                let expected = 100.0 * z + 10.0 * j as f64 + i as f64;
+                assert_eq!(v.at(i, j, k) as f64, expected, "voxel {i},{j},{k}");
+            }
+        }
+    }
+    assert!(v.warnings.is_empty(), "{:?}", v.warnings);
+}
+
+/// Rescale Slope/Intercept turn stored values into HU.
+#[test]
+fn rescale_is_applied() {
+    let slice = Dicom::slice(0.0, "1.2.3")
+        .set(tags::RESCALE_SLOPE, VR::DS, "2")
+        .set(tags::RESCALE_INTERCEPT, VR::DS, "-1024");
+    let v = read(&folder("rescale", &[("s.dcm", slice)]).join("s.dcm")).unwrap();
+    assert_eq!(v.at(1, 2, 0), (2 * 21 - 1024) as f32);
+}
+
+/// A README beside the slices is skipped and named in a warning; the CLI
+/// prints it on stderr and still succeeds.
+#[test]
+fn other_files_are_skipped_with_a_warning() {
+    let dir = folder(
+        "readme",
+        &[
+            ("1.dcm", Dicom::slice(0.0, "1.2.3")),
+            ("2.dcm", Dicom::slice(1.0, "1.2.3")),
+        ],
+    );
+    std::fs::write(dir.join("README.txt"), "notes").unwrap();
+    let v = read(&dir).unwrap();
+    assert_eq!(v.dims[2], 2);
+    assert_eq!(v.warnings.len(), 1, "{:?}", v.warnings);
+    assert!(v.warnings[0].contains("README.txt"), "{:?}", v.warnings);
+    let run = common::voxray(&["info", dir.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "{err}");
+    assert!(
+        err.contains("warning: skipped") && err.contains("README.txt"),
+        "{err}"
+    );
+}
+
+/// Two series in one folder: refused with a list, read by number or UID.
+#[test]
+fn series_are_chosen_by_number_or_uid() {
+    let dir = folder(
+        "two",
+        &[
+            ("a1.dcm", Dicom::slice(0.0, "1.2.3.4")),
+            ("a2.dcm", Dicom::slice(1.0, "1.2.3.4")),
+            ("b1.dcm", Dicom::slice(0.0, "1.2.9")),
+        ],
+    );
+    let err = refused(&dir, &ReadOptions::default());
+    assert!(err.contains("holds 2 series"), "{err}");
+    assert!(
+        err.contains("1: 1.2.3.4 'series 1.2.3.4' (2 files)"),
+        "{err}"
+    );
+    assert!(err.contains("2: 1.2.9"), "{err}");
+    let with = |s: &str| ReadOptions {
+        series: Some(s.to_string()),
+        ..ReadOptions::default()
+    };
+    assert_eq!(Volume::read(&dir, &with("1")).unwrap().dims[2], 2);
+    assert_eq!(Volume::read(&dir, &with("1.2.9")).unwrap().dims[2], 1);
+    assert!(refused(&dir, &with("3")).contains("series 1 to 2"));
+    assert!(refused(&dir, &with("1.2.7")).contains("no such Series Instance UID"));
+}
+
+/// Each contradiction is refused naming the field and the value.
+#[test]
+fn contradictory_headers_are_refused() {
+    let cases = [
+        (tags::NUMBER_OF_FRAMES, VR::IS, "0", "Number of Frames '0'"),
+        (
+            tags::NUMBER_OF_FRAMES,
+            VR::IS,
+            "-1",
+            "Number of Frames '-1'",
+        ),
+        (
+            tags::NUMBER_OF_FRAMES,
+            VR::IS,
+            "ten",
+            "Number of Frames 'ten'",
+        ),
+        (tags::PIXEL_SPACING, VR::DS, "0\\0", "Pixel Spacing '0\\0'"),
+        (
+            tags::PIXEL_SPACING,
+            VR::DS,
+            "nan\\nan",
+            "Pixel Spacing 'nan\\nan'",
+        ),
+        (
+            tags::PIXEL_SPACING,
+            VR::DS,
+            "-1\\-1",
+            "Pixel Spacing '-1\\-1'",
+        ),
+        (
+            tags::IMAGE_ORIENTATION_PATIENT,
+            VR::DS,
+            "1\\0\\0\\1\\0\\0",
+            "Image Orientation Patient",
+        ),
+        (
+            tags::IMAGE_POSITION_PATIENT,
+            VR::DS,
+            "0\\inf\\0",
+            "Image Position Patient",
+        ),
+        (tags::RESCALE_SLOPE, VR::DS, "0", "Rescale Slope '0'"),
+    ];
+    for (i, (tag, vr, value, named)) in cases.into_iter().enumerate() {
+        let dir = folder(
+            &format!("bad{i}"),
+            &[("s.dcm", Dicom::slice(0.0, "1.2.3").set(tag, vr, value))],
+        );
+        let err = refused(&dir.join("s.dcm"), &ReadOptions::default());
+        assert!(err.contains(named), "{value}: {err}");
+    }
+}
+
+/// Ten frames declared, one frame of pixels present: refused, not one of ten.
+#[test]
+fn frames_the_pixels_do_not_hold_are_refused() {
+    let slice = Dicom::slice(0.0, "1.2.3").set(tags::NUMBER_OF_FRAMES, VR::IS, "10");
+    let dir = folder("frames", &[("s.dcm", slice)]);
+    let err = refused(&dir.join("s.dcm"), &ReadOptions::default());
+    assert!(err.contains("Pixel Data"), "{err}");
+}
+
+/// A slice turned another way, or without a position, is not stacked in.
+#[test]
+fn a_slice_that_does_not_belong_is_refused() {
+    let turned = Dicom::slice(2.0, "1.2.3").set(
+        tags::IMAGE_ORIENTATION_PATIENT,
+        VR::DS,
+        "0\\1\\0\\0\\0\\-1",
+    );
+    let dir = folder(
+        "turned",
+        &[("1.dcm", Dicom::slice(0.0, "1.2.3")), ("2.dcm", turned)],
+    );
+    let err = refused(&dir, &ReadOptions::default());
+    assert!(
+        err.contains("2.dcm") && err.contains("Image Orientation Patient differs"),
+        "{err}"
+    );
+    let lost = Dicom::slice(2.0, "1.2.3").remove(tags::IMAGE_POSITION_PATIENT);
+    let dir = folder(
+        "lost",
+        &[("1.dcm", Dicom::slice(0.0, "1.2.3")), ("2.dcm", lost)],
+    );
+    let err = refused(&dir, &ReadOptions::default());
+    assert!(
+        err.contains("2.dcm") && err.contains("lacks Image Position Patient"),
+        "{err}"
+    );
+    let twin = folder(
+        "twin",
+        &[
+            ("1.dcm", Dicom::slice(1.0, "1.2.3")),
+            ("2.dcm", Dicom::slice(1.0, "1.2.3")),
+        ],
+    );
+    assert!(refused(&twin, &ReadOptions::default()).contains("share a slice position"));
+}
+
+/// Missing in-plane spacing: 1 mm assumed, and said.
+#[test]
+fn missing_spacing_is_a_warning_naming_the_value() {
+    let slice = Dicom::slice(0.0, "1.2.3").remove(tags::PIXEL_SPACING);
+    let v = read(&folder("nospacing", &[("s.dcm", slice)]).join("s.dcm")).unwrap();
+    assert_eq!(&v.spacing[..2], &[1.0, 1.0]);
+    assert!(
+        v.warnings
+            .iter()
+            .any(|w| w.contains("no Pixel Spacing; assuming 1 × 1 mm")),
+        "{:?}",
+        v.warnings
+    );
+}
+
+/// A Pixel Data length of 0xFFFFFFF0 in a small file is refused from the
+/// file's size, with no allocation of the length.
+#[test]
+fn a_pixel_length_past_the_file_is_refused() {
+    let dir = folder("length", &[("s.dcm", Dicom::slice(0.0, "1.2.3"))]);
+    let file = dir.join("s.dcm");
+    patch_pixel_length(&file, 0xFFFF_FFF0);
+    let err = refused(&file, &ReadOptions::default());
+    assert!(err.contains("declares 4294967280 bytes"), "{err}");
+}
+
+/// The size limit is checked from the headers, before any pixels are read.
+#[test]
+fn limits_are_checked_before_the_pixels() {
+    let dir = folder(
+        "limit",
+        &[
+            ("1.dcm", Dicom::slice(0.0, "1.2.3")),
+            ("2.dcm", Dicom::slice(1.0, "1.2.3")),
+        ],
+    );
+    // Truncated pixels: the limit is said, not the damage (never read).
+    patch_pixel_length(&dir.join("2.dcm"), 0xFFFF_FFF0);
+    let limit = SizeLimit {
+        device_side: 3,
+        ..SizeLimit::downsample(1)
+    };
+    let options = ReadOptions {
+        limit: Some(limit),
+        ..ReadOptions::default()
+    };
+    let err = refused(&dir, &options);
+    assert!(
+        err.contains("maxImageDimension3D 3") && err.contains("--downsample 2"),
+        "{err}"
+    );
+}
