@@ -247,7 +247,9 @@ fn distance_to_sphere_matches_analytic_depth() {
 /// Sub-voxel filtering precision: a linear ramp v_i = i sampled between voxel
 /// centres must come back as x − ½ exactly (to f32), not in 1/256 steps as
 /// 8-bit filter weights would give. `--view -y` of a 64×1×1 volume at 10
-/// pixels per voxel puts samples at every tenth of a voxel.
+/// pixels per voxel puts samples at every tenth of a voxel: pixels are
+/// square, so the 640 × 1 image fits the 64 × 1 face at a pixel of 1 and
+/// zoom 10 narrows it to 0.1 (the image then spans the face's width).
 #[test]
 fn trilinear_weights_are_full_precision() {
     let (gpu, log) = common::gpu();
@@ -256,6 +258,7 @@ fn trilinear_weights_are_full_precision() {
     let volume = Volume::new([n, 1, 1], [1.0; 3], voxray::volume::DType::F32, data).unwrap();
     let camera = voxray::render::Camera {
         view: Some(voxray::render::ViewAxis::NegY),
+        zoom: 10.0,
         ..Default::default()
     };
     let scene = common::scene(

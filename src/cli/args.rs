@@ -185,9 +185,10 @@ pub struct SceneArgs {
     /// Volume file (.nrrd/.nhdr, .nii/.nii.gz/.hdr, .mha/.mhd, .dcm or a DICOM folder, a .json
     /// sidecar, or .raw with --dims/--dtype). None: the built-in head.
     pub volume: Option<PathBuf>,
-    /// Image size WxH.
+    /// Image size WxH in pixels; WIDTHx or xHEIGHT sizes the other side from
+    /// the view (an axis view's face; an orbit is square).
     #[arg(long, default_value = "512x512", value_parser = parse_size)]
-    pub size: (u32, u32),
+    pub size: (Option<u32>, Option<u32>),
     /// Ray function.
     #[arg(long, default_value = "composite", value_parser = Named::<Mode>::new())]
     pub mode: Mode,
@@ -233,14 +234,21 @@ pub struct SceneArgs {
     pub elevation: f64,
     #[arg(long, default_value_t = 1.0, value_parser = finite_f64)]
     pub zoom: f64,
-    /// Vertical field of view of the perspective camera, degrees.
+    /// Field of view of the perspective camera across the image's narrower side, degrees.
     #[arg(long, default_value_t = 30.0, value_parser = finite_f64)]
     pub fov: f64,
     /// Orthographic instead of perspective.
     #[arg(long)]
     pub ortho: bool,
-    /// Axis view framing one face exactly (orthographic).
-    #[arg(long, allow_hyphen_values = true, value_parser = Named::<ViewAxis>::new())]
+    /// Axis or anatomical view framing one face of the box (orthographic;
+    /// --zoom applies): x -x y -y z -z, anterior posterior left right
+    /// superior inferior, or axial coronal sagittal (radiological display).
+    #[arg(
+        long,
+        allow_hyphen_values = true,
+        value_parser = Named::<ViewAxis>::new(),
+        conflicts_with_all = ["azimuth", "elevation", "ortho", "fov"]
+    )]
     pub view: Option<ViewAxis>,
     /// Background R,G,B in [0, 1] for PNG output.
     #[arg(long, default_value = "0,0,0", value_parser = parse_f64x3)]
@@ -417,14 +425,21 @@ fn parse_brick(s: &str) -> Result<Brick, String> {
     Ok(brick)
 }
 
-fn parse_size(s: &str) -> Result<(u32, u32), String> {
-    let v = numbers::<2>(&s.to_lowercase(), 'x')?;
-    if v.iter()
-        .any(|x| *x < 1.0 || x.fract() != 0.0 || *x > u32::MAX as f64)
-    {
-        return Err(format!(
-            "size '{s}' must be WxH with whole positive numbers"
-        ));
+fn parse_size(s: &str) -> Result<(Option<u32>, Option<u32>), String> {
+    let bad = || format!("size '{s}' must be WxH, Wx or xH with whole positive numbers");
+    let lower = s.to_lowercase();
+    let (w, h) = lower.split_once('x').ok_or_else(bad)?;
+    let side = |t: &str| match t.trim() {
+        "" => Ok(None),
+        t => t
+            .parse::<u32>()
+            .ok()
+            .filter(|&n| n >= 1)
+            .map(Some)
+            .ok_or_else(bad),
+    };
+    match (side(w)?, side(h)?) {
+        (None, None) => Err(bad()),
+        size => Ok(size),
     }
-    Ok((v[0] as u32, v[1] as u32))
 }

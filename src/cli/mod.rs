@@ -225,6 +225,19 @@ pub struct Prepared {
     pub phantom: Option<(Phantom, u32)>,
 }
 
+/// `--size` with a missing side filled in: an axis view's face keeps its
+/// shape (square pixels), an orbit's frame is square.
+fn image_size(size: (Option<u32>, Option<u32>), camera: &Camera, extent: [f64; 3]) -> (u32, u32) {
+    let (face_w, face_h) = camera.view.map_or((1.0, 1.0), |v| v.face(extent));
+    let side = |n: u32, ratio: f64| (n as f64 * ratio).round().clamp(1.0, u32::MAX as f64) as u32;
+    match size {
+        (Some(w), Some(h)) => (w, h),
+        (Some(w), None) => (w, side(w, face_h / face_w)),
+        (None, Some(h)) => (side(h, face_w / face_h), h),
+        (None, None) => (512, 512),
+    }
+}
+
 /// The device a scene renders on, with validation when asked.
 pub fn open_gpu(args: &SceneArgs) -> Result<Gpu> {
     let validate = args.validate || std::env::var("VOXRAY_VALIDATE").is_ok_and(|v| v == "1");
@@ -291,12 +304,13 @@ pub fn prepare(args: &SceneArgs, gpu: &Gpu) -> Result<Prepared> {
         Some(path) => path.display().to_string(),
         None => format!("phantom {}", args.phantom.unwrap_or(Phantom::Head).name()),
     };
+    let size = image_size(args.size, &camera, volume.extent());
     Ok(Prepared {
         volume,
         label,
         scene,
         camera,
-        size: args.size,
+        size,
         format: args.format,
         read_ms: started.elapsed().as_secs_f64() * 1e3,
         phantom,

@@ -162,6 +162,39 @@ mod tests {
         assert_eq!(sagittal.map(|o| o.code()).ok().as_deref(), Some("PIL"));
     }
 
+    /// Direction vectors need not be unit length (NRRD space directions
+    /// carry the spacing): the tilt is an angle all the same.
+    #[test]
+    fn tilt_ignores_the_length_of_directions() {
+        let t = 10f64.to_radians();
+        let o = Orientation::from_directions([
+            [5.0 * t.cos(), 5.0 * t.sin(), 0.],
+            [0., 0.5, 0.],
+            [0., 0., 3.0],
+        ])
+        .map(|o| o.tilt_degrees)
+        .unwrap_or(f64::NAN);
+        assert!((o - 10.0).abs() < 1e-9, "{o}");
+    }
+
+    /// A grid reversed along every axis (RAI read as LPS: −x, −y, −z) is not
+    /// canonical, and turning it reverses the voxel order.
+    #[test]
+    fn an_all_reversed_grid_is_turned() {
+        let o = Orientation::from_directions([[-1., 0., 0.], [0., -1., 0.], [0., 0., -1.]])
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert!(!o.is_canonical());
+        let placement = Placement {
+            dims: [2, 2, 2],
+            spacing: [1.0; 3],
+            origin: [0.0; 3],
+        };
+        let data: Vec<f32> = (0..8).map(|v| v as f32).collect();
+        let (out, p) = reorient(data, placement, &o);
+        assert_eq!(out, [7.0, 6.0, 5.0, 4.0, 3.0, 2.0, 1.0, 0.0]);
+        assert_eq!(p.origin, [-1.0; 3]);
+    }
+
     #[test]
     fn tilt_is_the_snapping_angle() {
         let t = 10f64.to_radians();

@@ -315,3 +315,51 @@ pub(crate) fn read_sidecar(path: &Path, options: &ReadOptions) -> Result<Volume>
     volume.files.insert(0, path.to_path_buf());
     Ok(volume)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every name a header or sidecar may use, voxray's and the long ones.
+    #[test]
+    fn dtype_names_and_aliases() {
+        let cases = [
+            (
+                DType::U8,
+                &["u8", "uint8", "uchar", "unsigned char", "uint8_t"][..],
+            ),
+            (
+                DType::U16,
+                &["u16", "uint16", "ushort", "unsigned short", "uint16_t"],
+            ),
+            (
+                DType::U32,
+                &["u32", "uint32", "uint", "unsigned int", "uint32_t"],
+            ),
+            (DType::F64, &["f64", "float64", "double"]),
+        ];
+        for (dtype, names) in cases {
+            for name in names {
+                assert_eq!(DType::parse(name), Some(dtype), "{name}");
+            }
+            assert_eq!(DType::parse(dtype.name()), Some(dtype));
+        }
+        assert_eq!(DType::parse("u31"), None);
+    }
+
+    /// Deflate expands at most ~1032-fold: more from fewer bytes is refused
+    /// by the guard itself (naming both sizes), not by a failed allocation.
+    #[test]
+    fn compressed_sizes_are_guarded() {
+        let path = Path::new("v.nrrd");
+        assert!(check_compressed_fits(path, 1032 * 20, 20).is_ok());
+        let err = check_compressed_fits(path, 1032 * 20 + 1, 20)
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        assert!(
+            err.contains("promises 20641 bytes") && err.contains("than 20 compressed"),
+            "{err}"
+        );
+    }
+}

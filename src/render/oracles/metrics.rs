@@ -128,6 +128,36 @@ mod tests {
         }
     }
 
+    /// Two flat images, pure red against pure green: no variance, so SSIM
+    /// is its luminance term alone, (2·μa·μb + C1)/(μa² + μb² + C1), with
+    /// μ the Rec. 709 weights 0.2126 and 0.7152 and C1 = 0.01².
+    #[test]
+    fn ssim_of_flat_colours_is_the_luminance_term() {
+        let flat = |rgb: [f32; 3]| Frame {
+            width: 13,
+            height: 7,
+            pixels: vec![[rgb[0], rgb[1], rgb[2], 1.0]; 91],
+        };
+        let e = ImageError::between(&flat([1.0, 0.0, 0.0]), &flat([0.0, 1.0, 0.0]))
+            .unwrap_or_else(|e| panic!("{e}"));
+        let (a, b, c1) = (0.2126, 0.7152, 1e-4);
+        let expected = (2.0 * a * b + c1) / (a * a + b * b + c1);
+        assert!(
+            (e.ssim - expected).abs() < 1e-12,
+            "{} vs {expected}",
+            e.ssim
+        );
+        // Blue's weight, 0.0722, against black.
+        let e = ImageError::between(&flat([0.0, 0.0, 1.0]), &flat([0.0; 3]))
+            .unwrap_or_else(|e| panic!("{e}"));
+        let expected = c1 / (0.0722f64.powi(2) + c1);
+        assert!(
+            (e.ssim - expected).abs() < 1e-12,
+            "{} vs {expected}",
+            e.ssim
+        );
+    }
+
     #[test]
     fn identical_images_are_perfect() {
         let a = frame(16, 12, |x, y| (x * y) as f32 / 200.0);

@@ -1,17 +1,27 @@
 //! Cameras: an orbit around the volume's centre, or an axis view that frames
-//! one face of the box exactly. Both reduce to a `RayFrame`.
+//! one face of the box. Both reduce to a `RayFrame` with square pixels in
+//! world units: what does not fill the image's shape is letterboxed.
 
 use glam::DVec3;
 
 named_enum! {
-    /// Which face an axis view looks at: `Z` sits on the +z side looking down −z.
+    /// Which face an axis view looks at: `Z` sits on the +z side looking
+    /// down −z. The anatomical names read the grid as LPS (+x left, +y
+    /// posterior, +z superior: what the readers turn files with a patient
+    /// frame to); axial, coronal and sagittal are the radiological displays.
     pub enum ViewAxis {
-        X = 0 => "x" | "+x": "from +x, looking down -x",
-        NegX = 1 => "-x": "from -x, looking down +x",
-        Y = 2 => "y" | "+y": "from +y, looking down -y",
-        NegY = 3 => "-y": "from -y, looking down +y",
-        Z = 4 => "z" | "+z": "from +z, looking down -z",
-        NegZ = 5 => "-z": "from -z, looking down +z",
+        X = 0 => "x" | "+x": "from +x, looking down -x (up +z)",
+        NegX = 1 => "-x": "from -x, looking down +x (up +z)",
+        Y = 2 => "y" | "+y": "from +y, looking down -y (up +z)",
+        NegY = 3 => "-y": "from -y, looking down +y (up +z)",
+        Z = 4 => "z" | "+z": "from +z, looking down -z (up +y)",
+        NegZ = 5 => "-z": "from -z, looking down +z (up +y)",
+        Anterior = 6 => "anterior" | "coronal": "facing the patient: left on image right, superior up (coronal)",
+        Posterior = 7 => "posterior": "from behind: right on image right, superior up",
+        Left = 8 => "left" | "sagittal": "from the patient's left: anterior on image left, superior up (sagittal)",
+        Right = 9 => "right": "from the patient's right: anterior on image right, superior up",
+        Superior = 10 => "superior": "from above: right on image right, anterior up",
+        Inferior = 11 => "inferior" | "axial": "from the feet: left on image right, anterior up (axial)",
     }
 }
 
@@ -19,13 +29,23 @@ impl ViewAxis {
     /// (forward, image up). Image right is forward × up.
     fn basis(self) -> (DVec3, DVec3) {
         match self {
-            ViewAxis::X => (DVec3::NEG_X, DVec3::Z),
-            ViewAxis::NegX => (DVec3::X, DVec3::Z),
-            ViewAxis::Y => (DVec3::NEG_Y, DVec3::Z),
-            ViewAxis::NegY => (DVec3::Y, DVec3::Z),
+            ViewAxis::X | ViewAxis::Left => (DVec3::NEG_X, DVec3::Z),
+            ViewAxis::NegX | ViewAxis::Right => (DVec3::X, DVec3::Z),
+            ViewAxis::Y | ViewAxis::Posterior => (DVec3::NEG_Y, DVec3::Z),
+            ViewAxis::NegY | ViewAxis::Anterior => (DVec3::Y, DVec3::Z),
             ViewAxis::Z => (DVec3::NEG_Z, DVec3::Y),
             ViewAxis::NegZ => (DVec3::Z, DVec3::Y),
+            ViewAxis::Superior => (DVec3::NEG_Z, DVec3::NEG_Y),
+            ViewAxis::Inferior => (DVec3::Z, DVec3::NEG_Y),
         }
+    }
+
+    /// The face's (width, height) in world units for a box of `extent`.
+    pub fn face(self, extent: [f64; 3]) -> (f64, f64) {
+        let (forward, up) = self.basis();
+        let size = DVec3::from_array(extent);
+        let across = |d: DVec3| (d.abs() * size).element_sum();
+        (across(forward.cross(up)), across(up))
     }
 }
 
@@ -35,9 +55,10 @@ pub struct Camera {
     pub azimuth: f64,
     /// Degrees above the xy plane.
     pub elevation: f64,
-    /// > 1 moves closer (perspective) or narrows the view (orthographic).
+    /// > 1 moves closer (perspective) or narrows the view (orthographic, axis views).
     pub zoom: f64,
-    /// Vertical field of view of the perspective camera, degrees.
+    /// Field of view of the perspective camera across the image's narrower
+    /// dimension, degrees.
     pub fov: f64,
     pub orthographic: bool,
     /// An axis view replaces the orbit: orthographic, framing the box face.
@@ -89,17 +110,25 @@ impl RayFrame {
 
 impl Camera {
     /// The rays for a box `[0, extent]` seen in a `width` × `height` image.
+    /// Pixels are square in world units: an axis view fits the face, an
+    /// orbit the bounding sphere, in whichever image dimension is tighter.
     pub fn frame(&self, extent: [f64; 3], width: u32, height: u32) -> RayFrame {
         let size = DVec3::from_array(extent);
         let centre = size / 2.0;
         let radius = size.length() / 2.0;
-        let aspect = width as f64 / height.max(1) as f64;
+        let (w, h) = (width.max(1) as f64, height.max(1) as f64);
+        let zoom = self.zoom.max(1e-6);
+        // Half the image's (width, height) for a world size that must fit
+        // (fit_w × fit_h): one pixel edge is the larger of the two ratios.
+        let half = |fit_w: f64, fit_h: f64| {
+            let pixel = (fit_w / w).max(fit_h / h) / zoom;
+            (pixel * w / 2.0, pixel * h / 2.0)
+        };
         if let Some(axis) = self.view {
             let (forward, up) = axis.basis();
             let right = forward.cross(up);
-            // Half the box along each image axis: the face fills the image exactly.
-            let half_w = (right.abs() * size).element_sum() / 2.0;
-            let half_h = (up.abs() * size).element_sum() / 2.0;
+            let (face_w, face_h) = axis.face(extent);
+            let (half_w, half_h) = half(face_w, face_h);
             let depth = (forward.abs() * size).element_sum();
             return RayFrame {
                 eye: centre - forward * (depth / 2.0 + 1.0),
@@ -121,28 +150,28 @@ impl Camera {
         };
         let right = forward.cross(up_hint).normalize();
         let up = right.cross(forward);
-        let zoom = self.zoom.max(1e-6);
         if self.orthographic {
-            let half_h = radius / zoom;
+            let (half_w, half_h) = half(2.0 * radius, 2.0 * radius);
             RayFrame {
                 eye: centre - forward * (2.0 * radius + 1.0),
-                origin_dx: right * half_h * aspect,
+                origin_dx: right * half_w,
                 origin_dy: up * half_h,
                 dir: forward,
                 dir_dx: DVec3::ZERO,
                 dir_dy: DVec3::ZERO,
             }
         } else {
+            // The sphere's silhouette fills the fov across the narrower side.
             let half_angle = (self.fov.clamp(1.0, 170.0) / 2.0).to_radians();
             let distance = radius / half_angle.sin() / zoom;
-            let t = half_angle.tan();
+            let t = half_angle.tan() / w.min(h);
             RayFrame {
                 eye: centre - forward * distance,
                 origin_dx: DVec3::ZERO,
                 origin_dy: DVec3::ZERO,
                 dir: forward,
-                dir_dx: right * t * aspect,
-                dir_dy: up * t,
+                dir_dx: right * t * w,
+                dir_dy: up * t * h,
             }
         }
     }

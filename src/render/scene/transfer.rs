@@ -267,3 +267,27 @@ pub fn lookup(table: &[[f64; 4]], u: f64) -> [f64; 4] {
     let f = x - i as f64;
     [0, 1, 2, 3].map(|k| table[i][k] * (1.0 - f) + table[j][k] * f)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A step at one value (two points at 5: blue at and below, red above)
+    /// gets a unit-wide table, 5 to 6, blue at its first entry (values ≤ 5
+    /// clamp there) and red at its last (values ≥ 6).
+    #[test]
+    fn coincident_points_widen_the_domain() {
+        let (blue, red) = ([0.0, 0.0, 1.0, 1.0], [1.0, 0.0, 0.0, 1.0]);
+        let step = TransferFunction {
+            points: vec![cp(5.0, blue), cp(5.0, red)],
+        };
+        assert_eq!(step.domain(), (5.0, 6.0));
+        let table = step.bake(None);
+        assert_eq!(table[0], blue);
+        assert_eq!(table[LUT_SIZE - 1], red);
+        assert_eq!(step.eval(4.0), blue);
+        assert_eq!(step.eval(5.5), red);
+        let ramp = TransferFunction::gray(-2.0, 3.0);
+        assert_eq!(ramp.domain(), (-2.0, 3.0));
+    }
+}
