@@ -280,3 +280,76 @@ fn limits_are_checked_before_the_pixels() {
         "{err}"
     );
 }
+
+/// A frame count past the file's size is refused from the header (no
+/// allocation of 2^32 frames).
+#[test]
+fn a_frame_count_past_the_file_is_refused_from_the_header() {
+    let slice = Dicom::slice(0.0, "1.2.3").set(tags::NUMBER_OF_FRAMES, VR::IS, "4294967295");
+    let dir = folder("many-frames", &[("s.dcm", slice)]);
+    let err = refused(&dir.join("s.dcm"), &ReadOptions::default());
+    assert!(
+        err.contains("Number of Frames 4294967295") && err.contains("the file holds"),
+        "{err}"
+    );
+}
+
+/// A DICOM file that is not an image (no Rows: a DICOMDIR, a report) is
+/// skipped like a README; a missing slice is refused, not stretched over.
+#[test]
+fn non_images_are_skipped_and_holes_refused() {
+    let report = Dicom::slice(9.0, "1.2.3").remove(tags::ROWS);
+    let dir = folder(
+        "report",
+        &[
+            ("1.dcm", Dicom::slice(0.0, "1.2.3")),
+            ("2.dcm", Dicom::slice(1.0, "1.2.3")),
+            ("sr.dcm", report),
+        ],
+    );
+    let v = read(&dir).unwrap();
+    assert_eq!(v.dims[2], 2);
+    assert!(
+        v.warnings
+            .iter()
+            .any(|w| w.contains("sr.dcm") && w.contains("not a DICOM image")),
+        "{:?}",
+        v.warnings
+    );
+    let hole = folder(
+        "hole",
+        &[
+            ("1.dcm", Dicom::slice(0.0, "1.2.3")),
+            ("2.dcm", Dicom::slice(1.0, "1.2.3")),
+            ("4.dcm", Dicom::slice(3.0, "1.2.3")),
+        ],
+    );
+    let err = refused(&hole, &ReadOptions::default());
+    assert!(
+        err.contains("not evenly spaced") && err.contains("a slice missing?"),
+        "{err}"
+    );
+}
+
+/// Two frames in one file with no per-frame positions: the first at the
+/// file's own Image Position Patient, the next one Spacing Between Slices
+/// along the normal.
+#[test]
+fn frames_without_positions_start_at_the_file_position() {
+    let mut two = Dicom::slice(0.0, "1.2.3")
+        .set(tags::NUMBER_OF_FRAMES, VR::IS, "2")
+        .set(tags::IMAGE_POSITION_PATIENT, VR::DS, "5\\6\\7")
+        .set(tags::SPACING_BETWEEN_SLICES, VR::DS, "2.5");
+    let next: Vec<u8> = two
+        .pixels
+        .chunks(2)
+        .flat_map(|b| (u16::from_le_bytes([b[0], b[1]]) + 1).to_le_bytes())
+        .collect();
+    two.pixels.extend(next);
+    let dir = folder("two-frames", &[("m.dcm", two)]);
+    let v = read(&dir.join("m.dcm")).unwrap();
+    assert_eq!(v.dims[2], 2);
+    assert_eq!(v.spacing[2], 2.5);
+    assert_eq!(v.origin, [5.0, 6.0, 7.0]);
+    assert_eq!(v.at(1, 0, 1), v.at(1, 0, 0) + 1.0);
+}

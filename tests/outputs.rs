@@ -82,12 +82,13 @@ fn colliding_or_unwritable_outputs_are_refused_before_rendering() {
     let in_nowhere = Path::new("/nonexistent-voxray-dir/x.png");
     fails_with(&refs(&render(in_nowhere, &[])), "its folder");
     // A raw volume's sidecar is an input: --stats must not overwrite it.
-    let raw = scratch("vol.raw");
-    let sidecar = scratch("vol.json");
+    // (Names of its own: the tests of this file run at once.)
+    let raw = scratch("sidecar.raw");
+    let sidecar = scratch("sidecar.json");
     std::fs::write(&raw, [0u8, 1, 2, 3, 4, 5, 6, 7]).unwrap();
-    let meta = br#"{"raw_file": "vol.raw", "dims_xyz": [2, 2, 2], "dtype": "uint8"}"#;
+    let meta = br#"{"raw_file": "sidecar.raw", "dims_xyz": [2, 2, 2], "dtype": "uint8"}"#;
     std::fs::write(&sidecar, meta).unwrap();
-    let png = scratch("vol.png");
+    let png = scratch("sidecar.png");
     let args = [
         "render",
         raw.to_str().unwrap(),

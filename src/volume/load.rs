@@ -180,16 +180,17 @@ pub(crate) fn detached(header: &Path, name: &str, options: &ReadOptions) -> Resu
     };
     let file = folder.join(name);
     if options.confine_data {
-        let inside = match (folder.canonicalize(), file.canonicalize()) {
-            (Ok(root), Ok(real)) => real.starts_with(root),
-            _ => false,
+        // The resolved path is what is opened: no link swapped in later.
+        let real = match (folder.canonicalize(), file.canonicalize()) {
+            (Ok(root), Ok(real)) if real.starts_with(&root) => Some(real),
+            _ => None,
         };
-        if !inside {
-            return Err(Error::volume(
+        return real.ok_or_else(|| {
+            Error::volume(
                 header,
                 format!("names the data file '{name}', which is not inside the header's folder (--confine-data)"),
-            ));
-        }
+            )
+        });
     }
     Ok(file)
 }

@@ -2,6 +2,7 @@
 #![forbid(unsafe_code)]
 
 mod dicom;
+pub mod histogram;
 mod load;
 mod metaimage;
 mod nifti;

@@ -10,7 +10,8 @@ use std::io::{BufReader, Read};
 use std::path::{Path, PathBuf};
 
 use super::load::{
-    admit, decode_voxels, drain_compressed, finish, Components, Decoded, GzStream, ReadOptions,
+    admit, decode_voxels, detached, drain_compressed, finish, Components, Decoded, GzStream,
+    ReadOptions,
 };
 use super::orientation::Placement;
 use super::raw::{check_compressed_fits, DType};
@@ -327,6 +328,8 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
         )
     } else {
         let img = image_file(path)?;
+        let name = img.file_name().map(|n| n.to_string_lossy().into_owned());
+        let img = detached(path, &name.unwrap_or_default(), options)?;
         (open(&img)?, img, vox_offset)
     };
     let on_disk = std::fs::metadata(&data_path).map_or(0, |m| m.len());

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use dicom_dictionary_std::tags;
 use dicom_object::mem::{InMemDicomObject, InMemElement};
-use dicom_object::{OpenFileOptions, Tag};
+use dicom_object::{DefaultDicomObject, OpenFileOptions, Tag};
 use glam::DVec3;
 
 use crate::error::{Error, Result};
@@ -19,8 +19,6 @@ const NATIVE: [&str; 2] = ["1.2.840.10008.1.2", "1.2.840.10008.1.2.1"];
 /// One file's header, checked.
 pub(super) struct Header {
     pub file: PathBuf,
-    /// Series Instance UID ("" when the file has none).
-    pub series: String,
     pub description: String,
     pub rows: u32,
     pub columns: u32,
@@ -117,12 +115,43 @@ impl Fields<'_> {
     }
 }
 
+/// A file's header as far as it could be read: its series (when it could
+/// be parsed at all), then the checked header or why it is unusable.
+pub(super) struct Read {
+    pub file: PathBuf,
+    pub series: Option<String>,
+    pub header: Result<Header>,
+}
+
+impl Read {
+    /// Whether the file is an image at all (it has Rows): a DICOMDIR, a
+    /// structured report or a presentation state beside a series is not.
+    pub fn is_image(&self) -> bool {
+        match &self.header {
+            Ok(_) => true,
+            Err(e) => !e.to_string().contains("DICOM lacks Rows"),
+        }
+    }
+}
+
 /// Reads and checks the header of `path` (the caller knows it is DICOM).
-pub(super) fn read(path: &Path) -> Result<Header> {
+pub(super) fn read(path: &Path) -> Read {
     let obj = OpenFileOptions::new()
         .read_until(tags::PIXEL_DATA)
         .open_file(path)
-        .map_err(|e| Error::volume(path, format!("not a readable DICOM file: {e}")))?;
+        .map_err(|e| Error::volume(path, format!("not a readable DICOM file: {e}")));
+    let series = obj
+        .as_ref()
+        .ok()
+        .map(|o| string(o, tags::SERIES_INSTANCE_UID));
+    Read {
+        file: path.to_path_buf(),
+        series,
+        header: obj.and_then(|o| checked(path, &o)),
+    }
+}
+
+fn checked(path: &Path, obj: &DefaultDicomObject) -> Result<Header> {
     let syntax = obj
         .meta()
         .transfer_syntax()
@@ -134,7 +163,7 @@ pub(super) fn read(path: &Path) -> Result<Header> {
             format!("DICOM transfer syntax {syntax} (compressed or big-endian) is not supported; native little-endian only"),
         ));
     }
-    let f = Fields { path, obj: &obj };
+    let f = Fields { path, obj };
     let rows = f.required(tags::ROWS, "Rows", 1)?;
     let columns = f.required(tags::COLUMNS, "Columns", 1)?;
     let samples = f
@@ -149,18 +178,28 @@ pub(super) fn read(path: &Path) -> Result<Header> {
     let frames = f
         .count(tags::NUMBER_OF_FRAMES, "Number of Frames", 1)?
         .unwrap_or(1);
+    let dtype = dtype(&f)?;
+    // The pixels are in the file: a frame count past its size is refused
+    // before anything is allocated for it.
+    let need = frames as u64 * rows as u64 * columns as u64 * dtype.bytes() as u64;
+    let size = std::fs::metadata(path).map_or(0, |m| m.len());
+    if need > size {
+        return Err(Error::volume(
+            path,
+            format!("DICOM Number of Frames {frames} of {columns}×{rows} needs {need} bytes of Pixel Data, the file holds {size}"),
+        ));
+    }
     let (pixel_spacing, orientation, thickness) = geometry(&f)?;
     Ok(Header {
         file: path.to_path_buf(),
-        series: string(&obj, tags::SERIES_INSTANCE_UID),
-        description: string(&obj, tags::SERIES_DESCRIPTION),
+        description: string(obj, tags::SERIES_DESCRIPTION),
         rows,
         columns,
-        dtype: dtype(&f)?,
+        dtype,
         pixel_spacing,
         orientation,
         thickness,
-        positions: positions(&f, frames)?,
+        positions: positions(&f, frames, orientation, thickness)?,
         rescale: rescale(&f)?,
         explicit_vr: syntax != NATIVE[0],
     })
@@ -195,12 +234,18 @@ fn dtype(f: &Fields) -> Result<DType> {
 type Geometry = (Option<(f64, f64)>, Option<(DVec3, DVec3)>, Option<f64>);
 
 /// Pixel spacing, orientation and slice thickness, from the data set or an
-/// enhanced file's shared functional groups.
+/// enhanced file's shared functional groups, else its first frame's.
 fn geometry(f: &Fields) -> Result<Geometry> {
     let shared = |seq: Tag, tag: Tag| {
-        find(f.obj, tag).or_else(|| {
-            nested(f.obj, tags::SHARED_FUNCTIONAL_GROUPS_SEQUENCE, seq).and_then(|m| find(m, tag))
-        })
+        find(f.obj, tag)
+            .or_else(|| {
+                nested(f.obj, tags::SHARED_FUNCTIONAL_GROUPS_SEQUENCE, seq)
+                    .and_then(|m| find(m, tag))
+            })
+            .or_else(|| {
+                nested(f.obj, tags::PER_FRAME_FUNCTIONAL_GROUPS_SEQUENCE, seq)
+                    .and_then(|m| find(m, tag))
+            })
     };
     let positive = |x: f64| x > 0.0;
     let spacing = shared(tags::PIXEL_MEASURES_SEQUENCE, tags::PIXEL_SPACING)
@@ -230,16 +275,22 @@ fn geometry(f: &Fields) -> Result<Geometry> {
         }
     })
     .transpose()?;
-    let thickness = find(f.obj, tags::SPACING_BETWEEN_SLICES)
+    let thickness = shared(tags::PIXEL_MEASURES_SEQUENCE, tags::SPACING_BETWEEN_SLICES)
         .or_else(|| shared(tags::PIXEL_MEASURES_SEQUENCE, tags::SLICE_THICKNESS))
         .and_then(|e| f.numbers(e, "Slice Thickness", 1, positive, "").ok())
         .map(|v| v[0]);
     Ok((spacing, orientation, thickness))
 }
 
-/// Image Position Patient per frame: an enhanced file's per-frame groups,
-/// else the data set's own (for a single frame).
-fn positions(f: &Fields, frames: u32) -> Result<Vec<Option<DVec3>>> {
+/// Image Position Patient per frame: an enhanced file's per-frame groups
+/// (all or none), else the data set's own for the first frame and the
+/// others one slice thickness apart along the normal.
+fn positions(
+    f: &Fields,
+    frames: u32,
+    orientation: Option<(DVec3, DVec3)>,
+    thickness: Option<f64>,
+) -> Result<Vec<Option<DVec3>>> {
     let why = "must be three finite numbers (mm)";
     let position = |e: &InMemElement| {
         f.numbers(e, "Image Position Patient", 3, |_| true, why)
@@ -256,7 +307,7 @@ fn positions(f: &Fields, frames: u32) -> Result<Vec<Option<DVec3>>> {
                 ),
             ));
         }
-        return items
+        let found: Vec<Option<DVec3>> = items
             .iter()
             .map(|item| {
                 let p = find(item, tags::PLANE_POSITION_SEQUENCE)
@@ -264,15 +315,30 @@ fn positions(f: &Fields, frames: u32) -> Result<Vec<Option<DVec3>>> {
                     .and_then(|p| find(p, tags::IMAGE_POSITION_PATIENT));
                 p.map(position).transpose()
             })
-            .collect();
+            .collect::<Result<_>>()?;
+        let given = found.iter().filter(|p| p.is_some()).count();
+        if given == found.len() {
+            return Ok(found);
+        }
+        if given > 0 {
+            return Err(Error::volume(
+                f.path,
+                format!("DICOM gives Image Position Patient for {given} of {frames} frames (all or none)"),
+            ));
+        }
     }
     let own = find(f.obj, tags::IMAGE_POSITION_PATIENT)
         .map(position)
         .transpose()?;
-    Ok(match frames {
-        1 => vec![own],
-        n => vec![None; n as usize],
-    })
+    if frames == 1 {
+        return Ok(vec![own]);
+    }
+    let normal = orientation.map_or(DVec3::Z, |(r, c)| r.cross(c).normalize_or(DVec3::Z));
+    let gap = thickness.unwrap_or(1.0);
+    let first = own.unwrap_or(DVec3::ZERO);
+    Ok((0..frames)
+        .map(|k| Some(first + normal * (k as f64 * gap)))
+        .collect())
 }
 
 fn rescale(f: &Fields) -> Result<(f64, f64)> {

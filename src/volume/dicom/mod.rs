@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 use glam::DVec3;
 
 use self::header::Header;
-use super::load::{admit, finish, Decoded, ReadOptions};
+use super::load::{admit, detached, finish, Decoded, ReadOptions};
 use super::orientation::Placement;
 use super::Volume;
 use crate::error::{Error, Result};
@@ -27,14 +27,14 @@ struct Slice<'a> {
 
 /// Reads a series folder or a single file.
 pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
-    let (headers, mut warnings) = headers(path)?;
-    let series = choose_series(path, &headers, options.series.as_deref())?;
+    let (reads, mut warnings) = headers(path, options)?;
+    let series = choose_series(path, &reads, options.series.as_deref())?;
     let first = series[0];
     for h in &series[1..] {
         consistent(first, h)?;
     }
     let slices = order(path, &series)?;
-    let z_spacing = z_spacing(first, &slices);
+    let z_spacing = z_spacing(path, first, &slices)?;
     let dims = [first.columns, first.rows, slices.len() as u32];
     let voxels = admit(dims, options, path)?;
     let pixel_spacing = first.pixel_spacing.unwrap_or_else(|| {
@@ -51,7 +51,7 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
         ));
         (DVec3::X, DVec3::Y)
     });
-    let data = pixels(&slices, voxels)?;
+    let data = pixels(&series, &slices, voxels)?;
     let decoded = Decoded {
         placement: Placement {
             dims,
@@ -69,12 +69,17 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
     Ok(volume)
 }
 
-/// Every DICOM file's header: the file itself, or a folder's files less
-/// those that are not DICOM (counted in a warning).
-fn headers(path: &Path) -> Result<(Vec<Header>, Vec<String>)> {
+/// Every DICOM image's header: the file itself, or a folder's files less
+/// those that are not DICOM images (a README, a DICOMDIR, a report), which
+/// are named in a warning.
+fn headers(path: &Path, options: &ReadOptions) -> Result<(Vec<header::Read>, Vec<String>)> {
     if !path.is_dir() {
         drop(crate::input::open_regular(path)?); // a FIFO would block dicom-rs
-        return Ok((vec![header::read(path)?], Vec::new()));
+        let read = header::read(path);
+        read.header
+            .as_ref()
+            .map_err(|e| Error::volume(path, strip(e, path)))?;
+        return Ok((vec![read], Vec::new()));
     }
     let mut files: Vec<PathBuf> = std::fs::read_dir(path)
         .map_err(|e| Error::volume(path, crate::output::io_message(&e)))?
@@ -83,46 +88,66 @@ fn headers(path: &Path) -> Result<(Vec<Header>, Vec<String>)> {
         .collect();
     files.sort();
     let mut skipped = Vec::new();
-    let mut headers = Vec::new();
+    let mut reads = Vec::new();
     for file in files {
-        let mut start = [0u8; 132];
-        let dicom = crate::input::open_regular(&file)
-            .and_then(|mut f| {
-                std::io::Read::read_exact(&mut f, &mut start)
-                    .map_err(|e| Error::volume(&file, crate::output::io_message(&e)))
-            })
-            .is_ok_and(|()| header::is_dicom(&start));
-        match dicom {
-            true => headers.push(header::read(&file)?),
-            false => skipped.push(file),
+        if options.confine_data {
+            let name = file
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            detached(&file, &name, options)?;
+        }
+        let read = is_dicom_file(&file).then(|| header::read(&file));
+        match read {
+            Some(r) if r.series.is_some() && r.is_image() => reads.push(r),
+            _ => skipped.push(file),
         }
     }
-    if headers.is_empty() {
-        return Err(Error::volume(path, "no DICOM files in this folder"));
+    if reads.is_empty() {
+        return Err(Error::volume(path, "no DICOM images in this folder"));
     }
     let warnings = match skipped.as_slice() {
         [] => Vec::new(),
-        [one] => vec![format!("skipped {}: not a DICOM file", one.display())],
+        [one] => vec![format!("skipped {}: not a DICOM image", one.display())],
         [one, rest @ ..] => vec![format!(
-            "skipped {} files that are not DICOM ({} and {} more)",
+            "skipped {} files that are not DICOM images ({} and {} more)",
             rest.len() + 1,
             one.display(),
             rest.len()
         )],
     };
-    Ok((headers, warnings))
+    Ok((reads, warnings))
 }
 
-/// The files of one series: the only one, or the one `choice` names (a
-/// Series Instance UID, or its number in the list the error prints).
+/// An error's message without the `path: ` prefix it already carries.
+fn strip(e: &Error, path: &Path) -> String {
+    let text = e.to_string();
+    let prefix = format!("{}: ", path.display());
+    text.strip_prefix(&prefix)
+        .map_or(text.clone(), str::to_string)
+}
+
+fn is_dicom_file(file: &Path) -> bool {
+    let mut start = [0u8; 132];
+    crate::input::open_regular(file)
+        .ok()
+        .is_some_and(|mut f| std::io::Read::read_exact(&mut f, &mut start).is_ok())
+        && header::is_dicom(&start)
+}
+
+/// The headers of one series: the only one, or the one `choice` names (a
+/// Series Instance UID, or its number in the list the error prints). A
+/// file of that series whose header is unusable fails the read.
 fn choose_series<'a>(
     path: &Path,
-    headers: &'a [Header],
+    reads: &'a [header::Read],
     choice: Option<&str>,
 ) -> Result<Vec<&'a Header>> {
-    let mut uids: Vec<&str> = headers.iter().map(|h| h.series.as_str()).collect();
+    let uid = |r: &'a header::Read| r.series.as_deref().unwrap_or("");
+    let mut uids: Vec<&str> = reads.iter().map(uid).collect();
     uids.sort();
     uids.dedup();
+    let listed = || list(reads, &uids);
     let pick = match choice {
         None if uids.len() == 1 => uids[0],
         None => {
@@ -131,7 +156,7 @@ fn choose_series<'a>(
                 format!(
                     "holds {} series; choose one with --series N or UID: {}",
                     uids.len(),
-                    list(headers, &uids)
+                    listed()
                 ),
             ))
         }
@@ -148,39 +173,49 @@ fn choose_series<'a>(
                         format!(
                             "--series {n}: the folder holds series 1 to {}: {}",
                             uids.len(),
-                            list(headers, &uids)
+                            listed()
                         ),
                     ))
                 }
             }
         }
-        Some(uid) => match uids.iter().find(|u| **u == uid) {
+        Some(wanted) => match uids.iter().find(|u| **u == wanted) {
             Some(u) => u,
             None => {
                 return Err(Error::volume(
                     path,
                     format!(
-                        "--series {uid}: no such Series Instance UID here: {}",
-                        list(headers, &uids)
+                        "--series {wanted}: no such Series Instance UID here: {}",
+                        listed()
                     ),
                 ))
             }
         },
     };
-    Ok(headers.iter().filter(|h| h.series == pick).collect())
+    reads
+        .iter()
+        .filter(|r| uid(r) == pick)
+        .map(|r| {
+            r.header
+                .as_ref()
+                .map_err(|e| Error::volume(&r.file, strip(e, &r.file)))
+        })
+        .collect()
 }
 
 /// "1: UID 'description' (N files); 2: …" on one line.
-fn list(headers: &[Header], uids: &[&str]) -> String {
+fn list(reads: &[header::Read], uids: &[&str]) -> String {
     let entry = |(i, uid): (usize, &&str)| {
-        let files: Vec<&Header> = headers.iter().filter(|h| h.series == **uid).collect();
+        let files: Vec<&header::Read> = reads
+            .iter()
+            .filter(|r| r.series.as_deref().unwrap_or("") == *uid)
+            .collect();
+        let description = files
+            .iter()
+            .find_map(|r| r.header.as_ref().ok())
+            .map_or("", |h| h.description.as_str());
         let uid = if uid.is_empty() { "(no UID)" } else { uid };
-        format!(
-            "{}: {uid} '{}' ({} files)",
-            i + 1,
-            files[0].description,
-            files.len()
-        )
+        format!("{}: {uid} '{description}' ({} files)", i + 1, files.len())
     };
     uids.iter()
         .enumerate()
@@ -262,57 +297,93 @@ fn order<'a>(path: &Path, series: &[&'a Header]) -> Result<Vec<Slice<'a>>> {
 }
 
 /// The mean gap along the normal (first to last over n − 1), or the slice
-/// thickness for a single slice.
-fn z_spacing(first: &Header, slices: &[Slice]) -> f64 {
+/// thickness for a single slice. Refuses gaps more than 20% off the mean
+/// (a missing slice would otherwise stretch the whole stack).
+fn z_spacing(path: &Path, first: &Header, slices: &[Slice]) -> Result<f64> {
     let depth = |s: &Slice| s.position.dot(first.normal());
-    match (slices.first(), slices.last()) {
-        (Some(a), Some(b)) if slices.len() > 1 => (depth(b) - depth(a)) / (slices.len() - 1) as f64,
-        _ => first.thickness.unwrap_or(1.0),
+    let n = slices.len();
+    if n < 2 {
+        return Ok(first.thickness.unwrap_or(1.0));
     }
+    let mean = (depth(&slices[n - 1]) - depth(&slices[0])) / (n - 1) as f64;
+    if let Some(w) = slices
+        .windows(2)
+        .find(|w| (depth(&w[1]) - depth(&w[0]) - mean).abs() > 0.2 * mean)
+    {
+        return Err(Error::volume(
+            path,
+            format!(
+                "slices are not evenly spaced: {:.4} mm between {} and {}, {mean:.4} mm on average (a slice missing?)",
+                depth(&w[1]) - depth(&w[0]),
+                w[0].header.file.display(),
+                w[1].header.file.display()
+            ),
+        ));
+    }
+    Ok(mean)
 }
 
+/// Bytes a DICOM file may hold beyond its pixels (header, trailing
+/// elements) before it is refused rather than read.
+const MAX_NON_PIXEL_BYTES: u64 = 256 << 20;
+
 /// The slices' values, rescaled, in order; each file read once.
-fn pixels(slices: &[Slice], voxels: u64) -> Result<Vec<f32>> {
+fn pixels(series: &[&Header], slices: &[Slice], voxels: u64) -> Result<Vec<f32>> {
+    let first = series[0];
+    let frame = first.rows as usize * first.columns as usize;
     let mut data = Vec::new();
-    data.try_reserve_exact(voxels as usize).map_err(|_| {
-        Error::volume(
-            &slices[0].header.file,
-            "cannot allocate the series in host memory",
-        )
-    })?;
-    let mut cache: Option<(&Path, Vec<u8>)> = None;
-    for s in slices {
-        let h = s.header;
-        if cache.as_ref().is_none_or(|(f, _)| *f != h.file.as_path()) {
-            cache = Some((&h.file, file_bytes(&h.file)?));
-        }
-        let bytes = cache.as_ref().map_or(&[][..], |(_, b)| b.as_slice());
+    data.try_reserve_exact(voxels as usize)
+        .map_err(|_| Error::volume(&first.file, "cannot allocate the series in host memory"))?;
+    data.resize(voxels as usize, 0.0);
+    for h in series {
         let need = h.frame_bytes() * h.positions.len() as u64;
-        let pixels = pixel_data(&h.file, bytes, h.explicit_vr, need)?;
-        let at = s.frame * h.frame_bytes() as usize;
-        let start = data.len();
-        h.dtype
-            .decode(&pixels[at..at + h.frame_bytes() as usize], false, &mut data);
-        let (slope, intercept) = h.rescale;
-        if (slope, intercept) != (1.0, 0.0) {
-            for v in &mut data[start..] {
-                *v = (*v as f64 * slope + intercept) as f32;
+        let bytes = file_bytes(&h.file, need)?;
+        let pixels = pixel_data(&h.file, &bytes, h.explicit_vr, need)?;
+        let mut values = Vec::with_capacity(frame);
+        for (slot, s) in slices
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| std::ptr::eq(s.header, *h))
+        {
+            let at = s.frame * h.frame_bytes() as usize;
+            values.clear();
+            h.dtype.decode(
+                &pixels[at..at + h.frame_bytes() as usize],
+                false,
+                &mut values,
+            );
+            let (slope, intercept) = h.rescale;
+            let target = &mut data[slot * frame..(slot + 1) * frame];
+            for (t, v) in target.iter_mut().zip(&values) {
+                *t = (*v as f64 * slope + intercept) as f32;
             }
         }
     }
     Ok(data)
 }
 
-fn file_bytes(path: &Path) -> Result<Vec<u8>> {
+/// A whole file, refused when it holds far more than its pixels need.
+fn file_bytes(path: &Path, need: u64) -> Result<Vec<u8>> {
+    let file = crate::input::open_regular(path)?;
+    let size = file.metadata().map_or(0, |m| m.len());
+    if size > need.saturating_add(MAX_NON_PIXEL_BYTES) {
+        return Err(Error::volume(
+            path,
+            format!(
+                "the file holds {size} bytes, {} more than its {need} bytes of pixels",
+                size - need
+            ),
+        ));
+    }
     let mut bytes = Vec::new();
-    std::io::Read::read_to_end(&mut crate::input::open_regular(path)?, &mut bytes)
+    std::io::Read::read_to_end(&mut std::io::Read::take(file, size), &mut bytes)
         .map_err(|e| Error::volume(path, crate::output::io_message(&e)))?;
     Ok(bytes)
 }
-
 /// The Pixel Data of a whole file's `bytes`: the last (7FE0,0010) element
-/// header (in the file's VR encoding) whose length covers `need` bytes and
-/// fits the file. Found by scanning rather than parsing, so that a length
+/// header (in the file's VR encoding) whose length is `need` (or one more,
+/// padded to even), else the last that covers `need` bytes, and fits the
+/// file. Found by scanning rather than parsing, so that a length
 /// the file cannot hold is never allocated, and elements after the pixels
 /// that dicom-rs cannot parse (seen in the shared MR series) do no harm;
 /// the last, so that an icon's pixels inside a sequence are not taken.
@@ -331,13 +402,19 @@ fn pixel_data<'a>(path: &Path, bytes: &'a [u8], explicit_vr: bool, need: u64) ->
         .rev()
         .filter(|&i| bytes[i..i + 4] == TAG)
         .filter_map(|i| Some((i + header, length_at(i)?)));
-    let mut declared = None;
-    for (start, len) in candidates {
-        if len >= need && start as u64 + len <= bytes.len() as u64 {
-            return Ok(&bytes[start..start + len as usize]);
-        }
-        declared.get_or_insert((start, len));
+    let candidates: Vec<(usize, u64)> = candidates.collect();
+    let fits =
+        |&&(start, len): &&(usize, u64)| len >= need && start as u64 + len <= bytes.len() as u64;
+    // The exact length (even-padded) first: bytes inside the pixels that
+    // look like an element header rarely declare exactly that.
+    let exact = candidates
+        .iter()
+        .filter(fits)
+        .find(|(_, len)| *len <= need + 1);
+    if let Some(&(start, len)) = exact.or_else(|| candidates.iter().find(fits)) {
+        return Ok(&bytes[start..start + len as usize]);
     }
+    let declared = candidates.first().copied();
     Err(Error::volume(
         path,
         match declared {

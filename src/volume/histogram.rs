@@ -1,0 +1,122 @@
+//! A volume's value histogram: the percentiles and the Otsu threshold the
+//! default windows, transfer functions and iso value are chosen from.
+
+use super::Volume;
+
+/// Bins over the value range: fine enough that a percentile is within
+/// 1/4096 of the range of the exact order statistic.
+const BINS: usize = 4096;
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Histogram {
+    pub lo: f64,
+    pub hi: f64,
+    counts: Vec<u64>,
+    total: u64,
+}
+
+impl Histogram {
+    pub fn of(volume: &Volume) -> Histogram {
+        let (lo, hi) = volume.value_range();
+        let mut counts = vec![0u64; BINS];
+        let scale = if hi > lo {
+            BINS as f64 / (hi - lo)
+        } else {
+            0.0
+        };
+        for &v in &volume.data {
+            let b = ((v as f64 - lo) * scale) as usize;
+            counts[b.min(BINS - 1)] += 1;
+        }
+        Histogram {
+            lo,
+            hi,
+            counts,
+            total: volume.data.len() as u64,
+        }
+    }
+
+    fn bin_value(&self, b: f64) -> f64 {
+        self.lo + (self.hi - self.lo) * b / BINS as f64
+    }
+
+    /// The value below which a fraction `p` ∈ [0, 1] of the voxels lie
+    /// (interpolated within its bin).
+    pub fn percentile(&self, p: f64) -> f64 {
+        let target = p.clamp(0.0, 1.0) * self.total as f64;
+        let mut below = 0.0;
+        for (b, &c) in self.counts.iter().enumerate() {
+            let c = c as f64;
+            if below + c >= target && c > 0.0 {
+                return self.bin_value(b as f64 + (target - below) / c);
+            }
+            below += c;
+        }
+        self.hi
+    }
+
+    /// Otsu's threshold: the value that best splits the voxels into two
+    /// classes (largest between-class variance), e.g. air from tissue.
+    pub fn otsu(&self) -> f64 {
+        let total = self.total as f64;
+        let sum: f64 = self
+            .counts
+            .iter()
+            .enumerate()
+            .map(|(b, &c)| b as f64 * c as f64)
+            .sum();
+        let (mut weight, mut partial, mut best) = (0.0, 0.0, (f64::NEG_INFINITY, 0usize));
+        for (b, &c) in self.counts.iter().enumerate() {
+            weight += c as f64;
+            partial += b as f64 * c as f64;
+            let rest = total - weight;
+            if weight == 0.0 || rest == 0.0 {
+                continue;
+            }
+            let (m0, m1) = (partial / weight, (sum - partial) / rest);
+            let between = weight * rest * (m0 - m1) * (m0 - m1);
+            if between > best.0 {
+                best = (between, b);
+            }
+        }
+        self.bin_value(best.1 as f64 + 1.0)
+    }
+
+    /// The fraction of voxels in [a, b].
+    pub fn fraction_between(&self, a: f64, b: f64) -> f64 {
+        let scale = BINS as f64 / (self.hi - self.lo).max(f64::MIN_POSITIVE);
+        let bin = |v: f64| (((v - self.lo) * scale).max(0.0) as usize).min(BINS - 1);
+        let n: u64 = self.counts[bin(a)..=bin(b).max(bin(a))].iter().sum();
+        n as f64 / self.total.max(1) as f64
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::volume::DType;
+
+    fn volume(data: Vec<f32>) -> Volume {
+        let n = data.len() as u32;
+        Volume::new([n, 1, 1], [1.0; 3], DType::F32, data).unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// 0, 1, …, 999: the p-th percentile is p·999 to within a bin (999/4096).
+    #[test]
+    fn percentiles_of_a_uniform_ramp() {
+        let h = Histogram::of(&volume((0..1000).map(|v| v as f32).collect()));
+        for p in [0.005, 0.25, 0.5, 0.995] {
+            let v = h.percentile(p);
+            assert!((v - p * 1000.0).abs() <= 1.0, "p{p}: {v}");
+        }
+        assert_eq!(h.percentile(1.0), 999.0);
+    }
+
+    /// Two clusters, 0–9 and 100–109: Otsu splits between them.
+    #[test]
+    fn otsu_splits_two_clusters() {
+        let data: Vec<f32> = (0..10).chain(100..110).map(|v| v as f32).collect();
+        let t = Histogram::of(&volume(data)).otsu();
+        assert!(t > 9.0 && t < 100.0, "{t}");
+    }
+}
