@@ -29,10 +29,16 @@ fn inputs(dir: &Path) -> Vec<PathBuf> {
     files
 }
 
-/// Reads `input` the way its fuzz target does, in a scratch folder.
-fn read_like_the_fuzzer(target: &str, name: &str, input: &Path) -> voxray::Result<Volume> {
+/// Reads `input` the way its fuzz target does, in a scratch folder of
+/// `test`'s own (the tests run at once: one folder would race).
+fn read_like_the_fuzzer(
+    test: &str,
+    target: &str,
+    name: &str,
+    input: &Path,
+) -> voxray::Result<Volume> {
     let dir = std::env::temp_dir().join(format!(
-        "voxray-fuzz-replay-{}-{target}",
+        "voxray-fuzz-replay-{}-{test}-{target}",
         std::process::id()
     ));
     std::fs::create_dir_all(&dir).unwrap();
@@ -50,7 +56,7 @@ fn fuzz_seeds_load() {
     let mut seen = 0;
     for (target, name) in TARGETS {
         for seed in inputs(&root.join("fuzz/seeds").join(target)) {
-            let v = read_like_the_fuzzer(target, name, &seed)
+            let v = read_like_the_fuzzer("seeds", target, name, &seed)
                 .unwrap_or_else(|e| panic!("seed {} no longer loads: {e}", seed.display()));
             assert!(v.voxels() > 0);
             seen += 1;
@@ -67,7 +73,7 @@ fn fuzz_crashes_stay_fixed() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     for (target, name) in TARGETS {
         for input in inputs(&root.join("tests/fuzz_regressions").join(target)) {
-            if let Err(e) = read_like_the_fuzzer(target, name, &input) {
+            if let Err(e) = read_like_the_fuzzer("crashes", target, name, &input) {
                 let text = e.to_string();
                 assert!(
                     !text.is_empty() && !text.contains('\n'),

@@ -299,6 +299,9 @@ pub struct SceneArgs {
     /// Enable the Khronos validation layer; any message fails the run.
     #[arg(long)]
     pub validate: bool,
+    /// No notes (defaults chosen) and no summary line on stderr; warnings stay.
+    #[arg(long, short)]
+    pub quiet: bool,
     /// Device index or name fragment (see `voxray devices`).
     #[arg(long)]
     pub device: Option<String>,

@@ -54,6 +54,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     if let Some(path) = &args.json {
         super::check_outputs(&[path], &p.volume.files)?;
     }
+    p.tell();
     for &step in &args.steps {
         voxray::render::Scene {
             step,

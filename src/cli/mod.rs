@@ -31,6 +31,7 @@ use voxray::render::{
     TransferFunction,
 };
 use voxray::vk::Limits;
+use voxray::volume::histogram::Histogram;
 use voxray::volume::{Phantom, RawLayout, ReadOptions, SizeLimit, Volume};
 
 /// Writes one line to standard output.
@@ -107,9 +108,6 @@ fn read_volume(path: &Path, read: &ReadArgs, limit: Option<SizeLimit>) -> Result
         ..read_options(read)?
     };
     let mut volume = Volume::read(path, &options)?;
-    for warning in &volume.warnings {
-        eprintln!("voxray: warning: {warning}");
-    }
     if let (Some(spacing), None) = (read.spacing, options.layout) {
         volume.spacing = spacing;
     }
@@ -150,26 +148,98 @@ fn load(args: &SceneArgs, limit: SizeLimit) -> Result<(Volume, Option<(Phantom, 
     Ok((phantom.generate(n)?, Some((phantom, n))))
 }
 
-fn transfer_function(
+/// What a scene shows when the user says nothing: the TF (and its window)
+/// and the iso value, chosen from the data's histogram, with why.
+pub struct Defaults {
+    pub tf: TransferFunction,
+    /// The TF's name (a preset) or file, as `--stats` reports it.
+    pub tf_name: String,
+    pub window: (f64, f64),
+    pub iso: f64,
+    /// What was derived rather than given, one phrase each.
+    pub chosen: Vec<String>,
+}
+
+/// Whether values look like CT in Hounsfield units: air near −1000 and
+/// bone or contrast above +300 both present.
+fn looks_like_ct(h: &Histogram) -> bool {
+    h.lo <= -900.0 && h.lo >= -3100.0 && h.percentile(0.999) >= 300.0
+}
+
+fn defaults(
     args: &SceneArgs,
     mode: Mode,
     volume: &Volume,
     phantom: Option<Phantom>,
-) -> Result<TransferFunction> {
+) -> Result<Defaults> {
+    let h = Histogram::of(volume);
+    let mut chosen = Vec::new();
+    let robust = (h.percentile(0.005), h.percentile(0.995));
+    let robust = if robust.1 > robust.0 {
+        robust
+    } else {
+        volume.value_range()
+    };
+    let ct = looks_like_ct(&h);
+    let tf_name = match (args.tf.as_deref(), mode, phantom) {
+        (Some(name), _, _) => name.to_string(),
+        (None, Mode::Iso, _) => "white".into(),
+        (None, Mode::Composite, Some(Phantom::Head)) => "head".into(),
+        (None, Mode::Composite, None) if ct => {
+            chosen.push("--tf ct-bone (values look like CT in HU)".into());
+            "ct-bone".into()
+        }
+        _ => "gray".into(),
+    };
     let window = match (args.window, mode) {
         (Some([lo, hi]), _) => (lo, hi),
         (None, Mode::Distance) => {
             let e = volume.extent();
             (0.0, (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt())
         }
+        // A composite ramp starts where the object does (Otsu's split of
+        // background from foreground), else it fogs the whole box.
+        (None, Mode::Composite) if tf_name == "gray" && phantom.is_none() => {
+            let w = (h.otsu(), robust.1);
+            let w = if w.1 > w.0 { w } else { robust };
+            chosen.push(format!(
+                "--window {:.6},{:.6} (Otsu threshold to the 99.5th percentile)",
+                w.0, w.1
+            ));
+            w
+        }
+        // A MIP shows ray maxima, a MinIP minima: the window keeps the far
+        // end of the range (no saturated plateau) and drops outliers at the
+        // near one; an average (a DRR) spans the bulk of the values.
+        (None, Mode::Mip | Mode::Minip | Mode::Average) if phantom.is_none() => {
+            let (w, why) = match mode {
+                Mode::Mip => ((robust.0, h.hi), "0.5th percentile to the maximum"),
+                Mode::Minip => ((h.lo, robust.1), "minimum to the 99.5th percentile"),
+                _ => (robust, "0.5th to 99.5th percentile"),
+            };
+            chosen.push(format!("--window {:.6},{:.6} ({why})", w.0, w.1));
+            w
+        }
         (None, _) => volume.value_range(),
     };
-    let default = match (mode, phantom) {
-        (Mode::Iso, _) => "white",
-        (Mode::Composite, Some(Phantom::Head)) => "head",
-        _ => "gray",
+    let iso = match (args.iso, volume.natural_iso) {
+        (Some(v), _) | (None, Some(v)) => v,
+        (None, None) => {
+            let v = h.otsu();
+            if matches!(mode, Mode::Iso | Mode::Distance) {
+                chosen.push(format!("--iso {v:.6} (Otsu threshold)"));
+            }
+            v
+        }
     };
-    resolve_tf(args.tf.as_deref().unwrap_or(default), window)
+    let tf = resolve_tf(&tf_name, window)?;
+    Ok(Defaults {
+        tf,
+        tf_name,
+        window,
+        iso,
+        chosen,
+    })
 }
 
 /// A preset by name, else a JSON file.
@@ -210,7 +280,7 @@ fn camera(args: &SceneArgs) -> Result<Camera> {
 }
 
 /// A scene ready to render: everything a user can get wrong is checked
-/// here, before the GPU is touched.
+/// here, before the GPU does any work.
 pub struct Prepared {
     pub volume: Volume,
     /// The file, or the phantom, for messages.
@@ -223,6 +293,55 @@ pub struct Prepared {
     pub read_ms: f64,
     /// The phantom and its size, when the volume is one.
     pub phantom: Option<(Phantom, u32)>,
+    /// Every parameter as resolved (defaults filled in), for `--stats`.
+    pub resolved: serde_json::Value,
+    /// The reader's warnings, then the defaults chosen (unless `--quiet`),
+    /// for [`Prepared::tell`] once the command's checks have passed.
+    pub notes: Vec<String>,
+}
+
+impl Prepared {
+    /// Prints the notes on stderr, one line each.
+    pub fn tell(&self) {
+        for note in &self.notes {
+            eprintln!("voxray: {note}");
+        }
+    }
+}
+
+/// The reader's warnings of `volume` on stderr (`info`, `tf`).
+fn warn(volume: &Volume) {
+    for warning in &volume.warnings {
+        eprintln!("voxray: warning: {warning}");
+    }
+}
+
+/// The scene's parameters after defaults, as `--stats` records them: enough
+/// to render the same image again.
+fn resolved(
+    args: &SceneArgs,
+    d: &Defaults,
+    camera: &Camera,
+    size: (u32, u32),
+) -> serde_json::Value {
+    json!({
+        "version": env!("CARGO_PKG_VERSION"),
+        "mode": args.mode.name(),
+        "tf": d.tf_name,
+        "tf_points": d.tf.points,
+        "window": [d.window.0, d.window.1],
+        "iso": d.iso,
+        "step": args.step,
+        "size": [size.0, size.1],
+        "camera": {
+            "azimuth": camera.azimuth,
+            "elevation": camera.elevation,
+            "zoom": camera.zoom,
+            "fov": camera.fov,
+            "orthographic": camera.orthographic,
+            "view": camera.view.map(|v| v.name()),
+        },
+    })
 }
 
 /// `--size` with a missing side filled in: an axis view's face keeps its
@@ -252,11 +371,8 @@ pub fn prepare(args: &SceneArgs, gpu: &Gpu) -> Result<Prepared> {
     let started = std::time::Instant::now();
     let (volume, phantom) = load(args, size_limit(args, &gpu.limits()))?;
     let volume = volume.downsample(args.downsample)?;
-    let tf = transfer_function(args, mode, &volume, phantom.map(|(p, _)| p))?;
-    let iso = args.iso.or(volume.natural_iso).unwrap_or_else(|| {
-        let (lo, hi) = volume.value_range();
-        (lo + hi) / 2.0
-    });
+    let d = defaults(args, mode, &volume, phantom.map(|(p, _)| p))?;
+    let (tf, iso) = (d.tf.clone(), d.iso);
     // Measured on lavapipe: skipping pays where empty bricks are static
     // (composite, iso, distance, average); for MIP/MinIP the per-brick
     // bookkeeping cost more than the samples it saved (README, performance).
@@ -305,7 +421,18 @@ pub fn prepare(args: &SceneArgs, gpu: &Gpu) -> Result<Prepared> {
         None => format!("phantom {}", args.phantom.unwrap_or(Phantom::Head).name()),
     };
     let size = image_size(args.size, &camera, volume.extent());
+    let resolved = resolved(args, &d, &camera, size);
+    let mut notes: Vec<String> = volume
+        .warnings
+        .iter()
+        .map(|w| format!("warning: {w}"))
+        .collect();
+    if !args.quiet {
+        notes.extend(d.chosen.iter().map(|c| format!("chose {c}")));
+    }
     Ok(Prepared {
+        resolved,
+        notes,
         volume,
         label,
         scene,
@@ -378,6 +505,7 @@ fn render(args: &RenderArgs) -> Result<()> {
     let image = frame.encode(kind, args.scene.background.map(|c| c as f32))?;
     let mut value = serde_json::to_value(&stats)?;
     value["read_ms"] = json!(p.read_ms);
+    value["resolved"] = p.resolved.clone();
     let text = serde_json::to_string_pretty(&value)? + "\n";
     match &args.stats {
         Some(Some(path)) => voxray::output::write_all_atomically(&[
@@ -390,11 +518,24 @@ fn render(args: &RenderArgs) -> Result<()> {
         }
         None => voxray::output::write_atomically(&args.output, &image)?,
     }
+    // Said once everything succeeded: a failure is one line.
+    p.tell();
+    if !args.scene.quiet {
+        eprintln!(
+            "voxray: wrote {} ({}×{}, {}, {:.0} ms of rendering)",
+            args.output.display(),
+            p.size.0,
+            p.size.1,
+            p.scene.mode.name(),
+            stats.wall_ms
+        );
+    }
     Ok(())
 }
 
 fn info(path: &Path, read: &ReadArgs) -> Result<()> {
     let volume = read_volume(path, read, None)?;
+    warn(&volume);
     let (lo, hi) = volume.value_range();
     let out = json!({
         "path": path.display().to_string(),
@@ -435,6 +576,7 @@ fn write_tf(
     if let (Some(out), Some(v)) = (output, &volume) {
         check_outputs(&[out], &v.files)?;
     }
+    volume.iter().for_each(warn);
     let window = match (window, &volume) {
         (Some([lo, hi]), _) => (lo, hi),
         (None, Some(v)) => v.value_range(),

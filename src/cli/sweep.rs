@@ -110,6 +110,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     let gpu = open_gpu(&args.scene)?;
     let p = prepare(&args.scene, &gpu)?;
     super::check_outputs(&outputs, &p.volume.files)?;
+    p.tell();
     for &method in methods {
         for &step in &args.steps {
             method.apply(&p.scene, step).validate()?;
