@@ -129,7 +129,7 @@ pub struct BenchArgs {
     #[arg(long, default_value_t = 5)]
     pub repeat: u32,
     /// Ray steps (voxels) to time, comma separated.
-    #[arg(long, default_value = "0.25,0.5,1,2", value_delimiter = ',', value_parser = finite_f64)]
+    #[arg(long, default_value = "0.25,0.5,1,2", value_delimiter = ',', value_parser = finite_f64, conflicts_with = "step")]
     pub steps: Vec<f64>,
     /// Also write the results as JSON.
     #[arg(long)]
@@ -153,8 +153,10 @@ pub struct SweepArgs {
     #[arg(
         long,
         default_value = "0.0625,0.125,0.25,0.5,1,2,4",
-        value_delimiter = ','
-, value_parser = finite_f64)]
+        value_delimiter = ',',
+        value_parser = finite_f64,
+        conflicts_with = "step"
+    )]
     pub steps: Vec<f64>,
     /// Methods: post, pre, preint (composite classification), jitter (post with --jitter 1),
     /// view-slices, object-slices (post with that --sampling), norefine (iso/distance

@@ -42,7 +42,7 @@ pub(super) fn median(mut v: Vec<f64>) -> f64 {
     }
 }
 
-pub fn run(args: &BenchArgs) -> Result<()> {
+pub fn run(args: &BenchArgs, given: &super::Given) -> Result<()> {
     if args.repeat == 0 || args.steps.is_empty() {
         bail!("--repeat must be at least 1 and --steps must name a step");
     }
@@ -50,7 +50,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         super::check_outputs(&[path], &super::inputs(&args.scene))?;
     }
     let gpu = open_gpu(&args.scene)?;
-    let p = prepare(&args.scene, &gpu)?;
+    let p = prepare(&args.scene, &gpu, given)?;
     if let Some(path) = &args.json {
         super::check_outputs(&[path], &p.volume.files)?;
     }

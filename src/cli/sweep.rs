@@ -98,7 +98,7 @@ pub struct Point {
     pub error: ImageError,
 }
 
-pub fn run(args: &SweepArgs) -> Result<()> {
+pub fn run(args: &SweepArgs, given: &super::Given) -> Result<()> {
     if args.repeat == 0 || args.steps.is_empty() || args.methods.is_empty() {
         bail!("--repeat must be at least 1, and --steps and --methods must name something");
     }
@@ -108,7 +108,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         .collect();
     super::check_outputs(&outputs, &super::inputs(&args.scene))?;
     let gpu = open_gpu(&args.scene)?;
-    let p = prepare(&args.scene, &gpu)?;
+    let p = prepare(&args.scene, &gpu, given)?;
     super::check_outputs(&outputs, &p.volume.files)?;
     p.tell();
     for &method in methods {

@@ -5,6 +5,7 @@
 use std::io::Read;
 use std::path::{Path, PathBuf};
 
+use super::limit::SizeLimit;
 use super::orientation::{reorient, Orientation, Placement};
 use super::raw::{decode_chunks, DType, RawLayout};
 use super::Volume;
@@ -84,92 +85,6 @@ pub struct ReadOptions {
     pub confine_data: bool,
 }
 
-/// The largest grid a caller can use: every reader checks it from its
-/// header before reading a voxel, the phantoms before building one.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct SizeLimit {
-    /// The factor the caller will downsample by (1: none).
-    pub downsample: u32,
-    /// The most voxels the host can hold while reading, before downsampling.
-    pub host_voxels: u64,
-    /// The longest side the device takes, after downsampling.
-    pub device_side: u32,
-    /// The most voxels the device holds for the scene, after downsampling.
-    pub device_voxels: u64,
-    /// Device bytes a voxel takes in this scene's textures (for messages).
-    pub device_bytes_per_voxel: u64,
-}
-
-impl SizeLimit {
-    /// No limit but `downsample`'s.
-    pub fn downsample(n: u32) -> SizeLimit {
-        SizeLimit {
-            downsample: n,
-            host_voxels: u64::MAX,
-            device_side: u32::MAX,
-            device_voxels: u64::MAX,
-            device_bytes_per_voxel: 0,
-        }
-    }
-
-    fn fits_device(&self, dims: [u32; 3], n: u32) -> bool {
-        let d = dims.map(|d| d.div_ceil(n) as u64);
-        d.iter().all(|&s| s <= self.device_side as u64)
-            && d.iter().product::<u64>() <= self.device_voxels
-    }
-
-    /// Refuses `dims` (a header's, before downsampling) when they do not
-    /// fit, naming the limit and the smallest `--downsample` that would.
-    pub fn check(&self, dims: [u32; 3]) -> Result<()> {
-        let voxels = super::voxel_count(dims)?;
-        if voxels > self.host_voxels {
-            return Err(Error::DeviceLimit {
-                what: format!("volume {dims:?}"),
-                detail: format!(
-                    "{voxels} voxels as 32-bit floats need {} bytes of host memory, {} are available",
-                    voxels.saturating_mul(HOST_BYTES_PER_VOXEL),
-                    self.host_voxels.saturating_mul(HOST_BYTES_PER_VOXEL)
-                ),
-            });
-        }
-        let n = self.downsample.max(1);
-        if self.fits_device(dims, n) {
-            return Ok(());
-        }
-        let at = dims.map(|d| d.div_ceil(n));
-        let limit = if at.iter().any(|&s| s > self.device_side) {
-            format!(
-                "its longest side, {}, is over maxImageDimension3D {}",
-                at.iter().max().copied().unwrap_or(0),
-                self.device_side
-            )
-        } else {
-            format!(
-                "{} voxels, the device holds at most {} of {} bytes each for this scene",
-                at.iter().map(|&d| d as u64).product::<u64>(),
-                self.device_voxels,
-                self.device_bytes_per_voxel
-            )
-        };
-        let fix = match (n..=4096).find(|&k| self.fits_device(dims, k)) {
-            Some(k) => format!("; --downsample {k} would fit"),
-            None => String::new(),
-        };
-        let what = match n {
-            1 => format!("volume {dims:?}"),
-            _ => format!("volume {dims:?} downsampled by {n} to {at:?}"),
-        };
-        Err(Error::DeviceLimit {
-            what,
-            detail: format!("{limit}{fix}"),
-        })
-    }
-}
-
-/// Host bytes a voxel needs while read: its f32 value and one copy (the
-/// turn to LPS, the downsampled volume).
-pub const HOST_BYTES_PER_VOXEL: u64 = 8;
-
 /// The data file a header names: relative to the header's folder (or
 /// absolute); under `options.confine_data` refused unless it resolves,
 /// links followed, inside that folder.
@@ -193,22 +108,6 @@ pub(crate) fn detached(header: &Path, name: &str, options: &ReadOptions) -> Resu
         });
     }
     Ok(file)
-}
-
-/// The voxel count of a header's `dims`, refused (naming `path`) when it
-/// overflows or is over `options.limit`: every reader's one size check.
-pub(crate) fn admit(dims: [u32; 3], options: &ReadOptions, path: &Path) -> Result<u64> {
-    let in_path = |e: Error| match e {
-        Error::InvalidVolume(m) => Error::volume(path, m),
-        other => other,
-    };
-    let voxels = super::voxel_count(dims).map_err(in_path)?;
-    if let Some(limit) = options.limit {
-        limit
-            .check(dims)
-            .map_err(|e| Error::volume(path, e.to_string()))?;
-    }
-    Ok(voxels)
 }
 
 /// Where a file keeps a vector's components.

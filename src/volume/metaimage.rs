@@ -8,8 +8,9 @@ use std::path::Path;
 
 use flate2::read::ZlibDecoder;
 
+use super::limit::admit;
 use super::load::{
-    admit, decode_voxels, detached, drain_compressed, finish, Components, Decoded, ReadOptions,
+    decode_voxels, detached, drain_compressed, finish, Components, Decoded, ReadOptions,
 };
 use super::orientation::Placement;
 use super::raw::{check_compressed_fits, DType};

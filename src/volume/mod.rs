@@ -3,6 +3,7 @@
 
 mod dicom;
 pub mod histogram;
+mod limit;
 mod load;
 mod metaimage;
 mod nifti;
@@ -13,7 +14,8 @@ mod raw;
 
 use std::path::Path;
 
-pub use load::{Component, NanPolicy, ReadOptions, SizeLimit, HOST_BYTES_PER_VOXEL};
+pub use limit::{SizeLimit, HOST_BYTES_PER_VOXEL};
+pub use load::{Component, NanPolicy, ReadOptions};
 pub use orientation::{Orientation, SignedAxis};
 pub use phantom::Phantom;
 pub use raw::{DType, RawLayout};

@@ -9,9 +9,9 @@
 use std::io::{BufReader, Read};
 use std::path::{Path, PathBuf};
 
+use super::limit::admit;
 use super::load::{
-    admit, decode_voxels, detached, drain_compressed, finish, Components, Decoded, GzStream,
-    ReadOptions,
+    decode_voxels, detached, drain_compressed, finish, Components, Decoded, GzStream, ReadOptions,
 };
 use super::orientation::Placement;
 use super::raw::{check_compressed_fits, DType};

@@ -7,9 +7,10 @@ use std::fs::File;
 use std::io::{BufRead, BufReader, Read, Seek, SeekFrom};
 use std::path::Path;
 
+use super::limit::admit;
 use super::load::{
-    admit, decode_voxels, detached, drain_compressed, finish, Components, Decoded, Directions,
-    GzStream, ReadOptions,
+    decode_voxels, detached, drain_compressed, finish, Components, Decoded, Directions, GzStream,
+    ReadOptions,
 };
 use super::orientation::Placement;
 use super::raw::{check_compressed_fits, DType};

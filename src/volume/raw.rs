@@ -3,7 +3,8 @@
 use std::io::Read;
 use std::path::Path;
 
-use super::load::{admit, decode_voxels, detached, finish, Components, Decoded, ReadOptions};
+use super::limit::admit;
+use super::load::{decode_voxels, detached, finish, Components, Decoded, ReadOptions};
 use super::orientation::Placement;
 use super::{voxel_count, Volume};
 use crate::error::{Error, Result};

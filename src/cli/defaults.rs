@@ -1,0 +1,125 @@
+//! What a scene shows when the user says nothing: the transfer function,
+//! its window and the iso value, chosen from the data's histogram.
+
+use std::path::Path;
+
+use anyhow::{bail, Result};
+use voxray::render::{Mode, TransferFunction};
+use voxray::volume::histogram::Histogram;
+use voxray::volume::{Phantom, Volume};
+
+use super::{tf_file, SceneArgs};
+
+/// What a scene shows when the user says nothing: the TF (and its window)
+/// and the iso value, chosen from the data's histogram, with why.
+pub struct Defaults {
+    pub tf: TransferFunction,
+    /// The TF's name (a preset) or file, as `--stats` reports it.
+    pub tf_name: String,
+    pub window: (f64, f64),
+    pub iso: f64,
+    /// What was derived rather than given, one phrase each.
+    pub chosen: Vec<String>,
+}
+
+/// Whether values look like CT in Hounsfield units: air near −1000 and
+/// bone or contrast above +300 both present.
+fn looks_like_ct(h: &Histogram) -> bool {
+    h.lo <= -900.0 && h.lo >= -3100.0 && h.percentile(0.999) >= 300.0
+}
+
+pub(super) fn defaults(
+    args: &SceneArgs,
+    mode: Mode,
+    volume: &Volume,
+    phantom: Option<Phantom>,
+) -> Result<Defaults> {
+    let h = Histogram::of(volume);
+    let mut chosen = Vec::new();
+    let robust = (h.percentile(0.005), h.percentile(0.995));
+    let robust = if robust.1 > robust.0 {
+        robust
+    } else {
+        volume.value_range()
+    };
+    let ct = looks_like_ct(&h);
+    let tf_name = match (args.tf.as_deref(), mode, phantom) {
+        (Some(name), _, _) => name.to_string(),
+        (None, Mode::Iso, _) => "white".into(),
+        (None, Mode::Composite, Some(Phantom::Head)) => "head".into(),
+        (None, Mode::Composite, None) if ct && args.window.is_none() => {
+            chosen.push("--tf ct-bone (values look like CT in HU)".into());
+            "ct-bone".into()
+        }
+        _ => "gray".into(),
+    };
+    let window = match (args.window, mode) {
+        (Some([lo, hi]), _) => (lo, hi),
+        (None, Mode::Distance) => {
+            let e = volume.extent();
+            (0.0, (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt())
+        }
+        // A composite ramp starts where the object does (Otsu's split of
+        // background from foreground), else it fogs the whole box.
+        (None, Mode::Composite) if tf_name == "gray" && phantom.is_none() => {
+            let w = (h.otsu(), robust.1);
+            let w = if w.1 > w.0 { w } else { robust };
+            chosen.push(format!(
+                "--window {:.6},{:.6} (Otsu threshold to the 99.5th percentile)",
+                w.0, w.1
+            ));
+            w
+        }
+        // A MIP shows ray maxima, a MinIP minima: the window keeps the far
+        // end of the range (no saturated plateau) and drops outliers at the
+        // near one; an average (a DRR) spans the bulk of the values.
+        (None, Mode::Mip | Mode::Minip | Mode::Average) if phantom.is_none() => {
+            let (w, why) = match mode {
+                Mode::Mip => ((robust.0, h.hi), "0.5th percentile to the maximum"),
+                Mode::Minip => ((h.lo, robust.1), "minimum to the 99.5th percentile"),
+                _ => (robust, "0.5th to 99.5th percentile"),
+            };
+            chosen.push(format!("--window {:.6},{:.6} ({why})", w.0, w.1));
+            w
+        }
+        (None, _) => volume.value_range(),
+    };
+    let iso = match (args.iso, volume.natural_iso) {
+        (Some(v), _) | (None, Some(v)) => v,
+        (None, None) => {
+            let v = h.otsu();
+            if matches!(mode, Mode::Iso | Mode::Distance) {
+                chosen.push(format!("--iso {v:.6} (Otsu threshold)"));
+            }
+            v
+        }
+    };
+    let tf = resolve_tf(&tf_name, window)?;
+    Ok(Defaults {
+        tf,
+        tf_name,
+        window,
+        iso,
+        chosen,
+    })
+}
+
+/// A preset by name, else a JSON file.
+pub(super) fn resolve_tf(name: &str, window: (f64, f64)) -> Result<TransferFunction> {
+    if let Some(tf) = TransferFunction::preset(name, window) {
+        return Ok(tf);
+    }
+    // A file, perhaps with #NAME picking one entry of a presets file.
+    let file = tf_file(name);
+    if file.extension().is_some_and(|e| e == "json" || e == "xml") || file.exists() {
+        return Ok(TransferFunction::load(Path::new(name))?);
+    }
+    let names: Vec<_> = voxray::render::transfer::preset_names()
+        .into_iter()
+        .map(|p| p.0)
+        .collect();
+    bail!(
+        "--tf '{name}' is neither a preset ({}) nor a TF file (voxray or ParaView JSON, Slicer presets.xml#NAME)",
+        names.join(", ")
+    )
+}

@@ -1,0 +1,278 @@
+//! From the command line to a scene ready to render: the device opened,
+//! the volume read (refused from its header when the device cannot hold
+//! it), defaults resolved.
+
+use std::path::Path;
+
+use anyhow::{bail, Context, Result};
+use serde_json::json;
+use voxray::render::tf2d::TransferFunction2D;
+use voxray::render::{Camera, Gpu, Gradients, Lighting, Mode, Scene, TexelFormat};
+use voxray::vk::Limits;
+use voxray::volume::{Phantom, RawLayout, ReadOptions, SizeLimit, Volume};
+
+use super::defaults::{defaults, Defaults};
+use super::{Light, OnOff, ReadArgs, SceneArgs, Skip};
+
+pub(super) fn read_options(read: &ReadArgs) -> Result<ReadOptions> {
+    let layout = match (read.dims, read.dtype) {
+        (None, None) => None,
+        (Some(dims), Some(dtype)) => Some(RawLayout {
+            dims,
+            dtype,
+            spacing: read.spacing.unwrap_or([1.0; 3]),
+            header_bytes: read.header_bytes,
+            big_endian: read.big_endian,
+            components: read.components,
+        }),
+        _ => bail!("--dims and --dtype go together"),
+    };
+    Ok(ReadOptions {
+        layout,
+        component: read.component,
+        nan: read.nan,
+        series: read.series.clone(),
+        limit: None,
+        confine_data: read.confine_data,
+    })
+}
+
+pub(super) fn read_volume(
+    path: &Path,
+    read: &ReadArgs,
+    limit: Option<SizeLimit>,
+) -> Result<Volume> {
+    let options = ReadOptions {
+        limit,
+        ..read_options(read)?
+    };
+    let mut volume = Volume::read(path, &options)?;
+    if let (Some(spacing), None) = (read.spacing, options.layout) {
+        volume.spacing = spacing;
+    }
+    Ok(volume)
+}
+
+/// What the device (and the host) can hold of this scene's volume, known
+/// before it is read.
+fn size_limit(args: &SceneArgs, device: &Limits) -> SizeLimit {
+    let gradients = args.gradients == Gradients::Texture
+        && Scene::samples_gradients(
+            args.mode,
+            args.shading == OnOff::On,
+            args.gradient_opacity.is_some(),
+            args.tf2d.is_some(),
+        );
+    let host_voxels = voxray::input::available_memory().map_or(u64::MAX, |bytes| {
+        bytes / voxray::volume::HOST_BYTES_PER_VOXEL
+    });
+    SizeLimit {
+        downsample: args.downsample,
+        host_voxels,
+        ..voxray::render::texels::size_limit(device, args.format, gradients)
+    }
+}
+
+fn load(args: &SceneArgs, limit: SizeLimit) -> Result<(Volume, Option<(Phantom, u32)>)> {
+    if let Some(path) = &args.volume {
+        if args.phantom.is_some() {
+            bail!("give either a VOLUME file or --phantom, not both");
+        }
+        return Ok((read_volume(path, &args.read, Some(limit))?, None));
+    }
+    let phantom = args.phantom.unwrap_or(Phantom::Head);
+    let n = args.phantom_size.unwrap_or(phantom.default_size());
+    let label = format!("--phantom {} --phantom-size {n}", phantom.name());
+    limit.check([n; 3]).context(label)?;
+    Ok((phantom.generate(n)?, Some((phantom, n))))
+}
+
+fn camera(args: &SceneArgs) -> Result<Camera> {
+    if !(args.zoom.is_finite() && args.zoom > 0.0) {
+        bail!("--zoom must be positive");
+    }
+    if !(args.fov > 0.0 && args.fov < 180.0) {
+        bail!("--fov must be in (0, 180) degrees");
+    }
+    Ok(Camera {
+        azimuth: args.azimuth,
+        elevation: args.elevation,
+        zoom: args.zoom,
+        fov: args.fov,
+        orthographic: args.ortho,
+        view: args.view,
+    })
+}
+
+/// A scene ready to render: everything a user can get wrong is checked
+/// here, before the GPU does any work.
+pub struct Prepared {
+    pub volume: Volume,
+    /// The file, or the phantom, for messages.
+    pub label: String,
+    pub scene: Scene,
+    pub camera: Camera,
+    pub size: (u32, u32),
+    pub format: Option<TexelFormat>,
+    /// Wall time to read (and downsample) the volume, or build the phantom.
+    pub read_ms: f64,
+    /// The phantom and its size, when the volume is one.
+    pub phantom: Option<(Phantom, u32)>,
+    /// Every parameter as resolved (defaults filled in), for `--stats`.
+    pub resolved: serde_json::Value,
+    /// The reader's warnings, then the defaults chosen (unless `--quiet`),
+    /// for [`Prepared::tell`] once the command's checks have passed.
+    pub notes: Vec<String>,
+}
+
+impl Prepared {
+    /// Prints the notes on stderr, one line each.
+    pub fn tell(&self) {
+        for note in &self.notes {
+            eprintln!("voxray: {note}");
+        }
+    }
+}
+
+/// The reader's warnings of `volume` on stderr (`info`, `tf`).
+pub(super) fn warn(volume: &Volume) {
+    for warning in &volume.warnings {
+        eprintln!("voxray: warning: {warning}");
+    }
+}
+
+/// The scene's parameters after defaults, as `--stats` records them: enough
+/// to render the same image again.
+fn resolved(
+    args: &SceneArgs,
+    d: &Defaults,
+    camera: &Camera,
+    size: (u32, u32),
+) -> serde_json::Value {
+    json!({
+        "version": env!("CARGO_PKG_VERSION"),
+        "mode": args.mode.name(),
+        "tf": d.tf_name,
+        "tf_points": d.tf.points,
+        "window": [d.window.0, d.window.1],
+        "iso": d.iso,
+        "step": args.step,
+        "size": [size.0, size.1],
+        "camera": {
+            "azimuth": camera.azimuth,
+            "elevation": camera.elevation,
+            "zoom": camera.zoom,
+            "fov": camera.fov,
+            "orthographic": camera.orthographic,
+            "view": camera.view.map(|v| v.name()),
+        },
+    })
+}
+
+/// `--size` with a missing side filled in: an axis view's face keeps its
+/// shape (square pixels), an orbit's frame is square.
+fn image_size(size: (Option<u32>, Option<u32>), camera: &Camera, extent: [f64; 3]) -> (u32, u32) {
+    let (face_w, face_h) = camera.view.map_or((1.0, 1.0), |v| v.face(extent));
+    let side = |n: u32, ratio: f64| (n as f64 * ratio).round().clamp(1.0, u32::MAX as f64) as u32;
+    match size {
+        (Some(w), Some(h)) => (w, h),
+        (Some(w), None) => (w, side(w, face_h / face_w)),
+        (None, Some(h)) => (side(h, face_w / face_h), h),
+        (None, None) => (512, 512),
+    }
+}
+
+/// The device a scene renders on, with validation when asked.
+pub fn open_gpu(args: &SceneArgs) -> Result<Gpu> {
+    let validate = args.validate || std::env::var("VOXRAY_VALIDATE").is_ok_and(|v| v == "1");
+    Ok(Gpu::new(validate, args.device.as_deref())?)
+}
+
+/// Reads the volume (refused from its header when `gpu` cannot hold it)
+/// and resolves the scene.
+pub fn prepare(args: &SceneArgs, gpu: &Gpu, given: &super::Given) -> Result<Prepared> {
+    let mode = args.mode;
+    let camera = camera(args)?;
+    let started = std::time::Instant::now();
+    let (volume, phantom) = load(args, size_limit(args, &gpu.limits()))?;
+    let read_dims = volume.dims;
+    let volume = volume.downsample(args.downsample)?;
+    let d = defaults(args, mode, &volume, phantom.map(|(p, _)| p))?;
+    let (tf, iso) = (d.tf.clone(), d.iso);
+    // Measured on lavapipe: skipping pays where empty bricks are static
+    // (composite, iso, distance, average); for MIP/MinIP the per-brick
+    // bookkeeping cost more than the samples it saved (README, performance).
+    let skip = match args.skip {
+        Skip::On => true,
+        Skip::Off => false,
+        Skip::Auto => !matches!(mode, Mode::Mip | Mode::Minip),
+    };
+    let scene = Scene {
+        mode,
+        tf,
+        step: args.step,
+        iso,
+        shading: args.shading == OnOff::On,
+        lighting: Lighting {
+            ambient: args.ambient,
+            diffuse: args.diffuse,
+            specular: args.specular,
+            shininess: args.shininess,
+            toward_light: match args.light {
+                Light::Headlight => None,
+                Light::Toward(dir) => Some(dir),
+            },
+        },
+        early_exit: args.early_exit,
+        skip,
+        brick: args.brick,
+        jitter: args.jitter,
+        gradient_opacity: args.gradient_opacity,
+        compositing: args.compositing,
+        classification: args.classification,
+        sampling: args.sampling,
+        shadows: args.shadows,
+        gradients: args.gradients,
+        tf2d: args
+            .tf2d
+            .as_deref()
+            .map(TransferFunction2D::load)
+            .transpose()?
+            .map(std::sync::Arc::new),
+        refine: args.refine,
+    };
+    scene.validate()?;
+    super::unused::refuse_unused(given, args, &scene, &d.tf_name)?;
+    let label = match &args.volume {
+        Some(path) => path.display().to_string(),
+        None => format!("phantom {}", args.phantom.unwrap_or(Phantom::Head).name()),
+    };
+    let size = image_size(args.size, &camera, volume.extent());
+    let resolved = resolved(args, &d, &camera, size);
+    let mut notes: Vec<String> = volume
+        .warnings
+        .iter()
+        .map(|w| format!("warning: {w}"))
+        .collect();
+    if read_dims.iter().any(|&d| d < args.downsample) {
+        notes.push(format!(
+            "warning: --downsample {} is more than a side of {read_dims:?} holds: {:?} remain",
+            args.downsample, volume.dims
+        ));
+    }
+    if !args.quiet {
+        notes.extend(d.chosen.iter().map(|c| format!("chose {c}")));
+    }
+    Ok(Prepared {
+        resolved,
+        notes,
+        volume,
+        label,
+        scene,
+        camera,
+        size,
+        format: args.format,
+        read_ms: started.elapsed().as_secs_f64() * 1e3,
+        phantom,
+    })
+}
