@@ -129,3 +129,106 @@ fn resolved_parameters_and_the_summary_line() {
         String::from_utf8_lossy(&quiet.stderr)
     );
 }
+
+/// `tf --list` names every preset with its source; a misspelt preset gets
+/// the nearest name; `--width` alone sizes the height from the view.
+#[test]
+fn presets_are_listed_and_typos_answered() {
+    let list = common::voxray(&["tf", "--list"]);
+    let text = String::from_utf8_lossy(&list.stdout);
+    assert!(list.status.success());
+    for name in ["gray", "ct-bone", "mr-default", "ct-aaa"] {
+        assert!(
+            text.lines().any(|l| l.starts_with(name)),
+            "{name} not in {text}"
+        );
+    }
+    assert_eq!(
+        text.lines().count(),
+        voxray::render::transfer::preset_names().len()
+    );
+    let out = common::scratch_in("first", "typo.png");
+    let typo = common::voxray(&["render", "--tf", "ct-bnoe", "-o", out.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&typo.stderr);
+    assert!(
+        err.contains("did you mean ct-bone?") && err.contains("voxray tf --list"),
+        "{err}"
+    );
+    // A 16 × 8 × 4 box seen along z: --width 40 gives 40 × 20.
+    let raw = common::scratch_in("first", "box.raw");
+    std::fs::write(&raw, vec![1u8; 16 * 8 * 4]).unwrap();
+    let out = common::scratch_in("first", "wide.png");
+    let run = common::voxray(&[
+        "render",
+        raw.to_str().unwrap(),
+        "--dims",
+        "16,8,4",
+        "--dtype",
+        "u8",
+        "--mode",
+        "mip",
+        "--view",
+        "z",
+        "--fit",
+        "box",
+        "--width",
+        "40",
+        "-q",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    assert_eq!(image::image_dimensions(&out).unwrap(), (40, 20));
+}
+
+/// `--level C,W` is `--window C−W/2,C+W/2`; `--shift` moves a preset's
+/// points (Slicer's shift); `--help` groups the options.
+#[test]
+fn level_shift_and_grouped_help() {
+    let stats = |extra: &[&str]| -> serde_json::Value {
+        let out = common::scratch_in("first", "level.png");
+        let mut args = vec![
+            "render",
+            "--phantom",
+            "blob",
+            "--phantom-size",
+            "8",
+            "--size",
+            "4x4",
+            "-q",
+            "--stats",
+        ];
+        args.extend(["-o", out.to_str().unwrap()]);
+        args.extend_from_slice(extra);
+        let run = common::voxray(&args);
+        assert!(
+            run.status.success(),
+            "{extra:?}: {}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        serde_json::from_slice(&run.stdout).expect("JSON")
+    };
+        // 0.5 ∓ 0.25 are exact in binary: the window is [0.25, 0.75] exactly.
+    let level = stats(&["--mode", "mip", "--level", "0.5,0.5"]);
+    assert_eq!(level["resolved"]["window"], serde_json::json!([0.25, 0.75]));
+    let bone = stats(&["--tf", "ct-bone"]);
+    let shifted = stats(&["--tf", "ct-bone", "--shift", "100"]);
+    let first = |v: &serde_json::Value| v["resolved"]["tf_points"][1]["value"].as_f64().unwrap();
+    assert!((first(&shifted) - first(&bone) - 100.0).abs() < 1e-9);
+    let help = common::voxray(&["render", "--help"]);
+    let text = String::from_utf8_lossy(&help.stdout);
+    for heading in [
+        "Input:",
+        "Camera:",
+        "Transfer function:",
+        "Quality:",
+        "Performance:",
+        "Output:",
+    ] {
+        assert!(text.contains(heading), "{heading} not in --help");
+    }
+}

@@ -219,3 +219,52 @@ fn images_have_the_world_aspect() {
     drop(gpu);
     common::assert_clean(&log);
 }
+
+/// `--fit content` (the CLI's default): a 4³ block in a corner of a 32³
+/// volume is framed, not the box: its image is centred (lit centroid
+/// within a pixel of the middle) and larger than with the whole box framed.
+#[test]
+fn the_content_is_framed() {
+    let (gpu, log) = common::gpu();
+    let mut data = vec![0f32; 32 * 32 * 32];
+    for k in 2..6 {
+        for j in 2..6 {
+            for i in 2..6 {
+                data[(k * 32 + j) * 32 + i] = 1.0;
+            }
+        }
+    }
+    let volume = Volume::new([32; 3], [1.0; 3], DType::F32, data).unwrap();
+    let scene = Scene::new(Mode::Mip, TransferFunction::gray(0.5, 1.0));
+    let target = voxray::render::scene::fit::content_box(&volume, &scene);
+    assert_eq!(target, Some([[1.0; 3], [7.0; 3]]));
+    let image = |target| {
+        let camera = Camera {
+            target,
+            ..Camera::default()
+        };
+        let frame = common::render(&gpu, &volume, TexelFormat::R32F, &scene, &camera, (64, 64));
+        let lit: Vec<(f64, f64)> = (0..64u32)
+            .flat_map(|y| (0..64u32).map(move |x| (x, y)))
+            .filter(|&(x, y)| frame.pixel(x, y)[0] > 0.5)
+            .map(|(x, y)| (x as f64 + 0.5, y as f64 + 0.5))
+            .collect();
+        let n = lit.len() as f64;
+        let centroid = lit
+            .iter()
+            .fold((0.0, 0.0), |(a, b), (x, y)| (a + x / n, b + y / n));
+        (lit.len(), centroid)
+    };
+    let (boxed, _) = image(None);
+    let (fitted, (cx, cy)) = image(target);
+    assert!(
+        fitted > 4 * boxed,
+        "{fitted} lit pixels fitted, {boxed} in the box"
+    );
+    assert!(
+        (cx - 32.0).abs() < 1.0 && (cy - 32.0).abs() < 1.0,
+        "centroid {cx}, {cy}"
+    );
+    drop(gpu);
+    common::assert_clean(&log);
+}

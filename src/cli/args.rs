@@ -42,7 +42,11 @@ pub enum Command {
     /// Resolve a transfer function (preset or file) and write it as JSON.
     Tf {
         /// A preset name or a TF file.
-        tf: String,
+        #[arg(required_unless_present = "list")]
+        tf: Option<String>,
+        /// List the presets, one per line with where its numbers come from.
+        #[arg(long, conflicts_with_all = ["window", "output", "volume"])]
+        list: bool,
         /// Window LO,HI of the gray preset (default: the volume's range, else 0,1).
         #[arg(long, value_parser = parse_window, allow_hyphen_values = true)]
         window: Option<[f64; 2]>,
@@ -67,38 +71,47 @@ pub enum OnOff {
 #[derive(Args, Debug, Clone)]
 pub struct ReadArgs {
     /// Raw volume: dimensions X,Y,Z.
-    #[arg(long, value_parser = parse_u32x3)]
+    #[arg(help_heading = "Input", long, value_parser = parse_u32x3)]
     pub dims: Option<[u32; 3]>,
     /// Raw volume: element type (u8 i8 u16 i16 u32 i32 f32 f64).
-    #[arg(long, value_parser = parse_dtype)]
+    #[arg(help_heading = "Input", long, value_parser = parse_dtype)]
     pub dtype: Option<DType>,
     /// Voxel spacing SX,SY,SZ (raw volumes; default 1,1,1).
-    #[arg(long, value_parser = parse_f64x3)]
+    #[arg(help_heading = "Input", long, value_parser = parse_f64x3)]
     pub spacing: Option<[f64; 3]>,
     /// Raw volume: bytes to skip before the data.
-    #[arg(long, default_value_t = 0)]
+    #[arg(help_heading = "Input", long, default_value_t = 0)]
     pub header_bytes: u64,
     /// Raw volume: big-endian elements.
-    #[arg(long)]
+    #[arg(help_heading = "Input", long)]
     pub big_endian: bool,
     /// Raw volume: values per voxel, interleaved (a vector volume).
-    #[arg(long, default_value_t = 1)]
+    #[arg(help_heading = "Input", long, default_value_t = 1)]
     pub components: u32,
     /// Of a vector volume, render component N (from 0) or `magnitude` (the default).
-    #[arg(long, default_value = "magnitude", value_parser = parse_component)]
+    #[arg(help_heading = "Input", long, default_value = "magnitude", value_parser = parse_component)]
     pub component: Component,
     /// NaN/Inf voxels: `reject` the file (default), or map NaN to `zero`, `min`
     /// (the smallest finite value) or a number; ±Inf become the largest/smallest finite value.
-    #[arg(long, default_value = "reject", allow_hyphen_values = true, value_parser = parse_nan)]
+    #[arg(help_heading = "Input", long, default_value = "reject", allow_hyphen_values = true, value_parser = parse_nan)]
     pub nan: NanPolicy,
     /// DICOM folder holding several series: the one to read, by Series
     /// Instance UID or by its number in the list voxray prints.
-    #[arg(long)]
+    #[arg(help_heading = "Input", long)]
     pub series: Option<String>,
     /// Refuse data files a header names outside its own folder (links
     /// followed), for services that render uploaded files.
-    #[arg(long)]
+    #[arg(help_heading = "Input", long)]
     pub confine_data: bool,
+}
+
+/// What the camera frames.
+#[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Fit {
+    /// The box of the voxels the scene can show (the TF's visible values).
+    Content,
+    /// The volume's whole box.
+    Box,
 }
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -186,31 +199,44 @@ pub struct SweepArgs {
 pub struct SceneArgs {
     /// Volume file (.nrrd/.nhdr, .nii/.nii.gz/.hdr, .mha/.mhd, .dcm or a DICOM folder, a .json
     /// sidecar, or .raw with --dims/--dtype). None: the built-in head.
+    #[arg(help_heading = "Input", help_heading = "Input")]
     pub volume: Option<PathBuf>,
     /// Image size WxH in pixels; WIDTHx or xHEIGHT sizes the other side from
     /// the view (an axis view's face; an orbit is square).
-    #[arg(long, default_value = "512x512", value_parser = parse_size)]
+    #[arg(help_heading = "Output", long, default_value = "512x512", value_parser = parse_size)]
     pub size: (Option<u32>, Option<u32>),
+    /// Image width in pixels (instead of --size; alone, the height follows the view).
+    #[arg(help_heading = "Output", long, conflicts_with = "size", value_parser = clap::value_parser!(u32).range(1..))]
+    pub width: Option<u32>,
+    /// Image height in pixels (instead of --size; alone, the width follows the view).
+    #[arg(help_heading = "Output", long, conflicts_with = "size", value_parser = clap::value_parser!(u32).range(1..))]
+    pub height: Option<u32>,
     /// Ray function.
-    #[arg(long, default_value = "composite", value_parser = Named::<Mode>::new())]
+    #[arg(help_heading = "Transfer function", long, default_value = "composite", value_parser = Named::<Mode>::new())]
     pub mode: Mode,
     /// Transfer function: a preset name or a JSON file.
-    #[arg(long)]
+    #[arg(help_heading = "Transfer function", long)]
     pub tf: Option<String>,
     /// Window LO,HI of the gray preset (data units; world units in distance mode).
-    #[arg(long, value_parser = parse_window, allow_hyphen_values = true)]
+    #[arg(help_heading = "Transfer function", long, value_parser = parse_window, allow_hyphen_values = true)]
     pub window: Option<[f64; 2]>,
+    /// The window as CENTRE,WIDTH (radiology's level and width): LO,HI = C ∓ W/2.
+    #[arg(help_heading = "Transfer function", long, value_parser = parse_level, allow_hyphen_values = true, conflicts_with = "window")]
+    pub level: Option<[f64; 2]>,
+    /// Move every point of the TF by this many data units (3D Slicer's preset shift).
+    #[arg(help_heading = "Transfer function", long, allow_hyphen_values = true, value_parser = finite_f64)]
+    pub shift: Option<f64>,
     /// Isovalue σ for distance and iso (data units).
-    #[arg(long, allow_hyphen_values = true, value_parser = finite_f64)]
+    #[arg(help_heading = "Transfer function", long, allow_hyphen_values = true, value_parser = finite_f64)]
     pub iso: Option<f64>,
     /// Ray step in voxels (of the smallest spacing).
-    #[arg(long, default_value_t = 0.5, value_parser = finite_f64)]
+    #[arg(help_heading = "Quality", long, default_value_t = 0.5, value_parser = finite_f64)]
     pub step: f64,
     /// Gradient-normal shading (composite and iso).
-    #[arg(long, value_enum, default_value = "on")]
+    #[arg(help_heading = "Quality", long, value_enum, default_value = "on")]
     pub shading: OnOff,
     /// Light: `headlight` (along the view) or a world direction X,Y,Z toward the light.
-    #[arg(
+    #[arg(help_heading = "Quality",
         long,
         visible_alias = "light-dir",
         default_value = "headlight",
@@ -219,105 +245,108 @@ pub struct SceneArgs {
     )]
     pub light: Light,
     /// Blinn–Phong ambient coefficient.
-    #[arg(long, default_value_t = 0.15, value_parser = finite_f32)]
+    #[arg(help_heading = "Quality", long, default_value_t = 0.15, value_parser = finite_f32)]
     pub ambient: f32,
     /// Blinn–Phong diffuse coefficient.
-    #[arg(long, default_value_t = 0.7, value_parser = finite_f32)]
+    #[arg(help_heading = "Quality", long, default_value_t = 0.7, value_parser = finite_f32)]
     pub diffuse: f32,
     /// Blinn–Phong specular coefficient.
-    #[arg(long, default_value_t = 0.25, value_parser = finite_f32)]
+    #[arg(help_heading = "Quality", long, default_value_t = 0.25, value_parser = finite_f32)]
     pub specular: f32,
     /// Blinn–Phong specular exponent.
-    #[arg(long, default_value_t = 24.0, value_parser = finite_f32)]
+    #[arg(help_heading = "Quality", long, default_value_t = 24.0, value_parser = finite_f32)]
     pub shininess: f32,
-    #[arg(long, default_value_t = 30.0, allow_hyphen_values = true, value_parser = finite_f64)]
+    #[arg(help_heading = "Camera", long, default_value_t = 30.0, allow_hyphen_values = true, value_parser = finite_f64)]
     pub azimuth: f64,
-    #[arg(long, default_value_t = 20.0, allow_hyphen_values = true, value_parser = finite_f64)]
+    #[arg(help_heading = "Camera", long, default_value_t = 20.0, allow_hyphen_values = true, value_parser = finite_f64)]
     pub elevation: f64,
-    #[arg(long, default_value_t = 1.0, value_parser = finite_f64)]
+    #[arg(help_heading = "Camera", long, default_value_t = 1.0, value_parser = finite_f64)]
     pub zoom: f64,
     /// Field of view of the perspective camera across the image's narrower side, degrees.
-    #[arg(long, default_value_t = 30.0, value_parser = finite_f64)]
+    #[arg(help_heading = "Camera", long, default_value_t = 30.0, value_parser = finite_f64)]
     pub fov: f64,
     /// Orthographic instead of perspective.
-    #[arg(long)]
+    #[arg(help_heading = "Camera", long)]
     pub ortho: bool,
     /// Axis or anatomical view framing one face of the box (orthographic;
     /// --zoom applies): x -x y -y z -z, anterior posterior left right
     /// superior inferior, or axial coronal sagittal (radiological display).
-    #[arg(
+    #[arg(help_heading = "Camera",
         long,
         allow_hyphen_values = true,
         value_parser = Named::<ViewAxis>::new(),
         conflicts_with_all = ["azimuth", "elevation", "ortho", "fov"]
     )]
     pub view: Option<ViewAxis>,
+    /// What the camera frames: the visible content (default) or the whole box.
+    #[arg(help_heading = "Camera", long, value_enum, default_value = "content")]
+    pub fit: Fit,
     /// Background R,G,B in [0, 1] for PNG output.
-    #[arg(long, default_value = "0,0,0", value_parser = parse_f64x3)]
+    #[arg(help_heading = "Output", long, default_value = "0,0,0", value_parser = parse_f64x3)]
     pub background: [f64; 3],
     /// Composite stops at this accumulated opacity; 1 disables early termination.
-    #[arg(long, default_value_t = 0.99, value_parser = finite_f64)]
+    #[arg(help_heading = "Quality", long, default_value_t = 0.99, value_parser = finite_f64)]
     pub early_exit: f64,
     /// Empty-space skipping over a min/max brick map (never moves a sample).
-    #[arg(long, value_enum, default_value = "auto")]
+    #[arg(help_heading = "Performance", long, value_enum, default_value = "auto")]
     pub skip: Skip,
     /// Gradient opacity (composite): opacity × a ramp from 0 at LO to 1 at HI of |∇v| (data units per world unit).
-    #[arg(long, value_parser = parse_f64x2)]
+    #[arg(help_heading = "Transfer function", long, value_parser = parse_f64x2)]
     pub gradient_opacity: Option<[f64; 2]>,
     /// Jitter each pixel's sample phase from a hash of SEED (wood-grain rings become noise).
-    #[arg(long)]
+    #[arg(help_heading = "Quality", long)]
     pub jitter: Option<u32>,
     /// Composite front to back ("under", early termination) or back to front ("over").
-    #[arg(long, default_value = "under", value_parser = Named::<Compositing>::new())]
+    #[arg(help_heading = "Quality", long, default_value = "under", value_parser = Named::<Compositing>::new())]
     pub compositing: Compositing,
     /// Composite classification: after interpolation (post), of voxels before it (pre),
     /// or pre-integrated segments between samples (preint).
-    #[arg(long, default_value = "post", value_parser = Named::<Classification>::new())]
+    #[arg(help_heading = "Transfer function", long, default_value = "post", value_parser = Named::<Classification>::new())]
     pub classification: Classification,
     /// Where samples lie: every step along each ray, on planes facing the viewer
     /// (view-slices), or on the volume's axis planes (object-slices, 2D-texture slicing).
-    #[arg(long, default_value = "ray", value_parser = Named::<Sampling>::new())]
+    #[arg(help_heading = "Quality", long, default_value = "ray", value_parser = Named::<Sampling>::new())]
     pub sampling: Sampling,
     /// A 2D transfer function over (value, gradient magnitude) for composite, replacing --tf:
     /// JSON bands, or JSON naming a PNG with its value and gradient ranges.
-    #[arg(long)]
+    #[arg(help_heading = "Transfer function", long)]
     pub tf2d: Option<PathBuf>,
     /// Composite gradients: the precomputed RGBA16F texture (8 bytes/voxel and a pass),
     /// or central differences at each sample (6 more fetches, no memory).
-    #[arg(long, default_value = "texture", value_parser = Named::<Gradients>::new())]
+    #[arg(help_heading = "Quality", long, default_value = "texture", value_parser = Named::<Gradients>::new())]
     pub gradients: Gradients,
     /// Volumetric shadows (composite): a march toward the light per sample (ray, slow),
     /// or a precomputed transmittance volume (volume, 4 bytes per voxel).
-    #[arg(long, default_value = "off", value_parser = Named::<Shadows>::new())]
+    #[arg(help_heading = "Quality", long, default_value = "off", value_parser = Named::<Shadows>::new())]
     pub shadows: Shadows,
     /// Bisection steps refining iso/distance hits (0: the first sample inside);
     /// default: enough for 1e-4 voxel.
-    #[arg(long)]
+    #[arg(help_heading = "Quality", long)]
     pub refine: Option<u32>,
     /// Skipping bricks: B (4, 8 or 16) voxels along the finest axis, near cubic
     /// in world units along the others; or explicit edges X,Y,Z (1 to 64 voxels).
-    #[arg(long, default_value = "8", value_parser = parse_brick)]
+    #[arg(help_heading = "Performance", long, default_value = "8", value_parser = parse_brick)]
     pub brick: Brick,
     /// Enable the Khronos validation layer; any message fails the run.
-    #[arg(long)]
+    #[arg(help_heading = "Performance", long)]
     pub validate: bool,
     /// No notes (defaults chosen) and no summary line on stderr; warnings stay.
-    #[arg(long, short)]
+    #[arg(help_heading = "Output", long, short)]
     pub quiet: bool,
     /// Device index or name fragment (see `voxray devices`).
-    #[arg(long)]
+    #[arg(help_heading = "Performance", long)]
     pub device: Option<String>,
     /// Render a phantom instead of a file (default without VOLUME: head).
-    #[arg(long, value_parser = Named::<Phantom>::new())]
+    #[arg(help_heading = "Input", long, value_parser = Named::<Phantom>::new())]
     pub phantom: Option<Phantom>,
     /// Phantom edge length in voxels.
-    #[arg(long)]
+    #[arg(help_heading = "Input", long)]
     pub phantom_size: Option<u32>,
     /// Box-filter the volume by N along each axis before upload (for volumes over the device's limits).
-    #[arg(long, default_value_t = 1)]
+    #[arg(help_heading = "Input", long, default_value_t = 1)]
     pub downsample: u32,
     /// Texel format on the device. Default: r32f unless it and a gradient texture would not fit.
-    #[arg(long, value_parser = Named::<TexelFormat>::new())]
+    #[arg(help_heading = "Performance", long, value_parser = Named::<TexelFormat>::new())]
     pub format: Option<TexelFormat>,
     #[command(flatten)]
     pub read: ReadArgs,
@@ -396,6 +425,15 @@ fn parse_window(s: &str) -> Result<[f64; 2], String> {
         return Err(format!("--window {lo},{hi}: HI must exceed LO"));
     }
     Ok([lo, hi])
+}
+
+/// CENTRE,WIDTH to LO,HI.
+fn parse_level(s: &str) -> Result<[f64; 2], String> {
+    let [centre, width] = parse_f64x2(s)?;
+    if width <= 0.0 {
+        return Err(format!("--level {centre},{width}: WIDTH must be positive"));
+    }
+    Ok([centre - width / 2.0, centre + width / 2.0])
 }
 
 fn parse_f64x2(s: &str) -> Result<[f64; 2], String> {

@@ -47,13 +47,13 @@ pub(super) fn defaults(
         (Some(name), _, _) => name.to_string(),
         (None, Mode::Iso, _) => "white".into(),
         (None, Mode::Composite, Some(Phantom::Head)) => "head".into(),
-        (None, Mode::Composite, None) if ct && args.window.is_none() => {
+        (None, Mode::Composite, None) if ct && args.window.or(args.level).is_none() => {
             chosen.push("--tf ct-bone (values look like CT in HU)".into());
             "ct-bone".into()
         }
         _ => "gray".into(),
     };
-    let window = match (args.window, mode) {
+    let window = match (args.window.or(args.level), mode) {
         (Some([lo, hi]), _) => (lo, hi),
         (None, Mode::Distance) => {
             let e = volume.extent();
@@ -94,7 +94,10 @@ pub(super) fn defaults(
             v
         }
     };
-    let tf = resolve_tf(&tf_name, window)?;
+    let mut tf = resolve_tf(&tf_name, window)?;
+    if let Some(shift) = args.shift {
+        tf.points.iter_mut().for_each(|p| p.value += shift);
+    }
     Ok(Defaults {
         tf,
         tf_name,
@@ -114,12 +117,17 @@ pub(super) fn resolve_tf(name: &str, window: (f64, f64)) -> Result<TransferFunct
     if file.extension().is_some_and(|e| e == "json" || e == "xml") || file.exists() {
         return Ok(TransferFunction::load(Path::new(name))?);
     }
-    let names: Vec<_> = voxray::render::transfer::preset_names()
+    let names: Vec<String> = voxray::render::transfer::preset_names()
         .into_iter()
         .map(|p| p.0)
         .collect();
+    let nearest = names
+        .iter()
+        .map(|n| (strsim::damerau_levenshtein(&name.to_lowercase(), n), n))
+        .min()
+        .filter(|(d, _)| *d <= 3)
+        .map_or(String::new(), |(_, n)| format!("did you mean {n}? "));
     bail!(
-        "--tf '{name}' is neither a preset ({}) nor a TF file (voxray or ParaView JSON, Slicer presets.xml#NAME)",
-        names.join(", ")
+        "--tf '{name}' is neither a preset nor a TF file (voxray or ParaView JSON, Slicer presets.xml#NAME); {nearest}`voxray tf --list` lists the presets"
     )
 }

@@ -69,13 +69,21 @@ pub fn run(cli: Cli, given: &Given) -> Result<()> {
         Command::Sweep(args) => sweep::run(&args, given),
         Command::Info { volume, read } => info(&volume, &read),
         Command::Devices => devices(),
+        Command::Tf { list: true, .. } => list_presets(),
         Command::Tf {
             tf,
             window,
             output,
             volume,
             read,
-        } => write_tf(&tf, window, output.as_deref(), volume.as_deref(), &read),
+            ..
+        } => write_tf(
+            tf.as_deref().unwrap_or("gray"),
+            window,
+            output.as_deref(),
+            volume.as_deref(),
+            &read,
+        ),
     }
 }
 
@@ -235,6 +243,16 @@ fn write_tf(
             Ok(())
         }
     }
+}
+
+/// `voxray tf --list`: every preset, one line each.
+fn list_presets() -> Result<()> {
+    let presets = voxray::render::transfer::preset_names();
+    let width = presets.iter().map(|(n, _)| n.len()).max().unwrap_or(0);
+    for (name, source) in presets {
+        out!("{name:width$}  {source}");
+    }
+    Ok(())
 }
 
 fn devices() -> Result<()> {

@@ -11,6 +11,7 @@ use voxray::render::{Camera, Gpu, Gradients, Lighting, Mode, Scene, TexelFormat}
 use voxray::vk::Limits;
 use voxray::volume::{Phantom, RawLayout, ReadOptions, SizeLimit, Volume};
 
+use super::args::Fit;
 use super::defaults::{defaults, Defaults};
 use super::{Light, OnOff, ReadArgs, SceneArgs, Skip};
 
@@ -101,6 +102,7 @@ fn camera(args: &SceneArgs) -> Result<Camera> {
         fov: args.fov,
         orthographic: args.ortho,
         view: args.view,
+        target: None,
     })
 }
 
@@ -164,7 +166,9 @@ fn resolved(
             "zoom": camera.zoom,
             "fov": camera.fov,
             "orthographic": camera.orthographic,
-            "view": camera.view.map(|v| v.name()),
+                        "view": camera.view.map(|v| v.name()),
+            "fit": format!("{:?}", args.fit).to_lowercase(),
+            "target": camera.target,
         },
     })
 }
@@ -172,7 +176,10 @@ fn resolved(
 /// `--size` with a missing side filled in: an axis view's face keeps its
 /// shape (square pixels), an orbit's frame is square.
 fn image_size(size: (Option<u32>, Option<u32>), camera: &Camera, extent: [f64; 3]) -> (u32, u32) {
-    let (face_w, face_h) = camera.view.map_or((1.0, 1.0), |v| v.face(extent));
+    let framed = camera
+        .target
+        .map_or(extent, |[lo, hi]| [0, 1, 2].map(|a| hi[a] - lo[a]));
+    let (face_w, face_h) = camera.view.map_or((1.0, 1.0), |v| v.face(framed));
     let side = |n: u32, ratio: f64| (n as f64 * ratio).round().clamp(1.0, u32::MAX as f64) as u32;
     match size {
         (Some(w), Some(h)) => (w, h),
@@ -242,12 +249,23 @@ pub fn prepare(args: &SceneArgs, gpu: &Gpu, given: &super::Given) -> Result<Prep
         refine: args.refine,
     };
     scene.validate()?;
+    let camera = Camera {
+        target: match args.fit {
+            Fit::Content => voxray::render::scene::fit::content_box(&volume, &scene),
+            Fit::Box => None,
+        },
+        ..camera
+    };
     super::unused::refuse_unused(given, args, &scene, &d.tf_name)?;
     let label = match &args.volume {
         Some(path) => path.display().to_string(),
         None => format!("phantom {}", args.phantom.unwrap_or(Phantom::Head).name()),
     };
-    let size = image_size(args.size, &camera, volume.extent());
+    let asked = match (args.width, args.height) {
+        (None, None) => args.size,
+        given => given,
+    };
+    let size = image_size(asked, &camera, volume.extent());
     let resolved = resolved(args, &d, &camera, size);
     let mut notes: Vec<String> = volume
         .warnings

@@ -59,12 +59,15 @@ pub fn refuse_unused(given: &Given, args: &SceneArgs, scene: &Scene, tf_name: &s
         ("shininess", scene.shaded(), unlit(scene)),
         ("gradients", scene.needs_gradients(), "this scene samples no gradients (composite with shading, gradient opacity or --tf2d does)".into()),
         ("tf", args.tf2d.is_none(), "--tf2d classifies instead".into()),
-        ("window", tf_name == "gray" || scene.mode == Mode::Distance, format!("it sets the grey ramp; --tf {tf_name} has values of its own")),
+        ("window", tf_name == "gray" || scene.mode == Mode::Distance, format!("it sets the grey ramp; --tf {tf_name} has values of its own (move them with --shift)")),
         ("phantom_size", args.volume.is_none(), "it sizes a phantom, and a VOLUME is given".into()),
     ];
     for (id, used, why) in rules {
         if given.has(id) && !used {
             bail!("{} has no effect here: {why}", flag(id));
+        }
+        if id == "window" && given.has("level") && !used {
+            bail!("--level has no effect here: {why}");
         }
     }
     if given.has("light") && !scene.shaded() {

@@ -63,6 +63,9 @@ pub struct Camera {
     pub orthographic: bool,
     /// An axis view replaces the orbit: orthographic, framing the box face.
     pub view: Option<ViewAxis>,
+    /// The world box to frame, `[lo, hi]` (the visible content: see
+    /// [`crate::render::scene::fit`]); None frames the whole volume.
+    pub target: Option<[[f64; 3]; 2]>,
 }
 
 impl Default for Camera {
@@ -74,6 +77,7 @@ impl Default for Camera {
             fov: 30.0,
             orthographic: false,
             view: None,
+            target: None,
         }
     }
 }
@@ -113,9 +117,16 @@ impl Camera {
     /// Pixels are square in world units: an axis view fits the face, an
     /// orbit the bounding sphere, in whichever image dimension is tighter.
     pub fn frame(&self, extent: [f64; 3], width: u32, height: u32) -> RayFrame {
-        let size = DVec3::from_array(extent);
-        let centre = size / 2.0;
+        let [lo, hi] = self
+            .target
+            .map_or([DVec3::ZERO, DVec3::from_array(extent)], |t| {
+                t.map(DVec3::from_array)
+            });
+        let size = hi - lo;
+        let centre = (lo + hi) / 2.0;
         let radius = size.length() / 2.0;
+        // Orthographic eyes stand outside the whole volume, whatever is framed.
+        let outside = DVec3::from_array(extent).length() + 1.0;
         let (w, h) = (width.max(1) as f64, height.max(1) as f64);
         let zoom = self.zoom.max(1e-6);
         // Half the image's (width, height) for a world size that must fit
@@ -127,11 +138,10 @@ impl Camera {
         if let Some(axis) = self.view {
             let (forward, up) = axis.basis();
             let right = forward.cross(up);
-            let (face_w, face_h) = axis.face(extent);
+            let (face_w, face_h) = axis.face(size.to_array());
             let (half_w, half_h) = half(face_w, face_h);
-            let depth = (forward.abs() * size).element_sum();
             return RayFrame {
-                eye: centre - forward * (depth / 2.0 + 1.0),
+                eye: centre - forward * outside,
                 origin_dx: right * half_w,
                 origin_dy: up * half_h,
                 dir: forward,
@@ -153,7 +163,7 @@ impl Camera {
         if self.orthographic {
             let (half_w, half_h) = half(2.0 * radius, 2.0 * radius);
             RayFrame {
-                eye: centre - forward * (2.0 * radius + 1.0),
+                eye: centre - forward * outside,
                 origin_dx: right * half_w,
                 origin_dy: up * half_h,
                 dir: forward,

@@ -2,6 +2,7 @@
 //! transfer functions (1D, 2D, presets, imports).
 
 pub mod camera;
+pub mod fit;
 mod options;
 pub mod presets;
 pub mod tf2d;

@@ -1,0 +1,98 @@
+//! Framing the content: the world box of the voxels a scene can show, so
+//! that the camera looks at the object rather than at the volume's box
+//! (a CT's table and air, an MR's empty margins).
+
+use super::{Mode, Scene};
+use crate::volume::Volume;
+
+/// Whether `scene` can show a voxel of value `v` at all: composite where
+/// the TF (the 1D one; a 2D TF shows the whole box) has any opacity,
+/// iso and distance on the inside of the surface (v ≥ iso), MIP above the
+/// table's first entry, MinIP below its last, average everywhere.
+fn shows(scene: &Scene) -> Box<dyn Fn(f32) -> bool + '_> {
+    let (lo, hi) = scene.tf.domain();
+    match scene.mode {
+        Mode::Composite if scene.tf2d.is_none() => {
+            let table = scene.tf.bake(None);
+            let last = table.len() - 1;
+            Box::new(move |v| {
+                let x = ((v as f64 - lo) / (hi - lo)).clamp(0.0, 1.0) * last as f64;
+                let i = (x.floor() as usize).min(last);
+                let f = x - i as f64;
+                table[i][3] * (1.0 - f) + table[(i + 1).min(last)][3] * f > 0.0
+            })
+        }
+        Mode::Iso | Mode::Distance => {
+            let iso = scene.iso as f32;
+            Box::new(move |v| v >= iso)
+        }
+        Mode::Mip => Box::new(move |v| v as f64 > lo),
+        Mode::Minip => Box::new(move |v| (v as f64) < hi),
+        _ => Box::new(|_| true),
+    }
+}
+
+/// The world box `[lo, hi]` of the voxels `scene` can show, grown by one
+/// voxel each way (their trilinear footprint) and kept inside the volume;
+/// None when it shows none (the whole box is then framed).
+pub fn content_box(volume: &Volume, scene: &Scene) -> Option<[[f64; 3]; 2]> {
+    let shows = shows(scene);
+    let [nx, ny, nz] = volume.dims.map(|d| d as usize);
+    let (mut lo, mut hi) = ([usize::MAX; 3], [0usize; 3]);
+    for k in 0..nz {
+        for j in 0..ny {
+            let row = &volume.data[(k * ny + j) * nx..(k * ny + j + 1) * nx];
+            let first = row.iter().position(|&v| shows(v));
+            let Some(first) = first else { continue };
+            let last = row.iter().rposition(|&v| shows(v)).unwrap_or(first);
+            for (a, (l, h)) in [(first, last), (j, j), (k, k)].into_iter().enumerate() {
+                lo[a] = lo[a].min(l);
+                hi[a] = hi[a].max(h);
+            }
+        }
+    }
+    if lo[0] == usize::MAX {
+        return None;
+    }
+    let s = volume.spacing;
+    let extent = volume.extent();
+    let lo = [0, 1, 2].map(|a| (lo[a] as f64 - 1.0).max(0.0) * s[a]);
+    let hi = [0, 1, 2].map(|a| ((hi[a] + 2) as f64 * s[a]).min(extent[a]));
+    Some([lo, hi])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::render::TransferFunction;
+    use crate::volume::DType;
+
+    /// A 10³ volume, zero but for a 2×3×4 block of ones at (5..7, 2..5, 1..5):
+    /// its box, grown by a voxel, is [4, 8) × [1, 6) × [0, 6) voxels.
+    #[test]
+    fn the_box_of_what_the_tf_shows() {
+        let mut data = vec![0f32; 1000];
+        for k in 1..5 {
+            for j in 2..5 {
+                for i in 5..7 {
+                    data[(k * 10 + j) * 10 + i] = 1.0;
+                }
+            }
+        }
+        let volume = Volume::new([10; 3], [1.0, 2.0, 0.5], DType::F32, data)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let ramp = TransferFunction::gray(0.5, 1.0);
+        let scene = Scene::new(Mode::Composite, ramp.clone());
+        let b = content_box(&volume, &scene);
+        assert_eq!(b, Some([[4.0, 2.0, 0.0], [8.0, 12.0, 3.0]]));
+        // A TF that shows nothing: no box.
+        let none = Scene::new(Mode::Composite, TransferFunction::gray(2.0, 3.0));
+        assert_eq!(content_box(&volume, &none), None);
+        // Average shows everything.
+        let avg = Scene::new(Mode::Average, ramp);
+        assert_eq!(
+            content_box(&volume, &avg),
+            Some([[0.0; 3], [10.0, 20.0, 5.0]])
+        );
+    }
+}
