@@ -44,8 +44,15 @@ pub fn check_target(path: &Path) -> Result<()> {
     };
     match fs::metadata(parent) {
         Ok(m) if m.is_dir() => Ok(()),
-        Ok(_) => Err(refuse("its folder is not a folder")),
-        Err(e) => Err(failed(path, "its folder", e)),
+        Ok(_) => Err(refuse(&format!(
+            "its folder {} is not a folder",
+            parent.display()
+        ))),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Err(refuse(&format!(
+            "its folder {} does not exist",
+            parent.display()
+        ))),
+        Err(e) => Err(failed(path, &format!("its folder {}", parent.display()), e)),
     }
 }
 

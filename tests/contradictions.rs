@@ -144,3 +144,32 @@ fn doubles_past_the_f32_range_are_named() {
     let edge = [0.0, 1.0, 2.0, f32::MAX as f64, 4.0, 5.0, 6.0, 7.0];
     assert_eq!(read(edge).unwrap().data[3], f32::MAX);
 }
+
+/// A sidecar's errors name the field; a null spacing (unknown, as the
+/// shared sidecars write it) is 1 with a warning that says so.
+#[test]
+fn sidecar_fields_are_named() {
+    std::fs::write(scratch("side.raw"), [0u8; 8]).unwrap();
+    let json = scratch("side.json");
+    std::fs::write(
+        &json,
+        r#"{"raw_file": "side.raw", "dims_xyz": [2, null, 2], "dtype": "uint8"}"#,
+    )
+    .unwrap();
+    refused(
+        Volume::read(&json, &ReadOptions::default()),
+        "dims_xyz[1]: invalid type: null",
+    );
+    std::fs::write(
+        &json,
+        r#"{"raw_file": "side.raw", "dims_xyz": [2, 2, 2], "dtype": "uint8", "spacing_xyz": [null, 0.5, null]}"#,
+    )
+    .unwrap();
+    let v = Volume::read(&json, &ReadOptions::default()).unwrap();
+    assert_eq!(v.spacing, [1.0, 0.5, 1.0]);
+    assert!(
+        v.warnings[0].contains("spacing_xyz[0], spacing_xyz[2] null (unknown); assuming 1"),
+        "{:?}",
+        v.warnings
+    );
+}

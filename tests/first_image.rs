@@ -121,6 +121,17 @@ fn resolved_parameters_and_the_summary_line() {
     assert_eq!(r["camera"]["azimuth"], 30.0);
     assert_eq!(r["tf_points"].as_array().map(Vec::len), Some(2));
     assert_eq!(r["window"][0], r["tf_points"][0]["value"]);
+    // The PNG carries the same parameters in an iTXt chunk.
+    let file = std::io::BufReader::new(std::fs::File::open(&out).unwrap());
+    let reader = png::Decoder::new(file).read_info().expect("a PNG");
+    let chunk = reader
+        .info()
+        .utf8_text
+        .iter()
+        .find(|c| c.keyword == "voxray")
+        .expect("a voxray chunk");
+    let carried: serde_json::Value = serde_json::from_str(&chunk.get_text().unwrap()).unwrap();
+    assert_eq!(&carried, r);
     args.push("--quiet");
     let quiet = common::voxray(&args);
     assert!(
@@ -212,7 +223,7 @@ fn level_shift_and_grouped_help() {
         );
         serde_json::from_slice(&run.stdout).expect("JSON")
     };
-        // 0.5 ∓ 0.25 are exact in binary: the window is [0.25, 0.75] exactly.
+    // 0.5 ∓ 0.25 are exact in binary: the window is [0.25, 0.75] exactly.
     let level = stats(&["--mode", "mip", "--level", "0.5,0.5"]);
     assert_eq!(level["resolved"]["window"], serde_json::json!([0.25, 0.75]));
     let bone = stats(&["--tf", "ct-bone"]);

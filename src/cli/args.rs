@@ -256,10 +256,14 @@ pub struct SceneArgs {
     /// Blinn–Phong specular exponent.
     #[arg(help_heading = "Quality", long, default_value_t = 24.0, value_parser = finite_f32)]
     pub shininess: f32,
+    /// Orbit: degrees about the vertical (+z) axis; 0 looks from the front
+    /// (−y, the face of LPS data), positive turns toward the patient's left.
     #[arg(help_heading = "Camera", long, default_value_t = 30.0, allow_hyphen_values = true, value_parser = finite_f64)]
     pub azimuth: f64,
+    /// Orbit: degrees above the horizontal plane.
     #[arg(help_heading = "Camera", long, default_value_t = 20.0, allow_hyphen_values = true, value_parser = finite_f64)]
     pub elevation: f64,
+    /// Greater than 1 moves closer (perspective) or narrows the view (orthographic, --view).
     #[arg(help_heading = "Camera", long, default_value_t = 1.0, value_parser = finite_f64)]
     pub zoom: f64,
     /// Field of view of the perspective camera across the image's narrower side, degrees.

@@ -47,7 +47,9 @@ pub(super) fn defaults(
         (Some(name), _, _) => name.to_string(),
         (None, Mode::Iso, _) => "white".into(),
         (None, Mode::Composite, Some(Phantom::Head)) => "head".into(),
-        (None, Mode::Composite, None) if ct && args.window.or(args.level).is_none() => {
+        (None, Mode::Composite, None)
+            if ct && args.window.or(args.level).is_none() && args.tf2d.is_none() =>
+        {
             chosen.push("--tf ct-bone (values look like CT in HU)".into());
             "ct-bone".into()
         }

@@ -145,7 +145,13 @@ fn render(args: &RenderArgs, given: &Given) -> Result<()> {
     drop(gpu);
     // Teardown reports (leaks) count too: nothing is written before this.
     Gpu::check_validation(&log)?;
-    let image = frame.encode(kind, args.scene.background.map(|c| c as f32))?;
+    // A PNG carries its resolved parameters (iTXt "voxray"): the image
+    // says how to make it again.
+    let background = args.scene.background.map(|c| c as f32);
+    let image = match kind {
+        OutputKind::Png => frame.encode_png(background, &[("voxray", &p.resolved.to_string())])?,
+        _ => frame.encode(kind, background)?,
+    };
     let mut value = serde_json::to_value(&stats)?;
     value["read_ms"] = json!(p.read_ms);
     value["resolved"] = p.resolved.clone();

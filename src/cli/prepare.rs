@@ -154,10 +154,11 @@ fn resolved(
     json!({
         "version": env!("CARGO_PKG_VERSION"),
         "mode": args.mode.name(),
-        "tf": d.tf_name,
-        "tf_points": d.tf.points,
+                "tf": if args.tf2d.is_some() { None } else { Some(&d.tf_name) },
+        "tf_points": if args.tf2d.is_some() { None } else { Some(&d.tf.points) },
+        "tf2d": args.tf2d,
         "window": [d.window.0, d.window.1],
-        "iso": d.iso,
+                "iso": matches!(args.mode, Mode::Iso | Mode::Distance).then_some(d.iso),
         "step": args.step,
         "size": [size.0, size.1],
         "camera": {

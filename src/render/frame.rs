@@ -2,7 +2,7 @@
 
 use std::path::Path;
 
-use image::{ImageBuffer, Rgb, Rgba};
+use image::{ImageBuffer, Rgba};
 
 use crate::error::{Error, Result};
 
@@ -56,15 +56,31 @@ impl Frame {
             .collect()
     }
 
+    /// The bytes of an 8-bit RGB PNG over `background` carrying `text` as
+    /// iTXt chunks (keyword, UTF-8 text): how a render records its parameters.
+    pub fn encode_png(&self, background: [f32; 3], text: &[(&str, &str)]) -> Result<Vec<u8>> {
+        let fail = |e: png::EncodingError| Error::Scene(format!("encoding the image: {e}"));
+        let rgb: Vec<u8> = self.over(background).into_iter().flatten().collect();
+        let mut bytes = Vec::new();
+        let mut encoder = png::Encoder::new(&mut bytes, self.width, self.height);
+        encoder.set_color(png::ColorType::Rgb);
+        encoder.set_depth(png::BitDepth::Eight);
+        for (keyword, value) in text {
+            encoder
+                .add_itxt_chunk(keyword.to_string(), value.to_string())
+                .map_err(fail)?;
+        }
+        let mut writer = encoder.write_header().map_err(fail)?;
+        writer.write_image_data(&rgb).map_err(fail)?;
+        writer.finish().map_err(fail)?;
+        Ok(bytes)
+    }
+
     /// The file bytes of `.png` (8-bit over `background`) or `.exr` (linear RGBA32F).
     pub fn encode(&self, kind: OutputKind, background: [f32; 3]) -> Result<Vec<u8>> {
         let mut bytes = std::io::Cursor::new(Vec::new());
         let encoded = match kind {
-            OutputKind::Png => {
-                let rgb: Vec<u8> = self.over(background).into_iter().flatten().collect();
-                ImageBuffer::<Rgb<u8>, _>::from_raw(self.width, self.height, rgb)
-                    .map(|img| img.write_to(&mut bytes, image::ImageFormat::Png))
-            }
+            OutputKind::Png => return self.encode_png(background, &[]),
             OutputKind::Exr => {
                 let rgba: Vec<f32> = self.pixels.iter().flatten().copied().collect();
                 ImageBuffer::<Rgba<f32>, _>::from_raw(self.width, self.height, rgba)

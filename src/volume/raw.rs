@@ -270,8 +270,9 @@ pub(crate) fn read_sidecar(path: &Path, options: &ReadOptions) -> Result<Volume>
         raw_file: String,
         dims_xyz: [u32; 3],
         dtype: String,
+        /// null where the spacing is unknown (1 is assumed, with a warning).
         #[serde(default = "unit_spacing")]
-        spacing_xyz: [f64; 3],
+        spacing_xyz: [Option<f64>; 3],
         #[serde(default)]
         byte_order: Option<String>,
         #[serde(default)]
@@ -279,12 +280,24 @@ pub(crate) fn read_sidecar(path: &Path, options: &ReadOptions) -> Result<Volume>
         #[serde(default)]
         header_bytes: u64,
     }
-    fn unit_spacing() -> [f64; 3] {
-        [1.0; 3]
+    fn unit_spacing() -> [Option<f64>; 3] {
+        [Some(1.0); 3]
     }
     let text = crate::input::read_text(path, 1 << 20)?;
-    let meta: Sidecar = serde_json::from_str(&text)
-        .map_err(|e| Error::volume(path, format!("not a raw-volume sidecar: {e}")))?;
+    // Errors name the field: "dims_xyz[1]: invalid type: null, expected u32".
+    let meta: Sidecar = serde_path_to_error::deserialize(&mut serde_json::Deserializer::from_str(
+        &text,
+    ))
+    .map_err(|e| {
+        Error::volume(
+            path,
+            format!("not a raw-volume sidecar: {}: {}", e.path(), e.inner()),
+        )
+    })?;
+    let unknown: Vec<String> = (0..3)
+        .filter(|&a| meta.spacing_xyz[a].is_none())
+        .map(|a| format!("spacing_xyz[{a}]"))
+        .collect();
     let dtype = DType::parse(&meta.dtype)
         .ok_or_else(|| Error::volume(path, format!("unknown dtype '{}'", meta.dtype)))?;
     let big_endian = match meta.byte_order.as_deref() {
@@ -307,13 +320,20 @@ pub(crate) fn read_sidecar(path: &Path, options: &ReadOptions) -> Result<Volume>
     let layout = RawLayout {
         dims: meta.dims_xyz,
         dtype,
-        spacing: meta.spacing_xyz,
+        spacing: meta.spacing_xyz.map(|s| s.unwrap_or(1.0)),
         header_bytes: meta.header_bytes,
         big_endian,
         components: meta.components.unwrap_or(1),
     };
     let mut volume = read(&raw, &layout, options)?;
     volume.files.insert(0, path.to_path_buf());
+    if !unknown.is_empty() {
+        volume.warnings.push(format!(
+            "{}: {} null (unknown); assuming 1",
+            path.display(),
+            unknown.join(", ")
+        ));
+    }
     Ok(volume)
 }
 
