@@ -285,7 +285,8 @@ fn bad_inputs_fail_cleanly_without_output() {
 }
 
 /// `voxray tf` writes the file format back; rendering with the written file
-/// gives the same bytes as rendering with the preset.
+/// gives the same pixels as rendering with the preset (the PNGs' recorded
+/// parameters differ: they name the preset and the file).
 #[test]
 fn tf_written_back_renders_identically() {
     let json = scratch("bone.json");
@@ -299,7 +300,8 @@ fn tf_written_back_renders_identically() {
         &[&common[..], &["--tf", json.to_str().unwrap()]].concat(),
         &b,
     );
-    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+        let pixels = |p: &std::path::Path| image::open(p).unwrap().to_rgb8().into_raw();
+    assert_eq!(pixels(&a), pixels(&b));
 }
 
 /// With no usable driver the run fails with one line, not a crash.
