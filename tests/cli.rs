@@ -300,7 +300,7 @@ fn tf_written_back_renders_identically() {
         &[&common[..], &["--tf", json.to_str().unwrap()]].concat(),
         &b,
     );
-        let pixels = |p: &std::path::Path| image::open(p).unwrap().to_rgb8().into_raw();
+    let pixels = |p: &std::path::Path| image::open(p).unwrap().to_rgb8().into_raw();
     assert_eq!(pixels(&a), pixels(&b));
 }
 

@@ -268,3 +268,44 @@ fn the_content_is_framed() {
     drop(gpu);
     common::assert_clean(&log);
 }
+
+/// VTK-style placement: an eye at (1, −5, 1) looking at (1, 1, 1) through
+/// fov 90 across the narrower side sees, in a 2 × 1 image, its right pixel
+/// 45° right (as the orbit test derives); `--up 0,1,0` looking along +z
+/// makes image right −x; roll 90 turns image right to up and up to −right.
+#[test]
+fn placed_cameras_and_roll() {
+    let placed = Camera {
+        position: Some([1.0, -5.0, 1.0]),
+        focal: Some([1.0; 3]),
+        fov: 90.0,
+        ..Camera::default()
+    };
+    let frame = placed.frame([2.0; 3], 2, 1);
+    close(frame.eye, DVec3::new(1.0, -5.0, 1.0), "eye");
+    close(
+        frame.ray(1, 0, 2, 1).1,
+        DVec3::new(1.0, 1.0, 0.0).normalize(),
+        "right pixel",
+    );
+    let below = Camera {
+        position: Some([1.0, 1.0, -5.0]),
+        up: Some([0.0, 1.0, 0.0]),
+        orthographic: true,
+        ..Camera::default()
+    }
+    .frame([2.0; 3], 4, 4);
+    close(below.dir, DVec3::Z, "forward");
+    close(below.origin_dx.normalize(), DVec3::NEG_X, "right");
+    close(below.origin_dy.normalize(), DVec3::Y, "up");
+    let rolled = Camera {
+        azimuth: 0.0,
+        elevation: 0.0,
+        orthographic: true,
+        roll: 90.0,
+        ..Camera::default()
+    }
+    .frame([2.0; 3], 4, 4);
+    close(rolled.origin_dx.normalize(), DVec3::Z, "rolled right");
+    close(rolled.origin_dy.normalize(), DVec3::NEG_X, "rolled up");
+}

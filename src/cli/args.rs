@@ -282,6 +282,20 @@ pub struct SceneArgs {
         conflicts_with_all = ["azimuth", "elevation", "ortho", "fov"]
     )]
     pub view: Option<ViewAxis>,
+    /// Place the eye here (world mm in the volume's box, which spans [0, dims·spacing]),
+    /// instead of the orbit; it looks at --focal-point.
+    #[arg(help_heading = "Camera", long, value_parser = parse_f64x3, allow_hyphen_values = true,
+          conflicts_with_all = ["azimuth", "elevation", "view"])]
+    pub camera_position: Option<[f64; 3]>,
+    /// The point looked at (world mm; default: the centre of what is framed).
+    #[arg(help_heading = "Camera", long, value_parser = parse_f64x3, allow_hyphen_values = true, conflicts_with = "view")]
+    pub focal_point: Option<[f64; 3]>,
+    /// The direction that is up in the image (default 0,0,1).
+    #[arg(help_heading = "Camera", long, value_parser = parse_f64x3, allow_hyphen_values = true, conflicts_with = "view")]
+    pub up: Option<[f64; 3]>,
+    /// Degrees to turn the camera about its view direction.
+    #[arg(help_heading = "Camera", long, default_value_t = 0.0, allow_hyphen_values = true, value_parser = finite_f64)]
+    pub roll: f64,
     /// What the camera frames: the visible content (default) or the whole box.
     #[arg(help_heading = "Camera", long, value_enum, default_value = "content")]
     pub fit: Fit,

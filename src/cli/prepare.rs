@@ -95,6 +95,12 @@ fn camera(args: &SceneArgs) -> Result<Camera> {
     if !(args.fov > 0.0 && args.fov < 180.0) {
         bail!("--fov must be in (0, 180) degrees");
     }
+    if args.up.is_some_and(|u| u.iter().all(|&c| c == 0.0)) {
+        bail!("--up 0,0,0 is no direction");
+    }
+    if args.camera_position.is_some() && args.camera_position == args.focal_point {
+        bail!("--camera-position is the --focal-point: the camera would look nowhere");
+    }
     Ok(Camera {
         azimuth: args.azimuth,
         elevation: args.elevation,
@@ -103,6 +109,10 @@ fn camera(args: &SceneArgs) -> Result<Camera> {
         orthographic: args.ortho,
         view: args.view,
         target: None,
+        position: args.camera_position,
+        focal: args.focal_point,
+        up: args.up,
+        roll: args.roll,
     })
 }
 
@@ -168,7 +178,11 @@ fn resolved(
             "fov": camera.fov,
             "orthographic": camera.orthographic,
                         "view": camera.view.map(|v| v.name()),
-            "fit": format!("{:?}", args.fit).to_lowercase(),
+                        "fit": format!("{:?}", args.fit).to_lowercase(),
+            "position": camera.position,
+            "focal_point": camera.focal,
+            "up": camera.up,
+            "roll": camera.roll,
             "target": camera.target,
         },
     })

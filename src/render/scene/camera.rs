@@ -66,6 +66,15 @@ pub struct Camera {
     /// The world box to frame, `[lo, hi]` (the visible content: see
     /// [`crate::render::scene::fit`]); None frames the whole volume.
     pub target: Option<[[f64; 3]; 2]>,
+    /// VTK-style explicit placement, replacing the orbit: the eye (world
+    /// units of the box `[0, extent]`) looking at `focal` (default: the
+    /// framed box's centre) with `up` (default +z) as the vertical.
+    pub position: Option<[f64; 3]>,
+    pub focal: Option<[f64; 3]>,
+    pub up: Option<[f64; 3]>,
+    /// Degrees the camera turns about its view direction (the image turns
+    /// the other way): positive rolls image up toward image left.
+    pub roll: f64,
 }
 
 impl Default for Camera {
@@ -78,6 +87,10 @@ impl Default for Camera {
             orthographic: false,
             view: None,
             target: None,
+            position: None,
+            focal: None,
+            up: None,
+            roll: 0.0,
         }
     }
 }
@@ -137,7 +150,7 @@ impl Camera {
         };
         if let Some(axis) = self.view {
             let (forward, up) = axis.basis();
-            let right = forward.cross(up);
+            let (right, up) = self.rolled(forward.cross(up), up);
             let (face_w, face_h) = axis.face(size.to_array());
             let (half_w, half_h) = half(face_w, face_h);
             return RayFrame {
@@ -149,21 +162,31 @@ impl Camera {
                 dir_dy: DVec3::ZERO,
             };
         }
-        let (az, el) = (self.azimuth.to_radians(), self.elevation.to_radians());
-        let offset = DVec3::new(az.sin() * el.cos(), -az.cos() * el.cos(), el.sin());
-        let forward = -offset;
-        // Looking straight up or down, +y stands in for the vertical.
-        let up_hint = if forward.cross(DVec3::Z).length() < 1e-6 {
+        let focal = self.focal.map_or(centre, DVec3::from_array);
+        let forward = match self.position {
+            Some(p) => (focal - DVec3::from_array(p)).normalize_or(DVec3::Y),
+            None => {
+                let (az, el) = (self.azimuth.to_radians(), self.elevation.to_radians());
+                -DVec3::new(az.sin() * el.cos(), -az.cos() * el.cos(), el.sin())
+            }
+        };
+        // Looking along the vertical, +y stands in for it.
+        let vertical = self
+            .up
+            .map_or(DVec3::Z, DVec3::from_array)
+            .normalize_or(DVec3::Z);
+        let up_hint = if forward.cross(vertical).length() < 1e-6 {
             DVec3::Y
         } else {
-            DVec3::Z
+            vertical
         };
         let right = forward.cross(up_hint).normalize();
-        let up = right.cross(forward);
+        let (right, up) = self.rolled(right, right.cross(forward));
+        let placed = self.position.map(DVec3::from_array);
         if self.orthographic {
             let (half_w, half_h) = half(2.0 * radius, 2.0 * radius);
             RayFrame {
-                eye: centre - forward * outside,
+                eye: placed.unwrap_or(focal - forward * outside),
                 origin_dx: right * half_w,
                 origin_dy: up * half_h,
                 dir: forward,
@@ -174,9 +197,10 @@ impl Camera {
             // The sphere's silhouette fills the fov across the narrower side.
             let half_angle = (self.fov.clamp(1.0, 170.0) / 2.0).to_radians();
             let distance = radius / half_angle.sin() / zoom;
-            let t = half_angle.tan() / w.min(h);
+            // A placed eye stays put: zoom narrows its field of view instead.
+            let t = half_angle.tan() / w.min(h) / if placed.is_some() { zoom } else { 1.0 };
             RayFrame {
-                eye: centre - forward * distance,
+                eye: placed.unwrap_or(focal - forward * distance),
                 origin_dx: DVec3::ZERO,
                 origin_dy: DVec3::ZERO,
                 dir: forward,
@@ -184,6 +208,14 @@ impl Camera {
                 dir_dy: up * t * h,
             }
         }
+    }
+}
+
+impl Camera {
+    /// (right, up) turned by `roll` degrees about the view direction.
+    fn rolled(&self, right: DVec3, up: DVec3) -> (DVec3, DVec3) {
+        let (s, c) = self.roll.to_radians().sin_cos();
+        (right * c + up * s, up * c - right * s)
     }
 }
 
