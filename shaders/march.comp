@@ -84,7 +84,7 @@ void main() {
     vec3 inv_box = 1.0 / P.box.xyz;
     g_origin_tc = origin * inv_box;
     g_dir_tc = dir * inv_box;
-    vec2 span = clip_to_box(origin, dir, P.box.xyz);
+        vec2 span = ray_span(origin, dir);
     if (SKIP) {
         brick_walk_begin(origin, dir);
     }

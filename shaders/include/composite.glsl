@@ -27,7 +27,7 @@ vec4 preint_segment(float front, float back) {
 float shadow_ray(vec3 p) {
     vec3 x = p * P.box.xyz;
     float dt = P.box.w;
-    float exit = clip_to_box(x, P.light.xyz, P.box.xyz).y;
+        float exit = clip_to_region(x, P.light.xyz, P.crop_lo.xyz, P.crop_hi.xyz).y;
     uint n = uint(max(ceil(exit / dt) - 1.0, 0.0));
     vec3 step_tc = dt * P.light.xyz / P.box.xyz;
     float t = 1.0;

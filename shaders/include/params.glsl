@@ -21,5 +21,9 @@ layout(std140, set = 0, binding = 5) uniform Params {
     vec4 preint;     // pre-integrated table coordinate = u * x + y (texel centres)
     vec4 slice_axis;   // xyz: unit normal of the sampling planes; w: 1 when sampling on planes
     vec4 slice_anchor; // xyz: a point of plane index -1/2; w: plane spacing (world)
-    vec4 tf2d;         // x, y: value-axis texel map; z: gradient axis per |grad s|; w: rows
+        vec4 tf2d;         // x, y: value-axis texel map; z: gradient axis per |grad s|; w: rows
+    vec4 crop_lo;      // xyz: low corner of the region rays see (world; the box unless --crop)
+    vec4 crop_hi;      // xyz: its high corner
+    vec4 slab;         // xyz: unit normal of a slab (the view direction); w: half thickness, 0: none
+    vec4 slab_centre;  // xyz: the slab's middle (the point the camera looks at)
 } P;

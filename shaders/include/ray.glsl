@@ -8,18 +8,36 @@ void camera_ray(uvec2 px, out vec3 origin, out vec3 dir) {
     dir = normalize(P.dir.xyz + ndc.x * P.dir_dx.xyz + ndc.y * P.dir_dy.xyz);
 }
 
-// Slab test against [0, size]; t clipped to >= 0. Zero direction components
-// become 1e-30 so axis-parallel rays get finite slabs, never NaN.
-vec2 clip_to_box(vec3 origin, vec3 dir, vec3 size) {
+// Slab test against the box [lo, hi]; t clipped to >= 0. Zero direction
+// components become 1e-30 so axis-parallel rays get finite slabs, never NaN.
+vec2 clip_to_region(vec3 origin, vec3 dir, vec3 lo_corner, vec3 hi_corner) {
     vec3 safe_dir = mix(dir, vec3(1e-30), equal(dir, vec3(0.0)));
     vec3 inv = 1.0 / safe_dir;
-    vec3 t0 = -origin * inv;
-    vec3 t1 = (size - origin) * inv;
+    vec3 t0 = (lo_corner - origin) * inv;
+    vec3 t1 = (hi_corner - origin) * inv;
     vec3 lo = min(t0, t1);
     vec3 hi = max(t0, t1);
     float near = max(max(max(lo.x, lo.y), lo.z), 0.0);
     float far = min(min(hi.x, hi.y), hi.z);
     return vec2(near, far);
+}
+
+vec2 clip_to_box(vec3 origin, vec3 dir, vec3 size) {
+    return clip_to_region(origin, dir, vec3(0.0), size);
+}
+
+// What a ray sees: the cropped region (--crop; else the box) and, with a
+// slab (--slab), the part between its two planes (MarchParams::span).
+vec2 ray_span(vec3 origin, vec3 dir) {
+    vec2 span = clip_to_region(origin, dir, P.crop_lo.xyz, P.crop_hi.xyz);
+    if (P.slab.w > 0.0) {
+        float d = dot(dir, P.slab.xyz);
+        float s = dot(origin - P.slab_centre.xyz, P.slab.xyz);
+        float a = (-P.slab.w - s) / d;
+        float b = (P.slab.w - s) / d;
+        span = vec2(max(span.x, min(a, b)), min(span.y, max(a, b)));
+    }
+    return span;
 }
 
 // Samples at t_k = near + (k + phase) * step that lie inside (near, far).

@@ -296,6 +296,12 @@ pub struct SceneArgs {
     /// Degrees to turn the camera about its view direction.
     #[arg(help_heading = "Camera", long, default_value_t = 0.0, allow_hyphen_values = true, value_parser = finite_f64)]
     pub roll: f64,
+    /// Show only the box X0,X1,Y0,Y1,Z0,Z1 (world mm in [0, dims·spacing]), as VTK's cropping.
+    #[arg(help_heading = "Camera", long, value_parser = parse_crop, allow_hyphen_values = true)]
+    pub crop: Option<[[f64; 3]; 2]>,
+    /// MIP, MinIP, average: only a slab MM thick across the view, through the point looked at.
+    #[arg(help_heading = "Camera", long, value_parser = finite_f64)]
+    pub slab: Option<f64>,
     /// What the camera frames: the visible content (default) or the whole box.
     #[arg(help_heading = "Camera", long, value_enum, default_value = "content")]
     pub fit: Fit,
@@ -443,6 +449,17 @@ fn parse_window(s: &str) -> Result<[f64; 2], String> {
         return Err(format!("--window {lo},{hi}: HI must exceed LO"));
     }
     Ok([lo, hi])
+}
+
+/// X0,X1,Y0,Y1,Z0,Z1 to the box [lo, hi].
+fn parse_crop(s: &str) -> Result<[[f64; 3]; 2], String> {
+    let v = numbers::<6>(s, ',')?;
+    if (0..3).any(|a| v[2 * a] >= v[2 * a + 1]) {
+        return Err(format!(
+            "--crop {s}: each axis needs LO < HI (X0,X1,Y0,Y1,Z0,Z1)"
+        ));
+    }
+    Ok([[v[0], v[2], v[4]], [v[1], v[3], v[5]]])
 }
 
 /// CENTRE,WIDTH to LO,HI.

@@ -188,6 +188,18 @@ fn resolved(
     })
 }
 
+/// The framed box `t` inside the crop box, when there is one.
+fn within(t: [[f64; 3]; 2], crop: Option<[[f64; 3]; 2]>) -> [[f64; 3]; 2] {
+    let Some([lo, hi]) = crop else { return t };
+    let a = [0, 1, 2].map(|i| t[0][i].max(lo[i]));
+    let b = [0, 1, 2].map(|i| t[1][i].min(hi[i]));
+    if (0..3).all(|i| a[i] < b[i]) {
+        [a, b]
+    } else {
+        [lo, hi]
+    }
+}
+
 /// `--size` with a missing side filled in: an axis view's face keeps its
 /// shape (square pixels), an orbit's frame is square.
 fn image_size(size: (Option<u32>, Option<u32>), camera: &Camera, extent: [f64; 3]) -> (u32, u32) {
@@ -262,13 +274,17 @@ pub fn prepare(args: &SceneArgs, gpu: &Gpu, given: &super::Given) -> Result<Prep
             .transpose()?
             .map(std::sync::Arc::new),
         refine: args.refine,
+        crop: args.crop,
+        slab: args.slab,
     };
     scene.validate()?;
     let camera = Camera {
         target: match args.fit {
             Fit::Content => voxray::render::scene::fit::content_box(&volume, &scene),
             Fit::Box => None,
-        },
+        }
+        .or(args.crop)
+        .map(|t| within(t, args.crop)),
         ..camera
     };
     super::unused::refuse_unused(given, args, &scene, &d.tf_name)?;

@@ -5,7 +5,7 @@
 use glam::DVec3;
 use half::f16;
 
-use crate::render::camera::{clip_to_box, jitter_phase, Camera};
+use crate::render::camera::{jitter_phase, Camera};
 use crate::render::march::{sample_lattice, MarchParams};
 use crate::render::passes::gradient::{central_difference, relative_spacing};
 use crate::render::scene::{Compositing, Mode, Scene};
@@ -168,7 +168,7 @@ pub fn render(
             let (origin, dir) = frame.ray(px, py, width, height);
             let (o_tc, d_tc) = (origin / size, dir / size);
             let at = |t: f64| o_tc + t * d_tc;
-            let Some((t0, t1)) = clip_to_box(origin, dir, size) else {
+            let Some((t0, t1)) = p.span(origin, dir) else {
                 out.push([0.0; 4]);
                 continue;
             };

@@ -119,6 +119,10 @@ pub struct MarchParams {
     /// Sampling planes (unit normal, a point of plane −½, spacing), or None
     /// for samples every step along each ray.
     pub slices: Option<(DVec3, DVec3, f64)>,
+    /// The region rays see: the crop box within the volume's.
+    pub region: [DVec3; 2],
+    /// A slab across the view: (unit normal, centre, half thickness).
+    pub slab: Option<(DVec3, DVec3, f64)>,
 }
 
 impl MarchParams {
@@ -172,6 +176,16 @@ impl MarchParams {
                     t.rows as f64,
                 ]
             }),
+            region: scene
+                .crop
+                .map_or([DVec3::ZERO, DVec3::from_array(extent)], |[lo, hi]| {
+                    let e = DVec3::from_array(extent);
+                    [
+                        DVec3::from_array(lo).clamp(DVec3::ZERO, e),
+                        DVec3::from_array(hi).clamp(DVec3::ZERO, e),
+                    ]
+                }),
+            slab: scene.slab.map(|w| (frame.forward(), frame.focus, w / 2.0)),
             slices: match scene.sampling {
                 Sampling::Ray => None,
                 Sampling::ViewSlices => {
@@ -190,6 +204,19 @@ impl MarchParams {
                 }
             },
         }
+    }
+
+    /// The part of a ray that samples: inside the region and the slab, t ≥ 0
+    /// (ray.glsl's `ray_span`).
+    pub fn span(&self, origin: DVec3, dir: DVec3) -> Option<(f64, f64)> {
+        let [lo, hi] = self.region;
+        let (mut near, mut far) = crate::render::camera::clip_to_region(origin, dir, lo, hi)?;
+        if let Some((normal, centre, half)) = self.slab {
+            let (d, s) = (dir.dot(normal), (origin - centre).dot(normal));
+            let (a, b) = ((-half - s) / d, (half - s) / d);
+            (near, far) = (near.max(a.min(b)), far.min(a.max(b)));
+        }
+        (far > near).then_some((near, far))
     }
 
     /// The shader's `Params` block (shaders/include/params.glsl), in f32.
@@ -226,6 +253,13 @@ impl MarchParams {
             slice_axis: v4(axis, self.slices.is_some() as u32 as f64),
             slice_anchor: v4(anchor, h),
             tf2d: f4(self.tf2d),
+            crop_lo: v4(self.region[0], 0.0),
+            crop_hi: v4(self.region[1], 0.0),
+            slab: v4(
+                self.slab.map_or(DVec3::Z, |s| s.0),
+                self.slab.map_or(0.0, |s| s.2),
+            ),
+            slab_centre: v4(self.slab.map_or(DVec3::ZERO, |s| s.1), 0.0),
         }
     }
 }

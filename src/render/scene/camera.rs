@@ -107,6 +107,8 @@ pub struct RayFrame {
     pub dir: DVec3,
     pub dir_dx: DVec3,
     pub dir_dy: DVec3,
+    /// The point looked at: the framed centre, or the focal point.
+    pub focus: DVec3,
 }
 
 impl RayFrame {
@@ -160,6 +162,7 @@ impl Camera {
                 dir: forward,
                 dir_dx: DVec3::ZERO,
                 dir_dy: DVec3::ZERO,
+                focus: centre,
             };
         }
         let focal = self.focal.map_or(centre, DVec3::from_array);
@@ -192,6 +195,7 @@ impl Camera {
                 dir: forward,
                 dir_dx: DVec3::ZERO,
                 dir_dy: DVec3::ZERO,
+                focus: focal,
             }
         } else {
             // The sphere's silhouette fills the fov across the narrower side.
@@ -206,6 +210,7 @@ impl Camera {
                 dir: forward,
                 dir_dx: right * t * w,
                 dir_dy: up * t * h,
+                focus: focal,
             }
         }
     }
@@ -223,10 +228,15 @@ impl Camera {
 /// camera inside the box starts at its eye). Zero direction components are
 /// nudged to ±1e-30 so axis-parallel rays give finite slabs, never NaN.
 pub fn clip_to_box(origin: DVec3, dir: DVec3, size: DVec3) -> Option<(f64, f64)> {
+    clip_to_region(origin, dir, DVec3::ZERO, size)
+}
+
+/// Entry and exit of a ray with the box `[lo, hi]`, as [`clip_to_box`].
+pub fn clip_to_region(origin: DVec3, dir: DVec3, lo: DVec3, hi: DVec3) -> Option<(f64, f64)> {
     let safe = |d: f64| if d == 0.0 { 1e-30 } else { d };
     let inv = DVec3::new(1.0 / safe(dir.x), 1.0 / safe(dir.y), 1.0 / safe(dir.z));
-    let t0 = (DVec3::ZERO - origin) * inv;
-    let t1 = (size - origin) * inv;
+    let t0 = (lo - origin) * inv;
+    let t1 = (hi - origin) * inv;
     let near = t0.min(t1).max_element().max(0.0);
     let far = t0.max(t1).min_element();
     (far > near).then_some((near, far))

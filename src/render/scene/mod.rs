@@ -71,6 +71,11 @@ pub struct Scene {
     pub tf2d: Option<std::sync::Arc<tf2d::TransferFunction2D>>,
     /// Bisection steps refining iso/distance hits; None: enough for 1e-4 voxel.
     pub refine: Option<u32>,
+    /// Rays see only this world box `[lo, hi]` (VTK's cropping); None: the volume's.
+    pub crop: Option<[[f64; 3]; 2]>,
+    /// MIP, MinIP, average: only a slab this thick (world units) across the
+    /// view direction, centred on the point looked at.
+    pub slab: Option<f64>,
 }
 
 impl Scene {
@@ -96,6 +101,8 @@ impl Scene {
             gradients: Gradients::Texture,
             tf2d: None,
             refine: None,
+            crop: None,
+            slab: None,
         }
     }
 
@@ -141,6 +148,24 @@ impl Scene {
 
     /// Checks the parameters a user can get wrong.
     pub fn validate(&self) -> Result<()> {
+        if let Some([lo, hi]) = self.crop {
+            if (0..3).any(|a| !(lo[a].is_finite() && hi[a].is_finite() && lo[a] < hi[a])) {
+                return Err(Error::Scene(format!(
+                    "crop {lo:?} to {hi:?}: each axis needs LO < HI, finite"
+                )));
+            }
+        }
+        if let Some(slab) = self.slab {
+            if !(slab.is_finite() && slab > 0.0) {
+                return Err(Error::Scene(format!("slab {slab}: must be positive")));
+            }
+            if !matches!(self.mode, Mode::Mip | Mode::Minip | Mode::Average) {
+                return Err(Error::Scene(format!(
+                    "a slab is for mip, minip and average, not {}",
+                    self.mode.name()
+                )));
+            }
+        }
         if !(self.step.is_finite() && (1e-3..=64.0).contains(&self.step)) {
             return Err(Error::Scene(format!(
                 "step {} voxels: must be in [0.001, 64]",
