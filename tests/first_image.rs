@@ -230,6 +230,14 @@ fn level_shift_and_grouped_help() {
     let shifted = stats(&["--tf", "ct-bone", "--shift", "100"]);
     let first = |v: &serde_json::Value| v["resolved"]["tf_points"][1]["value"].as_f64().unwrap();
     assert!((first(&shifted) - first(&bone) - 100.0).abs() < 1e-9);
+    // --window on a preset rescales its points, first to last, onto LO..HI.
+    let rescaled = stats(&["--tf", "ct-bone", "--window", "200,1000"]);
+    let points = rescaled["resolved"]["tf_points"]
+        .as_array()
+        .unwrap()
+        .clone();
+    assert_eq!(points[0]["value"], 200.0);
+    assert_eq!(points[points.len() - 1]["value"], 1000.0);
     let help = common::voxray(&["render", "--help"]);
     let text = String::from_utf8_lossy(&help.stdout);
     for heading in [

@@ -28,7 +28,7 @@ fn ignored_options_are_refused() {
     .unwrap();
     let cases: [(&[&str], &str); 10] = [
         (
-            &["--tf", "ct-bone", "--window", "200,1000"],
+            &["--mode", "iso", "--window", "200,1000"],
             "--window has no effect",
         ),
         (

@@ -97,6 +97,14 @@ pub(super) fn defaults(
         }
     };
     let mut tf = resolve_tf(&tf_name, window)?;
+    // A window on a TF with values of its own rescales them: its first to
+    // last point onto LO..HI, as ParaView's "rescale transfer function".
+    if let (Some([lo, hi]), false) = (args.window.or(args.level), tf_name == "gray") {
+        let (a, b) = tf.domain();
+        tf.points
+            .iter_mut()
+            .for_each(|p| p.value = lo + (p.value - a) * (hi - lo) / (b - a));
+    }
     if let Some(shift) = args.shift {
         tf.points.iter_mut().for_each(|p| p.value += shift);
     }

@@ -287,7 +287,7 @@ pub fn prepare(args: &SceneArgs, gpu: &Gpu, given: &super::Given) -> Result<Prep
         .map(|t| within(t, args.crop)),
         ..camera
     };
-    super::unused::refuse_unused(given, args, &scene, &d.tf_name)?;
+    super::unused::refuse_unused(given, args, &scene)?;
     let label = match &args.volume {
         Some(path) => path.display().to_string(),
         None => format!("phantom {}", args.phantom.unwrap_or(Phantom::Head).name()),

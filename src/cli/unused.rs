@@ -35,15 +35,18 @@ fn flag(id: &str) -> String {
     format!("--{}", id.replace('_', "-"))
 }
 
-/// Refuses the first given option that `scene` (rendered with `tf_name`)
-/// does not use.
-pub fn refuse_unused(given: &Given, args: &SceneArgs, scene: &Scene, tf_name: &str) -> Result<()> {
+/// Refuses the first given option that `scene` does not use.
+pub fn refuse_unused(given: &Given, args: &SceneArgs, scene: &Scene) -> Result<()> {
     let mode = scene.mode.name();
     let composite = scene.mode == Mode::Composite;
     let surface = matches!(scene.mode, Mode::Iso | Mode::Distance);
     let lit_modes = matches!(scene.mode, Mode::Composite | Mode::Iso);
     let composite_only = format!("only composite uses it, not --mode {mode}");
-    let rules: [(&str, bool, String); 17] = [
+    let white_iso = scene.mode == Mode::Iso && args.tf.is_none();
+    let white = "an iso surface is white unless --tf colours it".to_string();
+    let rules: [(&str, bool, String); 18] = [
+        ("window", !white_iso, white.clone()),
+        ("level", !white_iso, white),
         ("iso", surface, format!("only --mode iso and distance use it, not {mode}")),
         ("refine", surface, format!("only --mode iso and distance use it, not {mode}")),
         ("gradient_opacity", composite, composite_only.clone()),
@@ -59,15 +62,11 @@ pub fn refuse_unused(given: &Given, args: &SceneArgs, scene: &Scene, tf_name: &s
         ("shininess", scene.shaded(), unlit(scene)),
         ("gradients", scene.needs_gradients(), "this scene samples no gradients (composite with shading, gradient opacity or --tf2d does)".into()),
         ("tf", args.tf2d.is_none(), "--tf2d classifies instead".into()),
-        ("window", tf_name == "gray" || scene.mode == Mode::Distance, format!("it sets the grey ramp; --tf {tf_name} has values of its own (move them with --shift)")),
         ("phantom_size", args.volume.is_none(), "it sizes a phantom, and a VOLUME is given".into()),
     ];
     for (id, used, why) in rules {
         if given.has(id) && !used {
             bail!("{} has no effect here: {why}", flag(id));
-        }
-        if id == "window" && given.has("level") && !used {
-            bail!("--level has no effect here: {why}");
         }
     }
     if given.has("light") && !scene.shaded() {
