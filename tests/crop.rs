@@ -93,7 +93,54 @@ fn slabs_and_crops_are_checked() {
         .unwrap_err()
         .to_string()
         .contains("LO < HI"));
+    let shadowed = Scene {
+        shadows: voxray::render::Shadows::Volume,
+        crop: Some([[0.0; 3], [4.0; 3]]),
+        ..Scene::new(Mode::Composite, TransferFunction::gray(0.0, 1.0))
+    };
+    assert!(shadowed
+        .validate()
+        .unwrap_err()
+        .to_string()
+        .contains("--shadows volume does not crop"));
     let out = common::scratch_in("crop", "x.png");
     let run = common::voxray(&["render", "--crop", "1,2,3", "-o", out.to_str().unwrap()]);
     assert_eq!(run.status.code(), Some(2));
+    // A crop outside the volume is refused; one reaching past it is clamped
+    // (and recorded so).
+    let small = [
+        "render",
+        "--phantom",
+        "blob",
+        "--phantom-size",
+        "8",
+        "--size",
+        "8x8",
+        "-q",
+    ];
+    let mut outside = small.to_vec();
+    outside.extend(["--crop", "20,30,0,8,0,8", "-o", out.to_str().unwrap()]);
+    let run = common::voxray(&outside);
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(run.status.code(), Some(1), "{err}");
+    assert!(err.contains("--crop lies outside the volume"), "{err}");
+    let mut past = small.to_vec();
+    past.extend([
+        "--crop",
+        "-5,4,0,8,0,80",
+        "--stats",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    let run = common::voxray(&past);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let stats: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    assert_eq!(
+        stats["resolved"]["crop"],
+        serde_json::json!([[0.0, 0.0, 0.0], [4.0, 8.0, 8.0]])
+    );
 }

@@ -308,4 +308,17 @@ fn placed_cameras_and_roll() {
     .frame([2.0; 3], 4, 4);
     close(rolled.origin_dx.normalize(), DVec3::Z, "rolled right");
     close(rolled.origin_dy.normalize(), DVec3::NEG_X, "rolled up");
+    // An --up along the view, which is +y itself: a finite frame (+z stands in).
+    let along = Camera {
+        azimuth: 0.0,
+        elevation: 0.0,
+        up: Some([0.0, 1.0, 0.0]),
+        ..Camera::default()
+    }
+    .frame([2.0; 3], 4, 4);
+    assert!(
+        along.dir_dx.is_finite() && along.dir_dy.is_finite(),
+        "{along:?}"
+    );
+    close(along.dir_dy.normalize(), DVec3::Z, "stand-in up");
 }

@@ -74,6 +74,17 @@ fn ignored_options_are_refused() {
         &["--mode", "iso", "--iso", "0.5"],
         &["--ambient", "0.3", "--light", "1,0,0"],
         &["--mode", "average"],
+        // Shadows dim unshaded composite by the ambient share, along the light.
+        &[
+            "--shading",
+            "off",
+            "--shadows",
+            "ray",
+            "--ambient",
+            "0.3",
+            "--light",
+            "1,0,0",
+        ],
     ] {
         let (code, err) = run(extra);
         assert_eq!(code, Some(0), "{extra:?}: {err}");

@@ -55,6 +55,8 @@ pub(super) fn defaults(
         }
         _ => "gray".into(),
     };
+    // The grey ramp is the one TF a window shapes (presets have values of their own).
+    let ramp = matches!(tf_name.as_str(), "gray" | "grey");
     let window = match (args.window.or(args.level), mode) {
         (Some([lo, hi]), _) => (lo, hi),
         (None, Mode::Distance) => {
@@ -63,7 +65,7 @@ pub(super) fn defaults(
         }
         // A composite ramp starts where the object does (Otsu's split of
         // background from foreground), else it fogs the whole box.
-        (None, Mode::Composite) if tf_name == "gray" && phantom.is_none() => {
+        (None, Mode::Composite) if ramp && phantom.is_none() => {
             let w = (h.otsu(), robust.1);
             let w = if w.1 > w.0 { w } else { robust };
             chosen.push(format!(
@@ -75,7 +77,7 @@ pub(super) fn defaults(
         // A MIP shows ray maxima, a MinIP minima: the window keeps the far
         // end of the range (no saturated plateau) and drops outliers at the
         // near one; an average (a DRR) spans the bulk of the values.
-        (None, Mode::Mip | Mode::Minip | Mode::Average) if phantom.is_none() => {
+        (None, Mode::Mip | Mode::Minip | Mode::Average) if ramp && phantom.is_none() => {
             let (w, why) = match mode {
                 Mode::Mip => ((robust.0, h.hi), "0.5th percentile to the maximum"),
                 Mode::Minip => ((h.lo, robust.1), "minimum to the 99.5th percentile"),
@@ -99,7 +101,7 @@ pub(super) fn defaults(
     let mut tf = resolve_tf(&tf_name, window)?;
     // A window on a TF with values of its own rescales them: its first to
     // last point onto LO..HI, as ParaView's "rescale transfer function".
-    if let (Some([lo, hi]), false) = (args.window.or(args.level), tf_name == "gray") {
+    if let (Some([lo, hi]), false) = (args.window.or(args.level), ramp) {
         let (a, b) = tf.domain();
         tf.points
             .iter_mut()

@@ -158,34 +158,59 @@ pub(super) fn warn(volume: &Volume) {
 fn resolved(
     args: &SceneArgs,
     d: &Defaults,
-    camera: &Camera,
+    (scene, camera): (&Scene, &Camera),
     size: (u32, u32),
 ) -> serde_json::Value {
+    let l = scene.lighting;
+    let tf2d = args.tf2d.is_some();
     json!({
         "version": env!("CARGO_PKG_VERSION"),
-        "mode": args.mode.name(),
-                "tf": if args.tf2d.is_some() { None } else { Some(&d.tf_name) },
-        "tf_points": if args.tf2d.is_some() { None } else { Some(&d.tf.points) },
+        "mode": scene.mode.name(),
+        "tf": (!tf2d).then_some(&d.tf_name),
+        "tf_points": (!tf2d).then_some(&scene.tf.points),
         "tf2d": args.tf2d,
         "window": [d.window.0, d.window.1],
-                "iso": matches!(args.mode, Mode::Iso | Mode::Distance).then_some(d.iso),
-        "step": args.step,
+        "iso": matches!(scene.mode, Mode::Iso | Mode::Distance).then_some(scene.iso),
+        "step": scene.step,
+        "early_exit": scene.early_exit,
         "size": [size.0, size.1],
+        "background": args.background,
+        "shading": scene.shading,
+        "lighting": {
+            "ambient": l.ambient, "diffuse": l.diffuse, "specular": l.specular,
+            "shininess": l.shininess, "toward_light": l.toward_light,
+        },
+        "shadows": scene.shadows.name(),
+        "gradients": scene.gradients.name(),
+        "gradient_opacity": scene.gradient_opacity,
+        "classification": scene.classification.name(),
+        "compositing": scene.compositing.name(),
+        "sampling": scene.sampling.name(),
+        "jitter": scene.jitter,
+        "crop": scene.crop,
+        "slab": scene.slab,
         "camera": {
-            "azimuth": camera.azimuth,
-            "elevation": camera.elevation,
-            "zoom": camera.zoom,
-            "fov": camera.fov,
-            "orthographic": camera.orthographic,
-                        "view": camera.view.map(|v| v.name()),
-                        "fit": format!("{:?}", args.fit).to_lowercase(),
-            "position": camera.position,
-            "focal_point": camera.focal,
-            "up": camera.up,
+            "azimuth": camera.azimuth, "elevation": camera.elevation, "zoom": camera.zoom,
+            "fov": camera.fov, "orthographic": camera.orthographic,
+            "view": camera.view.map(|v| v.name()),
+            "fit": format!("{:?}", args.fit).to_lowercase(), "target": camera.target,
+            "position": camera.position, "focal_point": camera.focal, "up": camera.up,
             "roll": camera.roll,
-            "target": camera.target,
         },
     })
+}
+
+/// `--crop` within the volume's box; refused when nothing of it is inside.
+fn crop(args: &SceneArgs, extent: [f64; 3]) -> Result<Option<[[f64; 3]; 2]>> {
+    let Some([lo, hi]) = args.crop else {
+        return Ok(None);
+    };
+    let lo = [0, 1, 2].map(|a| lo[a].max(0.0));
+    let hi = [0, 1, 2].map(|a| hi[a].min(extent[a]));
+    if (0..3).any(|a| lo[a] >= hi[a]) {
+        bail!("--crop lies outside the volume, whose box is [0, 0, 0] to {extent:?} (mm)");
+    }
+    Ok(Some([lo, hi]))
 }
 
 /// The framed box `t` inside the crop box, when there is one.
@@ -274,7 +299,7 @@ pub fn prepare(args: &SceneArgs, gpu: &Gpu, given: &super::Given) -> Result<Prep
             .transpose()?
             .map(std::sync::Arc::new),
         refine: args.refine,
-        crop: args.crop,
+        crop: crop(args, volume.extent())?,
         slab: args.slab,
     };
     scene.validate()?;
@@ -283,8 +308,8 @@ pub fn prepare(args: &SceneArgs, gpu: &Gpu, given: &super::Given) -> Result<Prep
             Fit::Content => voxray::render::scene::fit::content_box(&volume, &scene),
             Fit::Box => None,
         }
-        .or(args.crop)
-        .map(|t| within(t, args.crop)),
+        .or(scene.crop)
+        .map(|t| within(t, scene.crop)),
         ..camera
     };
     super::unused::refuse_unused(given, args, &scene)?;
@@ -297,7 +322,7 @@ pub fn prepare(args: &SceneArgs, gpu: &Gpu, given: &super::Given) -> Result<Prep
         given => given,
     };
     let size = image_size(asked, &camera, volume.extent());
-    let resolved = resolved(args, &d, &camera, size);
+    let resolved = resolved(args, &d, (&scene, &camera), size);
     let mut notes: Vec<String> = volume
         .warnings
         .iter()

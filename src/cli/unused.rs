@@ -7,7 +7,7 @@ use clap::parser::ValueSource;
 use clap::ArgMatches;
 
 use super::args::SceneArgs;
-use voxray::render::{Mode, Scene};
+use voxray::render::{Mode, Scene, Shadows};
 
 /// The options given on the command line (clap ids: field names).
 #[derive(Debug, Default, Clone)]
@@ -41,6 +41,9 @@ pub fn refuse_unused(given: &Given, args: &SceneArgs, scene: &Scene) -> Result<(
     let composite = scene.mode == Mode::Composite;
     let surface = matches!(scene.mode, Mode::Iso | Mode::Distance);
     let lit_modes = matches!(scene.mode, Mode::Composite | Mode::Iso);
+    // Shadows dim unshaded composite too: its ambient share and the light's
+    // direction matter there.
+    let lit = scene.shaded() || (composite && scene.shadows != Shadows::Off);
     let composite_only = format!("only composite uses it, not --mode {mode}");
     let white_iso = scene.mode == Mode::Iso && args.tf.is_none();
     let white = "an iso surface is white unless --tf colours it".to_string();
@@ -56,7 +59,7 @@ pub fn refuse_unused(given: &Given, args: &SceneArgs, scene: &Scene) -> Result<(
         ("tf2d", composite, composite_only.clone()),
         ("early_exit", composite, composite_only),
         ("shading", lit_modes, format!("only composite and iso are lit, not --mode {mode}")),
-        ("ambient", scene.shaded(), unlit(scene)),
+        ("ambient", lit, unlit(scene)),
         ("diffuse", scene.shaded(), unlit(scene)),
         ("specular", scene.shaded(), unlit(scene)),
         ("shininess", scene.shaded(), unlit(scene)),
@@ -69,7 +72,7 @@ pub fn refuse_unused(given: &Given, args: &SceneArgs, scene: &Scene) -> Result<(
             bail!("{} has no effect here: {why}", flag(id));
         }
     }
-    if given.has("light") && !scene.shaded() {
+    if given.has("light") && !lit {
         bail!("--light has no effect here: {}", unlit(scene));
     }
     if given.has("fov") && args.ortho {

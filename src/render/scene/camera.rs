@@ -173,16 +173,15 @@ impl Camera {
                 -DVec3::new(az.sin() * el.cos(), -az.cos() * el.cos(), el.sin())
             }
         };
-        // Looking along the vertical, +y stands in for it.
+        // Looking along the vertical, +y (else +z) stands in for it.
         let vertical = self
             .up
             .map_or(DVec3::Z, DVec3::from_array)
             .normalize_or(DVec3::Z);
-        let up_hint = if forward.cross(vertical).length() < 1e-6 {
-            DVec3::Y
-        } else {
-            vertical
-        };
+        let up_hint = [vertical, DVec3::Y, DVec3::Z]
+            .into_iter()
+            .find(|v| forward.cross(*v).length() >= 1e-6)
+            .unwrap_or(DVec3::X);
         let right = forward.cross(up_hint).normalize();
         let (right, up) = self.rolled(right, right.cross(forward));
         let placed = self.position.map(DVec3::from_array);

@@ -155,6 +155,11 @@ impl Scene {
                 )));
             }
         }
+        if self.crop.is_some() && self.shadows == Shadows::Volume {
+            return Err(Error::Scene(
+                "--shadows volume does not crop yet (cropped material would still cast shadows); use --shadows ray".into(),
+            ));
+        }
         if let Some(slab) = self.slab {
             if !(slab.is_finite() && slab > 0.0) {
                 return Err(Error::Scene(format!("slab {slab}: must be positive")));
