@@ -124,21 +124,7 @@ fn slabs_and_crops_are_checked() {
     let err = String::from_utf8_lossy(&run.stderr);
     assert_eq!(run.status.code(), Some(1), "{err}");
     assert!(err.contains("--crop lies outside the volume"), "{err}");
-    let mut past = small.to_vec();
-    past.extend([
-        "--crop",
-        "-5,4,0,8,0,80",
-        "--stats",
-        "-o",
-        out.to_str().unwrap(),
-    ]);
-    let run = common::voxray(&past);
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
-    let stats: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    let stats = common::render_stats("crop", &["--crop", "-5,4,0,8,0,80"]);
     assert_eq!(
         stats["resolved"]["crop"],
         serde_json::json!([[0.0, 0.0, 0.0], [4.0, 8.0, 8.0]])

@@ -200,29 +200,7 @@ fn presets_are_listed_and_typos_answered() {
 /// points (Slicer's shift); `--help` groups the options.
 #[test]
 fn level_shift_and_grouped_help() {
-    let stats = |extra: &[&str]| -> serde_json::Value {
-        let out = common::scratch_in("first", "level.png");
-        let mut args = vec![
-            "render",
-            "--phantom",
-            "blob",
-            "--phantom-size",
-            "8",
-            "--size",
-            "4x4",
-            "-q",
-            "--stats",
-        ];
-        args.extend(["-o", out.to_str().unwrap()]);
-        args.extend_from_slice(extra);
-        let run = common::voxray(&args);
-        assert!(
-            run.status.success(),
-            "{extra:?}: {}",
-            String::from_utf8_lossy(&run.stderr)
-        );
-        serde_json::from_slice(&run.stdout).expect("JSON")
-    };
+    let stats = |extra: &[&str]| common::render_stats("first", extra);
     // 0.5 ∓ 0.25 are exact in binary: the window is [0.25, 0.75] exactly.
     let level = stats(&["--mode", "mip", "--level", "0.5,0.5"]);
     assert_eq!(level["resolved"]["window"], serde_json::json!([0.25, 0.75]));

@@ -14,13 +14,13 @@ float value_at(float t) {
 // once per ray, needs no texture.
 vec3 gradient_at(vec3 tc) {
     vec3 texel = 1.0 / (P.box.xyz * P.voxel.xyz); // one voxel in texture coordinates
-    float finest = max(P.voxel.x, max(P.voxel.y, P.voxel.z)); // voxels per world unit
+    
     vec3 g;
     for (int a = 0; a < 3; ++a) {
         vec3 step = vec3(0.0);
         step[a] = texel[a];
         g[a] = (textureLod(u_value, tc + step, 0.0).r - textureLod(u_value, tc - step, 0.0).r)
-             * (0.5 * P.voxel[a] / finest);
+                          * (0.5 * P.voxel[a] * P.voxel.w);
     }
     return g;
 }

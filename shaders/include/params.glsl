@@ -13,7 +13,7 @@ layout(std140, set = 0, binding = 5) uniform Params {
     vec4 tf_map;     // exact table coordinate u = q*x + y; sampler coordinate = q*z + w
     vec4 surface;    // x: iso value (normalised); y: early-exit opacity
     uvec4 image;     // width, height, bisection steps, table size
-    vec4 voxel;      // xyz: voxels per world unit (1/spacing)
+        vec4 voxel;      // xyz: voxels per world unit (1/spacing); w: the finest spacing (gradient unit)
     uvec4 grid;      // xyz: bricks per axis
     vec4 brick_edge; // xyz: brick edge per axis, in voxels
     uvec4 jitter;    // x: seed; y: 1 when sample phases are jittered
@@ -21,7 +21,7 @@ layout(std140, set = 0, binding = 5) uniform Params {
     vec4 preint;     // pre-integrated table coordinate = u * x + y (texel centres)
     vec4 slice_axis;   // xyz: unit normal of the sampling planes; w: 1 when sampling on planes
     vec4 slice_anchor; // xyz: a point of plane index -1/2; w: plane spacing (world)
-        vec4 tf2d;         // x, y: value-axis texel map; z: gradient axis per |grad s|; w: rows
+    vec4 tf2d;         // x, y: value-axis texel map; z: gradient axis per |grad s|; w: rows
     vec4 crop_lo;      // xyz: low corner of the region rays see (world; the box unless --crop)
     vec4 crop_hi;      // xyz: its high corner
     vec4 slab;         // xyz: unit normal of a slab (the view direction); w: half thickness, 0: none

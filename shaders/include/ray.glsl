@@ -22,9 +22,7 @@ vec2 clip_to_region(vec3 origin, vec3 dir, vec3 lo_corner, vec3 hi_corner) {
     return vec2(near, far);
 }
 
-vec2 clip_to_box(vec3 origin, vec3 dir, vec3 size) {
-    return clip_to_region(origin, dir, vec3(0.0), size);
-}
+
 
 // What a ray sees: the cropped region (--crop; else the box) and, with a
 // slab (--slab), the part between its two planes (MarchParams::span).

@@ -148,9 +148,12 @@ impl Prepared {
 
 /// The reader's warnings of `volume` on stderr (`info`, `tf`).
 pub(super) fn warn(volume: &Volume) {
-    for warning in &volume.warnings {
-        eprintln!("voxray: warning: {warning}");
-    }
+    warnings(volume).for_each(|w| eprintln!("voxray: {w}"));
+}
+
+/// The reader's warnings as notes.
+fn warnings(volume: &Volume) -> impl Iterator<Item = String> + '_ {
+    volume.warnings.iter().map(|w| format!("warning: {w}"))
 }
 
 /// The scene's parameters after defaults, as `--stats` records them: enough
@@ -323,11 +326,7 @@ pub fn prepare(args: &SceneArgs, gpu: &Gpu, given: &super::Given) -> Result<Prep
     };
     let size = image_size(asked, &camera, volume.extent());
     let resolved = resolved(args, &d, (&scene, &camera), size);
-    let mut notes: Vec<String> = volume
-        .warnings
-        .iter()
-        .map(|w| format!("warning: {w}"))
-        .collect();
+    let mut notes: Vec<String> = warnings(&volume).collect();
     if read_dims.iter().any(|&d| d < args.downsample) {
         notes.push(format!(
             "warning: --downsample {} is more than a side of {read_dims:?} holds: {:?} remain",

@@ -47,7 +47,7 @@ pub fn refuse_unused(given: &Given, args: &SceneArgs, scene: &Scene) -> Result<(
     let composite_only = format!("only composite uses it, not --mode {mode}");
     let white_iso = scene.mode == Mode::Iso && args.tf.is_none();
     let white = "an iso surface is white unless --tf colours it".to_string();
-    let rules: [(&str, bool, String); 18] = [
+    let rules: &[(&str, bool, String)] = &[
         ("window", !white_iso, white.clone()),
         ("level", !white_iso, white),
         ("iso", surface, format!("only --mode iso and distance use it, not {mode}")),
@@ -67,7 +67,7 @@ pub fn refuse_unused(given: &Given, args: &SceneArgs, scene: &Scene) -> Result<(
         ("tf", args.tf2d.is_none(), "--tf2d classifies instead".into()),
         ("phantom_size", args.volume.is_none(), "it sizes a phantom, and a VOLUME is given".into()),
     ];
-    for (id, used, why) in rules {
+    for &(id, used, ref why) in rules {
         if given.has(id) && !used {
             bail!("{} has no effect here: {why}", flag(id));
         }

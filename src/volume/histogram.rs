@@ -81,14 +81,6 @@ impl Histogram {
         }
         self.bin_value(best.1 as f64 + 1.0)
     }
-
-    /// The fraction of voxels in [a, b].
-    pub fn fraction_between(&self, a: f64, b: f64) -> f64 {
-        let scale = BINS as f64 / (self.hi - self.lo).max(f64::MIN_POSITIVE);
-        let bin = |v: f64| (((v - self.lo) * scale).max(0.0) as usize).min(BINS - 1);
-        let n: u64 = self.counts[bin(a)..=bin(b).max(bin(a))].iter().sum();
-        n as f64 / self.total.max(1) as f64
-    }
 }
 
 #[cfg(test)]

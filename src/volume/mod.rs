@@ -155,7 +155,7 @@ impl Volume {
 
     /// The smallest voxel spacing: the unit of the ray step.
     pub fn min_spacing(&self) -> f64 {
-        self.spacing.iter().copied().fold(f64::INFINITY, f64::min)
+        finest_spacing(self.spacing)
     }
 
     pub fn voxels(&self) -> u64 {
@@ -213,6 +213,12 @@ impl Volume {
         let [nx, ny, _] = self.dims.map(|d| d as usize);
         self.data[(k * ny + j) * nx + i]
     }
+}
+
+/// The smallest of three spacings: the unit of the ray step, of brick
+/// edges and of stored gradients.
+pub fn finest_spacing(spacing: [f64; 3]) -> f64 {
+    spacing.iter().copied().fold(f64::INFINITY, f64::min)
 }
 
 /// Exactly three numbers from a header, or None.

@@ -129,6 +129,26 @@ pub fn voxray(args: &[&str]) -> std::process::Output {
         .expect("the voxray binary runs")
 }
 
+/// The small blob phantom (8³, a 4×4 image, quiet) rendered with `extra`
+/// and `--stats`: the JSON it prints, after asserting success.
+pub fn render_stats(group: &str, extra: &[&str]) -> serde_json::Value {
+    let out = scratch_in(group, "stats.png");
+    let mut args = vec!["render", "--phantom", "blob", "--phantom-size", "8"];
+    args.extend([
+        "--size",
+        "4x4",
+        "-q",
+        "--stats",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    args.extend_from_slice(extra);
+    let run = voxray(&args);
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "{extra:?}: {err}");
+    serde_json::from_slice(&run.stdout).expect("JSON on stdout")
+}
+
 /// A single-file NIfTI-1: the 352-byte header (dims, datatype with its
 /// bits per voxel, pixdim[1..4], vox_offset), zeros up to `vox_offset`,
 /// then `data`.

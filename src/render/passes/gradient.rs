@@ -86,7 +86,7 @@ impl GradientPass {
 /// size is the same whatever unit the file's spacing is in (f16 holds
 /// neither 10^6 per µm nor 10^-6 per m) and shading cannot depend on it.
 pub fn gradient_unit(spacing: [f64; 3]) -> f64 {
-    spacing.iter().copied().fold(f64::INFINITY, f64::min)
+    crate::volume::finest_spacing(spacing)
 }
 
 /// The spacing gradients are differenced over: in finest voxels.

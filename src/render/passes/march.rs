@@ -106,6 +106,8 @@ pub struct MarchParams {
     pub refine_iterations: u32,
     /// Voxels per world unit along each axis.
     pub to_voxel: [f64; 3],
+    /// World units per gradient unit (the finest spacing).
+    pub gradient_unit: f64,
     /// Brick edges in voxels per axis.
     pub brick: [u32; 3],
     /// Bricks per axis.
@@ -135,13 +137,13 @@ impl MarchParams {
     ) -> MarchParams {
         let l = scene.lighting;
         let extent = [0, 1, 2].map(|a| dims[a] as f64 * spacing[a]);
-        let min_spacing = spacing.iter().copied().fold(f64::INFINITY, f64::min);
-        let brick = scene.brick.edges(spacing);
+        // The finest spacing: the unit of the ray step and of stored gradients.
         let unit = super::gradient::gradient_unit(spacing);
+        let brick = scene.brick.edges(spacing);
         MarchParams {
             frame,
             extent: DVec3::from_array(extent),
-            world_step: scene.step * min_spacing,
+            world_step: scene.step * unit,
             light: l
                 .toward_light
                 .map_or(-frame.forward(), |d| DVec3::from_array(d).normalize()),
@@ -159,6 +161,7 @@ impl MarchParams {
             height: size.1,
             refine_iterations: scene.refine_iterations(),
             to_voxel: spacing.map(|s| 1.0 / s),
+            gradient_unit: unit,
             brick,
             grid: crate::render::bricks::brick_grid(dims, brick),
             jitter: scene.jitter,
@@ -188,9 +191,7 @@ impl MarchParams {
             slab: scene.slab.map(|w| (frame.forward(), frame.focus, w / 2.0)),
             slices: match scene.sampling {
                 Sampling::Ray => None,
-                Sampling::ViewSlices => {
-                    Some((frame.forward(), frame.eye, scene.step * min_spacing))
-                }
+                Sampling::ViewSlices => Some((frame.forward(), frame.eye, scene.step * unit)),
                 Sampling::ObjectSlices => {
                     let f = frame.forward().abs();
                     let axis = if f.x >= f.y && f.x >= f.z {
@@ -200,7 +201,7 @@ impl MarchParams {
                     } else {
                         DVec3::Z
                     };
-                    Some((axis, DVec3::ZERO, scene.step * min_spacing))
+                    Some((axis, DVec3::ZERO, scene.step * unit))
                 }
             },
         }
@@ -244,7 +245,7 @@ impl MarchParams {
                 self.refine_iterations,
                 LUT_SIZE as u32,
             ],
-            voxel: super::vec4(self.to_voxel, 0.0),
+            voxel: super::vec4(self.to_voxel, self.gradient_unit),
             grid: [self.grid[0], self.grid[1], self.grid[2], 0],
             brick_edge: super::vec4(self.brick.map(f64::from), 0.0),
             jitter: [self.jitter.unwrap_or(0), self.jitter.is_some() as u32, 0, 0],

@@ -120,18 +120,10 @@ impl Fields<'_> {
 pub(super) struct Read {
     pub file: PathBuf,
     pub series: Option<String>,
-    pub header: Result<Header>,
-}
-
-impl Read {
     /// Whether the file is an image at all (it has Rows): a DICOMDIR, a
     /// structured report or a presentation state beside a series is not.
-    pub fn is_image(&self) -> bool {
-        match &self.header {
-            Ok(_) => true,
-            Err(e) => !e.to_string().contains("DICOM lacks Rows"),
-        }
-    }
+    pub image: bool,
+    pub header: Result<Header>,
 }
 
 /// Reads and checks the header of `path` (the caller knows it is DICOM).
@@ -140,13 +132,11 @@ pub(super) fn read(path: &Path) -> Read {
         .read_until(tags::PIXEL_DATA)
         .open_file(path)
         .map_err(|e| Error::volume(path, format!("not a readable DICOM file: {e}")));
-    let series = obj
-        .as_ref()
-        .ok()
-        .map(|o| string(o, tags::SERIES_INSTANCE_UID));
+    let parsed = obj.as_ref().ok();
     Read {
         file: path.to_path_buf(),
-        series,
+        series: parsed.map(|o| string(o, tags::SERIES_INSTANCE_UID)),
+        image: parsed.is_some_and(|o| find(o, tags::ROWS).is_some()),
         header: obj.and_then(|o| checked(path, &o)),
     }
 }

@@ -101,7 +101,7 @@ fn headers(path: &Path, options: &ReadOptions) -> Result<(Vec<header::Read>, Vec
         }
         let read = is_dicom_file(&file).then(|| header::read(&file));
         match read {
-            Some(r) if r.series.is_some() && r.is_image() => reads.push(r),
+            Some(r) if r.image => reads.push(r),
             _ => skipped.push(file),
         }
     }

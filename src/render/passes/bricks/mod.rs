@@ -39,7 +39,7 @@ impl Brick {
     pub fn edges(self, spacing: [f64; 3]) -> [u32; 3] {
         match self {
             Brick::Cubic(b) => {
-                let finest = spacing.iter().copied().fold(f64::INFINITY, f64::min);
+                let finest = crate::volume::finest_spacing(spacing);
                 spacing.map(|s| ((b as f64 * finest / s).round() as u32).clamp(1, b))
             }
             Brick::Voxels(e) => e,
