@@ -10,7 +10,7 @@ seconds=${1:-60}
 command -v cargo-fuzz >/dev/null || cargo install --locked cargo-fuzz
 shared=../../shared/data
 export RUSTC_BOOTSTRAP=1
-for target in nrrd nifti metaimage dicom sidecar; do
+for target in nrrd nifti metaimage dicom sidecar headers; do
   mkdir -p "corpus/$target"
   extra=()
   case $target in

@@ -86,45 +86,63 @@ pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<()> {
     write_all_atomically(&[(path, bytes)])
 }
 
-/// Writes several outputs all or none: every temporary file is written,
-/// then the outputs that are not regular files, before the first temporary
-/// is renamed into place. (Only a rename failing after another succeeded,
-/// which writing the temporaries beside their targets makes unlikely, can
-/// leave some outputs replaced and not others.)
+/// Writes several outputs all or none (see [`Staged`]).
 pub fn write_all_atomically(outputs: &[(&Path, &[u8])]) -> Result<()> {
-    let targets: Vec<(PathBuf, &[u8])> = outputs.iter().map(|(p, b)| (target(p), *b)).collect();
-    let (regular, special): (Vec<_>, Vec<_>) = targets
-        .iter()
-        .map(|(p, b)| (p.as_path(), *b))
-        .partition(|(p, _)| fs::metadata(p).map_or(true, |m| m.is_file()));
-    let mut temps = Vec::new();
-    let discard = |temps: &[(PathBuf, &Path)]| {
-        for (temp, _) in temps {
-            let _ = fs::remove_file(temp);
+    let mut staged = Staged::default();
+    for (path, bytes) in outputs {
+        staged.add(path, bytes)?;
+    }
+    staged.commit()
+}
+
+/// Outputs written all or none: [`Staged::add`] writes each regular file's
+/// temporary beside it (so the cost of writing is paid there), and
+/// [`Staged::commit`] writes the outputs that are not regular files in
+/// place, then renames every temporary into place. Dropped uncommitted, or
+/// after a failure, it removes its temporaries. (Only a rename failing
+/// after another succeeded, which writing the temporaries beside their
+/// targets makes unlikely, can leave some outputs replaced and not others.)
+#[derive(Default)]
+pub struct Staged {
+    /// (temporary, target) of each regular file.
+    temps: Vec<(PathBuf, PathBuf)>,
+    /// Targets written in place at commit, with their bytes.
+    special: Vec<(PathBuf, Vec<u8>)>,
+}
+
+impl Staged {
+    pub fn add(&mut self, path: &Path, bytes: &[u8]) -> Result<()> {
+        let path = target(path);
+        if fs::metadata(&path).map_or(true, |m| m.is_file()) {
+            let temp = write_temp(&path, bytes)?;
+            self.temps.push((temp, path));
+        } else {
+            self.special.push((path, bytes.to_vec()));
         }
-    };
-    for (path, bytes) in &regular {
-        match write_temp(path, bytes) {
-            Ok(temp) => temps.push((temp, *path)),
-            Err(e) => {
-                discard(&temps);
-                return Err(e);
+        Ok(())
+    }
+
+    pub fn commit(mut self) -> Result<()> {
+        for (path, bytes) in std::mem::take(&mut self.special) {
+            write_in_place(&path, &bytes)?;
+        }
+        let temps = std::mem::take(&mut self.temps);
+        for (i, (temp, path)) in temps.iter().enumerate() {
+            if let Err(e) = fs::rename(temp, path) {
+                self.temps = temps[i..].to_vec();
+                return Err(failed(path, "replacing", e));
             }
         }
+        Ok(())
     }
-    for (path, bytes) in special {
-        if let Err(e) = write_in_place(path, bytes) {
-            discard(&temps);
-            return Err(e);
+}
+
+impl Drop for Staged {
+    fn drop(&mut self) {
+        for (temp, _) in &self.temps {
+            let _ = fs::remove_file(temp);
         }
     }
-    for (i, (temp, path)) in temps.iter().enumerate() {
-        if let Err(e) = fs::rename(temp, path) {
-            discard(&temps[i..]);
-            return Err(failed(path, "replacing", e));
-        }
-    }
-    Ok(())
 }
 
 /// `bytes` in a new temporary file beside `path`, flushed to disk; on

@@ -173,3 +173,23 @@ fn sidecar_fields_are_named() {
         v.warnings
     );
 }
+
+/// A side must be a whole number: NRRD `sizes` and MetaImage `DimSize` of
+/// 2.5 are refused, not truncated to 2.
+#[test]
+fn fractional_sizes_are_refused() {
+    let nrrd = scratch("half.nrrd");
+    std::fs::write(
+        &nrrd,
+        b"NRRD0004\ntype: uchar\ndimension: 3\nsizes: 2.5 2 2\nencoding: raw\n\n\0\0\0\0\0\0\0\0\0\0",
+    )
+    .unwrap();
+    refused(Volume::read(&nrrd, &ReadOptions::default()), "sizes");
+    let mha = scratch("half.mha");
+    std::fs::write(
+        &mha,
+        b"NDims = 3\nDimSize = 2 2.5 2\nElementType = MET_UCHAR\nElementDataFile = LOCAL\n\0\0\0\0\0\0\0\0\0\0",
+    )
+    .unwrap();
+    refused(Volume::read(&mha, &ReadOptions::default()), "DimSize");
+}

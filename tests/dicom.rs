@@ -218,6 +218,17 @@ fn a_slice_that_does_not_belong_is_refused() {
         err.contains("2.dcm") && err.contains("lacks Image Position Patient"),
         "{err}"
     );
+    // Pixel Spacing must agree in both components, columns as well as rows.
+    let wider = Dicom::slice(2.0, "1.2.3").set(tags::PIXEL_SPACING, VR::DS, "0.7\\0.6");
+    let dir = folder(
+        "wider",
+        &[("1.dcm", Dicom::slice(0.0, "1.2.3")), ("2.dcm", wider)],
+    );
+    let err = refused(&dir, &ReadOptions::default());
+    assert!(
+        err.contains("2.dcm") && err.contains("Pixel Spacing differs"),
+        "{err}"
+    );
     let twin = folder(
         "twin",
         &[
@@ -352,4 +363,21 @@ fn frames_without_positions_start_at_the_file_position() {
     assert_eq!(v.spacing[2], 2.5);
     assert_eq!(v.origin, [5.0, 6.0, 7.0]);
     assert_eq!(v.at(1, 0, 1), v.at(1, 0, 0) + 1.0);
+}
+
+/// Without Spacing Between Slices the frames of one file sit one Slice
+/// Thickness apart (3 mm here), from the file's position.
+#[test]
+fn frames_without_positions_sit_a_thickness_apart() {
+    let mut three = Dicom::slice(0.0, "1.2.3")
+        .set(tags::NUMBER_OF_FRAMES, VR::IS, "3")
+        .set(tags::IMAGE_POSITION_PATIENT, VR::DS, "5\\6\\7")
+        .set(tags::SLICE_THICKNESS, VR::DS, "3");
+    let frame = three.pixels.clone();
+    three.pixels.extend(frame.iter().chain(&frame));
+    let dir = folder("thick-frames", &[("m.dcm", three)]);
+    let v = read(&dir.join("m.dcm")).unwrap();
+    assert_eq!(v.dims[2], 3);
+    assert_eq!(v.spacing[2], 3.0);
+    assert_eq!(v.origin, [5.0, 6.0, 7.0]);
 }

@@ -420,3 +420,50 @@ fn downsample_is_a_box_filter() {
     assert_eq!(d.data, vec![55.5, 57.5, 59.0]);
     assert!(v.downsample(0).is_err());
 }
+
+/// Several blocks along every axis (7×5×4 by 3 → 3×2×2): each output voxel
+/// is the mean of its block, counted here voxel by voxel; the first block's
+/// centre moves the origin (n − 1)/2 = 1 voxel in.
+#[test]
+fn downsample_places_every_block() {
+    let dims = [7u32, 5, 4];
+    let value = |x: u32, y: u32, z: u32| (x * x + 7 * y + 31 * z * z) as f32;
+    let data: Vec<f32> = (0..dims[2])
+        .flat_map(|z| (0..dims[1]).flat_map(move |y| (0..dims[0]).map(move |x| value(x, y, z))))
+        .collect();
+    let mut v = Volume::new(dims, [1.0, 2.0, 0.5], DType::F32, data).unwrap();
+    v.origin = [10.0, 20.0, 30.0];
+    let d = v.downsample(3).unwrap();
+    assert_eq!(d.dims, [3, 2, 2]);
+    assert_eq!(d.origin, [11.0, 22.0, 30.5]);
+    for (k, j, i) in (0..2).flat_map(|k| (0..2).flat_map(move |j| (0..3).map(move |i| (k, j, i)))) {
+        let (mut sum, mut n) = (0.0f64, 0);
+        for z in 3 * k..(3 * k + 3).min(dims[2]) {
+            for y in 3 * j..(3 * j + 3).min(dims[1]) {
+                for x in 3 * i..(3 * i + 3).min(dims[0]) {
+                    sum += value(x, y, z) as f64;
+                    n += 1;
+                }
+            }
+        }
+        let want = (sum / n as f64) as f32;
+        assert_eq!(
+            d.at(i as usize, j as usize, k as usize),
+            want,
+            "block {i},{j},{k}"
+        );
+    }
+}
+
+/// A bare .raw needs its layout: the message says which options give it.
+#[test]
+fn a_raw_file_without_layout_names_the_options() {
+    let dir = std::env::temp_dir().join(format!("voxray-formats-raw-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("bare.raw");
+    std::fs::write(&path, [0u8; 8]).unwrap();
+    let err = Volume::read(&path, &ReadOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("--dims X,Y,Z and --dtype"), "{err}");
+}

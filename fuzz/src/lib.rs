@@ -26,3 +26,20 @@ pub fn read_sidecar(data: &[u8]) {
     let _ = std::fs::write(scratch("v.raw"), [0u8; 96]);
     read_as("v.json", data);
 }
+
+/// The structured generator of `tests/structured.rs`, on libFuzzer's bytes.
+#[path = "../../tests/common/headers.rs"]
+mod headers;
+
+/// Builds a case from `data` (formats, sizes, offsets, short data) and
+/// panics where the reader does other than the case expects; slowness is
+/// left to libFuzzer's own `-timeout`.
+pub fn structured(data: &[u8]) {
+    let case = headers::case(&mut headers::Choices(data));
+    let dir = scratch("structured");
+    let _ = std::fs::create_dir_all(&dir);
+    match case.check(&dir) {
+        Err(why) if !why.starts_with("took") => panic!("{}: {why}", case.what),
+        _ => {}
+    }
+}

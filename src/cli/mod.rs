@@ -22,6 +22,7 @@ mod prepare;
 mod sweep;
 mod sweep_chart;
 mod tf_plot;
+pub mod timeline;
 mod unused;
 
 pub use args::{
@@ -129,6 +130,8 @@ pub fn check_outputs(outputs: &[&Path], inputs: &[PathBuf]) -> Result<()> {
 }
 
 fn render(args: &RenderArgs, given: &Given) -> Result<()> {
+    let mut time = timeline::Timeline::new();
+    time.mark("startup");
     let kind = OutputKind::of(&args.output)?;
     let stats_file = args.stats.as_ref().and_then(|s| s.as_deref());
     let outputs: Vec<&Path> = std::iter::once(args.output.as_path())
@@ -136,15 +139,21 @@ fn render(args: &RenderArgs, given: &Given) -> Result<()> {
         .collect();
     check_outputs(&outputs, &inputs(&args.scene))?;
     let gpu = open_gpu(&args.scene)?;
+    time.mark("device");
     let p = prepare(&args.scene, &gpu, given)?;
     check_outputs(&outputs, &p.volume.files)?;
+    time.mark("scene");
+    time.split_last("read", p.read_ms);
     let log = gpu.message_log();
     let mut renderer = Renderer::new(&gpu, &p.volume, p.format).context(p.label.clone())?;
+    time.mark("upload");
     let (frame, stats) = renderer.render(&p.scene, &p.camera, p.size.0, p.size.1)?;
+    time.mark("frame");
     drop(renderer);
     drop(gpu);
     // Teardown reports (leaks) count too: nothing is written before this.
     Gpu::check_validation(&log)?;
+    time.mark("teardown");
     // A PNG carries its resolved parameters (iTXt "voxray"): the image
     // says how to make it again.
     let background = args.scene.background.map(|c| c as f32);
@@ -152,20 +161,23 @@ fn render(args: &RenderArgs, given: &Given) -> Result<()> {
         OutputKind::Png => frame.encode_png(background, &[("voxray", &p.resolved.to_string())])?,
         _ => frame.encode(kind, background)?,
     };
+    time.mark("encode");
+    // The image is written (to a temporary, flushed to disk) before the
+    // report, so the report counts it; both are renamed into place together.
+    let mut staged = voxray::output::Staged::default();
+    staged.add(&args.output, &image)?;
+    time.mark("write");
     let mut value = serde_json::to_value(&stats)?;
     value["read_ms"] = json!(p.read_ms);
     value["resolved"] = p.resolved.clone();
+    value["process"] = time.to_json();
     let text = serde_json::to_string_pretty(&value)? + "\n";
-    match &args.stats {
-        Some(Some(path)) => voxray::output::write_all_atomically(&[
-            (&args.output, &image),
-            (path, text.as_bytes()),
-        ])?,
-        Some(None) => {
-            voxray::output::write_atomically(&args.output, &image)?;
-            out!("{}", text.trim_end());
-        }
-        None => voxray::output::write_atomically(&args.output, &image)?,
+    if let Some(Some(path)) = &args.stats {
+        staged.add(path, text.as_bytes())?;
+    }
+    staged.commit()?;
+    if let Some(None) = &args.stats {
+        out!("{}", text.trim_end());
     }
     // Said once everything succeeded: a failure is one line.
     p.tell();

@@ -259,6 +259,7 @@ pub fn prepare(args: &SceneArgs, gpu: &Gpu, given: &super::Given) -> Result<Prep
     let (volume, phantom) = load(args, size_limit(args, &gpu.limits()))?;
     let read_dims = volume.dims;
     let volume = volume.downsample(args.downsample)?;
+    let read_ms = started.elapsed().as_secs_f64() * 1e3;
     let d = defaults(args, mode, &volume, phantom.map(|(p, _)| p))?;
     let (tf, iso) = (d.tf.clone(), d.iso);
     // Measured on lavapipe: skipping pays where empty bricks are static
@@ -345,7 +346,7 @@ pub fn prepare(args: &SceneArgs, gpu: &Gpu, given: &super::Given) -> Result<Prep
         camera,
         size,
         format: args.format,
-        read_ms: started.elapsed().as_secs_f64() * 1e3,
+        read_ms,
         phantom,
     })
 }

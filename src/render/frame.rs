@@ -65,6 +65,9 @@ impl Frame {
         let mut encoder = png::Encoder::new(&mut bytes, self.width, self.height);
         encoder.set_color(png::ColorType::Rgb);
         encoder.set_depth(png::BitDepth::Eight);
+        // fdeflate: several times faster than the default level, files
+        // within a few per cent of its size on rendered images.
+        encoder.set_compression(png::Compression::Fast);
         for (keyword, value) in text {
             encoder
                 .add_itxt_chunk(keyword.to_string(), value.to_string())

@@ -158,6 +158,7 @@ impl Renderer {
                 .filter(|_| scene.skips())
                 .map_or(0, |b| b.count() as u64),
             memory: self.memory_use(scene),
+            pipelines: self.device.take_pipeline_builds(),
             wall_ms: wall.elapsed().as_secs_f64() * 1e3,
         };
         let stats = FrameStats::collect(

@@ -4,6 +4,7 @@ use serde::Serialize;
 
 use super::scene::Scene;
 use super::texels::TexelFormat;
+use crate::vk::PipelineBuild;
 
 /// Device memory per resource, in bytes.
 #[derive(Debug, Clone, Default, PartialEq, Eq, Serialize)]
@@ -83,7 +84,11 @@ pub struct FrameStats {
     pub step: f64,
     pub image: [u32; 2],
     pub gpu: PassTimes,
+    /// Host milliseconds of the whole frame: building what it needs
+    /// (pipelines included), recording, waiting for the device, reading back.
     pub wall_ms: f64,
+    /// Pipelines this frame built (none once built: later frames reuse them).
+    pub pipelines: Vec<PipelineBuild>,
     pub samples: u64,
     pub skip: bool,
     /// Brick edges in voxels per axis.
@@ -111,6 +116,7 @@ pub(crate) struct Measured {
     pub bricks: u64,
     pub memory: MemoryUse,
     pub wall_ms: f64,
+    pub pipelines: Vec<PipelineBuild>,
 }
 
 impl FrameStats {
@@ -147,6 +153,7 @@ impl FrameStats {
             },
             gpu,
             wall_ms: m.wall_ms,
+            pipelines: m.pipelines,
             samples,
             skip: scene.skips(),
             brick,

@@ -53,6 +53,14 @@ pub struct Limits {
     pub timestamps: bool,
 }
 
+/// One pipeline's creation: the shader and the host milliseconds it took
+/// (module, layouts and the driver's compile).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct PipelineBuild {
+    pub shader: &'static str,
+    pub ms: f64,
+}
+
 pub struct Device {
     pub(crate) raw: ash::Device,
     pub(crate) physical: vk::PhysicalDevice,
@@ -65,6 +73,8 @@ pub struct Device {
     pub info: DeviceInfo,
     pub limits: Limits,
     timestamp_period: f32,
+    /// Pipelines built since the last [`Device::take_pipeline_builds`].
+    builds: Mutex<Vec<PipelineBuild>>,
     // Declared last: dropped after the device that depends on it.
     pub(crate) instance: Arc<Instance>,
 }
@@ -221,8 +231,23 @@ impl Device {
             info: describe(index, c),
             limits,
             timestamp_period: l.timestamp_period,
+            builds: Mutex::new(Vec::new()),
             instance,
         }))
+    }
+
+    /// The pipelines built since the last call, oldest first.
+    pub fn take_pipeline_builds(&self) -> Vec<PipelineBuild> {
+        self.builds
+            .lock()
+            .map(|mut b| std::mem::take(&mut *b))
+            .unwrap_or_default()
+    }
+
+    pub(crate) fn record_build(&self, build: PipelineBuild) {
+        if let Ok(mut builds) = self.builds.lock() {
+            builds.push(build);
+        }
     }
 
     /// Nanoseconds per timestamp tick.

@@ -25,7 +25,7 @@ pub use ash::vk::{
 pub use buffer::Buffer;
 pub use commands::{Recorder, SetId, Transition};
 pub use descriptors::{DescriptorPool, DescriptorSet};
-pub use device::{list_devices, Device, DeviceInfo, Limits};
+pub use device::{list_devices, Device, DeviceInfo, Limits, PipelineBuild};
 pub use image::{Image, ImageDesc, Sampler};
 pub use instance::{Instance, MessageLog};
 pub use pipeline::ComputePipeline;

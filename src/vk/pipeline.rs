@@ -8,7 +8,7 @@ use std::sync::Arc;
 
 use ash::vk;
 
-use super::device::Device;
+use super::device::{Device, PipelineBuild};
 use super::shader::{Shader, Specialization};
 use crate::error::{Error, Result};
 
@@ -28,6 +28,7 @@ pub(crate) fn push_bytes<S: Shader>() -> u32 {
 impl<S: Shader> ComputePipeline<S> {
     /// Builds `S` with its specialisation constants set to `spec`.
     pub fn new(device: &Arc<Device>, spec: &S::Spec) -> Result<ComputePipeline<S>> {
+        let started = std::time::Instant::now();
         let words = ash::util::read_spv(&mut Cursor::new(S::SPIRV))
             .map_err(|e| Error::Internal(format!("{}.spv is malformed: {e}", S::NAME)))?;
         check_interface::<S>()?;
@@ -88,6 +89,10 @@ impl<S: Shader> ComputePipeline<S> {
             .copied()
             .unwrap_or_default();
         device.name_object(pipeline.raw, S::NAME);
+        device.record_build(PipelineBuild {
+            shader: S::NAME,
+            ms: started.elapsed().as_secs_f64() * 1e3,
+        });
         Ok(pipeline)
     }
 

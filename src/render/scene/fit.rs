@@ -15,8 +15,31 @@ fn shows(scene: &Scene) -> Box<dyn Fn(f32) -> bool + '_> {
         Mode::Composite if scene.tf2d.is_none() => {
             let table = scene.tf.bake(None);
             let last = table.len() - 1;
+            let opaque = |i: usize| table[i][3] > 0.0;
+            let Some(first) = (0..=last).find(|&i| opaque(i)) else {
+                return Box::new(|_| false);
+            };
+            let end = (0..=last).rfind(|&i| opaque(i)).unwrap_or(first);
+            // Between entries the opacity is interpolated: none lies below
+            // entry first − 1 or above end + 1. Values two entries beyond
+            // are refused without the lookup (a margin for rounding).
+            let at = |i: f64| lo + (hi - lo) * i / last as f64;
+            let below = if first >= 2 {
+                at(first as f64 - 2.0)
+            } else {
+                f64::NEG_INFINITY
+            };
+            let above = if end + 2 <= last {
+                at(end as f64 + 2.0)
+            } else {
+                f64::INFINITY
+            };
             Box::new(move |v| {
-                let x = ((v as f64 - lo) / (hi - lo)).clamp(0.0, 1.0) * last as f64;
+                let v = v as f64;
+                if v <= below || v >= above {
+                    return false;
+                }
+                let x = ((v - lo) / (hi - lo)).clamp(0.0, 1.0) * last as f64;
                 let i = (x.floor() as usize).min(last);
                 let f = x - i as f64;
                 table[i][3] * (1.0 - f) + table[(i + 1).min(last)][3] * f > 0.0
