@@ -1,17 +1,28 @@
 #version 450
+#extension GL_GOOGLE_include_directive : require
 // Gradient pass: central differences of the value texture, spacing-aware and
-// one-sided at the borders, written with the value as RGBA16F (g, s).
-// C.spacing is relative to the finest axis (gradient.rs: relative_spacing):
-// g is per finest voxel, the same for a file in metres or micrometres.
+// one-sided at the borders, written with the value as RGBA16F (g, s), over a
+// list of GRADIENT_BLOCK³ blocks of voxels (those the scene's useful bricks
+// touch: passes/gradient.rs). C.spacing is relative to the finest axis
+// (gradient.rs: relative_spacing): g is per finest voxel, the same for a
+// file in metres or micrometres.
+#include "shared.glsl"
 
+// One workgroup a block: the local size is GRADIENT_BLOCK³ (gradient.rs asserts it).
 layout(local_size_x = 4, local_size_y = 4, local_size_z = 4) in;
+
+// Whether the dispatch covers a list of blocks (else all of them, as a grid).
+layout(constant_id = 0) const bool LISTED = true;
 
 layout(set = 0, binding = 0) uniform sampler3D u_value;
 layout(set = 0, binding = 1, rgba16f) uniform writeonly image3D u_gradient;
+// Each block's first voxel (xyz); the dispatch covers blocks C.first.x … .
+layout(set = 0, binding = 2) readonly buffer Blocks { uvec4 blocks[]; };
 
 layout(push_constant) uniform Push {
     ivec4 dims;
     vec4 spacing;
+    uvec4 first;
 } C;
 
 float value_at(ivec3 p) {
@@ -19,7 +30,12 @@ float value_at(ivec3 p) {
 }
 
 void main() {
+    // One workgroup per block (GRADIENT_BLOCK = the local size): the
+    // block's origin is uniform over the workgroup. Every block: the grid.
     ivec3 p = ivec3(gl_GlobalInvocationID);
+    if (LISTED) {
+        p = ivec3(blocks[C.first.x + gl_WorkGroupID.z].xyz + gl_LocalInvocationID);
+    }
     if (any(greaterThanEqual(p, C.dims.xyz))) {
         return;
     }

@@ -196,3 +196,54 @@ fn empty_space_is_jumped_a_cube_at_a_time() {
     drop(gpu);
     common::assert_clean(&log);
 }
+
+/// With skipping, gradients are computed only in the blocks the scene's
+/// useful bricks touch (its samples read no others). A renderer that skips
+/// from its first frame gives the image of one that computed every block
+/// (skip off), and a second scene showing more material adds the blocks it
+/// needs: again the image of the full texture.
+#[test]
+fn gradients_are_computed_only_where_useful_bricks_are() {
+    let volume = Phantom::Head.generate(64).unwrap();
+    let (lo, hi) = volume.value_range();
+    let ramp = |from: f64| {
+        TransferFunction::from_json(&format!(
+            r#"{{"points": [{{"value": {lo}, "rgba": [0, 0, 0, 0]}},
+                           {{"value": {}, "rgba": [0.9, 0.7, 0.3, 0]}},
+                           {{"value": {hi}, "rgba": [1, 1, 1, 0.6]}}]}}"#,
+            lo + from * (hi - lo)
+        ))
+        .unwrap()
+    };
+    let camera = Camera {
+        azimuth: 35.0,
+        elevation: 25.0,
+        ..Camera::default()
+    };
+    let (gpu, log) = common::gpu();
+    let mut partial = Renderer::new(&gpu, &volume, None).unwrap();
+    let mut full = Renderer::new(&gpu, &volume, None).unwrap();
+    let mut coverage = Vec::new();
+    for from in [0.8, 0.3] {
+        let mut scene = common::scene(Mode::Composite, ramp(from), 0.5, 0.0, true);
+        let (on, on_stats) = partial.render(&scene, &camera, 48, 48).unwrap();
+        scene.skip = false;
+        let (off, off_stats) = full.render(&scene, &camera, 48, 48).unwrap();
+        assert_eq!(off_stats.gradient_coverage, 1.0);
+        let worst = common::max_frame_diff(&off, &on);
+        assert!(
+            worst <= 1e-6,
+            "from {from}: partial gradients change the image by {worst}"
+        );
+        coverage.push(on_stats.gradient_coverage);
+    }
+    // Measured 0.35 of the blocks for the skull alone, 0.65 once the brain shows too.
+    assert!(coverage[0] > 0.0 && coverage[0] < 0.5, "{coverage:?}");
+    assert!(
+        coverage[1] > coverage[0] && coverage[1] < 1.0,
+        "{coverage:?}"
+    );
+    drop((partial, full));
+    drop(gpu);
+    common::assert_clean(&log);
+}

@@ -11,7 +11,7 @@ use super::frame::Frame;
 use super::gpu::Gpu;
 use super::passes::bricks::BrickPass;
 use super::passes::classify::{self, ClassifyPass};
-use super::passes::gradient::GradientPass;
+use super::passes::gradient::{Cover, GradientPass};
 use super::passes::march::{self, MarchParams, MarchPass, Targets};
 use super::passes::shaders;
 use super::passes::shadow::{self, ShadowPass};
@@ -159,6 +159,7 @@ impl Renderer {
                 .map_or(0, |b| b.count() as u64),
             memory: self.memory_use(scene),
             pipelines: self.device.take_pipeline_builds(),
+            gradient_coverage: self.gradient.coverage(),
             wall_ms: wall.elapsed().as_secs_f64() * 1e3,
         };
         let stats = FrameStats::collect(
@@ -195,18 +196,27 @@ impl Renderer {
     fn prepare(&mut self, scene: &Scene, params: &MarchParams, tables: &Tables) -> Result<Plan> {
         let device = Arc::clone(&self.device);
         let value = (&self.value.image, &self.sampler);
-        let mut built_gradient = false;
-        if scene.needs_gradient_texture() {
-            let used = self.value.image.allocated_bytes;
-            built_gradient = self
-                .gradient
-                .ensure(&device, value, self.value.spacing, used)?;
-        }
         let mut built_bricks = false;
         if scene.skips() {
             built_bricks = self.bricks.ensure(&device, value, params.brick)?;
             self.bricks
                 .prepare_occupancy(&device, scene, params, tables)?;
+        }
+        let mut built_gradient = false;
+        if scene.needs_gradient_texture() {
+            // Skipping, samples fall only in useful bricks: gradients there.
+            let cover = match self.bricks.map().filter(|_| scene.skips()) {
+                Some(map) => map.useful().map_or(Cover::All, |useful| Cover::Bricks {
+                    useful,
+                    grid: map.grid,
+                    edges: map.edges,
+                }),
+                None => Cover::All,
+            };
+            let used = self.value.image.allocated_bytes;
+            built_gradient =
+                self.gradient
+                    .ensure(&device, value, (self.value.spacing, used), cover)?;
         }
         let spec = march::specialization(scene);
         self.march.ensure(&device, spec)?;

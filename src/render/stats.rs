@@ -99,6 +99,10 @@ pub struct FrameStats {
     /// ones jumped at once), and how many of those were jumps.
     pub bricks_visited: u64,
     pub bricks_skipped: u64,
+    /// The fraction of the volume's gradient blocks (4³ voxels) the
+    /// gradient texture holds after this frame: with skipping, only the
+    /// blocks the useful bricks of the scenes so far touch.
+    pub gradient_coverage: f64,
     pub samples_per_second: f64,
     pub memory: MemoryUse,
     /// Bytes of device memory per voxel for this mode's textures.
@@ -117,6 +121,7 @@ pub(crate) struct Measured {
     pub memory: MemoryUse,
     pub wall_ms: f64,
     pub pipelines: Vec<PipelineBuild>,
+    pub gradient_coverage: f64,
 }
 
 impl FrameStats {
@@ -160,6 +165,7 @@ impl FrameStats {
             bricks: m.bricks,
             bricks_visited,
             bricks_skipped,
+            gradient_coverage: m.gradient_coverage,
             bytes_per_voxel: m.memory.texture_bytes() as f64 / voxels as f64,
             memory: m.memory,
         }

@@ -44,6 +44,10 @@ shared! {
     /// The light's transmittance, precomputed (binding `shadow`).
     SHADOWS_VOLUME = 2;
 
+    /// Voxels per side of the blocks gradient.comp fills (a list of them
+    /// per dispatch: only those the scene's useful bricks touch).
+    GRADIENT_BLOCK = 4;
+
     /// Counters march.comp adds up per image row, in this order.
     ROW_COUNTERS = 3;
     /// Row counter: samples taken.

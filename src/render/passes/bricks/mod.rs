@@ -72,8 +72,9 @@ pub struct BrickMap {
     pub build_ms: f64,
     /// The ranges as the host read them back once, for occupancy.
     host_ranges: Vec<[f32; 2]>,
-    /// The last scene's occupancy buffer and the key it was built for.
-    occupancy: Option<(u64, Buffer)>,
+    /// The last scene's occupancy: the key it was built for, the buffer,
+    /// and which bricks are useful.
+    occupancy: Option<(u64, Buffer, Vec<bool>)>,
 }
 
 /// The brick pass (`bricks.comp`) and the map it made last.
@@ -186,7 +187,12 @@ impl BrickMap {
 
     /// The occupancy buffer `prepare_occupancy` made last.
     pub fn occupancy_buffer(&self) -> Option<&Buffer> {
-        self.occupancy.as_ref().map(|(_, b)| b)
+        self.occupancy.as_ref().map(|(_, b, _)| b)
+    }
+
+    /// Which bricks the last scene's occupancy found useful.
+    pub fn useful(&self) -> Option<&[bool]> {
+        self.occupancy.as_ref().map(|(_, _, u)| u.as_slice())
     }
 }
 

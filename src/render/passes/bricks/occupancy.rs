@@ -25,7 +25,7 @@ impl BrickMap {
         tf2d: Option<&(Vec<[f64; 4]>, usize)>,
     ) -> Result<()> {
         let key = occupancy_key(scene, params, table, tf2d);
-        if self.occupancy.as_ref().is_some_and(|(k, _)| *k == key) {
+        if self.occupancy.as_ref().is_some_and(|(k, _, _)| *k == key) {
             return Ok(());
         }
         let useful = match tf2d {
@@ -47,7 +47,7 @@ impl BrickMap {
             "brick occupancy",
         )?;
         buffer.write(&bytes);
-        self.occupancy = Some((key, buffer));
+        self.occupancy = Some((key, buffer, useful));
         Ok(())
     }
 
