@@ -103,6 +103,7 @@ pub fn write_all_atomically(outputs: &[(&Path, &[u8])]) -> Result<()> {
 /// after another succeeded, which writing the temporaries beside their
 /// targets makes unlikely, can leave some outputs replaced and not others.)
 #[derive(Default)]
+#[must_use = "dropped uncommitted, the outputs are discarded"]
 pub struct Staged {
     /// (temporary, target) of each regular file.
     temps: Vec<(PathBuf, PathBuf)>,

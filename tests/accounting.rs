@@ -57,19 +57,21 @@ fn the_phases_add_up_to_the_process() {
         "process {wall} ms, seen from outside {outside_ms} ms: {process}"
     );
     assert!((part("read") - stats["read_ms"].as_f64().unwrap()).abs() < 1e-9);
-    // Inside the frame: the GPU passes and the pipelines it built (the
-    // first frame builds every pipeline it uses).
+    // The upload lies in its phase; inside the frame, the GPU passes it ran
+    // and the pipelines it built (the first frame builds every one it uses).
     let gpu = &stats["gpu"];
-    let passes: f64 = [
-        "upload_ms",
+    let ms = |k: &str| gpu[k].as_f64().unwrap();
+    assert!(ms("upload_ms") <= part("upload"), "{gpu} {process}");
+    let frame_passes = [
         "gradient_ms",
         "brick_map_ms",
+        "tf_upload_ms",
+        "classification_ms",
+        "shadow_ms",
         "march_ms",
         "readback_ms",
-    ]
-    .iter()
-    .map(|k| gpu[k].as_f64().unwrap())
-    .sum();
+    ];
+    let passes: f64 = frame_passes.iter().map(|k| ms(k)).sum();
     let builds = stats["pipelines"].as_array().unwrap();
     let shaders: Vec<&str> = builds
         .iter()

@@ -428,3 +428,35 @@ fn nan_voxels_are_refused_or_mapped_by_policy() {
     assert_eq!(other.data[5], -7.5);
     assert_eq!(other.value_range(), (-7.5, 23.0));
 }
+
+/// Planar components stream through in chunks of 2^18 values: with three
+/// planes of 64·64·40 = 163840 voxels the second chunk starts inside the
+/// second plane and runs into the third, and each part must land in its own.
+#[test]
+fn planar_components_across_chunk_boundaries() {
+    let plane = 64 * 64 * 40;
+    let value = |c: usize, i: usize| ((c + 1) * i + c) as f32;
+    let values: Vec<f32> = (0..3 * plane)
+        .map(|n| value(n / plane, n % plane))
+        .collect();
+    let path = scratch("planes.nrrd");
+    let mut file = b"NRRD0004\ntype: float\ndimension: 4\nsizes: 64 64 40 3\nkinds: domain domain domain vector\nencoding: raw\nendian: little\n\n".to_vec();
+    file.extend(f32_bytes(&values));
+    std::fs::write(&path, file).unwrap();
+    let read = |component| {
+        let options = ReadOptions {
+            component,
+            ..ReadOptions::default()
+        };
+        Volume::read(&path, &options).unwrap().data
+    };
+    for c in 1..3 {
+        let got = read(Component::Index(c as u32));
+        assert!((0..plane).all(|i| got[i] == value(c, i)), "component {c}");
+    }
+    let magnitude = read(Component::Magnitude);
+    assert!((0..plane).all(|i| {
+        let [a, b, c] = [0, 1, 2].map(|c| value(c, i));
+        magnitude[i] == (a * a + b * b + c * c).sqrt()
+    }));
+}

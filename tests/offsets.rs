@@ -135,6 +135,10 @@ fn metaimage_header_size_is_honoured() {
     let mut f = metaimage("HeaderSize = 10\n", "LOCAL");
     f.extend(voxels());
     refused("inside.mha", &f, "inside the");
+    // MetaIO skips only for a positive HeaderSize: 0 means right after.
+    let mut f = metaimage("HeaderSize = 0\n", "LOCAL");
+    f.extend(voxels());
+    assert_voxels("zero.mha", &f);
     let mut data = junk(21);
     data.extend(voxels());
     std::fs::write(scratch("tail.dat"), &data).unwrap();

@@ -247,3 +247,97 @@ fn gradients_are_computed_only_where_useful_bricks_are() {
     drop(gpu);
     common::assert_clean(&log);
 }
+
+/// A ray through more runs of useful bricks than the march gathers at once
+/// (MAX_SPANS = 16) takes them in batches, never sampling the empty bricks
+/// between them: their gradient blocks are never computed (zero), and zero
+/// is opaque under this TF, so a sample there would show. Seen along x, 20
+/// slabs of value 0.5 (faint), 8 voxels thick, 16 voxels of 1.0 (clear)
+/// apart, 4-voxel bricks: two blocks of each gap lie beyond every useful
+/// brick's reach; the image equals the one with every gradient.
+#[test]
+fn rays_through_many_runs_sample_only_useful_bricks() {
+    let dims = [480u32, 8, 8];
+    let data: Vec<f32> = (0..dims.iter().product::<u32>())
+        .map(|i| if i % 480 % 24 < 8 { 0.5 } else { 1.0 })
+        .collect();
+    let volume = Volume::new(dims, [1.0; 3], voxray::volume::DType::F32, data).unwrap();
+    let tf = TransferFunction::from_json(
+        r#"{"points": [{"value": 0, "rgba": [1, 0, 0, 0.5]}, {"value": 0.25, "rgba": [0, 0, 0, 0]},
+                       {"value": 0.5, "rgba": [0.2, 0.8, 0.4, 0.005]}, {"value": 0.75, "rgba": [0, 0, 0, 0]},
+                       {"value": 1, "rgba": [0, 0, 0, 0]}]}"#,
+    )
+    .unwrap();
+    let camera = Camera {
+        view: Some(voxray::render::ViewAxis::X),
+        ..Camera::default()
+    };
+    let (gpu, log) = common::gpu();
+    let mut scene = common::scene(Mode::Composite, tf, 0.5, 0.0, true);
+    scene.brick = Brick::Cubic(4);
+    let mut partial = Renderer::new(&gpu, &volume, None).unwrap();
+    let (on, on_stats) = partial.render(&scene, &camera, 16, 16).unwrap();
+    scene.skip = false;
+    let mut full = Renderer::new(&gpu, &volume, None).unwrap();
+    let (off, _) = full.render(&scene, &camera, 16, 16).unwrap();
+    assert!(
+        on_stats.gradient_coverage < 1.0,
+        "{}",
+        on_stats.gradient_coverage
+    );
+    // 20 runs of useful bricks along each ray: more than one batch.
+    assert!(on_stats.bricks_skipped > 0);
+    let worst = common::max_frame_diff(&off, &on);
+    assert!(worst <= 1e-6, "many runs change the image by {worst}");
+    assert!(
+        on.pixel(8, 8)[3] > 0.2,
+        "the slabs show: {:?}",
+        on.pixel(8, 8)
+    );
+    drop((partial, full));
+    drop(gpu);
+    common::assert_clean(&log);
+}
+
+/// A shaded, skipping scene whose TF shows nothing makes the gradient
+/// texture (cleared, laid out) and fills no block; the next scene fills the
+/// blocks it needs, validation-clean, as a renderer with every block.
+#[test]
+fn an_empty_scene_then_a_visible_one() {
+    let volume = Phantom::Head.generate(32).unwrap();
+    let (lo, hi) = volume.value_range();
+    let nothing = TransferFunction::from_json(&format!(
+        r#"{{"points": [{{"value": {lo}, "rgba": [0, 0, 0, 0]}}, {{"value": {hi}, "rgba": [1, 1, 1, 0]}}]}}"#
+    ))
+    .unwrap();
+    let camera = Camera::default();
+    let (gpu, log) = common::gpu();
+    let mut renderer = Renderer::new(&gpu, &volume, None).unwrap();
+    let (empty, stats) = renderer
+        .render(
+            &common::scene(Mode::Composite, nothing, 0.5, 0.0, true),
+            &camera,
+            24,
+            24,
+        )
+        .unwrap();
+    assert_eq!(stats.gradient_coverage, 0.0);
+    assert!(empty.pixels.iter().all(|p| p[3] == 0.0));
+    let mut scene = common::scene(
+        Mode::Composite,
+        tf_for(Mode::Composite, &volume),
+        0.5,
+        0.0,
+        true,
+    );
+    let (on, on_stats) = renderer.render(&scene, &camera, 24, 24).unwrap();
+    assert!(on_stats.gradient_coverage > 0.0);
+    scene.skip = false;
+    let mut full = Renderer::new(&gpu, &volume, None).unwrap();
+    let (off, _) = full.render(&scene, &camera, 24, 24).unwrap();
+    let worst = common::max_frame_diff(&off, &on);
+    assert!(worst <= 1e-6, "{worst}");
+    drop((renderer, full));
+    drop(gpu);
+    common::assert_clean(&log);
+}

@@ -139,48 +139,59 @@ vec4 march_composite(vec3 origin, vec3 dir, float t0, float dt, uint n, out uint
         // flags) gathers the runs of useful bricks as sample ranges; then a
         // sample loop with no walk code in it runs through those ranges.
         // Interleaving the two made every lane pay the walk, under the lane
-        // mask, whenever any of its 8 neighbours crossed a brick.
+        // mask, whenever any of its 8 neighbours crossed a brick. A ray with
+        // more runs than MAX_SPANS takes them in batches: samples are only
+        // ever taken inside useful bricks (the gradient texture holds
+        // nothing else: passes/gradient.rs).
         uint span_start[MAX_SPANS];
         uint span_end[MAX_SPANS];
-        uint spans = 0u;
-        for (uint k = 0u; k < n;) {
-            uint distance;
-            uint e = brick_span(t0, dt, k, n, 0.0, distance);
-            if (distance != 0u) {
-                g_bricks_skipped += 1u;
-            } else if (spans > 0u && span_end[spans - 1u] == k) {
-                span_end[spans - 1u] = e; // continues the last run
-            } else if (spans < MAX_SPANS) {
-                span_start[spans] = k;
-                span_end[spans] = e;
-                spans += 1u;
-            } else {
-                // Out of room: the last run extends over the gap. Samples in
-                // empty bricks are transparent, so the image is unchanged.
-                span_end[MAX_SPANS - 1u] = e;
+        // The end of the last batch's last run (n: none yet).
+        uint last_end = n;
+        for (uint walked = 0u; walked < n;) {
+            uint spans = 0u;
+            while (walked < n) {
+                uint distance;
+                uint e = brick_span(t0, dt, walked, n, 0.0, distance);
+                if (distance != 0u) {
+                    g_bricks_skipped += 1u;
+                } else if (spans > 0u && span_end[spans - 1u] == walked) {
+                    span_end[spans - 1u] = e; // continues the last run
+                } else if (spans < MAX_SPANS) {
+                    span_start[spans] = walked;
+                    span_end[spans] = e;
+                    spans += 1u;
+                } else {
+                    break; // out of room: this run opens the next batch
+                }
+                walked = e;
             }
-            k = e;
-        }
-        uint s = 0u;
-        uint k = spans > 0u ? span_start[0] : n;
-        uint end = spans > 0u ? span_end[0] : n;
-        while (s < spans) {
-            vec4 c = classify(tc + float(k) * dtc, to_eye, front);
-            c = CLASSIFY == CLASSIFY_PREINT && fresh ? vec4(0.0) : c;
-            fresh = false;
-            acc += (1.0 - acc.a) * c;
-            taken += 1u;
-            k += 1u;
-            if (acc.a >= stop) {
+            if (spans == 0u) {
                 break;
             }
-            if (k >= end) {
-                s += 1u;
-                uint next = min(s, MAX_SPANS - 1u);
-                fresh = span_start[next] != k;
-                k = span_start[next];
-                end = span_end[next];
+            uint s = 0u;
+            uint k = span_start[0];
+            uint end = span_end[0];
+            // Pre-integration starts afresh unless this run continues the last.
+            fresh = k != last_end;
+            while (s < spans) {
+                vec4 c = classify(tc + float(k) * dtc, to_eye, front);
+                c = CLASSIFY == CLASSIFY_PREINT && fresh ? vec4(0.0) : c;
+                fresh = false;
+                acc += (1.0 - acc.a) * c;
+                taken += 1u;
+                k += 1u;
+                if (acc.a >= stop) {
+                    return acc;
+                }
+                if (k >= end) {
+                    s += 1u;
+                    uint next = min(s, MAX_SPANS - 1u);
+                    fresh = span_start[next] != k;
+                    k = span_start[next];
+                    end = span_end[next];
+                }
             }
+            last_end = span_end[spans - 1u];
         }
         return acc;
     }

@@ -162,23 +162,7 @@ fn render(args: &RenderArgs, given: &Given) -> Result<()> {
         _ => frame.encode(kind, background)?,
     };
     time.mark("encode");
-    // The image is written (to a temporary, flushed to disk) before the
-    // report, so the report counts it; both are renamed into place together.
-    let mut staged = voxray::output::Staged::default();
-    staged.add(&args.output, &image)?;
-    time.mark("write");
-    let mut value = serde_json::to_value(&stats)?;
-    value["read_ms"] = json!(p.read_ms);
-    value["resolved"] = p.resolved.clone();
-    value["process"] = time.to_json();
-    let text = serde_json::to_string_pretty(&value)? + "\n";
-    if let Some(Some(path)) = &args.stats {
-        staged.add(path, text.as_bytes())?;
-    }
-    staged.commit()?;
-    if let Some(None) = &args.stats {
-        out!("{}", text.trim_end());
-    }
+    write_outputs(args, &image, time, |time| stats_json(&stats, &p, time))?;
     // Said once everything succeeded: a failure is one line.
     p.tell();
     if !args.scene.quiet {
@@ -192,6 +176,44 @@ fn render(args: &RenderArgs, given: &Given) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// Writes the image and the `--stats` report (to its file or, once the
+/// image is in place, to stdout): the image is written (to a temporary,
+/// flushed to disk) before the report is made, so the report counts it;
+/// both are renamed into place together.
+fn write_outputs(
+    args: &RenderArgs,
+    image: &[u8],
+    mut time: timeline::Timeline,
+    report: impl FnOnce(&timeline::Timeline) -> Result<String>,
+) -> Result<()> {
+    let mut staged = voxray::output::Staged::default();
+    staged.add(&args.output, image)?;
+    time.mark("write");
+    let text = report(&time)?;
+    if let Some(Some(path)) = &args.stats {
+        staged.add(path, text.as_bytes())?;
+    }
+    staged.commit()?;
+    if let Some(None) = &args.stats {
+        out!("{}", text.trim_end());
+    }
+    Ok(())
+}
+
+/// The frame's `--stats` JSON with the read time, every resolved
+/// parameter, and the process phases so far.
+fn stats_json(
+    stats: &voxray::render::FrameStats,
+    p: &prepare::Prepared,
+    time: &timeline::Timeline,
+) -> Result<String> {
+    let mut value = serde_json::to_value(stats)?;
+    value["read_ms"] = json!(p.read_ms);
+    value["resolved"] = p.resolved.clone();
+    value["process"] = time.to_json();
+    Ok(serde_json::to_string_pretty(&value)? + "\n")
 }
 
 fn info(path: &Path, read: &ReadArgs) -> Result<()> {

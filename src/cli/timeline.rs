@@ -1,7 +1,8 @@
 //! Where a whole `render` process spends its time, for `--stats`: phases
 //! measured back to back on the host clock from the start of `main`, so that
-//! they add up to the process's wall time (less the final write, which
-//! follows the report, and the loader's work before `main`).
+//! they add up to the process's wall time, less what follows the report
+//! (writing a `--stats FILE`, outputs that are not regular files, the
+//! renames) and the loader's work before `main`.
 
 use std::sync::OnceLock;
 use std::time::Instant;

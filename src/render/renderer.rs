@@ -28,6 +28,19 @@ use crate::vk::{
 };
 use crate::volume::Volume;
 
+/// The voxels whose gradients `scene` samples: skipping, only those of its
+/// useful bricks (its samples fall in no others); else every one.
+fn gradient_cover<'a>(bricks: &'a BrickPass, scene: &Scene) -> Cover<'a> {
+    match bricks.map().filter(|_| scene.skips()) {
+        Some(map) => map.useful().map_or(Cover::All, |useful| Cover::Bricks {
+            useful,
+            grid: map.grid,
+            edges: map.edges,
+        }),
+        None => Cover::All,
+    }
+}
+
 /// Largest image side voxray renders.
 pub const MAX_IMAGE_SIDE: u32 = 16384;
 
@@ -204,15 +217,7 @@ impl Renderer {
         }
         let mut built_gradient = false;
         if scene.needs_gradient_texture() {
-            // Skipping, samples fall only in useful bricks: gradients there.
-            let cover = match self.bricks.map().filter(|_| scene.skips()) {
-                Some(map) => map.useful().map_or(Cover::All, |useful| Cover::Bricks {
-                    useful,
-                    grid: map.grid,
-                    edges: map.edges,
-                }),
-                None => Cover::All,
-            };
+            let cover = gradient_cover(&self.bricks, scene);
             let used = self.value.image.allocated_bytes;
             built_gradient =
                 self.gradient

@@ -87,7 +87,8 @@ pub struct FrameStats {
     /// Host milliseconds of the whole frame: building what it needs
     /// (pipelines included), recording, waiting for the device, reading back.
     pub wall_ms: f64,
-    /// Pipelines this frame built (none once built: later frames reuse them).
+    /// Pipelines built on this frame's device since its last frame: the
+    /// first frame builds what it uses, later ones reuse them.
     pub pipelines: Vec<PipelineBuild>,
     pub samples: u64,
     pub skip: bool,

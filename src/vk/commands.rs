@@ -35,6 +35,16 @@ impl Transition {
         dst_stage: vk::PipelineStageFlags::COMPUTE_SHADER,
         dst_access: vk::AccessFlags::SHADER_WRITE,
     };
+
+    /// A fresh image (contents discarded) to GENERAL, for a clear.
+    pub const TO_CLEAR: Transition = Transition {
+        old: vk::ImageLayout::UNDEFINED,
+        new: vk::ImageLayout::GENERAL,
+        src_stage: vk::PipelineStageFlags::TOP_OF_PIPE,
+        src_access: vk::AccessFlags::empty(),
+        dst_stage: vk::PipelineStageFlags::TRANSFER,
+        dst_access: vk::AccessFlags::TRANSFER_WRITE,
+    };
 }
 
 /// A descriptor set held by a [`Recorder`], from [`Recorder::bind`]; it
@@ -245,6 +255,27 @@ impl<'a> Recorder<'a> {
             )
         };
         Ok(())
+    }
+
+    /// Clears all of `image` (in GENERAL layout, made with TRANSFER_DST
+    /// usage) to zero: a transfer write.
+    pub fn clear_to_zero(&mut self, image: &'a Image) {
+        let range = vk::ImageSubresourceRange::default()
+            .aspect_mask(vk::ImageAspectFlags::COLOR)
+            .level_count(1)
+            .layer_count(1);
+        let zero = vk::ClearColorValue { float32: [0.0; 4] };
+        // SAFETY: recording state; one colour mip level and layer, which every
+        // image here has, in the GENERAL layout the caller promises.
+        unsafe {
+            self.device.raw.cmd_clear_color_image(
+                self.raw,
+                image.raw,
+                vk::ImageLayout::GENERAL,
+                &zero,
+                &[range],
+            )
+        };
     }
 
     pub fn fill_buffer(&mut self, buffer: &'a Buffer, value: u32) {

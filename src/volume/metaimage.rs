@@ -239,6 +239,8 @@ fn data_start(
     };
     let start = match text.trim().parse::<i64>() {
         Ok(-1) if !compressed => len.checked_sub(need).filter(|&s| s >= base),
+        // MetaIO skips only for a positive HeaderSize: 0 is "right after".
+        Ok(0) => Some(base),
         Ok(n) if n >= 0 && (n as u64) < base => {
             return Err(Error::volume(
                 path,

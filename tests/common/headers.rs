@@ -69,6 +69,9 @@ enum Place {
     Skip(u64),
     /// A skip no file here reaches.
     Past(u64),
+    /// An absolute offset inside the header itself (MetaImage `HeaderSize`,
+    /// NIfTI `vox_offset`): data read from there would be header bytes.
+    Inside(u64),
     /// The last bytes of the file (NRRD `byte skip: -1`, `HeaderSize = -1`).
     AtEnd,
 }
@@ -172,12 +175,17 @@ pub fn case(c: &mut Choices) -> Case {
         0 | 1 => Place::Skip(c.pick(&SKIPS)),
         2 if matches!(format, Nrrd | NrrdGzip | MetaImage) => Place::AtEnd,
         3 if c.one_in(2) => Place::Past(c.pick(&HOSTILE_SKIPS)),
+        3 if matches!(format, MetaImage | Nifti1) => Place::Inside(c.pick(&[0, 10, 100, 348])),
         _ => Place::Follows,
     };
     // A skip past the file, or gzip data sought from the end of the file
     // (teem allows -1 for raw data only), must be refused.
     let refused = match place {
         Place::Past(_) => true,
+        // HeaderSize 0 is "right after the header" in MetaIO; vox_offset 0 in
+        // a single file means 352 (niftilib, nibabel).
+        Place::Inside(0) => false,
+        Place::Inside(_) => true,
         Place::AtEnd => format == NrrdGzip,
         _ => false,
     };
@@ -197,7 +205,8 @@ pub fn case(c: &mut Choices) -> Case {
     } else {
         0
     };
-    let split = c.below(data.len() as u64 + 1) as usize;
+    // Gzip in one member, or two split anywhere (the first may be empty).
+    let split = (!c.one_in(2)).then(|| c.below(data.len() as u64 + 1) as usize);
     let what = format!("{format:?} {ty:?} {dims:?} {place:?} short={short} lines={lines}");
     let files = match format {
         Nrrd | NrrdGzip => nrrd(format == NrrdGzip, ty, dims, place, lines, &data, split),
@@ -231,12 +240,13 @@ fn nrrd(
     place: Place,
     lines: u64,
     data: &[u8],
-    split: usize,
+    split: Option<usize>,
 ) -> Vec<(&'static str, Vec<u8>)> {
     let (skip_field, skip) = match place {
         Place::Follows => (String::new(), 0),
         Place::Skip(n) => (format!("byte skip: {n}\n"), n),
         Place::Past(n) => (format!("byte skip: {n}\n"), 0),
+        Place::Inside(_) => (String::new(), 0),
         Place::AtEnd => ("byte skip: -1\n".to_string(), 3),
     };
     let line_field = if lines > 0 {
@@ -259,9 +269,14 @@ fn nrrd(
     let mut payload = junk(skip);
     payload.extend_from_slice(data);
     if gz {
-        let at = split.min(payload.len());
-        file.extend(gzip(&payload[..at]));
-        file.extend(gzip(&payload[at..]));
+        match split {
+            Some(at) => {
+                let at = at.min(payload.len());
+                file.extend(gzip(&payload[..at]));
+                file.extend(gzip(&payload[at..]));
+            }
+            None => file.extend(gzip(&payload)),
+        }
     } else {
         file.extend(payload);
     }
@@ -288,7 +303,7 @@ fn metaimage(ty: Type, dims: [u64; 3], place: Place, data: &[u8]) -> Vec<(&'stat
     let (header, skip) = match place {
         Place::Follows => (text(None), 0),
         Place::AtEnd => (text(Some("-1".into())), 3),
-        Place::Past(n) => (text(Some(n.to_string())), 0),
+        Place::Past(n) | Place::Inside(n) => (text(Some(n.to_string())), 0),
         Place::Skip(n) => {
             let mut base = text(Some("0".into())).len() as u64;
             while text(Some((base + n).to_string())).len() as u64 != base {
@@ -313,7 +328,7 @@ fn nifti1(ty: Type, dims: [u64; 3], place: Place, data: &[u8]) -> Vec<(&'static 
     };
     let (offset, skip) = match place {
         Place::Skip(n) => (352.0 + n as f32, n),
-        Place::Past(n) => (n as f32, 0),
+        Place::Past(n) | Place::Inside(n) => (n as f32, 0),
         _ => (352.0, 0),
     };
     let mut h = vec![0u8; 352];

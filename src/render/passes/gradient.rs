@@ -12,7 +12,7 @@ use crate::error::{Error, Result};
 use crate::vk::Shader;
 use crate::vk::{
     AccessFlags, Buffer, BufferUsageFlags, ComputePipeline, Device, Format, Image, ImageDesc,
-    ImageUsageFlags, PipelineStageFlags, Sampled, Sampler, Transition,
+    ImageUsageFlags, PipelineStageFlags, Recorder, Sampled, Sampler, Transition,
 };
 
 // A listed dispatch runs one workgroup a block.
@@ -36,6 +36,8 @@ pub struct GradientPass {
     /// Per GRADIENT_BLOCK³ block of voxels (x fastest): whether the
     /// texture holds its gradients.
     done: Vec<bool>,
+    /// Whether the texture is in GENERAL layout (cleared, or written).
+    laid_out: bool,
     /// GPU time of the pass's last run.
     pub ms: f64,
 }
@@ -115,18 +117,29 @@ impl GradientPass {
         cover: Cover,
     ) -> Result<bool> {
         let dims = value.0.desc.extent;
-        let fresh = self.texture.is_none();
-        if fresh {
-            self.texture = Some(new_texture(device, dims, heap_used)?);
-            self.done = vec![false; blocks_wanted(Cover::All, dims).len()];
+        if self.texture.is_some() && self.done.iter().all(|&d| d) {
+            return Ok(false);
+        }
+        let wanted = blocks_wanted(cover, dims);
+        if self.texture.is_none() {
+            // A texture filled in part is cleared first: a sample at a
+            // brick face may interpolate, with a weight of rounding error, a
+            // texel beyond its brick, which must then be finite.
+            let partial = wanted.iter().any(|&w| !w);
+            self.texture = Some(new_texture(device, dims, heap_used, partial)?);
+            self.laid_out = partial;
+            self.done = vec![false; wanted.len()];
         }
         let blocks = block_grid(dims);
-        let missing: Vec<[u32; 4]> = blocks_wanted(cover, dims)
+        let missing: Vec<usize> = (0..wanted.len())
+            .filter(|&i| wanted[i] && !self.done[i])
+            .collect();
+        if missing.is_empty() {
+            return Ok(false);
+        }
+        let origins: Vec<[u32; 4]> = missing
             .iter()
-            .zip(&self.done)
-            .enumerate()
-            .filter(|(_, (&want, &done))| want && !done)
-            .map(|(i, _)| {
+            .map(|&i| {
                 let i = i as u32;
                 let b = [
                     i % blocks[0],
@@ -136,25 +149,18 @@ impl GradientPass {
                 [b[0], b[1], b[2], 0].map(|c| c * GRADIENT_BLOCK)
             })
             .collect();
-        if missing.is_empty() {
-            return Ok(false);
-        }
-        self.ms = self.run(device, value, (spacing, fresh), &missing)?;
-        for b in &missing {
-            let [x, y, z] = [b[0], b[1], b[2]].map(|c| (c / GRADIENT_BLOCK) as usize);
-            self.done[(z * blocks[1] as usize + y) * blocks[0] as usize + x] = true;
-        }
+        self.ms = self.run(device, value, spacing, &origins)?;
+        missing.iter().for_each(|&i| self.done[i] = true);
         Ok(true)
     }
 
     /// Dispatches the pass over `origins` (each block's first voxel) into
-    /// the texture, `fresh` (its layout undefined) or holding earlier blocks
-    /// that frames have read since; its GPU ms.
+    /// the texture; its GPU ms.
     fn run(
         &mut self,
         device: &Arc<Device>,
         (value, sampler): (&Image, &Sampler),
-        (spacing, fresh): ([f64; 3], bool),
+        spacing: [f64; 3],
         origins: &[[u32; 4]],
     ) -> Result<f64> {
         let image = self
@@ -164,14 +170,7 @@ impl GradientPass {
         // Every block: the grid, without the list's indirection (about 10%
         // a voxel on lavapipe); the list binding then holds one block.
         let every = origins.len() == self.done.len();
-        let listed = if every { &origins[..1] } else { origins };
-        let mut list = Buffer::host(
-            device,
-            std::mem::size_of_val(listed) as u64,
-            BufferUsageFlags::STORAGE_BUFFER,
-            "gradient blocks",
-        )?;
-        list.write(bytemuck::cast_slice(listed));
+        let list = block_list(device, if every { &origins[..1] } else { origins })?;
         let slot = if every {
             &mut self.grid
         } else {
@@ -183,13 +182,14 @@ impl GradientPass {
         let pipeline = super::built(slot, || ComputePipeline::new(device, &spec))?;
         let one = OneOff::new(device)?;
         let mut rec = one.begin()?;
-        if fresh {
-            rec.transition(image, Transition::TO_STORAGE_WRITE);
+        if self.laid_out {
+            // GENERAL already: the clear, or earlier frames' reads, come first.
+            let compute = PipelineStageFlags::COMPUTE_SHADER | PipelineStageFlags::TRANSFER;
+            let write = AccessFlags::SHADER_WRITE;
+            rec.memory_barrier((compute, AccessFlags::TRANSFER_WRITE), (compute, write));
         } else {
-            // GENERAL already; earlier frames' reads come before these writes.
-            let read_write = AccessFlags::SHADER_READ | AccessFlags::SHADER_WRITE;
-            let compute = PipelineStageFlags::COMPUTE_SHADER;
-            rec.memory_barrier((compute, read_write), (compute, AccessFlags::SHADER_WRITE));
+            rec.transition(image, Transition::TO_STORAGE_WRITE);
+            self.laid_out = true;
         }
         let set = rec.bind(
             &one.pool,
@@ -222,13 +222,31 @@ impl GradientPass {
     }
 }
 
+/// The blocks' origins in a storage buffer for the listed dispatch.
+fn block_list(device: &Arc<Device>, origins: &[[u32; 4]]) -> Result<Buffer> {
+    let mut list = Buffer::host(
+        device,
+        std::mem::size_of_val(origins) as u64,
+        BufferUsageFlags::STORAGE_BUFFER,
+        "gradient blocks",
+    )?;
+    list.write(bytemuck::cast_slice(origins));
+    Ok(list)
+}
+
 /// The RGBA16F texture over `dims`, refused when it and what the heap
-/// holds (`heap_used`) exceed the device-local heap.
-fn new_texture(device: &Arc<Device>, dims: [u32; 3], heap_used: u64) -> Result<Image> {
+/// holds (`heap_used`) exceed the device-local heap; `cleared` to zero in
+/// GENERAL layout, else left undefined for a pass that writes all of it.
+fn new_texture(
+    device: &Arc<Device>,
+    dims: [u32; 3],
+    heap_used: u64,
+    cleared: bool,
+) -> Result<Image> {
     let desc = ImageDesc::volume(
         dims,
         Format::R16G16B16A16_SFLOAT,
-        ImageUsageFlags::STORAGE | ImageUsageFlags::SAMPLED,
+        ImageUsageFlags::STORAGE | ImageUsageFlags::SAMPLED | ImageUsageFlags::TRANSFER_DST,
     );
     // Lavapipe accepts allocations past its heap: check the sum ourselves.
     let heap = device.limits.device_local_heap_bytes;
@@ -242,7 +260,19 @@ fn new_texture(device: &Arc<Device>, dims: [u32; 3], heap_used: u64) -> Result<I
             ),
         });
     }
-    Image::new(device, desc, "gradient texture")
+    let image = Image::new(device, desc, "gradient texture")?;
+    if cleared {
+        let mut rec = Recorder::begin(device)?;
+        rec.transition(&image, Transition::TO_CLEAR);
+        rec.clear_to_zero(&image);
+        let shader = AccessFlags::SHADER_READ | AccessFlags::SHADER_WRITE;
+        rec.memory_barrier(
+            (PipelineStageFlags::TRANSFER, AccessFlags::TRANSFER_WRITE),
+            (PipelineStageFlags::COMPUTE_SHADER, shader),
+        );
+        rec.submit()?;
+    }
+    Ok(image)
 }
 
 /// World units per gradient unit: the finest spacing. Gradients are
@@ -282,4 +312,48 @@ pub fn central_difference(
             0.0
         }
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::render::passes::bricks::brick_grid;
+
+    /// Against a voxel-by-voxel oracle: every voxel of every useful brick
+    /// (b·E … (b + 1)·E, clamped to the last voxel) marks its block, for
+    /// edges of 1, of 4 and uneven ones, on sides that no edge divides.
+    #[test]
+    fn wanted_blocks_are_those_of_the_useful_bricks_voxels() {
+        let dims = [13u32, 9, 6];
+        for edges in [[1, 1, 1], [4, 4, 4], [5, 3, 2], [16, 16, 16]] {
+            let grid = brick_grid(dims, edges);
+            let count = grid.iter().product::<u32>() as usize;
+            let useful: Vec<bool> = (0..count).map(|i| (i * 7 + 3) % 5 < 2).collect();
+            let blocks = block_grid(dims);
+            let mut expected = vec![false; blocks.iter().product::<u32>() as usize];
+            for (i, _) in useful.iter().enumerate().filter(|(_, &u)| u) {
+                let i = i as u32;
+                let b = [
+                    i % grid[0],
+                    (i / grid[0]) % grid[1],
+                    i / (grid[0] * grid[1]),
+                ];
+                for z in b[2] * edges[2]..=((b[2] + 1) * edges[2]).min(dims[2] - 1) {
+                    for y in b[1] * edges[1]..=((b[1] + 1) * edges[1]).min(dims[1] - 1) {
+                        for x in b[0] * edges[0]..=((b[0] + 1) * edges[0]).min(dims[0] - 1) {
+                            let [bx, by, bz] = [x, y, z].map(|v| v / GRADIENT_BLOCK);
+                            expected[((bz * blocks[1] + by) * blocks[0] + bx) as usize] = true;
+                        }
+                    }
+                }
+            }
+            let cover = Cover::Bricks {
+                useful: &useful,
+                grid,
+                edges,
+            };
+            assert_eq!(blocks_wanted(cover, dims), expected, "edges {edges:?}");
+        }
+        assert!(blocks_wanted(Cover::All, dims).iter().all(|&w| w));
+    }
 }
