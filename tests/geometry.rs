@@ -460,3 +460,109 @@ fn planar_components_across_chunk_boundaries() {
         magnitude[i] == (a * a + b * b + c * c).sqrt()
     }));
 }
+
+/// A qform quaternion about an oblique axis (b, c, d all non-zero) and the
+/// sform holding the same rotation — computed here as q v q* by Hamilton
+/// products, not from the qform matrix formula — give the same grid and the
+/// same tilt.
+#[test]
+fn an_oblique_qform_equals_its_sform() {
+    let (b, c, d) = (0.08, -0.12, 0.1);
+    let a = (1.0f64 - (b * b + c * c + d * d)).sqrt();
+    let mul = |p: [f64; 4], q: [f64; 4]| {
+        [
+            p[0] * q[0] - p[1] * q[1] - p[2] * q[2] - p[3] * q[3],
+            p[0] * q[1] + p[1] * q[0] + p[2] * q[3] - p[3] * q[2],
+            p[0] * q[2] - p[1] * q[3] + p[2] * q[0] + p[3] * q[1],
+            p[0] * q[3] + p[1] * q[2] - p[2] * q[1] + p[3] * q[0],
+        ]
+    };
+    let rotate = |v: [f64; 3]| {
+        let r = mul(mul([a, b, c, d], [0.0, v[0], v[1], v[2]]), [a, -b, -c, -d]);
+        [r[1], r[2], r[3]]
+    };
+    let columns = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]].map(rotate);
+    let sform = std::array::from_fn(|row| [columns[0][row], columns[1][row], columns[2][row], 0.0]);
+    let read = |name: &str, nifti: Nifti| {
+        let path = scratch(name);
+        let mut file = nifti.header();
+        file.extend(f32_bytes(&(0..24).map(|v| v as f32).collect::<Vec<_>>()));
+        std::fs::write(&path, file).unwrap();
+        Volume::read(&path, &ReadOptions::default()).unwrap()
+    };
+    let base = Nifti {
+        version: 1,
+        dim5: 1,
+        sform: None,
+        qform: None,
+        pixdim: [1.0; 3],
+        single_file: true,
+    };
+    let q = read(
+        "oblique_q.nii",
+        Nifti {
+            qform: Some(([b, c, d], 1.0)),
+            ..base
+        },
+    );
+    let s = read(
+        "oblique_s.nii",
+        Nifti {
+            sform: Some(sform),
+            ..base
+        },
+    );
+    assert_eq!(q.data, s.data);
+    let (oq, os) = (q.orientation.unwrap(), s.orientation.unwrap());
+    assert_eq!(oq.code(), os.code());
+    assert!(oq.tilt_degrees > 5.0, "{}", oq.tilt_degrees);
+    assert!(
+        (oq.tilt_degrees - os.tilt_degrees).abs() < 1e-3,
+        "{} {}",
+        oq.tilt_degrees,
+        os.tilt_degrees
+    );
+}
+
+/// A NIfTI vector of 65 components is refused (at most 64).
+#[test]
+fn nifti_vectors_past_64_components_are_refused() {
+    let path = scratch("v65.nii");
+    let mut file = Nifti {
+        version: 1,
+        dim5: 65,
+        sform: None,
+        qform: None,
+        pixdim: [1.0; 3],
+        single_file: true,
+    }
+    .header();
+    file.extend(vec![0u8; 24 * 65 * 4]);
+    std::fs::write(&path, file).unwrap();
+    let err = Volume::read(&path, &ReadOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("65 components (at most 64)"), "{err}");
+}
+
+/// A 4D NRRD with neither `kinds` nor `space directions` has its vector
+/// axis first (teem's default for an unlabelled 4D array here); a space
+/// direction of zero length is refused naming it.
+#[test]
+fn nrrd_vector_axis_default_and_zero_directions() {
+    let path = scratch("plain4d.nrrd");
+    let mut file =
+        b"NRRD0004\ntype: float\ndimension: 4\nsizes: 3 4 3 2\nencoding: raw\nendian: little\n\n"
+            .to_vec();
+    file.extend(f32_bytes(&interleaved()));
+    std::fs::write(&path, file).unwrap();
+    expect_vectors(&path, "unlabelled 4D NRRD");
+    let path = scratch("flat.nrrd");
+    let mut file = b"NRRD0004\ntype: uchar\ndimension: 3\nsizes: 2 2 2\nspace: left-posterior-superior\nspace directions: (1,0,0) (0,0,0) (0,0,1)\nencoding: raw\n\n".to_vec();
+    file.extend([0u8; 8]);
+    std::fs::write(&path, file).unwrap();
+    let err = Volume::read(&path, &ReadOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("has no length"), "{err}");
+}
