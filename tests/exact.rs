@@ -170,6 +170,8 @@ fn early_exit_bounds_the_change_and_saves_samples() {
     .unwrap();
     let mut renderer = Renderer::new(&gpu, &volume, None).unwrap();
     let mut scene = common::scene(Mode::Composite, tf, 0.5, 0.0, false);
+    // Every sample counted, none skipped: this is early termination alone.
+    scene.skip = false;
     scene.early_exit = 1.0;
     let (full, full_stats) = renderer.render(&scene, &common::view_z(), 32, 32).unwrap();
     scene.early_exit = 0.99;

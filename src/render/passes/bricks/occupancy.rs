@@ -89,9 +89,21 @@ impl BrickMap {
                     ranges = dilate(&ranges, params.grid, reach).into();
                     margin += table.len().div_ceil(PREINT_SIZE as usize - 1);
                 }
+                // A brick of stored zeros under a table whose first entry is
+                // clear needs no margin: its samples are exactly 0, their
+                // table coordinate at or below entry 0's centre (tf_map.y ≤
+                // 0), their colour exactly that entry's: transparent. (The
+                // background of most volumes; post-classified 1D TFs only.)
+                let clear_floor = scene.classification == Classification::Post
+                    && scene.tf2d.is_none()
+                    && params.tf_map[1] <= 0.0
+                    && table[0][3] == 0.0;
                 ranges
                     .iter()
                     .map(|r| {
+                        if clear_floor && r[0] == 0.0 && r[1] == 0.0 {
+                            return false;
+                        }
                         let lo = (index(r[0]).floor() as usize).saturating_sub(margin);
                         let hi = ((index(r[1]).ceil() as usize) + margin).min(table.len() - 1);
                         alpha.max(lo, hi) > 0.0
