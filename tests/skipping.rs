@@ -343,16 +343,18 @@ fn an_empty_scene_then_a_visible_one() {
 }
 
 /// A TF that rises from the volume's minimum (the soft ramp over a zero
-/// background): bricks of exact zeros are still skipped — their samples are
-/// exactly 0, exactly transparent — where the margin every other range gets
-/// would keep them all. Skip on = off, shaded or not, with a fraction of
-/// the samples.
+/// background): bricks of exact zeros away from the data are still skipped
+/// — their samples are exactly 0, exactly transparent — where the margin
+/// every other range gets would keep them all. Skip on = off, shaded or not,
+/// with a fraction of the samples. Two TFs under which zero is not clear
+/// (opaque at the domain's start; a domain starting below the data, so that
+/// zero maps inside the ramp) keep the background, and match too.
 #[test]
 fn a_ramp_from_the_minimum_still_skips_the_background() {
-    let n = 48u32;
+    let n = 64u32;
     let data: Vec<f32> = (0..n * n * n)
         .map(|i| {
-            let p = [i % n, (i / n) % n, i / (n * n)].map(|c| c as f32 - 20.0);
+            let p = [i % n, (i / n) % n, i / (n * n)].map(|c| c as f32 - 32.0);
             let r = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt();
             if r < 10.0 {
                 1.0 - r / 20.0
@@ -362,10 +364,16 @@ fn a_ramp_from_the_minimum_still_skips_the_background() {
         })
         .collect();
     let volume = Volume::new([n; 3], [1.0; 3], voxray::volume::DType::F32, data).unwrap();
-    let tf = TransferFunction::from_json(
+    let tf = |json: &str| TransferFunction::from_json(json).unwrap();
+    let ramp = tf(
         r#"{"points": [{"value": 0, "rgba": [0, 0, 0, 0]}, {"value": 1, "rgba": [1, 0.8, 0.6, 0.2]}]}"#,
-    )
-    .unwrap();
+    );
+    let fog = tf(
+        r#"{"points": [{"value": 0, "rgba": [0.2, 0.2, 0.9, 0.01]}, {"value": 1, "rgba": [1, 0.8, 0.6, 0.2]}]}"#,
+    );
+    let below = tf(
+        r#"{"points": [{"value": -1, "rgba": [0, 0, 0, 0]}, {"value": 1, "rgba": [1, 0.8, 0.6, 0.2]}]}"#,
+    );
     let (gpu, log) = common::gpu();
     let mut renderer = Renderer::new(&gpu, &volume, None).unwrap();
     let camera = Camera {
@@ -373,20 +381,32 @@ fn a_ramp_from_the_minimum_still_skips_the_background() {
         elevation: 20.0,
         ..Camera::default()
     };
-    for shading in [false, true] {
-        let mut scene = common::scene(Mode::Composite, tf.clone(), 0.5, 0.0, shading);
-        let (on, on_stats) = renderer.render(&scene, &camera, 40, 40).unwrap();
-        scene.skip = false;
-        let (off, off_stats) = renderer.render(&scene, &camera, 40, 40).unwrap();
-        let worst = common::max_frame_diff(&off, &on);
-        assert!(worst <= 1e-6, "shading {shading}: {worst}");
-        // The ball fills 4/3·π·10³ / 48³ = 4% of the box.
-        assert!(
-            (on_stats.samples as f64) < 0.5 * off_stats.samples as f64,
-            "shading {shading}: {} of {} samples",
-            on_stats.samples,
-            off_stats.samples
-        );
+    for (name, tf, skips) in [
+        ("ramp", ramp, true),
+        ("fog", fog, false),
+        ("below", below, false),
+    ] {
+        for shading in [false, true] {
+            let mut scene = common::scene(Mode::Composite, tf.clone(), 0.5, 0.0, shading);
+            scene.brick = Brick::Cubic(4);
+            let (on, on_stats) = renderer.render(&scene, &camera, 40, 40).unwrap();
+            scene.skip = false;
+            let (off, off_stats) = renderer.render(&scene, &camera, 40, 40).unwrap();
+            let worst = common::max_frame_diff(&off, &on);
+            assert!(worst <= 1e-6, "{name}, shading {shading}: {worst}");
+            assert!(
+                on.pixels.iter().any(|p| p[3] > 0.05),
+                "{name}: the ball shows"
+            );
+            // The ball fills 4/3·π·10³ / 64³ = 1.6% of the box; its bricks and
+            // their neighbours 8³ of the 16³ four-voxel bricks.
+            let fraction = on_stats.samples as f64 / off_stats.samples as f64;
+            assert_eq!(
+                fraction < 0.5,
+                skips,
+                "{name}, shading {shading}: {fraction}"
+            );
+        }
     }
     drop(renderer);
     drop(gpu);

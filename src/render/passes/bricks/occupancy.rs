@@ -89,19 +89,23 @@ impl BrickMap {
                     ranges = dilate(&ranges, params.grid, reach).into();
                     margin += table.len().div_ceil(PREINT_SIZE as usize - 1);
                 }
-                // A brick of stored zeros under a table whose first entry is
-                // clear needs no margin: its samples are exactly 0, their
-                // table coordinate at or below entry 0's centre (tf_map.y ≤
-                // 0), their colour exactly that entry's: transparent. (The
+                // A brick of stored zeros whose neighbours hold only zeros
+                // too, under a table whose first entry is clear, needs no
+                // margin: its samples are exactly 0 (rounding at a face may
+                // reach a voxel of the next brick, zero as well), their table
+                // coordinate at or below entry 0's centre (tf_map.y ≤ 0),
+                // their colour exactly that entry's: transparent. (The
                 // background of most volumes; post-classified 1D TFs only.)
                 let clear_floor = scene.classification == Classification::Post
                     && scene.tf2d.is_none()
                     && params.tf_map[1] <= 0.0
                     && table[0][3] == 0.0;
+                let zeros = clear_floor.then(|| dilate(&ranges, params.grid, [1, 1, 1]));
                 ranges
                     .iter()
-                    .map(|r| {
-                        if clear_floor && r[0] == 0.0 && r[1] == 0.0 {
+                    .enumerate()
+                    .map(|(i, r)| {
+                        if zeros.as_ref().is_some_and(|z| z[i] == [0.0, 0.0]) {
                             return false;
                         }
                         let lo = (index(r[0]).floor() as usize).saturating_sub(margin);
