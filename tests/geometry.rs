@@ -566,3 +566,17 @@ fn nrrd_vector_axis_default_and_zero_directions() {
         .to_string();
     assert!(err.contains("has no length"), "{err}");
 }
+
+/// A NRRD whose frame is not anatomical (`space: 3D-right-handed`) keeps
+/// plain axis letters: its orientation says +x/−x, not LPS.
+#[test]
+fn a_non_anatomical_frame_keeps_plain_axes() {
+    let path = scratch("plain_frame.nrrd");
+    let mut file = b"NRRD0004\ntype: uchar\ndimension: 3\nsizes: 2 2 2\nspace: 3D-right-handed\nspace directions: (-1,0,0) (0,1,0) (0,0,1)\nencoding: raw\n\n".to_vec();
+    file.extend([0u8, 1, 2, 3, 4, 5, 6, 7]);
+    std::fs::write(&path, file).unwrap();
+    let v = Volume::read(&path, &ReadOptions::default()).unwrap();
+    let o = v.orientation.expect("directions give an orientation");
+    assert!(!o.anatomical);
+    assert!(o.code().contains('x'), "{}", o.code());
+}
