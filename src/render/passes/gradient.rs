@@ -61,6 +61,16 @@ fn block_grid(dims: [u32; 3]) -> [u32; 3] {
     dims.map(|d| d.div_ceil(GRADIENT_BLOCK))
 }
 
+/// Cell `i` (x fastest) of a grid of `grid` cells per axis, and back.
+fn cell(i: usize, grid: [u32; 3]) -> [usize; 3] {
+    let [gx, gy, _] = grid.map(|g| g as usize);
+    [i % gx, (i / gx) % gy, i / (gx * gy)]
+}
+
+fn cell_index(c: [usize; 3], grid: [u32; 3]) -> usize {
+    (c[2] * grid[1] as usize + c[1]) * grid[0] as usize + c[0]
+}
+
 /// Per block, whether `cover` reads a voxel of it.
 pub fn blocks_wanted(cover: Cover, dims: [u32; 3]) -> Vec<bool> {
     let blocks = block_grid(dims);
@@ -74,9 +84,8 @@ pub fn blocks_wanted(cover: Cover, dims: [u32; 3]) -> Vec<bool> {
         return vec![true; count];
     };
     let mut wanted = vec![false; count];
-    let [gx, gy, _] = grid.map(|g| g as usize);
     for (i, _) in useful.iter().enumerate().filter(|(_, &u)| u) {
-        let b = [i % gx, (i / gx) % gy, i / (gx * gy)];
+        let b = cell(i, grid);
         let span = [0, 1, 2].map(|a| {
             let lo = b[a] as u32 * edges[a];
             let hi = ((b[a] as u32 + 1) * edges[a]).min(dims[a] - 1);
@@ -85,7 +94,7 @@ pub fn blocks_wanted(cover: Cover, dims: [u32; 3]) -> Vec<bool> {
         for z in span[2].clone() {
             for y in span[1].clone() {
                 for x in span[0].clone() {
-                    wanted[(z * blocks[1] as usize + y) * blocks[0] as usize + x] = true;
+                    wanted[cell_index([x, y, z], blocks)] = true;
                 }
             }
         }
@@ -140,13 +149,8 @@ impl GradientPass {
         let origins: Vec<[u32; 4]> = missing
             .iter()
             .map(|&i| {
-                let i = i as u32;
-                let b = [
-                    i % blocks[0],
-                    (i / blocks[0]) % blocks[1],
-                    i / (blocks[0] * blocks[1]),
-                ];
-                [b[0], b[1], b[2], 0].map(|c| c * GRADIENT_BLOCK)
+                let [x, y, z] = cell(i, blocks).map(|c| c as u32 * GRADIENT_BLOCK);
+                [x, y, z, 0]
             })
             .collect();
         self.ms = self.run(device, value, spacing, &origins)?;
