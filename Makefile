@@ -12,7 +12,7 @@ SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 # Decided after `setup`, which may have just installed it.
 PIN_LAVAPIPE = $$( [ -f $(LVP_ICD) ] && echo VK_DRIVER_FILES=$(LVP_ICD) )
 
-.PHONY: setup setup-test build run test bench fuzz lint fmt clean
+.PHONY: setup setup-test build run test python-test bench fuzz lint fmt clean
 
 # Install Debian packages by name if missing (sudo when not root).
 define apt_install
@@ -43,6 +43,17 @@ run: build
 
 test: setup-test
 	env $(PIN_LAVAPIPE) $(CARGO) test --release
+	$(MAKE) python-test
+
+# The Python package, installed as a user would (`pip install ./python`,
+# maturin fetched from PyPI) into a venv under target/, then its pytest
+# suite (which also runs the binary `cargo test` built).
+PYTHON ?= python3
+PY_VENV := target/python-venv
+python-test: setup-test
+	@[ -x $(PY_VENV)/bin/python ] || $(PYTHON) -m venv $(PY_VENV)
+	$(PY_VENV)/bin/pip install -q pytest nibabel pillow ./python
+	env $(PIN_LAVAPIPE) $(PY_VENV)/bin/python -m pytest -q python/tests
 
 bench: setup-test
 	env $(PIN_LAVAPIPE) $(CARGO) bench
@@ -53,11 +64,11 @@ fuzz:
 	fuzz/run.sh $(FUZZ_SECONDS)
 
 lint:
-	$(CARGO) fmt --check
-	$(CARGO) clippy --release --all-targets -- -D warnings
+	$(CARGO) fmt --all --check
+	$(CARGO) clippy --release --workspace --all-targets -- -D warnings
 
 fmt:
-	$(CARGO) fmt
+	$(CARGO) fmt --all
 
 clean:
 	$(CARGO) clean

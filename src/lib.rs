@@ -10,6 +10,8 @@
 #[macro_use]
 mod named_enum;
 
+#[cfg(feature = "cli")]
+pub mod cli;
 pub mod error;
 pub mod input;
 pub mod output;

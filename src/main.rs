@@ -1,9 +1,9 @@
 //! `voxray`: render volumes headless from the command line.
 #![forbid(unsafe_code)]
 
-mod cli;
-
 use std::process::ExitCode;
+
+use voxray::cli;
 
 use clap::{CommandFactory, FromArgMatches};
 
@@ -14,14 +14,7 @@ fn usage_error(e: clap::Error) -> ExitCode {
         let _ = e.print();
         return ExitCode::SUCCESS;
     }
-    let text = e.render().to_string();
-    let line: Vec<&str> = text
-        .lines()
-        .map(str::trim)
-        .filter(|l| !l.is_empty() && !l.starts_with("For more information"))
-        .collect();
-    let line = line.join(" ");
-    let message = line.strip_prefix("error: ").unwrap_or(&line);
+    let message = cli::host::one_line(&e);
     eprintln!("voxray: error: {message}");
     ExitCode::from(2)
 }

@@ -2,12 +2,12 @@
 
 use std::path::PathBuf;
 
-use clap::{Args, Parser, Subcommand, ValueEnum};
-use voxray::render::bricks::MAX_BRICK_EDGE;
-use voxray::render::{
+use crate::render::bricks::MAX_BRICK_EDGE;
+use crate::render::{
     Brick, Classification, Compositing, Gradients, Mode, Sampling, Shadows, TexelFormat, ViewAxis,
 };
-use voxray::volume::{Component, DType, NanPolicy, Phantom};
+use crate::volume::{Component, DType, NanPolicy, Phantom};
+use clap::{Args, Parser, Subcommand, ValueEnum};
 
 use super::named::Named;
 use super::sweep::Method;
@@ -126,9 +126,22 @@ pub enum Skip {
 pub struct RenderArgs {
     #[command(flatten)]
     pub scene: SceneArgs,
+    /// More volumes, rendered the same way on one device (-o then needs {stem}).
+    #[arg(help_heading = "Input", value_name = "MORE")]
+    pub more: Vec<PathBuf>,
     /// Output image, .png (8-bit over the background) or .exr (linear RGBA32F).
+    /// Several frames: an animated PNG, or a file per frame with %03d
+    /// (frames/%03d.png); several volumes: {stem} is each one's file stem.
     #[arg(short, long, default_value = "voxray.png")]
     pub output: PathBuf,
+    /// N frames around the vertical axis, 360/N degrees apart from --azimuth
+    /// (elevation kept).
+    #[arg(help_heading = "Camera", long, value_parser = clap::value_parser!(u32).range(1..=3600), conflicts_with = "cameras")]
+    pub orbit: Option<u32>,
+    /// A camera path: a JSON list of cameras, each with any of azimuth,
+    /// elevation, zoom, fov, ortho, view, camera_position, focal_point, up, roll.
+    #[arg(help_heading = "Camera", long)]
+    pub cameras: Option<PathBuf>,
     /// Print timing and memory as JSON, or write it to FILE.
     #[arg(long, num_args = 0..=1)]
     pub stats: Option<Option<PathBuf>>,
@@ -195,7 +208,7 @@ pub struct SweepArgs {
 }
 
 /// What to render and how: shared by `render` and `bench`.
-#[derive(Args, Debug)]
+#[derive(Args, Debug, Clone)]
 pub struct SceneArgs {
     /// Volume file (.nrrd/.nhdr, .nii/.nii.gz/.hdr, .mha/.mhd, .dcm or a DICOM folder, a .json
     /// sidecar, or .raw with --dims/--dtype). None: the built-in head.

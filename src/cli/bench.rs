@@ -6,7 +6,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
 use super::{open_gpu, prepare, BenchArgs};
-use voxray::render::{Gpu, Renderer};
+use crate::render::{Gpu, Renderer};
 
 #[derive(Debug, Serialize)]
 struct Row {
@@ -56,7 +56,7 @@ pub fn run(args: &BenchArgs, given: &super::Given) -> Result<()> {
     }
     p.tell();
     for &step in &args.steps {
-        voxray::render::Scene {
+        crate::render::Scene {
             step,
             ..p.scene.clone()
         }
@@ -74,7 +74,7 @@ pub fn run(args: &BenchArgs, given: &super::Given) -> Result<()> {
     for &step in &args.steps {
         let mut pair = Vec::new();
         for skip in [false, true] {
-            let scene = voxray::render::Scene {
+            let scene = crate::render::Scene {
                 step,
                 skip,
                 ..p.scene.clone()
@@ -128,7 +128,7 @@ pub fn run(args: &BenchArgs, given: &super::Given) -> Result<()> {
 
     if let Some(path) = &args.json {
         let text = serde_json::to_string_pretty(&rows)? + "\n";
-        voxray::output::write_atomically(path, text.as_bytes())?;
+        crate::output::write_atomically(path, text.as_bytes())?;
     }
     out!(
         "{:>6} {:>4} {:>10} {:>10} {:>8} {:>12} {:>10} {:>9} {:>12} {:>12} {:>8}",

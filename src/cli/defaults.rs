@@ -3,12 +3,21 @@
 
 use std::path::Path;
 
+use crate::render::{Mode, TransferFunction};
+use crate::volume::histogram::Histogram;
+use crate::volume::{Phantom, Volume};
 use anyhow::{bail, Result};
-use voxray::render::{Mode, TransferFunction};
-use voxray::volume::histogram::Histogram;
-use voxray::volume::{Phantom, Volume};
 
 use super::{tf_file, SceneArgs};
+
+/// What a scene is resolved over: the volume, its histogram, the phantom
+/// it is, and a TF given as control points (by a host) instead of `--tf`.
+pub struct Over<'a> {
+    pub volume: &'a Volume,
+    pub histogram: &'a Histogram,
+    pub phantom: Option<Phantom>,
+    pub tf: Option<&'a TransferFunction>,
+}
 
 /// What a scene shows when the user says nothing: the TF (and its window)
 /// and the iso value, chosen from the data's histogram, with why.
@@ -28,13 +37,8 @@ fn looks_like_ct(h: &Histogram) -> bool {
     h.lo <= -900.0 && h.lo >= -3100.0 && h.percentile(0.999) >= 300.0
 }
 
-pub(super) fn defaults(
-    args: &SceneArgs,
-    mode: Mode,
-    volume: &Volume,
-    phantom: Option<Phantom>,
-) -> Result<Defaults> {
-    let h = Histogram::of(volume);
+pub(super) fn defaults(args: &SceneArgs, mode: Mode, over: &Over) -> Result<Defaults> {
+    let (volume, h, phantom) = (over.volume, over.histogram, over.phantom);
     let mut chosen = Vec::new();
     let robust = (h.percentile(0.005), h.percentile(0.995));
     let robust = if robust.1 > robust.0 {
@@ -42,8 +46,9 @@ pub(super) fn defaults(
     } else {
         volume.value_range()
     };
-    let ct = looks_like_ct(&h);
+    let ct = looks_like_ct(h);
     let tf_name = match (args.tf.as_deref(), mode, phantom) {
+        _ if over.tf.is_some() => "points".into(),
         (Some(name), _, _) => name.to_string(),
         (None, Mode::Iso, _) => "white".into(),
         (None, Mode::Composite, Some(Phantom::Head)) => "head".into(),
@@ -98,7 +103,10 @@ pub(super) fn defaults(
             v
         }
     };
-    let mut tf = resolve_tf(&tf_name, window)?;
+    let mut tf = match over.tf {
+        Some(tf) => tf.clone(),
+        None => resolve_tf(&tf_name, window)?,
+    };
     // A window on a TF with values of its own rescales them: its first to
     // last point onto LO..HI, as ParaView's "rescale transfer function".
     if let (Some([lo, hi]), false) = (args.window.or(args.level), ramp) {
@@ -129,7 +137,7 @@ pub(super) fn resolve_tf(name: &str, window: (f64, f64)) -> Result<TransferFunct
     if file.extension().is_some_and(|e| e == "json" || e == "xml") || file.exists() {
         return Ok(TransferFunction::load(Path::new(name))?);
     }
-    let names: Vec<String> = voxray::render::transfer::preset_names()
+    let names: Vec<String> = crate::render::transfer::preset_names()
         .into_iter()
         .map(|p| p.0)
         .collect();

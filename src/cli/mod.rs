@@ -1,4 +1,7 @@
-//! The `voxray` binary's commands.
+//! The command line's front end: arguments, defaults chosen from the data,
+//! the commands. The `voxray` binary is `main` over [`run`]; the Python
+//! package resolves its keywords through [`SceneArgs`] the same way.
+#![forbid(unsafe_code)]
 
 /// `println!` that reports a failed write (a closed pipe, a full disk) as
 /// an error instead of panicking; `main` exits quietly on a closed pipe.
@@ -18,6 +21,8 @@ use serde_json::json;
 
 mod bench;
 mod defaults;
+mod frames;
+pub mod host;
 mod prepare;
 mod sweep;
 mod sweep_chart;
@@ -25,15 +30,16 @@ mod tf_plot;
 pub mod timeline;
 mod unused;
 
+use crate::render::{Gpu, OutputKind, Renderer};
 pub use args::{
     BenchArgs, Cli, Command, Light, OnOff, ReadArgs, Reference, RenderArgs, SceneArgs, Skip,
     SweepArgs,
 };
 use defaults::resolve_tf;
-pub use prepare::{open_gpu, prepare};
+pub use defaults::Over;
+pub use prepare::{open_gpu, prepare, resolve, Resolved};
 use prepare::{read_volume, warn};
 pub use unused::Given;
-use voxray::render::{Gpu, OutputKind, Renderer};
 
 /// Writes one line to standard output.
 pub fn write_line(line: std::fmt::Arguments) -> Result<()> {
@@ -50,7 +56,7 @@ pub struct StdoutError(std::io::Error);
 
 impl std::fmt::Display for StdoutError {
     fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-        let message = voxray::output::io_message(&self.0);
+        let message = crate::output::io_message(&self.0);
         write!(f, "writing to standard output: {message}")
     }
 }
@@ -108,10 +114,10 @@ fn tf_file(tf: &str) -> PathBuf {
 /// same file twice, or that would overwrite an input.
 pub fn check_outputs(outputs: &[&Path], inputs: &[PathBuf]) -> Result<()> {
     for (i, out) in outputs.iter().enumerate() {
-        voxray::output::check_target(out)?;
+        crate::output::check_target(out)?;
         if let Some(input) = inputs
             .iter()
-            .find(|input| voxray::output::same_file(out, input))
+            .find(|input| crate::output::same_file(out, input))
         {
             bail!(
                 "{}: the output would overwrite the input {}",
@@ -121,7 +127,7 @@ pub fn check_outputs(outputs: &[&Path], inputs: &[PathBuf]) -> Result<()> {
         }
         if outputs[..i]
             .iter()
-            .any(|o| voxray::output::same_file(out, o))
+            .any(|o| crate::output::same_file(out, o))
         {
             bail!("{}: named for two outputs", out.display());
         }
@@ -130,6 +136,14 @@ pub fn check_outputs(outputs: &[&Path], inputs: &[PathBuf]) -> Result<()> {
 }
 
 fn render(args: &RenderArgs, given: &Given) -> Result<()> {
+    let views = frames::views(args)?;
+    if views.len() > 1
+        || args.cameras.is_some()
+        || !args.more.is_empty()
+        || frames::numbered(&args.output)
+    {
+        return frames::render(args, given, &views);
+    }
     let mut time = timeline::Timeline::new();
     time.mark("startup");
     let kind = OutputKind::of(&args.output)?;
@@ -188,7 +202,7 @@ fn write_outputs(
     mut time: timeline::Timeline,
     report: impl FnOnce(&timeline::Timeline) -> Result<String>,
 ) -> Result<()> {
-    let mut staged = voxray::output::Staged::default();
+    let mut staged = crate::output::Staged::default();
     staged.add(&args.output, image)?;
     time.mark("write");
     let text = report(&time)?;
@@ -205,7 +219,7 @@ fn write_outputs(
 /// The frame's `--stats` JSON with the read time, every resolved
 /// parameter, and the process phases so far.
 fn stats_json(
-    stats: &voxray::render::FrameStats,
+    stats: &crate::render::FrameStats,
     p: &prepare::Prepared,
     time: &timeline::Timeline,
 ) -> Result<String> {
@@ -274,7 +288,7 @@ fn write_tf(
         {
             tf_plot::write(&tf, volume.as_ref(), path)
         }
-        Some(path) => Ok(voxray::output::write_atomically(
+        Some(path) => Ok(crate::output::write_atomically(
             path,
             (tf.to_json() + "\n").as_bytes(),
         )?),
@@ -287,7 +301,7 @@ fn write_tf(
 
 /// `voxray tf --list`: every preset, one line each.
 fn list_presets() -> Result<()> {
-    let presets = voxray::render::transfer::preset_names();
+    let presets = crate::render::transfer::preset_names();
     let width = presets.iter().map(|(n, _)| n.len()).max().unwrap_or(0);
     for (name, source) in presets {
         out!("{name:width$}  {source}");

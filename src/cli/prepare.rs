@@ -4,15 +4,16 @@
 
 use std::path::Path;
 
+use crate::render::tf2d::TransferFunction2D;
+use crate::render::{Camera, Gpu, Gradients, Lighting, Mode, Scene, TexelFormat};
+use crate::vk::Limits;
+use crate::volume::histogram::Histogram;
+use crate::volume::{Phantom, RawLayout, ReadOptions, SizeLimit, Volume};
 use anyhow::{bail, Context, Result};
 use serde_json::json;
-use voxray::render::tf2d::TransferFunction2D;
-use voxray::render::{Camera, Gpu, Gradients, Lighting, Mode, Scene, TexelFormat};
-use voxray::vk::Limits;
-use voxray::volume::{Phantom, RawLayout, ReadOptions, SizeLimit, Volume};
 
 use super::args::Fit;
-use super::defaults::{defaults, Defaults};
+use super::defaults::{defaults, Defaults, Over};
 use super::{Light, OnOff, ReadArgs, SceneArgs, Skip};
 
 pub(super) fn read_options(read: &ReadArgs) -> Result<ReadOptions> {
@@ -64,13 +65,13 @@ fn size_limit(args: &SceneArgs, device: &Limits) -> SizeLimit {
             args.gradient_opacity.is_some(),
             args.tf2d.is_some(),
         );
-    let host_voxels = voxray::input::available_memory().map_or(u64::MAX, |bytes| {
-        bytes / voxray::volume::HOST_BYTES_PER_VOXEL
+    let host_voxels = crate::input::available_memory().map_or(u64::MAX, |bytes| {
+        bytes / crate::volume::HOST_BYTES_PER_VOXEL
     });
     SizeLimit {
         downsample: args.downsample,
         host_voxels,
-        ..voxray::render::texels::size_limit(device, args.format, gradients)
+        ..crate::render::texels::size_limit(device, args.format, gradients)
     }
 }
 
@@ -88,7 +89,7 @@ fn load(args: &SceneArgs, limit: SizeLimit) -> Result<(Volume, Option<(Phantom, 
     Ok((phantom.generate(n)?, Some((phantom, n))))
 }
 
-fn camera(args: &SceneArgs) -> Result<Camera> {
+pub(super) fn camera(args: &SceneArgs) -> Result<Camera> {
     if !(args.zoom.is_finite() && args.zoom > 0.0) {
         bail!("--zoom must be positive");
     }
@@ -192,14 +193,19 @@ fn resolved(
         "jitter": scene.jitter,
         "crop": scene.crop,
         "slab": scene.slab,
-        "camera": {
-            "azimuth": camera.azimuth, "elevation": camera.elevation, "zoom": camera.zoom,
-            "fov": camera.fov, "orthographic": camera.orthographic,
-            "view": camera.view.map(|v| v.name()),
-            "fit": format!("{:?}", args.fit).to_lowercase(), "target": camera.target,
-            "position": camera.position, "focal_point": camera.focal, "up": camera.up,
-            "roll": camera.roll,
-        },
+        "camera": camera_json(camera, args.fit),
+    })
+}
+
+/// A camera as `--stats` and a PNG's parameters record it.
+pub(super) fn camera_json(camera: &Camera, fit: Fit) -> serde_json::Value {
+    json!({
+        "azimuth": camera.azimuth, "elevation": camera.elevation, "zoom": camera.zoom,
+        "fov": camera.fov, "orthographic": camera.orthographic,
+        "view": camera.view.map(|v| v.name()),
+        "fit": format!("{fit:?}").to_lowercase(), "target": camera.target,
+        "position": camera.position, "focal_point": camera.focal, "up": camera.up,
+        "roll": camera.roll,
     })
 }
 
@@ -228,9 +234,13 @@ fn within(t: [[f64; 3]; 2], crop: Option<[[f64; 3]; 2]>) -> [[f64; 3]; 2] {
     }
 }
 
-/// `--size` with a missing side filled in: an axis view's face keeps its
-/// shape (square pixels), an orbit's frame is square.
-fn image_size(size: (Option<u32>, Option<u32>), camera: &Camera, extent: [f64; 3]) -> (u32, u32) {
+/// `--size` (or `--width`, `--height`) with a missing side filled in: an
+/// axis view's face keeps its shape (square pixels), an orbit's frame is square.
+pub(super) fn image_size(args: &SceneArgs, camera: &Camera, extent: [f64; 3]) -> (u32, u32) {
+    let size = match (args.width, args.height) {
+        (None, None) => args.size,
+        given => given,
+    };
     let framed = camera
         .target
         .map_or(extent, |[lo, hi]| [0, 1, 2].map(|a| hi[a] - lo[a]));
@@ -253,14 +263,64 @@ pub fn open_gpu(args: &SceneArgs) -> Result<Gpu> {
 /// Reads the volume (refused from its header when `gpu` cannot hold it)
 /// and resolves the scene.
 pub fn prepare(args: &SceneArgs, gpu: &Gpu, given: &super::Given) -> Result<Prepared> {
-    let mode = args.mode;
-    let camera = camera(args)?;
+    camera(args)?;
     let started = std::time::Instant::now();
     let (volume, phantom) = load(args, size_limit(args, &gpu.limits()))?;
     let read_dims = volume.dims;
     let volume = volume.downsample(args.downsample)?;
     let read_ms = started.elapsed().as_secs_f64() * 1e3;
-    let d = defaults(args, mode, &volume, phantom.map(|(p, _)| p))?;
+    let histogram = Histogram::of(&volume);
+    let over = Over {
+        volume: &volume,
+        histogram: &histogram,
+        phantom: phantom.map(|(p, _)| p),
+        tf: None,
+    };
+    let r = resolve(args, given, &over)?;
+    let label = match &args.volume {
+        Some(path) => path.display().to_string(),
+        None => format!("phantom {}", args.phantom.unwrap_or(Phantom::Head).name()),
+    };
+    let mut notes: Vec<String> = warnings(&volume).collect();
+    if read_dims.iter().any(|&d| d < args.downsample) {
+        notes.push(format!(
+            "warning: --downsample {} is more than a side of {read_dims:?} holds: {:?} remain",
+            args.downsample, volume.dims
+        ));
+    }
+    notes.extend(r.chosen);
+    Ok(Prepared {
+        resolved: r.resolved,
+        notes,
+        volume,
+        label,
+        scene: r.scene,
+        camera: r.camera,
+        size: r.size,
+        format: args.format,
+        read_ms,
+        phantom,
+    })
+}
+
+/// A scene resolved against its volume's data.
+pub struct Resolved {
+    pub scene: Scene,
+    pub camera: Camera,
+    pub size: (u32, u32),
+    /// Every parameter as resolved, for `--stats` (see [`Prepared`]).
+    pub resolved: serde_json::Value,
+    /// The defaults chosen, one note each (none with `--quiet`).
+    pub chosen: Vec<String>,
+}
+
+/// The scene `args` describe `over` a volume: defaults from the data and
+/// its histogram, every option checked, options the scene would ignore
+/// refused when `given`.
+pub fn resolve(args: &SceneArgs, given: &super::Given, over: &Over) -> Result<Resolved> {
+    let (mode, volume) = (args.mode, over.volume);
+    let camera = camera(args)?;
+    let d = defaults(args, mode, over)?;
     let (tf, iso) = (d.tf.clone(), d.iso);
     // Measured on lavapipe: skipping pays where empty bricks are static
     // (composite, iso, distance, average); for MIP/MinIP the per-brick
@@ -309,7 +369,7 @@ pub fn prepare(args: &SceneArgs, gpu: &Gpu, given: &super::Given) -> Result<Prep
     scene.validate()?;
     let camera = Camera {
         target: match args.fit {
-            Fit::Content => voxray::render::scene::fit::content_box(&volume, &scene),
+            Fit::Content => crate::render::scene::fit::content_box(volume, &scene),
             Fit::Box => None,
         }
         .or(scene.crop)
@@ -317,36 +377,17 @@ pub fn prepare(args: &SceneArgs, gpu: &Gpu, given: &super::Given) -> Result<Prep
         ..camera
     };
     super::unused::refuse_unused(given, args, &scene)?;
-    let label = match &args.volume {
-        Some(path) => path.display().to_string(),
-        None => format!("phantom {}", args.phantom.unwrap_or(Phantom::Head).name()),
-    };
-    let asked = match (args.width, args.height) {
-        (None, None) => args.size,
-        given => given,
-    };
-    let size = image_size(asked, &camera, volume.extent());
+    let size = image_size(args, &camera, volume.extent());
     let resolved = resolved(args, &d, (&scene, &camera), size);
-    let mut notes: Vec<String> = warnings(&volume).collect();
-    if read_dims.iter().any(|&d| d < args.downsample) {
-        notes.push(format!(
-            "warning: --downsample {} is more than a side of {read_dims:?} holds: {:?} remain",
-            args.downsample, volume.dims
-        ));
-    }
-    if !args.quiet {
-        notes.extend(d.chosen.iter().map(|c| format!("chose {c}")));
-    }
-    Ok(Prepared {
-        resolved,
-        notes,
-        volume,
-        label,
+    let chosen = match args.quiet {
+        true => Vec::new(),
+        false => d.chosen.iter().map(|c| format!("chose {c}")).collect(),
+    };
+    Ok(Resolved {
         scene,
         camera,
         size,
-        format: args.format,
-        read_ms,
-        phantom,
+        resolved,
+        chosen,
     })
 }

@@ -11,8 +11,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use super::bench::median;
 use super::{open_gpu, prepare, sweep_chart, Reference, SweepArgs};
-use voxray::render::metrics::ImageError;
-use voxray::render::{Classification, Frame, Gpu, Renderer, Sampling, Scene, Shadows};
+use crate::render::metrics::ImageError;
+use crate::render::{Classification, Frame, Gpu, Renderer, Sampling, Scene, Shadows};
 
 /// One way of marching a scene, as the sweep names it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -130,7 +130,7 @@ pub fn run(args: &SweepArgs, given: &super::Given) -> Result<()> {
                 bail!("--reference exact needs an analytic phantom (--phantom blob|sphere|slab|marschner-lobb); use fine");
             };
             bar.set_message("exact reference (CPU, f64)");
-            let pixels = voxray::render::analytic::render(
+            let pixels = crate::render::analytic::render(
                 phantom,
                 n,
                 &p.volume,
@@ -212,7 +212,7 @@ pub fn run(args: &SweepArgs, given: &super::Given) -> Result<()> {
             .iter()
             .map(|(path, png)| (path.as_path(), png.as_slice())),
     );
-    voxray::output::write_all_atomically(&files)?;
+    crate::output::write_all_atomically(&files)?;
     out!(
         "{:>8} {:>7} {:>10} {:>12} {:>10} {:>10} {:>8} {:>8}",
         "method",

@@ -7,10 +7,10 @@
 
 use std::path::Path;
 
+use crate::render::TransferFunction;
+use crate::volume::Volume;
 use anyhow::{Context, Result};
 use image::{Rgb, RgbImage};
-use voxray::render::TransferFunction;
-use voxray::volume::Volume;
 
 const WIDTH: u32 = 512;
 const HEIGHT: u32 = 256;
@@ -65,5 +65,5 @@ pub fn write(tf: &TransferFunction, volume: Option<&Volume>, path: &Path) -> Res
     let mut png = std::io::Cursor::new(Vec::new());
     img.write_to(&mut png, image::ImageFormat::Png)
         .context("encoding the TF picture")?;
-    Ok(voxray::output::write_atomically(path, &png.into_inner())?)
+    Ok(crate::output::write_atomically(path, &png.into_inner())?)
 }

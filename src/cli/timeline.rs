@@ -17,7 +17,7 @@ pub fn start() {
 }
 
 /// Consecutive phases of the process: each [`Timeline::mark`] ends one.
-pub struct Timeline {
+pub(crate) struct Timeline {
     last: Instant,
     phases: Vec<(&'static str, f64)>,
 }
@@ -29,7 +29,7 @@ fn ms(from: Instant, to: Instant) -> f64 {
 impl Timeline {
     /// The phases so far begin at the process clock's start: the first
     /// mark is named `startup` by the caller (argument parsing).
-    pub fn new() -> Timeline {
+    pub(crate) fn new() -> Timeline {
         Timeline {
             last: *STARTED.get_or_init(Instant::now),
             phases: Vec::new(),

@@ -7,7 +7,7 @@ use clap::parser::ValueSource;
 use clap::ArgMatches;
 
 use super::args::SceneArgs;
-use voxray::render::{Mode, Scene, Shadows};
+use crate::render::{Mode, Scene, Shadows};
 
 /// The options given on the command line (clap ids: field names).
 #[derive(Debug, Default, Clone)]

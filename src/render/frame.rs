@@ -59,24 +59,7 @@ impl Frame {
     /// The bytes of an 8-bit RGB PNG over `background` carrying `text` as
     /// iTXt chunks (keyword, UTF-8 text): how a render records its parameters.
     pub fn encode_png(&self, background: [f32; 3], text: &[(&str, &str)]) -> Result<Vec<u8>> {
-        let fail = |e: png::EncodingError| Error::Scene(format!("encoding the image: {e}"));
-        let rgb: Vec<u8> = self.over(background).into_iter().flatten().collect();
-        let mut bytes = Vec::new();
-        let mut encoder = png::Encoder::new(&mut bytes, self.width, self.height);
-        encoder.set_color(png::ColorType::Rgb);
-        encoder.set_depth(png::BitDepth::Eight);
-        // fdeflate: several times faster than the default level, files
-        // within a few per cent of its size on rendered images.
-        encoder.set_compression(png::Compression::Fast);
-        for (keyword, value) in text {
-            encoder
-                .add_itxt_chunk(keyword.to_string(), value.to_string())
-                .map_err(fail)?;
-        }
-        let mut writer = encoder.write_header().map_err(fail)?;
-        writer.write_image_data(&rgb).map_err(fail)?;
-        writer.finish().map_err(fail)?;
-        Ok(bytes)
+        encode_png_frames(&[self], background, text, 0)
     }
 
     /// The file bytes of `.png` (8-bit over `background`) or `.exr` (linear RGBA32F).
@@ -105,4 +88,53 @@ impl Frame {
         let bytes = self.encode(OutputKind::of(path)?, background)?;
         crate::output::write_atomically(path, &bytes)
     }
+}
+
+/// The bytes of an 8-bit RGB PNG of `frames` over `background` with `text`
+/// as iTXt chunks: one frame is a still image, more an animated PNG (APNG)
+/// that loops, showing each frame `delay_ms`. Viewers without APNG show the
+/// first frame.
+pub fn encode_png_frames(
+    frames: &[&Frame],
+    background: [f32; 3],
+    text: &[(&str, &str)],
+    delay_ms: u16,
+) -> Result<Vec<u8>> {
+    let fail = |e: png::EncodingError| Error::Scene(format!("encoding the image: {e}"));
+    let Some(first) = frames.first() else {
+        return Err(Error::Internal("an image of no frames".into()));
+    };
+    if frames
+        .iter()
+        .any(|f| (f.width, f.height) != (first.width, first.height))
+    {
+        return Err(Error::Scene(
+            "the frames of an animated PNG must share one size".into(),
+        ));
+    }
+    let mut bytes = Vec::new();
+    let mut encoder = png::Encoder::new(&mut bytes, first.width, first.height);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    // fdeflate: several times faster than the default level, files
+    // within a few per cent of its size on rendered images.
+    encoder.set_compression(png::Compression::Fast);
+    if frames.len() > 1 {
+        let count = u32::try_from(frames.len())
+            .map_err(|_| Error::Scene("too many frames for one PNG".into()))?;
+        encoder.set_animated(count, 0).map_err(fail)?;
+        encoder.set_frame_delay(delay_ms, 1000).map_err(fail)?;
+    }
+    for (keyword, value) in text {
+        encoder
+            .add_itxt_chunk(keyword.to_string(), value.to_string())
+            .map_err(fail)?;
+    }
+    let mut writer = encoder.write_header().map_err(fail)?;
+    for frame in frames {
+        let rgb: Vec<u8> = frame.over(background).into_iter().flatten().collect();
+        writer.write_image_data(&rgb).map_err(fail)?;
+    }
+    writer.finish().map_err(fail)?;
+    Ok(bytes)
 }

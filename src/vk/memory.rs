@@ -29,6 +29,11 @@ pub struct Memory {
     pub(crate) mapped: Option<*mut u8>,
 }
 
+// SAFETY: the mapping is this allocation's alone and lives as long as it;
+// Vulkan lets any thread touch mapped memory, so moving the owner to
+// another thread is sound. (Not `Sync`: nothing shares one between threads.)
+unsafe impl Send for Memory {}
+
 impl Memory {
     /// Allocates memory for `requirements`, preferring `preferred` flags and
     /// falling back to `required` alone. Refuses sizes over the device's limits

@@ -150,6 +150,38 @@ pub(crate) fn reorient(
     (out, placed)
 }
 
+impl super::Volume {
+    /// A volume built in memory (x fastest) whose index axes point along
+    /// `directions` (rows: the i, j, k axes, in LPS) from `origin`, the first
+    /// voxel's centre: turned to LPS as the readers turn a file's grid.
+    pub fn oriented(
+        data: Vec<f32>,
+        placement: ([u32; 3], [f64; 3], [f64; 3]),
+        dtype: super::DType,
+        directions: [[f64; 3]; 3],
+    ) -> Result<super::Volume> {
+        let (dims, spacing, origin) = placement;
+        let voxels = super::voxel_count(dims)?;
+        if data.len() as u64 != voxels {
+            return Err(Error::InvalidVolume(format!(
+                "{} values for dims {dims:?} ({voxels} voxels)",
+                data.len()
+            )));
+        }
+        let orientation = Orientation::from_directions(directions)?;
+        let placement = Placement {
+            dims,
+            spacing,
+            origin,
+        };
+        let (data, placed) = reorient(data, placement, &orientation);
+        let mut volume = super::Volume::new(placed.dims, placed.spacing, dtype, data)?;
+        volume.origin = placed.origin;
+        volume.orientation = Some(orientation);
+        Ok(volume)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

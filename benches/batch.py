@@ -1,0 +1,160 @@
+#!/usr/bin/env python3
+"""Many frames: what one process saves over a process per frame.
+
+    VOXRAY=target/release/voxray PYTHON=target/python-venv/bin/python \\
+        python3 benches/batch.py [--calls 100] [--out DIR]
+
+On the chest CT (../shared/data/ct_lung1_pyradiomics/lung1_image.nrrd),
+DRRs (`--mode average`, 256x256, elevation 0, 10 degrees apart), measured
+one after another in this one run (never beside another job: 2 cores):
+
+1. the per-frame overhead of Python: `Renderer.render` against `voxray
+   bench`'s own frame wall time, same scene and camera (medians);
+2. 36 DRRs: one `voxray render --orbit 36` call, one Python process with
+   one Renderer (`render_many`), 36 `voxray render` calls, and
+   `plastimatch drr -a 36 -N 10` (exact and uniform) when it is installed;
+3. N DRRs (`--calls`, 100): one Python Renderer against N CLI calls.
+
+Prints a markdown table; writes batch.json to --out.
+"""
+
+import argparse
+import json
+import os
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+CT = REPO.parent / "shared/data/ct_lung1_pyradiomics/lung1_image.nrrd"
+VOXRAY = os.environ.get("VOXRAY", str(REPO / "target/release/voxray"))
+PYTHON = os.environ.get("PYTHON", str(REPO / "target/python-venv/bin/python"))
+SCENE = ["--mode", "average", "--size", "256x256", "--elevation", "0", "-q"]
+
+
+def wall(cmd, **kw):
+    start = time.perf_counter()
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, **kw)
+    return time.perf_counter() - start
+
+
+def python(code):
+    """Runs `code` in the package's Python; its last stdout line is JSON."""
+    out = subprocess.run([PYTHON, "-c", code], check=True, capture_output=True, text=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def overhead(repeat):
+    with tempfile.TemporaryDirectory() as tmp:
+        report = Path(tmp) / "bench.json"
+        subprocess.run(
+            [VOXRAY, "bench", CT, *SCENE, "--steps", "0.5", "--repeat", str(repeat), "--json", report],
+            check=True,
+            stdout=subprocess.DEVNULL,
+        )
+        rows = json.loads(report.read_text())
+    # The row with skipping as `--skip auto` chose it (on, for average).
+    row = next(r for r in rows if r["skip"])
+    ours = python(f"""
+import json, time, statistics, voxray
+r = voxray.Renderer(voxray.load({str(CT)!r}))
+o = dict(mode="average", size=(256, 256), elevation=0, step=0.5)
+r.render(**o)
+t = []
+for _ in range({repeat}):
+    s = time.perf_counter(); r.render(**o); t.append((time.perf_counter() - s) * 1e3)
+print(json.dumps(statistics.median(t)))
+""")
+    off = next(r for r in rows if not r["skip"])
+    return {
+        "bench_wall_ms": row["median_wall_ms"],
+        "bench_wall_ms_without_skip": off["median_wall_ms"],
+        "python_ms": ours,
+    }
+
+
+def orbit_python(n):
+    return python(f"""
+import json, time
+start = time.perf_counter()
+import voxray
+r = voxray.Renderer(voxray.load({str(CT)!r}))
+ready = time.perf_counter()
+stack = r.render_many(voxray.orbit({n}, elevation=0), mode="average", size=(256, 256))
+done = time.perf_counter()
+assert stack.shape == ({n}, 256, 256, 4)
+print(json.dumps({{"process_s": done - start, "frames_s": done - ready}}))
+""")
+
+
+def cli_calls(n, tmp):
+    start = time.perf_counter()
+    for i in range(n):
+        azimuth = str(30 + 360 * i / n)
+        subprocess.run(
+            [VOXRAY, "render", CT, *SCENE, "--azimuth", azimuth, "-o", Path(tmp) / f"c{i:03d}.png"],
+            check=True,
+        )
+    return time.perf_counter() - start
+
+
+def plastimatch(algorithm, tmp):
+    if shutil.which("plastimatch") is None:
+        return None
+    out = Path(tmp) / f"pm_{algorithm}"
+    out.mkdir()
+    cmd = ["plastimatch", "drr", "-t", "raw", "-r", "256 256", "-a", "36", "-N", "10"]
+    return wall([*cmd, "-i", algorithm, "-O", str(out / "drr"), str(CT)])
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--calls", type=int, default=100)
+    ap.add_argument("--repeat", type=int, default=15)
+    ap.add_argument("--out", type=Path, default=Path(tempfile.gettempdir()) / "voxray-batch")
+    a = ap.parse_args()
+    a.out.mkdir(parents=True, exist_ok=True)
+    r = {"overhead": overhead(a.repeat)}
+    with tempfile.TemporaryDirectory() as tmp:
+        frames = Path(tmp) / "orbit"
+        frames.mkdir()
+        r["cli_orbit36_s"] = wall([VOXRAY, "render", CT, *SCENE, "--orbit", "36", "-o", frames / "%03d.png"])
+        r["python_orbit36"] = orbit_python(36)
+        r["cli_calls36_s"] = cli_calls(36, tmp)
+        r["plastimatch_exact36_s"] = plastimatch("exact", tmp)
+        r["plastimatch_uniform36_s"] = plastimatch("uniform", tmp)
+        r[f"python_{a.calls}"] = orbit_python(a.calls)
+        r[f"cli_calls{a.calls}_s"] = cli_calls(a.calls, tmp)
+    (a.out / "batch.json").write_text(json.dumps(r, indent=2))
+    o = r["overhead"]
+    pm = r["plastimatch_exact36_s"]
+    rows = [
+        ("warm DRR frame, `voxray bench` (render wall)", f"{o['bench_wall_ms']:.1f} ms", ""),
+        ("warm DRR frame, `voxray bench --skip off`", f"{o['bench_wall_ms_without_skip']:.1f} ms", ""),
+        ("warm DRR frame, Python `Renderer.render`", f"{o['python_ms']:.1f} ms",
+         f"overhead {o['python_ms'] - o['bench_wall_ms']:+.1f} ms"),
+        ("36 DRRs: one `voxray render --orbit 36`", f"{r['cli_orbit36_s']:.2f} s",
+         f"{pm / r['cli_orbit36_s']:.2f}× plastimatch" if pm else ""),
+        ("36 DRRs: one Python process, one Renderer", f"{r['python_orbit36']['process_s']:.2f} s "
+         f"({r['python_orbit36']['frames_s']:.2f} s of frames)",
+         f"{pm / r['python_orbit36']['process_s']:.2f}× plastimatch" if pm else ""),
+        ("36 DRRs: 36 `voxray render` calls", f"{r['cli_calls36_s']:.2f} s", ""),
+        ("36 DRRs: `plastimatch drr -i exact`", f"{pm:.2f} s" if pm else "not installed", ""),
+        ("36 DRRs: `plastimatch drr -i uniform`",
+         f"{r['plastimatch_uniform36_s']:.2f} s" if r["plastimatch_uniform36_s"] else "not installed", ""),
+        (f"{a.calls} DRRs: one Python Renderer", f"{r[f'python_{a.calls}']['process_s']:.2f} s", ""),
+        (f"{a.calls} DRRs: {a.calls} `voxray render` calls", f"{r[f'cli_calls{a.calls}_s']:.2f} s",
+         f"{r[f'cli_calls{a.calls}_s'] / r[f'python_{a.calls}']['process_s']:.1f}× the Renderer"),
+    ]
+    print("| | time | |\n|---|---|---|")
+    for row in rows:
+        print("| " + " | ".join(row) + " |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

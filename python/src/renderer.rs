@@ -1,0 +1,341 @@
+//! `voxray.Renderer`: a volume on the device, rendered frame after frame.
+//! A scene is resolved (defaults from the data, the framed box) once per
+//! set of scene keywords and reused while only the camera changes.
+
+use std::sync::{Arc, Mutex, MutexGuard, TryLockError};
+
+use numpy::ndarray::{Array3, Array4};
+use numpy::{IntoPyArray, PyArray3, PyArray4};
+use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use voxray::cli::host;
+use voxray::cli::{Over, Resolved};
+use voxray::render::reference::{self, ReferenceVolume};
+use voxray::render::{Camera, Frame, Gpu, TexelFormat};
+use voxray::vk::MessageLog;
+use voxray::volume::histogram::Histogram;
+
+use crate::errors::{from_voxray, to_py};
+use crate::options::{role, Role, Tokens};
+use crate::volume::Volume;
+
+/// The last resolved scene and what it was resolved from.
+struct Cached {
+    /// Scene tokens, the camera flags given (not their values), the TF.
+    key: (Vec<String>, Vec<String>, Option<String>),
+    resolved: Resolved,
+}
+
+/// A volume uploaded once to a Vulkan device (`device`: an index or a name
+/// fragment, as `--device`), with `format` its texel format on the device
+/// and `validate` Vulkan's validation layers on.
+///
+/// One frame at a time: a call from a second thread while one renders
+/// raises `RuntimeError` (use a Renderer per thread).
+#[pyclass(module = "voxray", frozen)]
+pub struct Renderer {
+    state: Mutex<State>,
+    volume: Py<Volume>,
+}
+
+/// What frames change: the device's resources, the scene cache.
+struct State {
+    // Declared before `gpu`: dropped first.
+    inner: voxray::render::Renderer,
+    gpu: Gpu,
+    log: Option<MessageLog>,
+    histogram: Option<Histogram>,
+    cached: Option<Cached>,
+    stats: Vec<String>,
+}
+
+/// The flag of a `--flag=value` token.
+fn flag(token: &str) -> &str {
+    token.split_once('=').map_or(token, |(f, _)| f)
+}
+
+/// `base` with the flags `over` gives replaced by its tokens.
+fn merged(base: &[String], over: &[String]) -> Vec<String> {
+    let replaced = |t: &&String| over.iter().any(|o| flag(o) == flag(t));
+    base.iter()
+        .filter(|t| !replaced(t))
+        .chain(over)
+        .cloned()
+        .collect()
+}
+
+/// A pixel as returned: premultiplied linear RGBA, or opaque over
+/// `background` when one is given.
+fn over(p: [f64; 4], background: Option<[f64; 3]>) -> [f64; 4] {
+    let Some(b) = background else { return p };
+    let c = |i: usize| p[i] + (1.0 - p[3]) * b[i];
+    [c(0), c(1), c(2), 1.0]
+}
+
+/// A frame's pixels, flat, as returned.
+fn pixels(frame: &Frame, background: Option<[f64; 3]>) -> Vec<f32> {
+    let over = |p: &[f32; 4]| over(p.map(f64::from), background).map(|c| c as f32);
+    frame.pixels.iter().flat_map(over).collect()
+}
+
+#[pymethods]
+impl Renderer {
+    #[new]
+    #[pyo3(signature = (volume, device=None, format=None, validate=false))]
+    fn new(
+        py: Python<'_>,
+        volume: Py<Volume>,
+        device: Option<&Bound<'_, PyAny>>,
+        format: Option<&str>,
+        validate: bool,
+    ) -> PyResult<Renderer> {
+        let device = device.map(|d| d.str().map(|s| s.to_string())).transpose()?;
+        let format = format
+            .map(|f| {
+                TexelFormat::parse(f).ok_or_else(|| {
+                    let names: Vec<&str> = TexelFormat::ALL.iter().map(|t| t.name()).collect();
+                    PyValueError::new_err(format!("format '{f}': one of {}", names.join(", ")))
+                })
+            })
+            .transpose()?;
+        let data = Arc::clone(&volume.get().inner);
+        let (gpu, inner) = py
+            .detach(|| {
+                let gpu = Gpu::new(validate, device.as_deref())?;
+                let inner = voxray::render::Renderer::new(&gpu, &data, format)?;
+                Ok((gpu, inner))
+            })
+            .map_err(from_voxray)?;
+        let log = validate.then(|| gpu.message_log());
+        let state = State {
+            inner,
+            gpu,
+            log,
+            histogram: None,
+            cached: None,
+            stats: Vec::new(),
+        };
+        Ok(Renderer {
+            state: Mutex::new(state),
+            volume,
+        })
+    }
+
+    /// One frame: keywords are `voxray render`'s options (see the module's
+    /// help); returns an `(H, W, 4)` float32 array, row 0 the top.
+    #[pyo3(signature = (**options))]
+    fn render<'py>(
+        &self,
+        py: Python<'py>,
+        options: Option<&Bound<'py, PyDict>>,
+    ) -> PyResult<Bound<'py, PyArray3<f32>>> {
+        let tokens = Tokens::of(options, false)?;
+        let (data, (w, h)) = self
+            .state()?
+            .frames(py, self.volume.get(), &tokens, &[Vec::new()])?;
+        let array = Array3::from_shape_vec((h as usize, w as usize, 4), data)
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        Ok(array.into_pyarray(py))
+    }
+
+    /// A frame per camera (each a dict of camera keywords: `azimuth`,
+    /// `elevation`, `zoom`, `fov`, `ortho`, `view`, `camera_position`,
+    /// `focal_point`, `up`, `roll`, `size`, `width`, `height`) over the
+    /// scene the other keywords describe: an `(N, H, W, 4)` array.
+    #[pyo3(signature = (cameras, **options))]
+    fn render_many<'py>(
+        &self,
+        py: Python<'py>,
+        cameras: &Bound<'py, PyAny>,
+        options: Option<&Bound<'py, PyDict>>,
+    ) -> PyResult<Bound<'py, PyArray4<f32>>> {
+        let tokens = Tokens::of(options, false)?;
+        let mut views = Vec::new();
+        for camera in cameras.try_iter()? {
+            let camera = camera?;
+            let camera = camera
+                .cast::<PyDict>()
+                .map_err(|_| PyTypeError::new_err("each camera is a dict of camera keywords"))?;
+            if let Some(key) = camera
+                .keys()
+                .iter()
+                .filter_map(|k| k.extract::<String>().ok())
+                .find(|k| role(k) != Role::Camera)
+            {
+                return Err(PyTypeError::new_err(format!(
+                    "'{key}' is not a camera keyword: give it to render_many itself"
+                )));
+            }
+            views.push(Tokens::of(Some(camera), false)?.camera);
+        }
+        let n = views.len();
+        let (data, (w, h)) = self
+            .state()?
+            .frames(py, self.volume.get(), &tokens, &views)?;
+        let array = Array4::from_shape_vec((n, h as usize, w as usize, 4), data)
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        Ok(array.into_pyarray(py))
+    }
+
+    /// The frame `render(**options)` gives, made by voxray's f64 CPU
+    /// reference marcher from the same stored texels (slow: for tests and
+    /// error measurement): an `(H, W, 4)` float64 array.
+    #[pyo3(signature = (**options))]
+    fn reference<'py>(
+        &self,
+        py: Python<'py>,
+        options: Option<&Bound<'py, PyDict>>,
+    ) -> PyResult<Bound<'py, PyArray3<f64>>> {
+        let tokens = Tokens::of(options, false)?;
+        let volume = self.volume.get();
+        let (plan, format) = {
+            let mut state = self.state()?;
+            (state.plan(volume, &tokens, &[])?, state.inner.format())
+        };
+        let (w, h) = plan.size;
+        let data = &volume.inner;
+        let pixels = py.detach(|| {
+            let with_gradient = plan.scene.needs_gradient_texture();
+            let rv = ReferenceVolume::new(data, format, with_gradient);
+            reference::render(&rv, &plan.scene, &plan.camera, w, h)
+        });
+        let flat: Vec<f64> = pixels
+            .iter()
+            .flat_map(|p| over(*p, plan.background))
+            .collect();
+        let array = Array3::from_shape_vec((h as usize, w as usize, 4), flat)
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        Ok(array.into_pyarray(py))
+    }
+
+    /// The last call's frames' statistics (as `--stats` writes them), one
+    /// JSON object each.
+    fn last_stats(&self) -> PyResult<Vec<String>> {
+        Ok(self.state()?.stats.clone())
+    }
+
+    /// The device's name.
+    #[getter]
+    fn device(&self) -> PyResult<String> {
+        Ok(self.state()?.gpu.info().name.clone())
+    }
+
+    /// The texel format of the volume on the device.
+    #[getter]
+    fn format(&self) -> PyResult<&'static str> {
+        Ok(self.state()?.inner.format().name())
+    }
+
+    /// The volume this renderer holds.
+    #[getter]
+    fn volume(&self, py: Python<'_>) -> Py<Volume> {
+        self.volume.clone_ref(py)
+    }
+}
+
+impl Renderer {
+    fn state(&self) -> PyResult<MutexGuard<'_, State>> {
+        self.state.try_lock().map_err(|e| match e {
+            TryLockError::WouldBlock => {
+                PyRuntimeError::new_err("this Renderer is rendering in another thread")
+            }
+            TryLockError::Poisoned(_) => PyRuntimeError::new_err("this Renderer failed mid-frame"),
+        })
+    }
+}
+
+/// One frame's scene, camera and size, and the background to lay it over.
+struct Plan {
+    scene: voxray::render::Scene,
+    camera: Camera,
+    size: (u32, u32),
+    background: Option<[f64; 3]>,
+}
+
+impl State {
+    /// The plan of a frame: the scene of `tokens` (resolved, or found
+    /// cached) seen by the camera of `view`'s tokens over `tokens`' own.
+    fn plan(&mut self, volume: &Volume, tokens: &Tokens, view: &[String]) -> PyResult<Plan> {
+        let camera = merged(&tokens.camera, view);
+        let line: Vec<String> = tokens.scene.iter().chain(&camera).cloned().collect();
+        let (args, given) = host::parse_scene(&line).map_err(|e| to_py(&e))?;
+        let resolved = self.resolved(volume, tokens, &camera, (&args, &given))?;
+        let scene = resolved.scene.clone();
+        let target = resolved.camera.target;
+        let (camera, size) =
+            host::frame(&args, target, volume.inner.extent()).map_err(|e| to_py(&e))?;
+        let background = given.has("background").then_some(args.background);
+        Ok(Plan {
+            scene,
+            camera,
+            size,
+            background,
+        })
+    }
+
+    /// A frame per view: every frame's pixels, and their one size.
+    fn frames(
+        &mut self,
+        py: Python<'_>,
+        volume: &Volume,
+        tokens: &Tokens,
+        views: &[Vec<String>],
+    ) -> PyResult<(Vec<f32>, (u32, u32))> {
+        let mut out = Vec::new();
+        let mut size = None;
+        self.stats.clear();
+        for view in views {
+            let plan = self.plan(volume, tokens, view)?;
+            if size.is_some_and(|s| s != plan.size) {
+                return Err(PyValueError::new_err(
+                    "every camera of render_many must give frames of one size",
+                ));
+            }
+            size = Some(plan.size);
+            let inner = &mut self.inner;
+            let (w, h) = plan.size;
+            let (frame, stats) = py
+                .detach(|| inner.render(&plan.scene, &plan.camera, w, h))
+                .map_err(from_voxray)?;
+            if let Some(log) = &self.log {
+                Gpu::check_validation(log).map_err(from_voxray)?;
+            }
+            out.extend(pixels(&frame, plan.background));
+            let stats = serde_json::to_string(&stats);
+            self.stats
+                .push(stats.map_err(|e| PyValueError::new_err(e.to_string()))?);
+        }
+        Ok((out, size.unwrap_or((0, 0))))
+    }
+
+    /// The resolved scene of `tokens`: the cached one when the scene's
+    /// tokens, the camera flags given and the TF are the same.
+    fn resolved(
+        &mut self,
+        volume: &Volume,
+        tokens: &Tokens,
+        camera: &[String],
+        (args, given): (&voxray::cli::SceneArgs, &voxray::cli::Given),
+    ) -> PyResult<&Resolved> {
+        let flags = camera.iter().map(|t| flag(t).to_string()).collect();
+        let tf = tokens.tf.as_ref().map(|tf| tf.to_json());
+        let key = (tokens.scene.clone(), flags, tf);
+        if self.cached.as_ref().is_none_or(|c| c.key != key) {
+            let data = &volume.inner;
+            let histogram = self.histogram.get_or_insert_with(|| Histogram::of(data));
+            let over = Over {
+                volume: data,
+                histogram,
+                phantom: volume.phantom,
+                tf: tokens.tf.as_ref(),
+            };
+            let resolved = voxray::cli::resolve(args, given, &over).map_err(|e| to_py(&e))?;
+            self.cached = Some(Cached { key, resolved });
+        }
+        match &self.cached {
+            Some(c) => Ok(&c.resolved),
+            None => Err(PyValueError::new_err("no scene resolved")),
+        }
+    }
+}

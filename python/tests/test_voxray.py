@@ -1,0 +1,209 @@
+"""The Python package against truths: numpy's reductions, the f64
+reference, the CLI's image of the same file, and its own single frames."""
+
+import subprocess
+
+import numpy as np
+import pytest
+
+import voxray
+
+RNG = np.random.default_rng(7)
+# A random field [z, y, x] with unequal sides, so a swapped axis shows.
+FIELD = RNG.random((12, 10, 14), dtype=np.float32)
+
+
+@pytest.fixture(scope="module")
+def field():
+    return voxray.Renderer(voxray.Volume(FIELD))
+
+
+def axis_view(renderer, **options):
+    """`view="z"` through the whole box at δ = 1, one pixel per column: the
+    samples sit on the voxel centres (tests/exact.rs derives this)."""
+    lo, hi = renderer.volume.value_range
+    nz, ny, nx = FIELD.shape
+    return renderer.render(view="z", size=(nx, ny), step=1, tf="gray", window=(lo, hi), **options), lo, hi
+
+
+def test_mip_along_z_is_the_column_maximum(field):
+    image, lo, hi = axis_view(field, mode="mip")
+    # Row 0 is the top of the image: +y.
+    expected = (FIELD.max(axis=0)[::-1] - lo) / (hi - lo)
+    assert np.abs(image[..., 0] - expected).max() < 1e-5
+    assert np.all(image[..., 3] == 1.0)
+
+
+def test_average_along_z_is_the_column_mean(field):
+    image, lo, hi = axis_view(field, mode="average")
+    expected = (FIELD.astype(np.float64).mean(axis=0)[::-1] - lo) / (hi - lo)
+    assert np.abs(image[..., 0] - expected).max() < 1e-5
+
+
+@pytest.mark.parametrize("mode", ["composite", "mip", "average", "iso"])
+def test_agrees_with_the_f64_reference(mode):
+    """The f64 CPU marcher on the same texels, rays and table: what is left
+    is f32 arithmetic and the driver's filtering, within 1e-3 as in
+    tests/reference.rs, on the same smooth phantom (a random field is not
+    fair: a grazing ray's last sample, in or out by f32 rounding, moves a
+    pixel by a voxel's jump). Early exit is a threshold f32 and f64 may
+    cross a sample apart, so every sample counts here."""
+    renderer = voxray.Renderer(voxray.phantom("blob", 24))
+    options = dict(mode=mode, size=(48, 40), azimuth=30, elevation=20, zoom=1.3)
+    if mode == "composite":
+        options.update(tf="gray", shading=True, early_exit=1)
+    if mode == "iso":
+        options.update(iso=0.5, shading=True)
+    image = renderer.render(**options)
+    reference = renderer.reference(**options)
+    assert image.shape == reference.shape == (40, 48, 4)
+    assert np.abs(image - reference).max() < 1e-3
+    assert image[..., 3].max() > 0.1, "the scene shows something"
+
+
+@pytest.mark.parametrize(
+    "dtype, name",
+    [(np.uint8, "u8"), (np.int8, "i8"), (np.int16, "i16"), (np.uint16, "u16"), (np.int32, "i32"), (np.uint32, "u32"), (np.float64, "f64")],
+)
+def test_every_dtype_gives_the_same_frame(dtype, name):
+    values = (FIELD * 100).astype(dtype)
+    volume = voxray.Volume(values)
+    assert volume.dtype == name
+    assert np.array_equal(volume.to_numpy(), values.astype(np.float32))
+    frames = [voxray.Renderer(v).render(mode="mip", size=(24, 20)) for v in (volume, voxray.Volume(values.astype(np.float32)))]
+    assert np.array_equal(frames[0], frames[1])
+
+
+def test_axes_and_memory_order_give_the_same_grid():
+    zyx = voxray.Volume(FIELD).to_numpy()
+    xyz = voxray.Volume(np.ascontiguousarray(FIELD.transpose(2, 1, 0)), axes="xyz").to_numpy()
+    fortran = voxray.Volume(np.asfortranarray(FIELD)).to_numpy()
+    # A strided view (every other x, y reversed) is read, not refused.
+    view = FIELD[:, ::-1, ::2]
+    strided = voxray.Volume(view).to_numpy()
+    assert np.array_equal(zyx, FIELD)
+    assert np.array_equal(xyz, FIELD)
+    assert np.array_equal(fortran, FIELD)
+    assert np.array_equal(strided, view)
+    assert voxray.Volume(FIELD).dims == (14, 10, 12)
+
+
+def test_many_frames_equal_single_frames(field):
+    cameras = voxray.orbit(4, elevation=15)
+    stack = field.render_many(cameras, mode="composite", size=(32, 24))
+    assert stack.shape == (4, 24, 32, 4)
+    for camera, frame in zip(cameras, stack):
+        assert np.array_equal(frame, field.render(mode="composite", size=(32, 24), **camera))
+    assert len(voxray.stats(field)) == 1
+    assert not np.array_equal(stack[0], stack[1]), "the cameras differ"
+
+
+def test_tf_as_points_equals_the_same_tf_from_a_file(field, tmp_path):
+    points = [(0.2, (1.0, 0.5, 0.0, 0.0)), (0.8, (0.0, 0.5, 1.0, 0.6))]
+    path = tmp_path / "tf.json"
+    path.write_text(
+        '{"points": [' + ",".join(f'{{"value": {v}, "rgba": {list(c)}}}' for v, c in points) + "]}"
+    )
+    by_points = field.render(tf=points, size=(20, 20))
+    by_file = field.render(tf=path, size=(20, 20))
+    assert np.array_equal(by_points, by_file)
+    assert by_points[..., 3].max() > 0.05
+
+
+def test_background_makes_the_frame_opaque(field):
+    plain = field.render(mode="mip", size=(16, 16), azimuth=10)
+    grey = field.render(mode="mip", size=(16, 16), azimuth=10, background=(0.5, 0.5, 0.5))
+    a = plain[..., 3:]
+    assert np.allclose(grey[..., :3], plain[..., :3] + (1 - a) * 0.5, atol=1e-6)
+    assert np.all(grey[..., 3] == 1.0)
+
+
+def test_the_same_file_renders_as_the_cli_renders_it(data, cli, tmp_path):
+    """The MNI brain through voxray.load, through nibabel, and through the
+    CLI's PNG (8-bit over black): the same image, the same way up."""
+    nibabel = pytest.importorskip("nibabel")
+    Image = pytest.importorskip("PIL.Image")
+    path = data / "mri_mni152_2009a" / "mni_icbm152_t1_tal_nlin_sym_09a_converted.nii.gz"
+    options = dict(size=(48, 40), view="anterior", mode="mip")
+    loaded = voxray.load(path)
+    by_nibabel = voxray.from_nibabel(nibabel.load(path))
+    assert by_nibabel.dims == loaded.dims and by_nibabel.orientation == loaded.orientation
+    assert np.allclose(by_nibabel.spacing, loaded.spacing) and np.allclose(by_nibabel.origin, loaded.origin, atol=1e-4)
+    ours = voxray.Renderer(loaded).render(**options)
+    theirs = voxray.Renderer(by_nibabel).render(**options)
+    assert np.abs(ours - theirs).max() < 1e-5
+    png = tmp_path / "cli.png"
+    subprocess.run(
+        [cli, "render", path, "-o", png, "--size", "48x40", "--view", "anterior", "--mode", "mip", "-q"],
+        check=True,
+    )
+    cli_rgb = np.asarray(Image.open(png).convert("RGB"), dtype=np.int32)
+    py_rgb = np.round(np.clip(ours[..., :3], 0, 1) * 255).astype(np.int32)
+    assert np.abs(cli_rgb - py_rgb).max() <= 1
+    assert py_rgb.max() > 100, "the brain is visible"
+
+
+def test_errors_name_what_is_wrong(field, tmp_path):
+    with pytest.raises(FileNotFoundError, match="no-such.nrrd"):
+        voxray.load(tmp_path / "no-such.nrrd")
+    bad = tmp_path / "bad.nrrd"
+    bad.write_text("NRRD0004\nsizes: 2147483648 2147483648 2147483648\ntype: uint8\nencoding: raw\ndimension: 3\n\n")
+    with pytest.raises(ValueError, match="voxels"):
+        voxray.load(bad)
+    with pytest.raises(TypeError, match="did you mean 'step'"):
+        field.render(stepp=0.5)
+    with pytest.raises(TypeError, match="voxray.load"):
+        field.render(downsample=2)
+    with pytest.raises(ValueError, match="--zoom"):
+        field.render(zoom=-1)
+    with pytest.raises(ValueError, match="--early-exit"):
+        field.render(mode="mip", early_exit=0.5)
+    with pytest.raises(ValueError, match="NaN"):
+        voxray.Volume(np.full((4, 4, 4), np.nan, dtype=np.float32))
+    with pytest.raises(ValueError, match="3D"):
+        voxray.Volume(np.zeros((4, 4), dtype=np.float32))
+    with pytest.raises(TypeError, match="complex"):
+        voxray.Volume(np.zeros((4, 4, 4), dtype=np.complex64))
+    with pytest.raises(ValueError, match="tf"):
+        field.render(tf=[(0.5, (1, 1, 1))])
+    with pytest.raises(TypeError, match="camera keyword"):
+        field.render_many([{"mode": "mip"}])
+
+
+def test_phantom_and_presets():
+    head = voxray.phantom("head", 32)
+    assert head.dims == (32, 32, 32)
+    names = [name for name, _ in voxray.presets()]
+    assert "ct-bone" in names and "gray" in names
+    image = voxray.Renderer(head).render(size=(24, 24))
+    assert image[..., 3].max() > 0.5, "the head's own TF shows it"
+    with pytest.raises(ValueError, match="no phantom"):
+        voxray.phantom("teapot")
+
+
+def test_the_gil_is_released_while_the_device_works():
+    """A frame rendered in a thread leaves the interpreter to the main
+    thread: its loop never waits as long as a frame takes (with the GIL
+    held through a frame, one wait would last the whole frame)."""
+    import threading
+    import time
+
+    renderer = voxray.Renderer(voxray.phantom("head", 48))
+    renderer.render(size=(8, 8))  # pipelines built, gradients made
+    durations = []
+
+    def frames():
+        for azimuth in range(0, 40, 10):
+            start = time.perf_counter()
+            renderer.render(size=(192, 192), azimuth=azimuth)
+            durations.append(time.perf_counter() - start)
+
+    worker = threading.Thread(target=frames)
+    longest_wait, last = 0.0, time.perf_counter()
+    worker.start()
+    while worker.is_alive():
+        now = time.perf_counter()
+        longest_wait, last = max(longest_wait, now - last), now
+    worker.join()
+    assert len(durations) == 4
+    assert longest_wait < min(durations) / 2, (longest_wait, durations)
