@@ -102,12 +102,21 @@ def cli_calls(n, tmp):
     return time.perf_counter() - start
 
 
+def isocenter():
+    """The CT's centre in its LPS (DICOM) frame, from `voxray info`: the
+    point plastimatch's gantry turns about (its default, the origin of the
+    frame, lies outside this CT: every ray would miss)."""
+    info = json.loads(subprocess.run([VOXRAY, "info", CT], check=True, capture_output=True).stdout)
+    return [info["origin"][a] + (info["dims"][a] - 1) * info["spacing"][a] / 2 for a in range(3)]
+
+
 def plastimatch(algorithm, tmp):
     if shutil.which("plastimatch") is None:
         return None
     out = Path(tmp) / f"pm_{algorithm}"
     out.mkdir()
-    cmd = ["plastimatch", "drr", "-t", "raw", "-r", "256 256", "-a", "36", "-N", "10"]
+    centre = " ".join(f"{v:.3f}" for v in isocenter())
+    cmd = ["plastimatch", "drr", "-t", "raw", "-r", "256 256", "-a", "36", "-N", "10", "-o", centre]
     return wall([*cmd, "-i", algorithm, "-O", str(out / "drr"), str(CT)])
 
 
@@ -116,20 +125,29 @@ def main():
     ap.add_argument("--calls", type=int, default=100)
     ap.add_argument("--repeat", type=int, default=15)
     ap.add_argument("--out", type=Path, default=Path(tempfile.gettempdir()) / "voxray-batch")
+    ap.add_argument("--only", choices=["overhead", "orbit", "plastimatch", "many"],
+                    help="re-measure one part, keeping the others from --out's batch.json")
     a = ap.parse_args()
     a.out.mkdir(parents=True, exist_ok=True)
-    r = {"overhead": overhead(a.repeat)}
+    saved = a.out / "batch.json"
+    r = json.loads(saved.read_text()) if a.only and saved.exists() else {}
+    wanted = lambda part: a.only in (None, part)  # noqa: E731
     with tempfile.TemporaryDirectory() as tmp:
-        frames = Path(tmp) / "orbit"
-        frames.mkdir()
-        r["cli_orbit36_s"] = wall([VOXRAY, "render", CT, *SCENE, "--orbit", "36", "-o", frames / "%03d.png"])
-        r["python_orbit36"] = orbit_python(36)
-        r["cli_calls36_s"] = cli_calls(36, tmp)
-        r["plastimatch_exact36_s"] = plastimatch("exact", tmp)
-        r["plastimatch_uniform36_s"] = plastimatch("uniform", tmp)
-        r[f"python_{a.calls}"] = orbit_python(a.calls)
-        r[f"cli_calls{a.calls}_s"] = cli_calls(a.calls, tmp)
-    (a.out / "batch.json").write_text(json.dumps(r, indent=2))
+        if wanted("overhead"):
+            r["overhead"] = overhead(a.repeat)
+        if wanted("orbit"):
+            frames = Path(tmp) / "orbit"
+            frames.mkdir()
+            r["cli_orbit36_s"] = wall([VOXRAY, "render", CT, *SCENE, "--orbit", "36", "-o", frames / "%03d.png"])
+            r["python_orbit36"] = orbit_python(36)
+            r["cli_calls36_s"] = cli_calls(36, tmp)
+        if wanted("plastimatch"):
+            r["plastimatch_exact36_s"] = plastimatch("exact", tmp)
+            r["plastimatch_uniform36_s"] = plastimatch("uniform", tmp)
+        if wanted("many"):
+            r[f"python_{a.calls}"] = orbit_python(a.calls)
+            r[f"cli_calls{a.calls}_s"] = cli_calls(a.calls, tmp)
+    saved.write_text(json.dumps(r, indent=2))
     o = r["overhead"]
     pm = r["plastimatch_exact36_s"]
     rows = [

@@ -208,3 +208,52 @@ fn impossible_outputs_are_refused_up_front() {
     let usage = common::voxray(&["render", "--orbit", "0", "-o", o]);
     assert_eq!(usage.status.code(), Some(2), "--orbit 0 is a usage error");
 }
+
+/// `{stem}` with one volume and one frame is the volume's stem too, in the
+/// image and the `--stats` file.
+#[test]
+fn one_volume_fills_in_its_stem() {
+    let dir = scratch("one-stem");
+    std::fs::create_dir_all(&dir).unwrap();
+    let image = dir.join("{stem}.png");
+    let stats = dir.join("{stem}.json");
+    let mut args = vec!["render", "-q", "-o", image.to_str().unwrap()];
+    args.extend(["--stats", stats.to_str().unwrap()]);
+    args.extend(HEAD);
+    run(&args);
+    assert_eq!(
+        frames_of(&dir.join("head.png"))[0],
+        single(30.0, "stem30.png")
+    );
+    assert!(dir.join("head.json").is_file());
+    assert!(!dir.join("{stem}.png").exists());
+}
+
+/// Cameras that would make every frame the same, or that say two things,
+/// are refused before any work.
+#[test]
+fn contradictory_cameras_are_refused() {
+    let out = scratch("cameras-refused.png");
+    let o = out.to_str().unwrap();
+    let usage = common::voxray(&["render", "--orbit", "3", "--view", "coronal", "-o", o]);
+    assert_eq!(
+        usage.status.code(),
+        Some(2),
+        "--orbit with --view is a usage error"
+    );
+    let path = scratch("two-things.json");
+    std::fs::write(&path, r#"[{"view": "coronal", "azimuth": 10}]"#).unwrap();
+    let p = path.to_str().unwrap();
+    refused(
+        &["render", "--cameras", p, "-o", o],
+        "a view is one of its own",
+    );
+    std::fs::write(&path, r#"[{"zoom": -1}]"#).unwrap();
+    refused(&["render", "--cameras", p, "-o", o], "--zoom");
+    let jpeg = scratch("frames").join("%03d.jpg");
+    refused(
+        &["render", "--orbit", "2", "-o", jpeg.to_str().unwrap()],
+        ".png or .exr",
+    );
+    assert!(!out.exists());
+}

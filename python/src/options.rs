@@ -76,6 +76,9 @@ pub fn role(id: &str) -> Role {
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Tokens {
     pub camera: Vec<String>,
+    /// Every camera keyword given, as its flag, even where it says "the
+    /// default" (None, False): a frame's camera replaces them all.
+    pub camera_flags: Vec<String>,
     pub scene: Vec<String>,
     pub read: Vec<String>,
     pub tf: Option<TransferFunction>,
@@ -96,9 +99,15 @@ impl Tokens {
                 .ok_or_else(|| unknown(&key))?;
             let role = role(&key);
             check_place(&key, role, reading)?;
-            if key == "tf" && !is_name(&value) {
+            if role == Role::Camera {
+                tokens.camera_flags.push(flag(&key));
+            }
+            if key == "tf" && !value.is_none() && !is_name(&value) {
                 tokens.tf = Some(points(&value)?);
                 continue;
+            }
+            if key == "crop" && !value.is_none() {
+                check_crop(&value)?;
             }
             let Some(token) = token(option, &value)? else {
                 continue;
@@ -111,6 +120,26 @@ impl Tokens {
         }
         Ok(tokens)
     }
+}
+
+/// `--id` of a keyword.
+pub fn flag(id: &str) -> String {
+    format!("--{}", id.replace('_', "-"))
+}
+
+/// `crop` as the command line orders it, flat (`x0, x1, y0, y1, z0, z1`) or
+/// per axis (`((x0, x1), (y0, y1), (z0, z1))`); a box as corners
+/// (`[[x0, y0, z0], [x1, y1, z1]]`, as `--stats` records it) would flatten
+/// to another box, so it is refused.
+fn check_crop(value: &Bound<'_, PyAny>) -> PyResult<()> {
+    let np = value.py().import("numpy")?;
+    let shape: Vec<usize> = np.call_method1("shape", (value,))?.extract()?;
+    if shape == [6] || shape == [3, 2] {
+        return Ok(());
+    }
+    Err(PyValueError::new_err(format!(
+        "crop is (x0, x1, y0, y1, z0, z1) or ((x0, x1), (y0, y1), (z0, z1)), not of shape {shape:?}"
+    )))
 }
 
 fn unknown(key: &str) -> PyErr {
@@ -147,7 +176,7 @@ fn check_place(key: &str, role: Role, reading: bool) -> PyResult<()> {
 /// `--id=VALUE` for `value`, `--id` for a true switch, None when nothing
 /// is said (None, a false switch).
 fn token(option: &SceneOption, value: &Bound<'_, PyAny>) -> PyResult<Option<String>> {
-    let flag = format!("--{}", option.id.replace('_', "-"));
+    let flag = flag(&option.id);
     if value.is_none() {
         return Ok(None);
     }

@@ -12,7 +12,7 @@ use pyo3::types::PyDict;
 use voxray::cli::host;
 use voxray::cli::{Over, Resolved};
 use voxray::render::reference::{self, ReferenceVolume};
-use voxray::render::{Camera, Frame, Gpu, TexelFormat};
+use voxray::render::{Camera, Classification, Frame, Gpu, Sampling, Shadows, TexelFormat};
 use voxray::vk::MessageLog;
 use voxray::volume::histogram::Histogram;
 
@@ -55,12 +55,13 @@ fn flag(token: &str) -> &str {
     token.split_once('=').map_or(token, |(f, _)| f)
 }
 
-/// `base` with the flags `over` gives replaced by its tokens.
-fn merged(base: &[String], over: &[String]) -> Vec<String> {
-    let replaced = |t: &&String| over.iter().any(|o| flag(o) == flag(t));
+/// `base`'s camera tokens with every camera keyword `view` gives replaced
+/// by its tokens (one that says None or False drops the base's).
+fn merged(base: &[String], view: &Tokens) -> Vec<String> {
+    let replaced = |t: &&String| view.camera_flags.iter().any(|f| f == flag(t));
     base.iter()
         .filter(|t| !replaced(t))
-        .chain(over)
+        .chain(&view.camera)
         .cloned()
         .collect()
 }
@@ -131,9 +132,9 @@ impl Renderer {
         options: Option<&Bound<'py, PyDict>>,
     ) -> PyResult<Bound<'py, PyArray3<f32>>> {
         let tokens = Tokens::of(options, false)?;
-        let (data, (w, h)) = self
-            .state()?
-            .frames(py, self.volume.get(), &tokens, &[Vec::new()])?;
+        let (data, (w, h)) =
+            self.state()?
+                .frames(py, self.volume.get(), &tokens, &[Tokens::default()])?;
         let array = Array3::from_shape_vec((h as usize, w as usize, 4), data)
             .map_err(|e| PyValueError::new_err(e.to_string()))?;
         Ok(array.into_pyarray(py))
@@ -167,7 +168,7 @@ impl Renderer {
                     "'{key}' is not a camera keyword: give it to render_many itself"
                 )));
             }
-            views.push(Tokens::of(Some(camera), false)?.camera);
+            views.push(Tokens::of(Some(camera), false)?);
         }
         let n = views.len();
         let (data, (w, h)) = self
@@ -191,8 +192,20 @@ impl Renderer {
         let volume = self.volume.get();
         let (plan, format) = {
             let mut state = self.state()?;
-            (state.plan(volume, &tokens, &[])?, state.inner.format())
+            let plan = state.plan(volume, &tokens, &Tokens::default())?;
+            (plan, state.inner.format())
         };
+        let s = &plan.scene;
+        if s.shadows != Shadows::Off
+            || s.tf2d.is_some()
+            || s.classification != Classification::Post
+            || s.sampling != Sampling::Ray
+        {
+            return Err(PyValueError::new_err(
+                "the reference models post-classified 1D TFs sampled along rays without shadows: \
+                 shadows, tf2d, classification and sampling keep their defaults here",
+            ));
+        }
         let (w, h) = plan.size;
         let data = &volume.inner;
         let pixels = py.detach(|| {
@@ -256,7 +269,7 @@ struct Plan {
 impl State {
     /// The plan of a frame: the scene of `tokens` (resolved, or found
     /// cached) seen by the camera of `view`'s tokens over `tokens`' own.
-    fn plan(&mut self, volume: &Volume, tokens: &Tokens, view: &[String]) -> PyResult<Plan> {
+    fn plan(&mut self, volume: &Volume, tokens: &Tokens, view: &Tokens) -> PyResult<Plan> {
         let camera = merged(&tokens.camera, view);
         let line: Vec<String> = tokens.scene.iter().chain(&camera).cloned().collect();
         let (args, given) = host::parse_scene(&line).map_err(|e| to_py(&e))?;
@@ -280,19 +293,22 @@ impl State {
         py: Python<'_>,
         volume: &Volume,
         tokens: &Tokens,
-        views: &[Vec<String>],
+        views: &[Tokens],
     ) -> PyResult<(Vec<f32>, (u32, u32))> {
+        // Every camera checked before the first frame.
+        let plans = views
+            .iter()
+            .map(|view| self.plan(volume, tokens, view))
+            .collect::<PyResult<Vec<Plan>>>()?;
+        let size = plans.first().map_or((0, 0), |p| p.size);
+        if plans.iter().any(|p| p.size != size) {
+            return Err(PyValueError::new_err(
+                "every camera of render_many must give frames of one size",
+            ));
+        }
         let mut out = Vec::new();
-        let mut size = None;
         self.stats.clear();
-        for view in views {
-            let plan = self.plan(volume, tokens, view)?;
-            if size.is_some_and(|s| s != plan.size) {
-                return Err(PyValueError::new_err(
-                    "every camera of render_many must give frames of one size",
-                ));
-            }
-            size = Some(plan.size);
+        for plan in plans {
             let inner = &mut self.inner;
             let (w, h) = plan.size;
             let (frame, stats) = py
@@ -306,7 +322,7 @@ impl State {
             self.stats
                 .push(stats.map_err(|e| PyValueError::new_err(e.to_string()))?);
         }
-        Ok((out, size.unwrap_or((0, 0))))
+        Ok((out, size))
     }
 
     /// The resolved scene of `tokens`: the cached one when the scene's

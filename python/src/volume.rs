@@ -80,7 +80,7 @@ fn any_voxels(array: &Bound<'_, PyAny>, axes: &str) -> PyResult<(DType, [u32; 3]
         .map(|a| a.dtype().to_string())
         .unwrap_or_else(|_| "not an array".into());
     Err(PyTypeError::new_err(format!(
-        "voxray reads uint8, int8, uint16, int16, uint32, int32, float32 and float64 arrays, not {dtype}"
+        "voxray reads uint8, int8, uint16, int16, uint32, int32, float32 and float64 arrays, not {dtype} (cast it: array.astype(numpy.float32))"
     )))
 }
 
@@ -116,7 +116,13 @@ impl Volume {
         axes: &str,
     ) -> PyResult<Volume> {
         let np = array.py().import("numpy")?;
-        let array = np.call_method1("asarray", (array,))?;
+        let mut array = np.call_method1("asarray", (array,))?;
+        // Another byte order (a big-endian file's array) to the machine's.
+        let dtype = array.getattr("dtype")?;
+        if !dtype.getattr("isnative")?.extract::<bool>()? {
+            let native = dtype.call_method1("newbyteorder", ("=",))?;
+            array = array.call_method1("astype", (native,))?;
+        }
         let (dtype, dims, data) = any_voxels(&array, axes)?;
         let given =
             |v: Option<&Bound<'_, PyAny>>, what| v.map(|v| floats::<3>(v, what)).transpose();
@@ -230,7 +236,8 @@ pub fn load(
         return Err(std::io::Error::new(e.kind(), message).into());
     }
     let tokens = Tokens::of(options, true)?;
-    let line: Vec<String> = std::iter::once(path).chain(tokens.read).collect();
+    // After `--`: a path that starts with `-` is not an option.
+    let line: Vec<String> = tokens.read.into_iter().chain(["--".into(), path]).collect();
     let volume = py.detach(|| {
         let (args, _) = voxray::cli::host::parse_scene(&line)?;
         voxray::cli::host::load(&args)

@@ -74,6 +74,32 @@ def test_every_dtype_gives_the_same_frame(dtype, name):
     assert np.array_equal(frames[0], frames[1])
 
 
+def test_directions_turn_a_permuted_grid_to_lps():
+    """Index axes i, j, k along LPS z, x, y: the grid is permuted as the
+    readers permute a file's, so to_numpy() (LPS [z, y, x]) is the array
+    with its axes moved accordingly; an affine does the same in RAS."""
+    # array[k, j, i] with i along +z, j along +x, k along +y.
+    array = FIELD  # (12, 10, 14): k = 12, j = 10, i = 14
+    directions = [[0, 0, 1], [1, 0, 0], [0, 1, 0]]
+    volume = voxray.Volume(array, spacing=(1.0, 2.0, 3.0), directions=directions)
+    assert volume.dims == (10, 12, 14)  # x = j, y = k, z = i
+    assert volume.spacing == (2.0, 3.0, 1.0)
+    # LPS [z, y, x] = [i, k, j] of array[k, j, i].
+    assert np.array_equal(volume.to_numpy(), array.transpose(2, 0, 1))
+    # nibabel's RAS: i toward R (LPS -x), j toward A (LPS -y), k toward S.
+    flipped = voxray.Volume(array, affine=np.diag([1.0, 2.0, 3.0, 1.0]))
+    assert flipped.orientation == "RAS" and flipped.spacing == (1.0, 2.0, 3.0)
+    assert np.array_equal(flipped.to_numpy(), array[:, ::-1, ::-1])
+    # Already LPS (i toward L = R's opposite): kept as stored.
+    kept = voxray.Volume(array, affine=np.diag([-1.0, -2.0, 3.0, 1.0]))
+    assert kept.orientation == "LPS" and np.array_equal(kept.to_numpy(), array)
+
+
+def test_other_byte_orders_are_read():
+    big = (FIELD * 1000).astype(">i2")
+    assert np.array_equal(voxray.Volume(big).to_numpy(), big.astype(np.float32))
+
+
 def test_axes_and_memory_order_give_the_same_grid():
     zyx = voxray.Volume(FIELD).to_numpy()
     xyz = voxray.Volume(np.ascontiguousarray(FIELD.transpose(2, 1, 0)), axes="xyz").to_numpy()
@@ -92,10 +118,39 @@ def test_many_frames_equal_single_frames(field):
     cameras = voxray.orbit(4, elevation=15)
     stack = field.render_many(cameras, mode="composite", size=(32, 24))
     assert stack.shape == (4, 24, 32, 4)
+    assert len(voxray.stats(field)) == 4
+    assert [s["image"] for s in voxray.stats(field)] == [[32, 24]] * 4
+    fresh = voxray.Renderer(voxray.Volume(FIELD))
     for camera, frame in zip(cameras, stack):
-        assert np.array_equal(frame, field.render(mode="composite", size=(32, 24), **camera))
-    assert len(voxray.stats(field)) == 1
+        assert np.array_equal(frame, fresh.render(mode="composite", size=(32, 24), **camera))
     assert not np.array_equal(stack[0], stack[1]), "the cameras differ"
+
+
+def test_a_camera_replaces_every_camera_keyword_it_names(field):
+    """`ortho=False` in a camera undoes the call's `ortho=True` (a false
+    switch is no token: it must still drop the call's)."""
+    perspective = field.render(mode="mip", size=(20, 20), azimuth=40)
+    ortho = field.render(mode="mip", size=(20, 20), azimuth=40, ortho=True)
+    stack = field.render_many([{"ortho": False}, {}], mode="mip", size=(20, 20), azimuth=40, ortho=True)
+    assert np.array_equal(stack[0], perspective)
+    assert np.array_equal(stack[1], ortho)
+    assert not np.array_equal(perspective, ortho)
+
+
+def test_keywords_mean_what_their_flags_mean(field):
+    # A crop per axis is the flat crop; corners would be another box: refused.
+    lo, hi = (2.0, 3.0, 1.0), (12.0, 8.0, 10.0)
+    flat = field.render(mode="mip", size=(16, 16), crop=(lo[0], hi[0], lo[1], hi[1], lo[2], hi[2]))
+    per_axis = field.render(mode="mip", size=(16, 16), crop=tuple(zip(lo, hi)))
+    assert np.array_equal(flat, per_axis)
+    assert not np.array_equal(flat, field.render(mode="mip", size=(16, 16)))
+    with pytest.raises(ValueError, match="shape"):
+        field.render(mode="mip", crop=(lo, hi))
+    # Negative numbers, numpy scalars and None (the default).
+    assert np.array_equal(
+        field.render(mode="mip", size=(16, 16), azimuth=-30, elevation=np.float32(-10)),
+        field.render(mode="mip", size=(16, 16), azimuth=330.0, elevation=-10, tf=None),
+    )
 
 
 def test_tf_as_points_equals_the_same_tf_from_a_file(field, tmp_path):

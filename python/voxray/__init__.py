@@ -15,7 +15,8 @@ and resolved by the same code, so the Python image equals the CLI's.
 Axes: ``Volume(array)`` reads ``array[z, y, x]`` (C order, x fastest: the
 order of a raw file and of SimpleITK's ``GetArrayFromImage``); pass
 ``axes="xyz"`` for ``array[x, y, z]`` (nibabel's ``get_fdata()``), and an
-``affine`` (nibabel's, RAS) or ``directions`` (ITK's, LPS) to turn the grid to
+``affine`` (nibabel's, RAS) or ``directions`` (LPS, a row per index axis:
+SimpleITK's ``np.reshape(img.GetDirection(), (3, 3)).T``) to turn the grid to
 LPS as the file readers do. :func:`from_nibabel` and :func:`from_sitk` do both.
 """
 
@@ -37,7 +38,9 @@ __all__ = [
 
 def from_nibabel(image):
     """A :class:`Volume` of a nibabel image, turned by its affine as the
-    NIfTI reader turns the file (sform when set, else qform)."""
+    NIfTI reader turns the file (sform when set, else qform). A file with
+    neither (or an Analyze .hdr) gets nibabel's fallback affine here, which
+    flips x, where ``voxray.load`` keeps the grid as stored."""
     import numpy as np
 
     proxy = image.dataobj

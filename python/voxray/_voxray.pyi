@@ -23,8 +23,8 @@ class Volume:
     ) -> None:
         """``array[z, y, x]`` (or ``[x, y, z]`` with ``axes="xyz"``) of uint8,
         int8, uint16, int16, uint32, int32, float32 or float64; ``spacing``
-        and ``origin`` along x, y, z; ``directions`` the rows of the i, j, k
-        axes in LPS, or a 4x4 RAS ``affine`` (nibabel's) instead of all three.
+        and ``origin`` along x, y, z; ``directions`` a row per index axis
+        i, j, k, in LPS (SimpleITK's direction reshaped to 3x3, transposed), or a 4x4 RAS ``affine`` (nibabel's) instead of all three.
         Raises ValueError on NaN/Inf, a non-3D array or a bad geometry."""
     @property
     def dims(self) -> tuple[int, int, int]: ...
@@ -59,6 +59,9 @@ class Renderer:
         file or a list of ``(value, (r, g, b, a))``."""
     def render_many(self, cameras: Sequence[dict[str, Any]], **options: Any) -> npt.NDArray[np.float32]:
         """An ``(N, H, W, 4)`` stack, a frame per camera dict."""
+    def reference(self, **options: Any) -> npt.NDArray[np.float64]:
+        """The f64 CPU reference of ``render(**options)`` on the same texels
+        (slow; post-classified 1D TFs along rays, no shadows)."""
     def last_stats(self) -> list[str]:
         """The last call's frame statistics, one JSON object per frame."""
     @property

@@ -136,7 +136,7 @@ pub struct RenderArgs {
     pub output: PathBuf,
     /// N frames around the vertical axis, 360/N degrees apart from --azimuth
     /// (elevation kept).
-    #[arg(help_heading = "Camera", long, value_parser = clap::value_parser!(u32).range(1..=3600), conflicts_with = "cameras")]
+    #[arg(help_heading = "Camera", long, value_parser = clap::value_parser!(u32).range(1..=3600), conflicts_with_all = ["cameras", "view", "camera_position"])]
     pub orbit: Option<u32>,
     /// A camera path: a JSON list of cameras, each with any of azimuth,
     /// elevation, zoom, fov, ortho, view, camera_position, focal_point, up, roll.

@@ -12,7 +12,7 @@ use serde::Deserialize;
 use serde_json::json;
 
 use super::{check_outputs, host, open_gpu, prepare, Given, RenderArgs, SceneArgs};
-use crate::render::{encode_png_frames, Frame, FrameStats, Gpu, OutputKind, Renderer, ViewAxis};
+use crate::render::{encode_rgb_png, Frame, FrameStats, Gpu, OutputKind, Renderer, ViewAxis};
 
 /// How long an animated PNG shows each frame.
 pub const FRAME_MS: u16 = 100;
@@ -38,9 +38,27 @@ pub struct View {
 }
 
 impl View {
-    /// `args` seen by this camera (checked when the frame is framed).
+    /// `args` seen by this camera. A camera's angles replace an inherited
+    /// view or position, its view an inherited position; what the command
+    /// line could not combine, a camera cannot either.
     pub fn apply(&self, args: &SceneArgs) -> Result<SceneArgs> {
+        let angles = self.azimuth.is_some() || self.elevation.is_some();
+        let placed = self.camera_position.is_some() || self.focal_point.is_some();
+        if self.view.is_some() && (angles || placed || self.up.is_some()) {
+            bail!("a camera gives a view and angles or a position: a view is one of its own");
+        }
         let mut a = args.clone();
+        if angles {
+            (a.view, a.camera_position) = (None, None);
+        }
+        if let Some(name) = &self.view {
+            let axis = ViewAxis::parse(name)
+                .with_context(|| format!("camera view '{name}' is not an axis view"))?;
+            (a.view, a.camera_position, a.focal_point, a.up) = (Some(axis), None, None, None);
+        }
+        if placed {
+            a.view = None;
+        }
         let set = |to: &mut f64, from: Option<f64>| *to = from.unwrap_or(*to);
         set(&mut a.azimuth, self.azimuth);
         set(&mut a.elevation, self.elevation);
@@ -48,16 +66,11 @@ impl View {
         set(&mut a.fov, self.fov);
         set(&mut a.roll, self.roll);
         a.ortho = self.ortho.unwrap_or(a.ortho);
-        if let Some(name) = &self.view {
-            let axis = ViewAxis::parse(name)
-                .with_context(|| format!("camera view '{name}' is not an axis view"))?;
-            a.view = Some(axis);
-        }
         a.camera_position = self.camera_position.or(a.camera_position);
         a.focal_point = self.focal_point.or(a.focal_point);
         a.up = self.up.or(a.up);
-        if a.view.is_some() && (a.camera_position.is_some() || a.focal_point.is_some()) {
-            bail!("a camera gives both a view and a position or focal point");
+        if self.fov.is_some() && a.ortho {
+            bail!("a camera gives fov to an orthographic camera: it has no effect there");
         }
         Ok(a)
     }
@@ -92,16 +105,18 @@ pub fn views(args: &RenderArgs) -> Result<Vec<View>> {
     Ok(views)
 }
 
-/// Where `%d` or `%0Nd` sits in `pattern`: its byte range and width.
+/// The widest frame number a pattern may ask for (`%09d`).
+const MAX_WIDTH: usize = 9;
+
+/// Where the first `%d` or `%0Nd` sits in `pattern`: its byte range and width.
 fn frame_field(pattern: &str) -> Option<(std::ops::Range<usize>, usize)> {
-    let start = pattern.find('%')?;
-    let rest = &pattern[start + 1..];
-    let digits = rest.bytes().take_while(u8::is_ascii_digit).count();
-    if rest.as_bytes().get(digits) != Some(&b'd') {
-        return None;
-    }
-    let width = rest[..digits].parse().unwrap_or(0);
-    Some((start..start + digits + 2, width))
+    pattern.match_indices('%').find_map(|(start, _)| {
+        let rest = &pattern[start + 1..];
+        let digits = rest.bytes().take_while(u8::is_ascii_digit).count();
+        let width = rest[..digits].parse().unwrap_or(0);
+        (rest.as_bytes().get(digits) == Some(&b'd') && width <= MAX_WIDTH)
+            .then_some((start..start + digits + 2, width))
+    })
 }
 
 /// Whether `-o` names a file per frame.
@@ -109,42 +124,31 @@ pub fn numbered(output: &Path) -> bool {
     frame_field(&output.to_string_lossy()).is_some()
 }
 
-/// `pattern` for the volume `stem` (`{stem}`) and frame `index` (`%d`).
+/// `pattern` for frame `index` (its `%d`) of the volume `stem` (`{stem}`,
+/// put in last: a stem's own `%` is not a field).
 fn output_path(pattern: &Path, stem: &str, index: usize) -> PathBuf {
-    let text = pattern.to_string_lossy().replace("{stem}", stem);
-    match frame_field(&text) {
+    let text = pattern.to_string_lossy();
+    let text = match frame_field(&text) {
         Some((range, width)) => {
             let number = format!("{index:0width$}");
-            PathBuf::from(format!(
-                "{}{number}{}",
-                &text[..range.start],
-                &text[range.end..]
-            ))
+            format!("{}{number}{}", &text[..range.start], &text[range.end..])
         }
-        None => PathBuf::from(text),
-    }
+        None => text.into_owned(),
+    };
+    PathBuf::from(text.replace("{stem}", stem))
 }
 
 /// A volume's name in `{stem}`: its file name less its extensions (a
 /// folder's name; the phantom's).
 fn stem(scene: &SceneArgs) -> String {
-    let Some(path) = &scene.volume else {
-        return scene
+    match &scene.volume {
+        Some(path) => crate::volume::file_stem(path),
+        None => scene
             .phantom
             .unwrap_or(crate::volume::Phantom::Head)
             .name()
-            .into();
-    };
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned());
-    let name = name.unwrap_or_else(|| "volume".into());
-    let lower = name.to_lowercase();
-    let cut = [
-        ".nii.gz", ".nrrd", ".nhdr", ".nii", ".hdr", ".mha", ".mhd", ".dcm", ".json", ".raw",
-    ]
-    .iter()
-    .find(|e| lower.ends_with(*e))
-    .map_or(name.len(), |e| name.len() - e.len());
-    name[..cut].to_string()
+            .into(),
+    }
 }
 
 /// One volume's work: its scene options, image files and `--stats` file.
@@ -154,27 +158,40 @@ struct Job {
     stats: Option<PathBuf>,
 }
 
-/// Every volume's files, checked against each other before any work.
-fn jobs(args: &RenderArgs, frames: usize) -> Result<Vec<Job>> {
-    let volumes: Vec<Option<PathBuf>> = std::iter::once(args.scene.volume.clone())
-        .chain(args.more.iter().cloned().map(Some))
-        .collect();
-    let output = args.output.to_string_lossy();
-    if volumes.len() > 1 && !output.contains("{stem}") {
+/// Refuses outputs that cannot hold the frames of `volumes` volumes.
+fn check_patterns(args: &RenderArgs, volumes: usize, frames: usize) -> Result<()> {
+    if volumes > 1 && !args.output.to_string_lossy().contains("{stem}") {
         bail!(
             "several volumes need {{stem}} in -o (out/{{stem}}.png): each would overwrite the last"
         );
     }
-    let per_frame = numbered(&args.output);
-    if frames > 1 && !per_frame && OutputKind::of(&args.output)? == OutputKind::Exr {
+    let kind = OutputKind::of(&args.output)?;
+    if frames > 1 && !numbered(&args.output) && kind == OutputKind::Exr {
         bail!("an EXR holds one frame: put %03d in -o (frames/%03d.exr) for a file per frame");
     }
     let stats_file = args.stats.as_ref().and_then(|s| s.as_deref());
     let per_volume = stats_file.is_some_and(|s| s.to_string_lossy().contains("{stem}"));
-    if volumes.len() > 1 && args.stats.is_some() && !per_volume {
+    if volumes > 1 && args.stats.is_some() && !per_volume {
         bail!("--stats with several volumes takes FILE with {{stem}} (out/{{stem}}.json)");
     }
-    let count = if per_frame { frames } else { 1 };
+    Ok(())
+}
+
+/// Every volume's files and every camera, checked before any work.
+fn jobs(args: &RenderArgs, views: &[View]) -> Result<Vec<Job>> {
+    let volumes: Vec<Option<PathBuf>> = std::iter::once(args.scene.volume.clone())
+        .chain(args.more.iter().cloned().map(Some))
+        .collect();
+    check_patterns(args, volumes.len(), views.len())?;
+    for (i, view) in views.iter().enumerate() {
+        super::prepare::camera(&view.apply(&args.scene)?).with_context(|| format!("camera {i}"))?;
+    }
+    let count = if numbered(&args.output) {
+        views.len()
+    } else {
+        1
+    };
+    let stats_file = args.stats.as_ref().and_then(|s| s.as_deref());
     volumes
         .into_iter()
         .map(|volume| {
@@ -183,9 +200,12 @@ fn jobs(args: &RenderArgs, frames: usize) -> Result<Vec<Job>> {
                 ..args.scene.clone()
             };
             let stem = stem(&scene);
-            let images = (0..count)
+            let images: Vec<PathBuf> = (0..count)
                 .map(|i| output_path(&args.output, &stem, i))
                 .collect();
+            images
+                .iter()
+                .try_for_each(|i| OutputKind::of(i).map(|_| ()))?;
             let stats = stats_file.map(|s| output_path(s, &stem, 0));
             Ok(Job {
                 scene,
@@ -198,12 +218,8 @@ fn jobs(args: &RenderArgs, frames: usize) -> Result<Vec<Job>> {
 
 /// Renders every volume's frames and writes them (module help).
 pub fn render(args: &RenderArgs, given: &Given, views: &[View]) -> Result<()> {
-    let jobs = jobs(args, views.len())?;
-    let outputs: Vec<&Path> = jobs
-        .iter()
-        .flat_map(|j| j.images.iter().chain(&j.stats))
-        .map(PathBuf::as_path)
-        .collect();
+    let jobs = jobs(args, views)?;
+    let outputs: Vec<&Path> = jobs.iter().flat_map(Job::outputs).collect();
     let mut inputs: Vec<PathBuf> = jobs.iter().flat_map(|j| super::inputs(&j.scene)).collect();
     inputs.extend(args.cameras.iter().cloned());
     check_outputs(&outputs, &inputs)?;
@@ -212,52 +228,59 @@ pub fn render(args: &RenderArgs, given: &Given, views: &[View]) -> Result<()> {
     let bar = progress((jobs.len() * views.len()) as u64, args.scene.quiet);
     for job in &jobs {
         let p = prepare(&job.scene, &gpu, given)?;
-        let mine: Vec<&Path> = job
-            .images
-            .iter()
-            .chain(&job.stats)
-            .map(PathBuf::as_path)
-            .collect();
-        check_outputs(&mine, &p.volume.files)?;
+        check_outputs(&job.outputs().collect::<Vec<_>>(), &p.volume.files)?;
         let mut renderer = Renderer::new(&gpu, &p.volume, p.format).context(p.label.clone())?;
-        let mut frames = Vec::with_capacity(views.len());
-        for view in views {
+        let mut out = Output::new(job, &p);
+        for (i, view) in views.iter().enumerate() {
             let seen = view.apply(&job.scene)?;
             let (camera, (w, h)) = host::frame(&seen, p.camera.target, p.volume.extent())?;
+            if i == 0 {
+                check_memory((w, h), views.len(), numbered(&args.output))?;
+            }
             let (frame, stats) = renderer.render(&p.scene, &camera, w, h)?;
-            let recorded = super::prepare::camera_json(&camera, seen.fit);
-            frames.push(Rendered {
-                frame,
-                stats,
-                camera: recorded,
-            });
+            out.add(frame, stats, super::prepare::camera_json(&camera, seen.fit))?;
             bar.inc(1);
         }
         drop(renderer);
         Gpu::check_validation(&log)?;
-        let report = write(job, &p, &frames)?;
+        let (report, ms) = out.finish()?;
         if let Some(None) = &args.stats {
             out!("{}", report.trim_end());
         }
         bar.suspend(|| p.tell());
         if !args.scene.quiet {
-            let ms: f64 = frames.iter().map(|f| f.stats.wall_ms).sum();
-            let first = job
-                .images
-                .first()
-                .map_or(String::new(), |f| f.display().to_string());
-            bar.suspend(|| {
-                eprintln!(
-                    "voxray: wrote {first}{} ({} frame{}, {:.0} ms of rendering)",
-                    if job.images.len() > 1 { " …" } else { "" },
-                    frames.len(),
-                    if frames.len() == 1 { "" } else { "s" },
-                    ms
-                )
-            });
+            bar.suspend(|| tell_written(job, views.len(), ms));
         }
     }
     bar.finish_and_clear();
+    drop(gpu);
+    // Teardown reports (leaks) count too.
+    Gpu::check_validation(&log)?;
+    Ok(())
+}
+
+fn tell_written(job: &Job, frames: usize, ms: f64) {
+    let first = job
+        .images
+        .first()
+        .map_or(String::new(), |f| f.display().to_string());
+    let more = if job.images.len() > 1 { " …" } else { "" };
+    let plural = if frames == 1 { "" } else { "s" };
+    eprintln!("voxray: wrote {first}{more} ({frames} frame{plural}, {ms:.0} ms of rendering)");
+}
+
+/// Refuses an animated PNG whose 8-bit frames would not fit in half the
+/// memory the host has (a file per frame holds none).
+fn check_memory((w, h): (u32, u32), frames: usize, per_frame: bool) -> Result<()> {
+    let bytes = w as u64 * h as u64 * 3 * frames as u64;
+    let room = crate::input::available_memory().map_or(u64::MAX, |m| m / 2);
+    if !per_frame && bytes > room {
+        bail!(
+            "{frames} frames of {w}x{h} take {:.1} GB for one animated PNG, over half the {:.1} GB free: put %03d in -o for a file per frame",
+            bytes as f64 / 1e9,
+            room as f64 * 2.0 / 1e9
+        );
+    }
     Ok(())
 }
 
@@ -271,75 +294,104 @@ fn progress(total: u64, quiet: bool) -> ProgressBar {
     )
 }
 
-/// A frame with its statistics and the camera that saw it.
-struct Rendered {
-    frame: Frame,
-    stats: FrameStats,
-    camera: serde_json::Value,
-}
-
-/// The resolved parameters with `cameras` for `camera`: what a PNG carries.
-fn parameters(p: &super::prepare::Prepared, cameras: &[&serde_json::Value]) -> String {
-    let mut value = p.resolved.clone();
-    match cameras {
-        [one] => value["camera"] = (*one).clone(),
-        many => value["cameras"] = json!(many),
+impl Job {
+    fn outputs(&self) -> impl Iterator<Item = &Path> {
+        self.images.iter().chain(&self.stats).map(PathBuf::as_path)
     }
-    value.to_string()
 }
 
-/// One volume's images and its `--stats` report, staged and renamed into
-/// place together; returns the report.
-fn write(job: &Job, p: &super::prepare::Prepared, frames: &[Rendered]) -> Result<String> {
-    let background = job.scene.background.map(|c| c as f32);
-    let mut staged = crate::output::Staged::default();
-    if job.images.len() == frames.len() && frames.len() > 1 {
-        for (path, f) in job.images.iter().zip(frames) {
-            let text = parameters(p, &[&f.camera]);
-            let bytes = match OutputKind::of(path)? {
-                OutputKind::Png => f.frame.encode_png(background, &[("voxray", &text)])?,
-                kind => f.frame.encode(kind, background)?,
-            };
-            staged.add(path, &bytes)?;
+/// One volume's outputs as its frames come: a file per frame staged at
+/// once, or the 8-bit frames of one animated PNG; each frame's statistics
+/// and camera for `--stats`.
+struct Output<'a> {
+    job: &'a Job,
+    p: &'a super::prepare::Prepared,
+    staged: crate::output::Staged,
+    rgb: Vec<Vec<u8>>,
+    size: (u32, u32),
+    frames: Vec<serde_json::Value>,
+    first: Option<FrameStats>,
+    ms: f64,
+}
+
+impl<'a> Output<'a> {
+    fn new(job: &'a Job, p: &'a super::prepare::Prepared) -> Self {
+        Output {
+            job,
+            p,
+            staged: crate::output::Staged::default(),
+            rgb: Vec::new(),
+            size: (0, 0),
+            frames: Vec::new(),
+            first: None,
+            ms: 0.0,
         }
-    } else if let Some(path) = job.images.first() {
-        let refs: Vec<&Frame> = frames.iter().map(|f| &f.frame).collect();
-        let cameras: Vec<&serde_json::Value> = frames.iter().map(|f| &f.camera).collect();
-        let text = parameters(p, &cameras);
-        let bytes = match OutputKind::of(path)? {
-            OutputKind::Png => {
-                encode_png_frames(&refs, background, &[("voxray", &text)], FRAME_MS)?
-            }
-            kind => refs[0].encode(kind, background)?,
-        };
-        staged.add(path, &bytes)?;
     }
-    let report = stats(p, frames)?;
-    if let Some(path) = &job.stats {
-        staged.add(path, report.as_bytes())?;
-    }
-    staged.commit()?;
-    Ok(report)
-}
 
-/// The `--stats` report of one volume's frames: the first frame's fields
-/// (as a single render reports them), the read time, the resolved scene,
-/// and every frame's own statistics and camera.
-fn stats(p: &super::prepare::Prepared, frames: &[Rendered]) -> Result<String> {
-    let Some(first) = frames.first() else {
-        bail!("no frame was rendered");
-    };
-    let mut value = serde_json::to_value(&first.stats)?;
-    value["read_ms"] = json!(p.read_ms);
-    value["resolved"] = p.resolved.clone();
-    let each: Result<Vec<serde_json::Value>> = frames
-        .iter()
-        .map(|f| {
-            let mut v = serde_json::to_value(&f.stats)?;
-            v["camera"] = f.camera.clone();
-            Ok(v)
-        })
-        .collect();
-    value["frames"] = json!(each?);
-    Ok(serde_json::to_string_pretty(&value)? + "\n")
+    /// The resolved parameters with this frame's camera (or every camera).
+    fn parameters(&self, camera: Option<&serde_json::Value>) -> String {
+        let mut value = self.p.resolved.clone();
+        match camera {
+            Some(one) => value["camera"] = one.clone(),
+            None => {
+                value["cameras"] =
+                    json!(self.frames.iter().map(|f| &f["camera"]).collect::<Vec<_>>())
+            }
+        }
+        value.to_string()
+    }
+
+    fn add(&mut self, frame: Frame, stats: FrameStats, camera: serde_json::Value) -> Result<()> {
+        let background = self.job.scene.background.map(|c| c as f32);
+        let index = self.frames.len();
+        if self.job.images.len() > 1 {
+            let path = &self.job.images[index];
+            let bytes = match OutputKind::of(path)? {
+                OutputKind::Png => {
+                    frame.encode_png(background, &[("voxray", &self.parameters(Some(&camera)))])?
+                }
+                kind => frame.encode(kind, background)?,
+            };
+            self.staged.add(path, &bytes)?;
+        } else if OutputKind::of(&self.job.images[0])? == OutputKind::Png {
+            self.size = (frame.width, frame.height);
+            self.rgb.push(frame.rgb(background));
+        } else {
+            self.staged.add(
+                &self.job.images[0],
+                &frame.encode(OutputKind::Exr, background)?,
+            )?;
+        }
+        self.ms += stats.wall_ms;
+        let mut each = serde_json::to_value(&stats)?;
+        each["camera"] = camera;
+        self.frames.push(each);
+        self.first.get_or_insert(stats);
+        Ok(())
+    }
+
+    /// Writes the animated PNG, the `--stats` report; renames everything
+    /// into place. Returns the report and the frames' rendering time.
+    fn finish(mut self) -> Result<(String, f64)> {
+        if !self.rgb.is_empty() {
+            let camera = (self.frames.len() == 1).then(|| self.frames[0]["camera"].clone());
+            let text = self.parameters(camera.as_ref());
+            let bytes = encode_rgb_png(self.size, &self.rgb, &[("voxray", &text)], FRAME_MS)?;
+            self.staged.add(&self.job.images[0], &bytes)?;
+        }
+        let Some(first) = &self.first else {
+            bail!("no frame was rendered");
+        };
+        // A single render's fields (the first frame's), then every frame's.
+        let mut value = serde_json::to_value(first)?;
+        value["read_ms"] = json!(self.p.read_ms);
+        value["resolved"] = self.p.resolved.clone();
+        value["frames"] = json!(self.frames);
+        let report = serde_json::to_string_pretty(&value)? + "\n";
+        if let Some(path) = &self.job.stats {
+            self.staged.add(path, report.as_bytes())?;
+        }
+        self.staged.commit()?;
+        Ok((report, self.ms))
+    }
 }

@@ -28,11 +28,17 @@ struct SceneOnly {
 /// A command-line error in one line: clap's message and hints, without the
 /// blank lines, the `error: ` prefix and the `--help` tip.
 pub fn one_line(e: &clap::Error) -> String {
+    message_of(e, false)
+}
+
+/// `one_line`, less the usage line when the caller is no command line.
+fn message_of(e: &clap::Error, hosted: bool) -> String {
     let text = e.render().to_string();
     let lines: Vec<&str> = text
         .lines()
         .map(str::trim)
         .filter(|l| !l.is_empty() && !l.starts_with("For more information"))
+        .filter(|l| !(hosted && l.starts_with("Usage:")))
         .collect();
     let line = lines.join(" ");
     line.strip_prefix("error: ").unwrap_or(&line).to_string()
@@ -44,9 +50,9 @@ pub fn parse_scene<S: AsRef<str>>(tokens: &[S]) -> Result<(SceneArgs, Given)> {
     let tokens = tokens.iter().map(|t| t.as_ref().to_string());
     let matches = SceneOnly::command()
         .try_get_matches_from(tokens)
-        .map_err(|e| anyhow!(one_line(&e)))?;
+        .map_err(|e| anyhow!(message_of(&e, true)))?;
     let scene = SceneOnly::from_arg_matches(&matches)
-        .map_err(|e| anyhow!(one_line(&e)))?
+        .map_err(|e| anyhow!(message_of(&e, true)))?
         .scene;
     Ok((scene, Given::of(&matches)))
 }

@@ -137,11 +137,14 @@ pub fn check_outputs(outputs: &[&Path], inputs: &[PathBuf]) -> Result<()> {
 
 fn render(args: &RenderArgs, given: &Given) -> Result<()> {
     let views = frames::views(args)?;
-    if views.len() > 1
-        || args.cameras.is_some()
-        || !args.more.is_empty()
-        || frames::numbered(&args.output)
-    {
+    let stem = |p: &Path| p.to_string_lossy().contains("{stem}");
+    let stats_stem = args
+        .stats
+        .as_ref()
+        .and_then(|s| s.as_deref())
+        .is_some_and(stem);
+    let many = views.len() > 1 || args.cameras.is_some() || !args.more.is_empty();
+    if many || frames::numbered(&args.output) || stem(&args.output) || stats_stem {
         return frames::render(args, given, &views);
     }
     let mut time = timeline::Timeline::new();

@@ -303,48 +303,35 @@ pub fn prepare(args: &SceneArgs, gpu: &Gpu, given: &super::Given) -> Result<Prep
     })
 }
 
-/// A scene resolved against its volume's data.
-pub struct Resolved {
-    pub scene: Scene,
-    pub camera: Camera,
-    pub size: (u32, u32),
-    /// Every parameter as resolved, for `--stats` (see [`Prepared`]).
-    pub resolved: serde_json::Value,
-    /// The defaults chosen, one note each (none with `--quiet`).
-    pub chosen: Vec<String>,
-}
-
-/// The scene `args` describe `over` a volume: defaults from the data and
-/// its histogram, every option checked, options the scene would ignore
-/// refused when `given`.
-pub fn resolve(args: &SceneArgs, given: &super::Given, over: &Over) -> Result<Resolved> {
-    let (mode, volume) = (args.mode, over.volume);
-    let camera = camera(args)?;
-    let d = defaults(args, mode, over)?;
-    let (tf, iso) = (d.tf.clone(), d.iso);
-    // Measured on lavapipe: skipping pays where empty bricks are static
-    // (composite, iso, distance, average); for MIP/MinIP the per-brick
-    // bookkeeping cost more than the samples it saved (README, performance).
+/// The scene of `args` with `d`'s defaults, in a volume whose box is `extent`.
+fn scene(args: &SceneArgs, d: &Defaults, extent: [f64; 3]) -> Result<Scene> {
+    // Measured on lavapipe: skipping pays where empty bricks are static and
+    // rays stop early or spend their samples in few bricks (composite, iso,
+    // distance); for MIP/MinIP the per-brick bookkeeping cost more than the
+    // samples it saved, and for average (a DRR: air is the data minimum, the
+    // walk is paid, few samples are saved) 592 ms against 349 ms without
+    // (chest CT, 256², benches/batch.py) (README, performance).
     let skip = match args.skip {
         Skip::On => true,
         Skip::Off => false,
-        Skip::Auto => !matches!(mode, Mode::Mip | Mode::Minip),
+        Skip::Auto => !matches!(args.mode, Mode::Mip | Mode::Minip | Mode::Average),
     };
-    let scene = Scene {
-        mode,
-        tf,
+    let light = match args.light {
+        Light::Headlight => None,
+        Light::Toward(dir) => Some(dir),
+    };
+    Ok(Scene {
+        mode: args.mode,
+        tf: d.tf.clone(),
         step: args.step,
-        iso,
+        iso: d.iso,
         shading: args.shading == OnOff::On,
         lighting: Lighting {
             ambient: args.ambient,
             diffuse: args.diffuse,
             specular: args.specular,
             shininess: args.shininess,
-            toward_light: match args.light {
-                Light::Headlight => None,
-                Light::Toward(dir) => Some(dir),
-            },
+            toward_light: light,
         },
         early_exit: args.early_exit,
         skip,
@@ -363,9 +350,30 @@ pub fn resolve(args: &SceneArgs, given: &super::Given, over: &Over) -> Result<Re
             .transpose()?
             .map(std::sync::Arc::new),
         refine: args.refine,
-        crop: crop(args, volume.extent())?,
+        crop: crop(args, extent)?,
         slab: args.slab,
-    };
+    })
+}
+
+/// A scene resolved against its volume's data.
+pub struct Resolved {
+    pub scene: Scene,
+    pub camera: Camera,
+    pub size: (u32, u32),
+    /// Every parameter as resolved, for `--stats` (see [`Prepared`]).
+    pub resolved: serde_json::Value,
+    /// The defaults chosen, one note each (none with `--quiet`).
+    pub chosen: Vec<String>,
+}
+
+/// The scene `args` describe `over` a volume: defaults from the data and
+/// its histogram, every option checked, options the scene would ignore
+/// refused when `given`.
+pub fn resolve(args: &SceneArgs, given: &super::Given, over: &Over) -> Result<Resolved> {
+    let volume = over.volume;
+    let camera = camera(args)?;
+    let d = defaults(args, args.mode, over)?;
+    let scene = scene(args, &d, volume.extent())?;
     scene.validate()?;
     let camera = Camera {
         target: match args.fit {

@@ -59,7 +59,12 @@ impl Frame {
     /// The bytes of an 8-bit RGB PNG over `background` carrying `text` as
     /// iTXt chunks (keyword, UTF-8 text): how a render records its parameters.
     pub fn encode_png(&self, background: [f32; 3], text: &[(&str, &str)]) -> Result<Vec<u8>> {
-        encode_png_frames(&[self], background, text, 0)
+        encode_rgb_png((self.width, self.height), &[self.rgb(background)], text, 0)
+    }
+
+    /// The frame over `background` as 8-bit RGB bytes, row 0 first.
+    pub fn rgb(&self, background: [f32; 3]) -> Vec<u8> {
+        self.over(background).into_iter().flatten().collect()
     }
 
     /// The file bytes of `.png` (8-bit over `background`) or `.exr` (linear RGBA32F).
@@ -90,30 +95,25 @@ impl Frame {
     }
 }
 
-/// The bytes of an 8-bit RGB PNG of `frames` over `background` with `text`
-/// as iTXt chunks: one frame is a still image, more an animated PNG (APNG)
-/// that loops, showing each frame `delay_ms`. Viewers without APNG show the
-/// first frame.
-pub fn encode_png_frames(
-    frames: &[&Frame],
-    background: [f32; 3],
+/// The bytes of an 8-bit RGB PNG of `frames` (each `size`, as
+/// [`Frame::rgb`] gives them) with `text` as iTXt chunks: one frame is a
+/// still image, more an animated PNG (APNG) that loops, showing each frame
+/// `delay_ms`. Viewers without APNG show the first frame.
+pub fn encode_rgb_png(
+    size: (u32, u32),
+    frames: &[Vec<u8>],
     text: &[(&str, &str)],
     delay_ms: u16,
 ) -> Result<Vec<u8>> {
     let fail = |e: png::EncodingError| Error::Scene(format!("encoding the image: {e}"));
-    let Some(first) = frames.first() else {
-        return Err(Error::Internal("an image of no frames".into()));
-    };
-    if frames
-        .iter()
-        .any(|f| (f.width, f.height) != (first.width, first.height))
-    {
+    let bytes_per_frame = size.0 as usize * size.1 as usize * 3;
+    if frames.is_empty() || frames.iter().any(|f| f.len() != bytes_per_frame) {
         return Err(Error::Scene(
             "the frames of an animated PNG must share one size".into(),
         ));
     }
     let mut bytes = Vec::new();
-    let mut encoder = png::Encoder::new(&mut bytes, first.width, first.height);
+    let mut encoder = png::Encoder::new(&mut bytes, size.0, size.1);
     encoder.set_color(png::ColorType::Rgb);
     encoder.set_depth(png::BitDepth::Eight);
     // fdeflate: several times faster than the default level, files
@@ -131,9 +131,8 @@ pub fn encode_png_frames(
             .map_err(fail)?;
     }
     let mut writer = encoder.write_header().map_err(fail)?;
-    for frame in frames {
-        let rgb: Vec<u8> = frame.over(background).into_iter().flatten().collect();
-        writer.write_image_data(&rgb).map_err(fail)?;
+    for rgb in frames {
+        writer.write_image_data(rgb).map_err(fail)?;
     }
     writer.finish().map_err(fail)?;
     Ok(bytes)

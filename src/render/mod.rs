@@ -19,7 +19,7 @@ pub use scene::{camera, presets, tf2d, transfer};
 
 pub use bricks::Brick;
 pub use camera::{Camera, RayFrame, ViewAxis};
-pub use frame::{encode_png_frames, Frame, OutputKind};
+pub use frame::{encode_rgb_png, Frame, OutputKind};
 pub use gpu::Gpu;
 pub use renderer::{Renderer, MAX_IMAGE_SIDE};
 pub use scene::{Classification, Compositing, Gradients, Lighting, Mode, Sampling, Scene, Shadows};

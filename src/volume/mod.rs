@@ -22,6 +22,29 @@ pub use raw::{DType, RawLayout};
 
 use crate::error::{Error, Result};
 
+/// The extensions [`Volume::read`] reads by (and `.nii.gz`).
+const EXTENSIONS: [&str; 10] = [
+    "nrrd", "nhdr", "nii", "hdr", "mha", "mhd", "json", "raw", "dcm", "dicom",
+];
+
+/// A volume file's name less its extensions (`scan.nii.gz` → `scan`); a
+/// folder's name.
+pub fn file_stem(path: &Path) -> String {
+    let name = path
+        .file_name()
+        .map_or_else(|| "volume".into(), |n| n.to_string_lossy().into_owned());
+    let has = |e: &String| {
+        let at = name.len().saturating_sub(e.len());
+        at > 0 && name.is_char_boundary(at) && name[at..].eq_ignore_ascii_case(e)
+    };
+    let cut = std::iter::once("nii.gz")
+        .chain(EXTENSIONS)
+        .map(|e| format!(".{e}"))
+        .find(has)
+        .map_or(0, |e| e.len());
+    name[..name.len() - cut].to_string()
+}
+
 /// Refuse volumes over this many voxels before allocating (2^34 ≈ 17 G voxels).
 pub const MAX_VOXELS: u64 = 1 << 34;
 
@@ -107,7 +130,8 @@ impl Volume {
             std::io::ErrorKind::NotFound => Error::volume(path, "no such file"),
             _ => Error::volume(path, crate::output::io_message(&e)),
         })?;
-        let known = ["nrrd", "nhdr", "nii", "hdr", "mha", "mhd", "json", "raw"];
+        // A folder is a DICOM series unless it is named like a file.
+        let known = &EXTENSIONS[..8];
         if meta.is_dir() && known.contains(&ext.as_str()) {
             return Err(Error::volume(
                 path,
