@@ -48,17 +48,40 @@ def python(code):
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def overhead(repeat):
+def bench_rows(args, repeat):
     with tempfile.TemporaryDirectory() as tmp:
         report = Path(tmp) / "bench.json"
         subprocess.run(
-            [VOXRAY, "bench", CT, *SCENE, "--steps", "0.5", "--repeat", str(repeat), "--json", report],
+            [VOXRAY, "bench", *args, "--steps", "0.5", "--repeat", str(repeat), "--json", report],
             check=True,
             stdout=subprocess.DEVNULL,
         )
-        rows = json.loads(report.read_text())
-    # The row with skipping as `--skip auto` chose it (on, for average).
-    row = next(r for r in rows if r["skip"])
+        return json.loads(report.read_text())
+
+
+def small_overhead(repeat):
+    """The same on a frame of a few ms (a 64³ head, MIP, 64²): the
+    overhead in ms, where the frame's own noise is small."""
+    rows = bench_rows(["--phantom", "head", "--phantom-size", "64", "--mode", "mip", "--size", "64x64",
+                       "--elevation", "0", "-q"], repeat)
+    ours = python(f"""
+import json, time, statistics, voxray
+r = voxray.Renderer(voxray.phantom("head", 64))
+o = dict(mode="mip", size=(64, 64), elevation=0, step=0.5)
+r.render(**o)
+t = []
+for _ in range({repeat}):
+    s = time.perf_counter(); r.render(**o); t.append((time.perf_counter() - s) * 1e3)
+print(json.dumps(statistics.median(t)))
+""")
+    row = next(r for r in rows if not r["skip"])  # --skip auto: off for MIP
+    return {"bench_wall_ms": row["median_wall_ms"], "python_ms": ours}
+
+
+def overhead(repeat):
+    rows = bench_rows([CT, *SCENE], repeat)
+    # The row with skipping as `--skip auto` chooses it (off, for average).
+    row = next(r for r in rows if not r["skip"])
     ours = python(f"""
 import json, time, statistics, voxray
 r = voxray.Renderer(voxray.load({str(CT)!r}))
@@ -69,10 +92,10 @@ for _ in range({repeat}):
     s = time.perf_counter(); r.render(**o); t.append((time.perf_counter() - s) * 1e3)
 print(json.dumps(statistics.median(t)))
 """)
-    off = next(r for r in rows if not r["skip"])
+    on = next(r for r in rows if r["skip"])
     return {
         "bench_wall_ms": row["median_wall_ms"],
-        "bench_wall_ms_without_skip": off["median_wall_ms"],
+        "bench_wall_ms_with_skip": on["median_wall_ms"],
         "python_ms": ours,
     }
 
@@ -135,6 +158,7 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         if wanted("overhead"):
             r["overhead"] = overhead(a.repeat)
+            r["small_overhead"] = small_overhead(4 * a.repeat)
         if wanted("orbit"):
             frames = Path(tmp) / "orbit"
             frames.mkdir()
@@ -149,12 +173,16 @@ def main():
             r[f"cli_calls{a.calls}_s"] = cli_calls(a.calls, tmp)
     saved.write_text(json.dumps(r, indent=2))
     o = r["overhead"]
+    r.setdefault("small_overhead", {"bench_wall_ms": float("nan"), "python_ms": float("nan")})
     pm = r["plastimatch_exact36_s"]
     rows = [
         ("warm DRR frame, `voxray bench` (render wall)", f"{o['bench_wall_ms']:.1f} ms", ""),
-        ("warm DRR frame, `voxray bench --skip off`", f"{o['bench_wall_ms_without_skip']:.1f} ms", ""),
+        ("warm DRR frame, `voxray bench --skip on`", f"{o['bench_wall_ms_with_skip']:.1f} ms", ""),
         ("warm DRR frame, Python `Renderer.render`", f"{o['python_ms']:.1f} ms",
          f"overhead {o['python_ms'] - o['bench_wall_ms']:+.1f} ms"),
+        ("warm 64² MIP of a 64³ head, `voxray bench`", f"{r['small_overhead']['bench_wall_ms']:.2f} ms", ""),
+        ("warm 64² MIP of a 64³ head, Python", f"{r['small_overhead']['python_ms']:.2f} ms",
+         f"overhead {r['small_overhead']['python_ms'] - r['small_overhead']['bench_wall_ms']:+.2f} ms"),
         ("36 DRRs: one `voxray render --orbit 36`", f"{r['cli_orbit36_s']:.2f} s",
          f"{pm / r['cli_orbit36_s']:.2f}× plastimatch" if pm else ""),
         ("36 DRRs: one Python process, one Renderer", f"{r['python_orbit36']['process_s']:.2f} s "

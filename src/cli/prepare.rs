@@ -309,7 +309,7 @@ fn scene(args: &SceneArgs, d: &Defaults, extent: [f64; 3]) -> Result<Scene> {
     // rays stop early or spend their samples in few bricks (composite, iso,
     // distance); for MIP/MinIP the per-brick bookkeeping cost more than the
     // samples it saved, and for average (a DRR: air is the data minimum, the
-    // walk is paid, few samples are saved) 592 ms against 349 ms without
+    // walk is paid, few samples are saved) 592–722 ms against 349–436 ms without
     // (chest CT, 256², benches/batch.py) (README, performance).
     let skip = match args.skip {
         Skip::On => true,
