@@ -322,3 +322,40 @@ fn placed_cameras_and_roll() {
     );
     close(along.dir_dy.normalize(), DVec3::Z, "stand-in up");
 }
+
+/// A framed box (a content box, a crop) frames as the same box at the
+/// origin, moved by its corner: every ray direction and pixel step equal,
+/// every origin shifted by the corner. (A size taken as `hi + lo` instead of
+/// `hi − lo` would agree only for a box at the origin.)
+#[test]
+fn a_target_frames_like_the_same_box_moved() {
+    let lo = DVec3::new(3.0, -2.0, 5.0);
+    let size = DVec3::new(10.0, 6.0, 4.0);
+    let extent = [40.0; 3];
+    let cameras = [
+        Camera::default(),
+        Camera {
+            orthographic: true,
+            azimuth: 50.0,
+            ..Camera::default()
+        },
+        Camera {
+            view: Some(ViewAxis::Y),
+            ..Camera::default()
+        },
+    ];
+    for camera in cameras {
+        let at = |corner: DVec3| {
+            let target = Some([corner.to_array(), (corner + size).to_array()]);
+            Camera { target, ..camera }.frame(extent, 64, 48)
+        };
+        let (moved, home) = (at(lo), at(DVec3::ZERO));
+        for (px, py) in [(0, 0), (63, 0), (20, 30), (63, 47)] {
+            let (o, d) = moved.ray(px, py, 64, 48);
+            let (o0, d0) = home.ray(px, py, 64, 48);
+            close(d, d0, &format!("{camera:?} direction at {px},{py}"));
+            close(o, o0 + lo, &format!("{camera:?} origin at {px},{py}"));
+        }
+        close(moved.focus, home.focus + lo, "focus");
+    }
+}
