@@ -168,6 +168,36 @@ fn devices_lists_at_least_one() {
     assert!(String::from_utf8_lossy(&o.stdout).starts_with("0: "));
 }
 
+/// A number picks a device by index only: past the last device it is
+/// refused, though a device's name ("llvmpipe (LLVM 15.0.6, 256 bits)")
+/// may hold the digits.
+#[test]
+fn a_device_number_is_an_index() {
+    let listed = String::from_utf8_lossy(&voxray(&["devices"]).stdout)
+        .lines()
+        .count();
+    let past = listed.to_string();
+    let out = scratch("device.png");
+    let args = [
+        "render",
+        "--phantom",
+        "blob",
+        "--phantom-size",
+        "8",
+        "--size",
+        "8x8",
+    ];
+    let o = voxray(&[&args[..], &["--device", &past, "-o", out.to_str().unwrap()]].concat());
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let first = voxray(&[&args[..], &["--device", "0", "-o", out.to_str().unwrap()]].concat());
+    assert!(first.status.success());
+}
+
 #[test]
 fn bad_inputs_fail_cleanly_without_output() {
     let out = scratch("bad.png");

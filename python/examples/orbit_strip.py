@@ -17,7 +17,7 @@ CT = REPO.parent / "shared/data/ct_lung1_pyradiomics/lung1_image.nrrd"
 
 renderer = voxray.Renderer(voxray.load(CT))
 # Bone (CT-Bone, the default for a CT) around the patient, then two DRRs.
-views = renderer.render_many(voxray.orbit(4, elevation=10), size=(160, 160), zoom=1.2)
+views = renderer.render_many(voxray.orbit(4, start=0, elevation=10), size=(160, 160), zoom=1.2)
 drrs = renderer.render_many(
     [dict(view="anterior"), dict(view="left")], mode="average", size=(160, 160), zoom=1.2
 )

@@ -17,6 +17,10 @@ pub fn to_py(e: &anyhow::Error) -> PyErr {
         }
         if let Some(error) = cause.downcast_ref::<Error>() {
             return match error {
+                // A file that is not there (a detached data file, a slice).
+                Error::Volume { path, .. } if std::fs::symlink_metadata(path).is_err() => {
+                    PyErr::from(std::io::Error::new(std::io::ErrorKind::NotFound, message))
+                }
                 Error::Volume { .. }
                 | Error::InvalidVolume(_)
                 | Error::TransferFunction(_)

@@ -55,15 +55,53 @@ fn flag(token: &str) -> &str {
     token.split_once('=').map_or(token, |(f, _)| f)
 }
 
+/// What a camera's keyword replaces of the call's besides itself, as the
+/// command line's `--cameras` does: angles replace a view or position, a
+/// view angles and a position, a position a view.
+const REPLACES: [(&str, &[&str]); 5] = [
+    ("--azimuth", &["--view", "--camera-position"]),
+    ("--elevation", &["--view", "--camera-position"]),
+    (
+        "--view",
+        &[
+            "--azimuth",
+            "--elevation",
+            "--camera-position",
+            "--focal-point",
+            "--up",
+        ],
+    ),
+    ("--camera-position", &["--view"]),
+    ("--focal-point", &["--view"]),
+];
+
 /// `base`'s camera tokens with every camera keyword `view` gives replaced
-/// by its tokens (one that says None or False drops the base's).
+/// by its tokens (one that says None or False drops the base's), and what
+/// they replace (`REPLACES`) dropped.
 fn merged(base: &[String], view: &Tokens) -> Vec<String> {
-    let replaced = |t: &&String| view.camera_flags.iter().any(|f| f == flag(t));
+    let gone = |f: &str| {
+        view.camera_flags.iter().any(|g| {
+            g == f
+                || REPLACES
+                    .iter()
+                    .any(|(by, what)| by == g && what.contains(&f))
+        })
+    };
+    let replaced = |t: &&String| gone(flag(t));
     base.iter()
         .filter(|t| !replaced(t))
         .chain(&view.camera)
         .cloned()
         .collect()
+}
+
+/// `e` said of camera `i` of a `render_many`.
+fn in_camera(py: Python<'_>, i: usize, e: PyErr) -> PyErr {
+    let message = format!("camera {i}: {}", e.value(py));
+    match e.is_instance_of::<PyTypeError>(py) {
+        true => PyTypeError::new_err(message),
+        false => PyValueError::new_err(message),
+    }
 }
 
 /// A pixel as returned: premultiplied linear RGBA, or opaque over
@@ -153,22 +191,29 @@ impl Renderer {
     ) -> PyResult<Bound<'py, PyArray4<f32>>> {
         let tokens = Tokens::of(options, false)?;
         let mut views = Vec::new();
-        for camera in cameras.try_iter()? {
+        for (i, camera) in cameras.try_iter()?.enumerate() {
             let camera = camera?;
             let camera = camera
                 .cast::<PyDict>()
                 .map_err(|_| PyTypeError::new_err("each camera is a dict of camera keywords"))?;
-            if let Some(key) = camera
-                .keys()
-                .iter()
-                .filter_map(|k| k.extract::<String>().ok())
-                .find(|k| role(k) != Role::Camera)
-            {
+            let view = Tokens::of(Some(camera), false).map_err(|e| in_camera(py, i, e))?;
+            if !view.scene.is_empty() || view.tf.is_some() {
+                let key = camera
+                    .keys()
+                    .iter()
+                    .filter_map(|k| k.extract::<String>().ok())
+                    .find(|k| role(k) != Role::Camera)
+                    .unwrap_or_default();
                 return Err(PyTypeError::new_err(format!(
-                    "'{key}' is not a camera keyword: give it to render_many itself"
+                    "camera {i}: '{key}' is not a camera keyword: give it to render_many itself"
                 )));
             }
-            views.push(Tokens::of(Some(camera), false)?);
+            views.push(view);
+        }
+        if views.is_empty() {
+            return Err(PyValueError::new_err(
+                "render_many needs at least one camera",
+            ));
         }
         let n = views.len();
         let (data, (w, h)) = self
@@ -264,6 +309,9 @@ struct Plan {
     camera: Camera,
     size: (u32, u32),
     background: Option<[f64; 3]>,
+    /// What `--stats` says of the frame beyond its own statistics: the
+    /// resolved parameters (this camera's), the defaults chosen.
+    record: serde_json::Value,
 }
 
 impl State {
@@ -276,14 +324,19 @@ impl State {
         let resolved = self.resolved(volume, tokens, &camera, (&args, &given))?;
         let scene = resolved.scene.clone();
         let target = resolved.camera.target;
+        let mut parameters = resolved.resolved.clone();
+        let chosen = resolved.chosen.clone();
         let (camera, size) =
             host::frame(&args, target, volume.inner.extent()).map_err(|e| to_py(&e))?;
+        parameters["camera"] = host::camera_json(&camera, &args);
+        parameters["size"] = serde_json::json!([size.0, size.1]);
         let background = given.has("background").then_some(args.background);
         Ok(Plan {
             scene,
             camera,
             size,
             background,
+            record: serde_json::json!({ "resolved": parameters, "chose": chosen }),
         })
     }
 
@@ -318,9 +371,11 @@ impl State {
                 Gpu::check_validation(log).map_err(from_voxray)?;
             }
             out.extend(pixels(&frame, plan.background));
-            let stats = serde_json::to_string(&stats);
-            self.stats
-                .push(stats.map_err(|e| PyValueError::new_err(e.to_string()))?);
+            let json_error = |e: serde_json::Error| PyValueError::new_err(e.to_string());
+            let mut stats = serde_json::to_value(&stats).map_err(json_error)?;
+            stats["resolved"] = plan.record["resolved"].clone();
+            stats["chose"] = plan.record["chose"].clone();
+            self.stats.push(stats.to_string());
         }
         Ok((out, size))
     }

@@ -7,7 +7,7 @@ use numpy::{Element, IntoPyArray, PyArray3, PyArrayDyn, PyArrayMethods, PyUntype
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use voxray::volume::{DType, Phantom};
+use voxray::volume::{DType, Phantom, Placement};
 
 use crate::errors::{from_voxray, to_py};
 use crate::options::Tokens;
@@ -56,6 +56,16 @@ fn voxels<T: Element + Copy + Into<f64>>(
             .map_err(|_| PyValueError::new_err("a side of over 2^32 voxels"))
     };
     let dims = [side(0)?, side(1)?, side(2)?];
+    // A finite value past f32 would be held as ±Inf: refused as the readers refuse it.
+    if let Some(&v) = view.iter().find(|&&v| {
+        let v: f64 = v.into();
+        v.is_finite() && v.abs() > f32::MAX as f64
+    }) {
+        return Err(PyValueError::new_err(format!(
+            "a voxel is {}, beyond the 32-bit float range voxray holds values in",
+            v.into()
+        )));
+    }
     let data = match view.as_slice() {
         Some(contiguous) => contiguous.iter().map(|&v| v.into() as f32).collect(),
         None => view.iter().map(|&v| v.into() as f32).collect(),
@@ -146,7 +156,14 @@ impl Volume {
         }
         let (spacing, directions, origin) = placement;
         let volume = match directions {
-            Some(d) => voxray::volume::Volume::oriented(data, (dims, spacing, origin), dtype, d),
+            Some(d) => {
+                let placement = Placement {
+                    dims,
+                    spacing,
+                    origin,
+                };
+                voxray::volume::Volume::oriented(data, placement, dtype, d)
+            }
             None => voxray::volume::Volume::new(dims, spacing, dtype, data).map(|mut v| {
                 v.origin = origin;
                 v
@@ -182,7 +199,8 @@ impl Volume {
         self.inner.dtype.name()
     }
 
-    /// How the source's index axes lay before turning to LPS (e.g. "RAS").
+    /// How the source's index axes lay before they were turned to LPS (e.g.
+    /// "RAS" for a NIfTI): the grid itself (`to_numpy`) is LPS already.
     #[getter]
     fn orientation(&self) -> Option<String> {
         self.inner.orientation.map(|o| o.code())

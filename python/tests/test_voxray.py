@@ -115,14 +115,16 @@ def test_axes_and_memory_order_give_the_same_grid():
 
 
 def test_many_frames_equal_single_frames(field):
-    cameras = voxray.orbit(4, elevation=15)
-    stack = field.render_many(cameras, mode="composite", size=(32, 24))
+    cameras = voxray.orbit(4)
+    stack = field.render_many(cameras, mode="composite", size=(32, 24), elevation=15)
     assert stack.shape == (4, 24, 32, 4)
     assert len(voxray.stats(field)) == 4
     assert [s["image"] for s in voxray.stats(field)] == [[32, 24]] * 4
+    assert [s["resolved"]["camera"]["azimuth"] for s in voxray.stats(field)] == [30, 120, 210, 300]
+    assert all(s["resolved"]["camera"]["elevation"] == 15 for s in voxray.stats(field))
     fresh = voxray.Renderer(voxray.Volume(FIELD))
     for camera, frame in zip(cameras, stack):
-        assert np.array_equal(frame, fresh.render(mode="composite", size=(32, 24), **camera))
+        assert np.array_equal(frame, fresh.render(mode="composite", size=(32, 24), elevation=15, **camera))
     assert not np.array_equal(stack[0], stack[1]), "the cameras differ"
 
 
@@ -135,6 +137,23 @@ def test_a_camera_replaces_every_camera_keyword_it_names(field):
     assert np.array_equal(stack[0], perspective)
     assert np.array_equal(stack[1], ortho)
     assert not np.array_equal(perspective, ortho)
+
+
+def test_a_cameras_view_replaces_the_calls_angles(field):
+    """As `--cameras` does: a camera's view replaces the call's azimuth,
+    its azimuth the call's view."""
+    coronal = field.render(mode="mip", size=(16, 16), view="coronal")
+    turned = field.render(mode="mip", size=(16, 16), azimuth=75)
+    stack = field.render_many([{"view": "coronal"}, {}], mode="mip", size=(16, 16), azimuth=75)
+    assert np.array_equal(stack[0], coronal) and np.array_equal(stack[1], turned)
+    stack = field.render_many([{"azimuth": 75}], mode="mip", size=(16, 16), view="coronal")
+    assert np.array_equal(stack[0], turned)
+    with pytest.raises(TypeError, match="camera 1: unexpected keyword argument 'azimut'"):
+        field.render_many([{}, {"azimut": 3}])
+    with pytest.raises(ValueError, match="at least one camera"):
+        field.render_many([])
+    with pytest.raises(ValueError, match="at least one frame"):
+        voxray.orbit(0)
 
 
 def test_keywords_mean_what_their_flags_mean(field):
@@ -215,6 +234,12 @@ def test_errors_name_what_is_wrong(field, tmp_path):
         field.render(mode="mip", early_exit=0.5)
     with pytest.raises(ValueError, match="NaN"):
         voxray.Volume(np.full((4, 4, 4), np.nan, dtype=np.float32))
+    with pytest.raises(ValueError, match="beyond the 32-bit float range"):
+        voxray.Volume(np.full((2, 2, 2), 1e300))
+    detached = tmp_path / "detached.nhdr"
+    detached.write_text("NRRD0004\ntype: uint8\ndimension: 3\nsizes: 2 2 2\nencoding: raw\ndata file: gone.raw\n")
+    with pytest.raises(FileNotFoundError, match="gone.raw"):
+        voxray.load(detached)
     with pytest.raises(ValueError, match="3D"):
         voxray.Volume(np.zeros((4, 4), dtype=np.float32))
     with pytest.raises(TypeError, match="complex"):

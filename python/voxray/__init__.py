@@ -60,14 +60,20 @@ def from_sitk(image):
     return Volume(data, spacing=image.GetSpacing(), origin=image.GetOrigin(), directions=d.T)
 
 
-def orbit(n, elevation=20.0, start=0.0, **camera):
-    """``n`` cameras around the vertical axis, ``360/n`` degrees apart, for
-    :meth:`Renderer.render_many`."""
-    return [dict(camera, azimuth=start + 360.0 * i / n, elevation=elevation) for i in range(n)]
+def orbit(n, start=30.0, **camera):
+    """``n`` cameras around the vertical axis, ``360/n`` degrees apart from
+    azimuth ``start`` (``voxray render --orbit N`` from its default
+    ``--azimuth 30``), for :meth:`Renderer.render_many`. The elevation and
+    the rest are the call's unless given here (``elevation=10``, ...)."""
+    if int(n) != n or n < 1:
+        raise ValueError(f"an orbit has at least one frame, not {n}")
+    return [dict(camera, azimuth=start + 360.0 * i / n) for i in range(int(n))]
 
 
 def stats(renderer):
-    """The last call's frame statistics (``--stats``' fields), one dict each."""
+    """The last call's frame statistics, one dict each: ``--stats``' fields
+    of a frame, ``resolved`` (every parameter after defaults, this frame's
+    camera) and ``chose`` (the defaults voxray chose, as the CLI says them)."""
     import json
 
     return [json.loads(s) for s in renderer.last_stats()]

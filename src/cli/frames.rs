@@ -8,102 +8,14 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use serde::Deserialize;
 use serde_json::json;
 
+use super::cameras::View;
 use super::{check_outputs, host, open_gpu, prepare, Given, RenderArgs, SceneArgs};
-use crate::render::{encode_rgb_png, Frame, FrameStats, Gpu, OutputKind, Renderer, ViewAxis};
+use crate::render::{encode_rgb_png, Frame, FrameStats, Gpu, OutputKind, Renderer};
 
 /// How long an animated PNG shows each frame.
 pub const FRAME_MS: u16 = 100;
-
-/// The most bytes a camera path file may have.
-const CAMERAS_CAP: u64 = 16 << 20;
-
-/// A camera of a path file: the command line's camera options, each one
-/// optional (what a camera leaves out is the command line's).
-#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct View {
-    pub azimuth: Option<f64>,
-    pub elevation: Option<f64>,
-    pub zoom: Option<f64>,
-    pub fov: Option<f64>,
-    pub ortho: Option<bool>,
-    pub view: Option<String>,
-    pub camera_position: Option<[f64; 3]>,
-    pub focal_point: Option<[f64; 3]>,
-    pub up: Option<[f64; 3]>,
-    pub roll: Option<f64>,
-}
-
-impl View {
-    /// `args` seen by this camera. A camera's angles replace an inherited
-    /// view or position, its view an inherited position; what the command
-    /// line could not combine, a camera cannot either.
-    pub fn apply(&self, args: &SceneArgs) -> Result<SceneArgs> {
-        let angles = self.azimuth.is_some() || self.elevation.is_some();
-        let placed = self.camera_position.is_some() || self.focal_point.is_some();
-        if self.view.is_some() && (angles || placed || self.up.is_some()) {
-            bail!("a camera gives a view and angles or a position: a view is one of its own");
-        }
-        let mut a = args.clone();
-        if angles {
-            (a.view, a.camera_position) = (None, None);
-        }
-        if let Some(name) = &self.view {
-            let axis = ViewAxis::parse(name)
-                .with_context(|| format!("camera view '{name}' is not an axis view"))?;
-            (a.view, a.camera_position, a.focal_point, a.up) = (Some(axis), None, None, None);
-        }
-        if placed {
-            a.view = None;
-        }
-        let set = |to: &mut f64, from: Option<f64>| *to = from.unwrap_or(*to);
-        set(&mut a.azimuth, self.azimuth);
-        set(&mut a.elevation, self.elevation);
-        set(&mut a.zoom, self.zoom);
-        set(&mut a.fov, self.fov);
-        set(&mut a.roll, self.roll);
-        a.ortho = self.ortho.unwrap_or(a.ortho);
-        a.camera_position = self.camera_position.or(a.camera_position);
-        a.focal_point = self.focal_point.or(a.focal_point);
-        a.up = self.up.or(a.up);
-        if self.fov.is_some() && a.ortho {
-            bail!("a camera gives fov to an orthographic camera: it has no effect there");
-        }
-        Ok(a)
-    }
-}
-
-/// The frames' cameras: `--orbit`'s, the `--cameras` file's, or the
-/// command line's own.
-pub fn views(args: &RenderArgs) -> Result<Vec<View>> {
-    if let Some(n) = args.orbit {
-        let start = args.scene.azimuth;
-        return Ok((0..n)
-            .map(|i| View {
-                azimuth: Some(start + 360.0 * i as f64 / n as f64),
-                ..View::default()
-            })
-            .collect());
-    }
-    let Some(path) = &args.cameras else {
-        return Ok(vec![View::default()]);
-    };
-    let text = crate::input::read_text(path, CAMERAS_CAP)?;
-    let mut parser = serde_json::Deserializer::from_str(&text);
-    let views: Vec<View> = serde_path_to_error::deserialize(&mut parser).map_err(|e| {
-        anyhow::anyhow!(
-            "{}: a camera path is a JSON list of cameras ({e})",
-            path.display()
-        )
-    })?;
-    if views.is_empty() {
-        bail!("{}: the camera path lists no camera", path.display());
-    }
-    Ok(views)
-}
 
 /// The widest frame number a pattern may ask for (`%09d`).
 const MAX_WIDTH: usize = 9;
@@ -124,17 +36,13 @@ pub fn numbered(output: &Path) -> bool {
     frame_field(&output.to_string_lossy()).is_some()
 }
 
-/// `pattern` for frame `index` (its `%d`) of the volume `stem` (`{stem}`,
-/// put in last: a stem's own `%` is not a field).
+/// `pattern` for frame `index` (every `%d` of it) of the volume `stem`
+/// (`{stem}`, put in last: a stem's own `%` is not a field).
 fn output_path(pattern: &Path, stem: &str, index: usize) -> PathBuf {
-    let text = pattern.to_string_lossy();
-    let text = match frame_field(&text) {
-        Some((range, width)) => {
-            let number = format!("{index:0width$}");
-            format!("{}{number}{}", &text[..range.start], &text[range.end..])
-        }
-        None => text.into_owned(),
-    };
+    let mut text = pattern.to_string_lossy().into_owned();
+    while let Some((range, width)) = frame_field(&text) {
+        text.replace_range(range, &format!("{index:0width$}"));
+    }
     PathBuf::from(text.replace("{stem}", stem))
 }
 
@@ -393,5 +301,23 @@ impl<'a> Output<'a> {
         }
         self.staged.commit()?;
         Ok((report, self.ms))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn frame_numbers_fill_every_field_and_nothing_else() {
+        let path = |p: &str, stem: &str| output_path(Path::new(p), stem, 7).display().to_string();
+        assert_eq!(path("a_%03d_%d.png", "s"), "a_007_7.png");
+        assert_eq!(path("50%_%03d.png", "s"), "50%_007.png");
+        assert_eq!(path("out/{stem}_%02d.exr", "ct%1d"), "out/ct%1d_07.exr");
+        assert!(
+            !numbered(Path::new("wide_%10d.png")),
+            "over {MAX_WIDTH} digits"
+        );
+        assert!(!numbered(Path::new("pct_%s.png")));
     }
 }

@@ -93,6 +93,11 @@ pub fn load(args: &SceneArgs) -> Result<Volume> {
     Ok(read_volume(path, &args.read, Some(limit))?.downsample(args.downsample)?)
 }
 
+/// A camera as `--stats` records it.
+pub fn camera_json(camera: &Camera, args: &SceneArgs) -> serde_json::Value {
+    prepare::camera_json(camera, args.fit)
+}
+
 /// The camera and image size `args` ask for, framing `target` (the box a
 /// resolved scene frames: [`prepare::Resolved`]'s camera target) of a
 /// volume whose box is `extent`.

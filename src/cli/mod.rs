@@ -20,6 +20,7 @@ use anyhow::{bail, Context, Result};
 use serde_json::json;
 
 mod bench;
+mod cameras;
 mod defaults;
 mod frames;
 pub mod host;
@@ -136,7 +137,7 @@ pub fn check_outputs(outputs: &[&Path], inputs: &[PathBuf]) -> Result<()> {
 }
 
 fn render(args: &RenderArgs, given: &Given) -> Result<()> {
-    let views = frames::views(args)?;
+    let views = cameras::views(args)?;
     let stem = |p: &Path| p.to_string_lossy().contains("{stem}");
     let stats_stem = args
         .stats

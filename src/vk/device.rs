@@ -153,8 +153,9 @@ pub fn list_devices(instance: &Instance) -> Result<Vec<DeviceInfo>> {
 }
 
 impl Device {
-    /// Opens the device named by `selector` (an index or a case-insensitive
-    /// name fragment), or the most capable one when `selector` is `None`.
+    /// Opens the device named by `selector` (a number is an index, anything
+    /// else a case-insensitive name fragment), or the most capable one when
+    /// `selector` is `None`.
     pub fn new(instance: Arc<Instance>, selector: Option<&str>) -> Result<Arc<Self>> {
         let all = candidates(&instance)?;
         let usable: Vec<(usize, &Candidate)> = all
@@ -165,11 +166,13 @@ impl Device {
         let chosen = match selector {
             Some(sel) => {
                 let lower = sel.to_lowercase();
+                // "1" is device 1, never a name with a 1 in it.
+                let by_index = sel.trim().parse::<usize>().ok();
                 usable
                     .iter()
-                    .find(|(i, c)| {
-                        sel.parse::<usize>().ok() == Some(*i)
-                            || describe(*i, c).name.to_lowercase().contains(&lower)
+                    .find(|(i, c)| match by_index {
+                        Some(n) => n == *i,
+                        None => describe(*i, c).name.to_lowercase().contains(&lower),
                     })
                     .ok_or_else(|| Error::DeviceNotFound(sel.to_string()))?
             }

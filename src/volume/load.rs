@@ -6,7 +6,7 @@ use std::io::Read;
 use std::path::{Path, PathBuf};
 
 use super::limit::SizeLimit;
-use super::orientation::{reorient, Orientation, Placement};
+use super::orientation::{place, Orientation, Placement};
 use super::raw::{decode_chunks, DType, RawLayout};
 use super::Volume;
 use crate::error::{Error, Result};
@@ -298,13 +298,7 @@ pub(crate) fn finish(path: &Path, decoded: Decoded, options: &ReadOptions) -> Re
         })
         .transpose()
         .map_err(in_path)?;
-    let (data, placed) = match &orientation {
-        Some(o) => reorient(data, placement, o),
-        None => (data, placement),
-    };
-    let mut volume = Volume::new(placed.dims, placed.spacing, dtype, data).map_err(in_path)?;
-    volume.origin = placed.origin;
-    volume.orientation = orientation;
+    let mut volume = place(data, placement, dtype, orientation).map_err(in_path)?;
     volume.components = components;
     volume.non_finite = non_finite;
     files.dedup();

@@ -16,7 +16,7 @@ use std::path::Path;
 
 pub use limit::{SizeLimit, HOST_BYTES_PER_VOXEL};
 pub use load::{Component, NanPolicy, ReadOptions};
-pub use orientation::{Orientation, SignedAxis};
+pub use orientation::{Orientation, Placement, SignedAxis};
 pub use phantom::Phantom;
 pub use raw::{DType, RawLayout};
 

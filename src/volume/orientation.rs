@@ -87,7 +87,7 @@ impl Orientation {
 
 /// A grid's geometry: index-axis sizes, spacing, and where voxel 0 sits.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) struct Placement {
+pub struct Placement {
     pub dims: [u32; 3],
     pub spacing: [f64; 3],
     pub origin: [f64; 3],
@@ -150,41 +150,78 @@ pub(crate) fn reorient(
     (out, placed)
 }
 
+/// `data` (x fastest) on `placement`, turned by `orientation` (when there
+/// is one) so the grid runs along +x, +y, +z of its frame: what every
+/// reader and an array with directions end in.
+pub(crate) fn place(
+    data: Vec<f32>,
+    placement: Placement,
+    dtype: super::DType,
+    orientation: Option<Orientation>,
+) -> Result<super::Volume> {
+    let voxels = super::voxel_count(placement.dims)?;
+    if data.len() as u64 != voxels {
+        return Err(Error::InvalidVolume(format!(
+            "{} values for dims {:?} ({voxels} voxels)",
+            data.len(),
+            placement.dims
+        )));
+    }
+    let (data, placed) = match &orientation {
+        Some(o) => reorient(data, placement, o),
+        None => (data, placement),
+    };
+    let mut volume = super::Volume::new(placed.dims, placed.spacing, dtype, data)?;
+    volume.origin = placed.origin;
+    volume.orientation = orientation;
+    Ok(volume)
+}
+
 impl super::Volume {
     /// A volume built in memory (x fastest) whose index axes point along
     /// `directions` (rows: the i, j, k axes, in LPS) from `origin`, the first
     /// voxel's centre: turned to LPS as the readers turn a file's grid.
     pub fn oriented(
         data: Vec<f32>,
-        placement: ([u32; 3], [f64; 3], [f64; 3]),
+        placement: Placement,
         dtype: super::DType,
         directions: [[f64; 3]; 3],
     ) -> Result<super::Volume> {
-        let (dims, spacing, origin) = placement;
-        let voxels = super::voxel_count(dims)?;
-        if data.len() as u64 != voxels {
-            return Err(Error::InvalidVolume(format!(
-                "{} values for dims {dims:?} ({voxels} voxels)",
-                data.len()
-            )));
-        }
-        let orientation = Orientation::from_directions(directions)?;
-        let placement = Placement {
-            dims,
-            spacing,
-            origin,
-        };
-        let (data, placed) = reorient(data, placement, &orientation);
-        let mut volume = super::Volume::new(placed.dims, placed.spacing, dtype, data)?;
-        volume.origin = placed.origin;
-        volume.orientation = Some(orientation);
-        Ok(volume)
+        place(
+            data,
+            placement,
+            dtype,
+            Some(Orientation::from_directions(directions)?),
+        )
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// i along +y, j along +x: input voxel (i, j) = i + 3j lands at
+    /// x = j, y = i; a count short of the dims is refused, not indexed.
+    #[test]
+    fn oriented_permutes_and_checks_the_count() {
+        use crate::volume::{DType, Volume};
+        let data: Vec<f32> = (0..6).map(|v| v as f32).collect();
+        let placement = Placement {
+            dims: [3, 2, 1],
+            spacing: [1.0, 2.0, 3.0],
+            origin: [0.0; 3],
+        };
+        let turn = [[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]];
+        let v = Volume::oriented(data.clone(), placement, DType::F32, turn).unwrap();
+        assert_eq!((v.dims, v.spacing), ([2, 3, 1], [2.0, 1.0, 3.0]));
+        for i in 0..3 {
+            for j in 0..2 {
+                assert_eq!(v.at(j, i, 0), (i + 3 * j) as f32);
+            }
+        }
+        let short = Volume::oriented(data[..5].to_vec(), placement, DType::F32, turn);
+        assert!(matches!(short, Err(Error::InvalidVolume(_))));
+    }
 
     #[test]
     fn codes_follow_the_axes() {
