@@ -32,6 +32,46 @@ fn scene(gradients: Gradients, gradient_opacity: Option<[f64; 2]>, k: f64) -> Sc
     }
 }
 
+/// Orthographic cameras too (their eyes stand a fixed margin outside the
+/// box, which at k = 1e-6 is most of the way: a margin taken from the box
+/// instead would put the eye inside it): the same image in any unit.
+#[test]
+fn orthographic_views_are_invariant_to_the_spacing_unit() {
+    let (gpu, log) = common::gpu();
+    let head = Phantom::Head.generate(24).expect("phantom");
+    let cameras = [
+        Camera {
+            orthographic: true,
+            azimuth: 30.0,
+            elevation: 20.0,
+            ..Camera::default()
+        },
+        common::view_z(),
+    ];
+    let unlit = Scene {
+        shading: false,
+        ..scene(Gradients::Texture, None, 1.0)
+    };
+    for camera in cameras {
+        let base = common::render(&gpu, &head, TexelFormat::R32F, &unlit, &camera, (32, 32));
+        assert!(base.pixels.iter().filter(|p| p[3] > 0.1).count() > 100);
+        for k in UNITS {
+            let frame = common::render(
+                &gpu,
+                &scaled(&head, k),
+                TexelFormat::R32F,
+                &unlit,
+                &camera,
+                (32, 32),
+            );
+            let diff = common::max_frame_diff(&base, &frame);
+            assert!(diff <= 2e-3, "{camera:?} k={k}: {diff}");
+        }
+    }
+    drop(gpu);
+    common::assert_clean(&log);
+}
+
 /// Every pixel within 2e-3 of the k = 1 image (a few f32 ulps of camera
 /// arithmetic at another scale move a sample by ~1e-7 of a voxel; f16
 /// gradients and 8-bit outputs are far coarser). Before gradients were

@@ -140,8 +140,12 @@ impl Camera {
         let size = hi - lo;
         let centre = (lo + hi) / 2.0;
         let radius = size.length() / 2.0;
-        // Orthographic eyes stand outside the whole volume, whatever is framed.
-        let outside = DVec3::from_array(extent).length() + 1.0;
+        // Orthographic eyes stand outside the whole volume, whatever is
+        // framed: no point of it is a diagonal from a centre inside it. A
+        // margin in proportion, not in world units: an eye a unit away from
+        // a box of micrometres puts its rays' f32 origins far from their
+        // samples (tests/units.rs).
+        let outside = 1.1 * DVec3::from_array(extent).length();
         let (w, h) = (width.max(1) as f64, height.max(1) as f64);
         let zoom = self.zoom.max(1e-6);
         // Half the image's (width, height) for a world size that must fit
