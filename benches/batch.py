@@ -59,21 +59,27 @@ def bench_rows(args, repeat):
         return json.loads(report.read_text())
 
 
-def small_overhead(repeat):
-    """The same on a frame of a few ms (a 64³ head, MIP, 64²): the
-    overhead in ms, where the frame's own noise is small."""
-    rows = bench_rows(["--phantom", "head", "--phantom-size", "64", "--mode", "mip", "--size", "64x64",
-                       "--elevation", "0", "-q"], repeat)
-    ours = python(f"""
+def python_frame_ms(volume, options, repeat):
+    """The median wall time of `Renderer.render(options)` on `volume` (a
+    Python expression), after one frame that builds what the scene needs."""
+    return python(f"""
 import json, time, statistics, voxray
-r = voxray.Renderer(voxray.phantom("head", 64))
-o = dict(mode="mip", size=(64, 64), elevation=0, step=0.5)
+r = voxray.Renderer({volume})
+o = dict({options}, elevation=0, step=0.5)
 r.render(**o)
 t = []
 for _ in range({repeat}):
     s = time.perf_counter(); r.render(**o); t.append((time.perf_counter() - s) * 1e3)
 print(json.dumps(statistics.median(t)))
 """)
+
+
+def small_overhead(repeat):
+    """The same on a frame of a few ms (a 64³ head, MIP, 64²): the
+    overhead in ms, where the frame's own noise is small."""
+    rows = bench_rows(["--phantom", "head", "--phantom-size", "64", "--mode", "mip", "--size", "64x64",
+                       "--elevation", "0", "-q"], repeat)
+    ours = python_frame_ms('voxray.phantom("head", 64)', 'mode="mip", size=(64, 64)', repeat)
     row = next(r for r in rows if not r["skip"])  # --skip auto: off for MIP
     return {"bench_wall_ms": row["median_wall_ms"], "python_ms": ours}
 
@@ -82,16 +88,7 @@ def overhead(repeat):
     rows = bench_rows([CT, *SCENE], repeat)
     # The row with skipping as `--skip auto` chooses it (off, for average).
     row = next(r for r in rows if not r["skip"])
-    ours = python(f"""
-import json, time, statistics, voxray
-r = voxray.Renderer(voxray.load({str(CT)!r}))
-o = dict(mode="average", size=(256, 256), elevation=0, step=0.5)
-r.render(**o)
-t = []
-for _ in range({repeat}):
-    s = time.perf_counter(); r.render(**o); t.append((time.perf_counter() - s) * 1e3)
-print(json.dumps(statistics.median(t)))
-""")
+    ours = python_frame_ms(f"voxray.load({str(CT)!r})", 'mode="average", size=(256, 256)', repeat)
     on = next(r for r in rows if r["skip"])
     return {
         "bench_wall_ms": row["median_wall_ms"],
@@ -172,34 +169,47 @@ def main():
             r[f"python_{a.calls}"] = orbit_python(a.calls)
             r[f"cli_calls{a.calls}_s"] = cli_calls(a.calls, tmp)
     saved.write_text(json.dumps(r, indent=2))
-    o = r["overhead"]
-    r.setdefault("small_overhead", {"bench_wall_ms": float("nan"), "python_ms": float("nan")})
-    pm = r["plastimatch_exact36_s"]
-    rows = [
-        ("warm DRR frame, `voxray bench` (render wall)", f"{o['bench_wall_ms']:.1f} ms", ""),
-        ("warm DRR frame, `voxray bench --skip on`", f"{o['bench_wall_ms_with_skip']:.1f} ms", ""),
-        ("warm DRR frame, Python `Renderer.render`", f"{o['python_ms']:.1f} ms",
-         f"overhead {o['python_ms'] - o['bench_wall_ms']:+.1f} ms"),
-        ("warm 64² MIP of a 64³ head, `voxray bench`", f"{r['small_overhead']['bench_wall_ms']:.2f} ms", ""),
-        ("warm 64² MIP of a 64³ head, Python", f"{r['small_overhead']['python_ms']:.2f} ms",
-         f"overhead {r['small_overhead']['python_ms'] - r['small_overhead']['bench_wall_ms']:+.2f} ms"),
-        ("36 DRRs: one `voxray render --orbit 36`", f"{r['cli_orbit36_s']:.2f} s",
-         f"{pm / r['cli_orbit36_s']:.2f}× plastimatch" if pm else ""),
-        ("36 DRRs: one Python process, one Renderer", f"{r['python_orbit36']['process_s']:.2f} s "
-         f"({r['python_orbit36']['frames_s']:.2f} s of frames)",
-         f"{pm / r['python_orbit36']['process_s']:.2f}× plastimatch" if pm else ""),
-        ("36 DRRs: 36 `voxray render` calls", f"{r['cli_calls36_s']:.2f} s", ""),
-        ("36 DRRs: `plastimatch drr -i exact`", f"{pm:.2f} s" if pm else "not installed", ""),
-        ("36 DRRs: `plastimatch drr -i uniform`",
-         f"{r['plastimatch_uniform36_s']:.2f} s" if r["plastimatch_uniform36_s"] else "not installed", ""),
-        (f"{a.calls} DRRs: one Python Renderer", f"{r[f'python_{a.calls}']['process_s']:.2f} s", ""),
-        (f"{a.calls} DRRs: {a.calls} `voxray render` calls", f"{r[f'cli_calls{a.calls}_s']:.2f} s",
-         f"{r[f'cli_calls{a.calls}_s'] / r[f'python_{a.calls}']['process_s']:.1f}× the Renderer"),
-    ]
     print("| | time | |\n|---|---|---|")
-    for row in rows:
+    for row in table(r, a.calls):
         print("| " + " | ".join(row) + " |")
     return 0
+
+
+def table(r, calls):
+    """The rows of `r` that were measured (a part not run is left out)."""
+    pm = r.get("plastimatch_exact36_s")
+    vs_pm = lambda s: f"{pm / s:.2f}× plastimatch" if pm else ""  # noqa: E731
+    rows = {
+        "overhead": lambda o=r.get("overhead"): [
+            ("warm DRR frame, `voxray bench` (render wall)", f"{o['bench_wall_ms']:.1f} ms", ""),
+            ("warm DRR frame, `voxray bench --skip on`", f"{o['bench_wall_ms_with_skip']:.1f} ms", ""),
+            ("warm DRR frame, Python `Renderer.render`", f"{o['python_ms']:.1f} ms",
+             f"overhead {o['python_ms'] - o['bench_wall_ms']:+.1f} ms"),
+        ],
+        "small_overhead": lambda o=r.get("small_overhead"): [
+            ("warm 64² MIP of a 64³ head, `voxray bench`", f"{o['bench_wall_ms']:.2f} ms", ""),
+            ("warm 64² MIP of a 64³ head, Python", f"{o['python_ms']:.2f} ms",
+             f"overhead {o['python_ms'] - o['bench_wall_ms']:+.2f} ms"),
+        ],
+        "cli_orbit36_s": lambda: [
+            ("36 DRRs: one `voxray render --orbit 36`", f"{r['cli_orbit36_s']:.2f} s", vs_pm(r["cli_orbit36_s"])),
+            ("36 DRRs: one Python process, one Renderer",
+             f"{r['python_orbit36']['process_s']:.2f} s ({r['python_orbit36']['frames_s']:.2f} s of frames)",
+             vs_pm(r["python_orbit36"]["process_s"])),
+            ("36 DRRs: 36 `voxray render` calls", f"{r['cli_calls36_s']:.2f} s", ""),
+        ],
+        "plastimatch_exact36_s": lambda: [
+            ("36 DRRs: `plastimatch drr -i exact`", f"{pm:.2f} s" if pm else "not installed", ""),
+            ("36 DRRs: `plastimatch drr -i uniform`",
+             f"{r['plastimatch_uniform36_s']:.2f} s" if r["plastimatch_uniform36_s"] else "not installed", ""),
+        ],
+        f"python_{calls}": lambda: [
+            (f"{calls} DRRs: one Python Renderer", f"{r[f'python_{calls}']['process_s']:.2f} s", ""),
+            (f"{calls} DRRs: {calls} `voxray render` calls", f"{r[f'cli_calls{calls}_s']:.2f} s",
+             f"{r[f'cli_calls{calls}_s'] / r[f'python_{calls}']['process_s']:.1f}× the Renderer"),
+        ],
+    }
+    return [row for key, make in rows.items() if key in r for row in make()]
 
 
 if __name__ == "__main__":

@@ -25,6 +25,7 @@ mod defaults;
 mod frames;
 pub mod host;
 mod prepare;
+mod record;
 mod sweep;
 mod sweep_chart;
 mod tf_plot;

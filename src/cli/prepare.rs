@@ -10,10 +10,11 @@ use crate::vk::Limits;
 use crate::volume::histogram::Histogram;
 use crate::volume::{Phantom, RawLayout, ReadOptions, SizeLimit, Volume};
 use anyhow::{bail, Context, Result};
-use serde_json::json;
 
 use super::args::Fit;
 use super::defaults::{defaults, Defaults, Over};
+pub(super) use super::record::camera_json;
+use super::record::resolved;
 use super::{Light, OnOff, ReadArgs, SceneArgs, Skip};
 
 pub(super) fn read_options(read: &ReadArgs) -> Result<ReadOptions> {
@@ -155,58 +156,6 @@ pub(super) fn warn(volume: &Volume) {
 /// The reader's warnings as notes.
 fn warnings(volume: &Volume) -> impl Iterator<Item = String> + '_ {
     volume.warnings.iter().map(|w| format!("warning: {w}"))
-}
-
-/// The scene's parameters after defaults, as `--stats` records them: enough
-/// to render the same image again.
-fn resolved(
-    args: &SceneArgs,
-    d: &Defaults,
-    (scene, camera): (&Scene, &Camera),
-    size: (u32, u32),
-) -> serde_json::Value {
-    let l = scene.lighting;
-    let tf2d = args.tf2d.is_some();
-    json!({
-        "version": env!("CARGO_PKG_VERSION"),
-        "mode": scene.mode.name(),
-        "tf": (!tf2d).then_some(&d.tf_name),
-        "tf_points": (!tf2d).then_some(&scene.tf.points),
-        "tf2d": args.tf2d,
-        "window": [d.window.0, d.window.1],
-        "iso": matches!(scene.mode, Mode::Iso | Mode::Distance).then_some(scene.iso),
-        "step": scene.step,
-        "early_exit": scene.early_exit,
-        "size": [size.0, size.1],
-        "background": args.background,
-        "shading": scene.shading,
-        "lighting": {
-            "ambient": l.ambient, "diffuse": l.diffuse, "specular": l.specular,
-            "shininess": l.shininess, "toward_light": l.toward_light,
-        },
-        "shadows": scene.shadows.name(),
-        "gradients": scene.gradients.name(),
-        "gradient_opacity": scene.gradient_opacity,
-        "classification": scene.classification.name(),
-        "compositing": scene.compositing.name(),
-        "sampling": scene.sampling.name(),
-        "jitter": scene.jitter,
-        "crop": scene.crop,
-        "slab": scene.slab,
-        "camera": camera_json(camera, args.fit),
-    })
-}
-
-/// A camera as `--stats` and a PNG's parameters record it.
-pub(super) fn camera_json(camera: &Camera, fit: Fit) -> serde_json::Value {
-    json!({
-        "azimuth": camera.azimuth, "elevation": camera.elevation, "zoom": camera.zoom,
-        "fov": camera.fov, "orthographic": camera.orthographic,
-        "view": camera.view.map(|v| v.name()),
-        "fit": format!("{fit:?}").to_lowercase(), "target": camera.target,
-        "position": camera.position, "focal_point": camera.focal, "up": camera.up,
-        "roll": camera.roll,
-    })
 }
 
 /// `--crop` within the volume's box; refused when nothing of it is inside.
