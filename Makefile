@@ -51,7 +51,7 @@ test: setup-test
 PYTHON ?= python3
 PY_VENV := target/python-venv
 python-test: setup-test
-	@[ -x $(PY_VENV)/bin/python ] || $(PYTHON) -m venv $(PY_VENV) || \
+	@[ -x $(PY_VENV)/bin/pip ] || $(PYTHON) -m venv $(PY_VENV) || \
 		{ $(call apt_install,python3-venv); $(PYTHON) -m venv $(PY_VENV); }
 	$(PY_VENV)/bin/pip install -q pytest nibabel pillow ./python
 	env $(PIN_LAVAPIPE) $(PY_VENV)/bin/python -m pytest -q python/tests

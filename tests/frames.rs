@@ -257,3 +257,39 @@ fn contradictory_cameras_are_refused() {
     );
     assert!(!out.exists());
 }
+
+/// Cameras whose frames differ in size (an axis view keeps its face's
+/// shape, an orbit is square) cannot share an animated PNG: refused before
+/// the first frame; as files they are fine.
+#[test]
+fn an_animation_needs_one_size() {
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
+    let heart = data.join("ct_heart_tiny_mayavi/ct_heart_tiny_mayavi.json");
+    let path = scratch("sizes.json");
+    std::fs::write(&path, r#"[{"view": "y"}, {"azimuth": 10}]"#).unwrap();
+    let (h, p) = (heart.to_str().unwrap(), path.to_str().unwrap());
+    let apng = scratch("sizes.png");
+    let args = ["render", h, "-q", "--width", "40", "--cameras", p, "-o"];
+    refused(
+        &[&args[..], &[apng.to_str().unwrap()]].concat(),
+        "share one size",
+    );
+    assert!(!apng.exists());
+    let dir = scratch("sizes");
+    std::fs::create_dir_all(&dir).unwrap();
+    let pattern = dir.join("%d.png");
+    run(&[&args[..], &[pattern.to_str().unwrap()]].concat());
+    let sizes: Vec<(u32, u32)> = ["0.png", "1.png"]
+        .iter()
+        .map(|f| {
+            let info = png::Decoder::new(std::io::BufReader::new(
+                std::fs::File::open(dir.join(f)).unwrap(),
+            ))
+            .read_info()
+            .unwrap();
+            (info.info().width, info.info().height)
+        })
+        .collect();
+    assert_eq!(sizes[1], (40, 40));
+    assert_ne!(sizes[0], sizes[1]);
+}

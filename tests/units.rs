@@ -32,9 +32,9 @@ fn scene(gradients: Gradients, gradient_opacity: Option<[f64; 2]>, k: f64) -> Sc
     }
 }
 
-/// Orthographic cameras too (their eyes stand a fixed margin outside the
-/// box, which at k = 1e-6 is most of the way: a margin taken from the box
-/// instead would put the eye inside it): the same image in any unit.
+/// Orthographic cameras too: their eyes stand outside the box by a margin in
+/// proportion to it (a margin of one world unit, as before, is most of the
+/// way at k = 1e-6 and cost the rays' f32 origins a tenth of a voxel).
 #[test]
 fn orthographic_views_are_invariant_to_the_spacing_unit() {
     let (gpu, log) = common::gpu();

@@ -55,9 +55,10 @@ fn flag(token: &str) -> &str {
     token.split_once('=').map_or(token, |(f, _)| f)
 }
 
-/// What a camera's keyword replaces of the call's besides itself, as the
-/// command line's `--cameras` does: angles replace a view or position, a
-/// view angles and a position, a position a view.
+/// What a camera's keyword replaces of the call's besides itself, so that
+/// no camera meets the command line's conflicts with the call's keywords:
+/// angles replace a view or position, a position angles and a view, a view
+/// angles, a position and the perspective's settings.
 const REPLACES: [(&str, &[&str]); 5] = [
     ("--azimuth", &["--view", "--camera-position"]),
     ("--elevation", &["--view", "--camera-position"]),
@@ -69,23 +70,24 @@ const REPLACES: [(&str, &[&str]); 5] = [
             "--camera-position",
             "--focal-point",
             "--up",
+            "--ortho",
+            "--fov",
         ],
     ),
-    ("--camera-position", &["--view"]),
+    ("--camera-position", &["--view", "--azimuth", "--elevation"]),
     ("--focal-point", &["--view"]),
 ];
 
-/// `base`'s camera tokens with every camera keyword `view` gives replaced
+/// `base`'s camera tokens with every camera keyword `view` names replaced
 /// by its tokens (one that says None or False drops the base's), and what
-/// they replace (`REPLACES`) dropped.
+/// the keywords it gives a value replace (`REPLACES`) dropped.
 fn merged(base: &[String], view: &Tokens) -> Vec<String> {
+    let given: Vec<&str> = view.camera.iter().map(|t| flag(t)).collect();
     let gone = |f: &str| {
-        view.camera_flags.iter().any(|g| {
-            g == f
-                || REPLACES
-                    .iter()
-                    .any(|(by, what)| by == g && what.contains(&f))
-        })
+        view.camera_flags.iter().any(|g| g == f)
+            || REPLACES
+                .iter()
+                .any(|(by, what)| given.contains(by) && what.contains(&f))
     };
     let replaced = |t: &&String| gone(flag(t));
     base.iter()
@@ -95,12 +97,12 @@ fn merged(base: &[String], view: &Tokens) -> Vec<String> {
         .collect()
 }
 
-/// `e` said of camera `i` of a `render_many`.
+/// `e` said of camera `i` of a `render_many`, of the same exception type.
 fn in_camera(py: Python<'_>, i: usize, e: PyErr) -> PyErr {
     let message = format!("camera {i}: {}", e.value(py));
-    match e.is_instance_of::<PyTypeError>(py) {
-        true => PyTypeError::new_err(message),
-        false => PyValueError::new_err(message),
+    match e.get_type(py).call1((message.clone(),)) {
+        Ok(value) => PyErr::from_value(value),
+        Err(_) => PyValueError::new_err(message),
     }
 }
 
@@ -197,13 +199,12 @@ impl Renderer {
                 .cast::<PyDict>()
                 .map_err(|_| PyTypeError::new_err("each camera is a dict of camera keywords"))?;
             let view = Tokens::of(Some(camera), false).map_err(|e| in_camera(py, i, e))?;
-            if !view.scene.is_empty() || view.tf.is_some() {
-                let key = camera
-                    .keys()
-                    .iter()
-                    .filter_map(|k| k.extract::<String>().ok())
-                    .find(|k| role(k) != Role::Camera)
-                    .unwrap_or_default();
+            let not_camera = camera
+                .keys()
+                .iter()
+                .filter_map(|k| k.extract::<String>().ok())
+                .find(|k| role(k) != Role::Camera);
+            if let Some(key) = not_camera {
                 return Err(PyTypeError::new_err(format!(
                     "camera {i}: '{key}' is not a camera keyword: give it to render_many itself"
                 )));
@@ -348,10 +349,18 @@ impl State {
         tokens: &Tokens,
         views: &[Tokens],
     ) -> PyResult<(Vec<f32>, (u32, u32))> {
-        // Every camera checked before the first frame.
+        // Every camera checked before the first frame (named when several).
+        let name = |i: usize, e: PyErr| {
+            if views.len() > 1 {
+                in_camera(py, i, e)
+            } else {
+                e
+            }
+        };
         let plans = views
             .iter()
-            .map(|view| self.plan(volume, tokens, view))
+            .enumerate()
+            .map(|(i, view)| self.plan(volume, tokens, view).map_err(|e| name(i, e)))
             .collect::<PyResult<Vec<Plan>>>()?;
         let size = plans.first().map_or((0, 0), |p| p.size);
         if plans.iter().any(|p| p.size != size) {

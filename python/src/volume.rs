@@ -34,12 +34,26 @@ fn floats<const N: usize>(value: &Bound<'_, PyAny>, what: &str) -> PyResult<[f64
     })
 }
 
+/// An element type voxray reads from an array.
+trait Voxel: Element + Copy + Into<f64> {
+    /// Whether a finite value may lie past f32's range.
+    const IS_F64: bool = false;
+}
+
+impl Voxel for u8 {}
+impl Voxel for i8 {}
+impl Voxel for u16 {}
+impl Voxel for i16 {}
+impl Voxel for u32 {}
+impl Voxel for i32 {}
+impl Voxel for f32 {}
+impl Voxel for f64 {
+    const IS_F64: bool = true;
+}
+
 /// The voxels of a 3D array, x fastest: `axes` "zyx" reads `array[z, y, x]`,
 /// "xyz" reads `array[x, y, z]`; returns the grid's dims (x, y, z).
-fn voxels<T: Element + Copy + Into<f64>>(
-    view: ArrayViewD<'_, T>,
-    axes: &str,
-) -> PyResult<([u32; 3], Vec<f32>)> {
+fn voxels<T: Voxel>(view: ArrayViewD<'_, T>, axes: &str) -> PyResult<([u32; 3], Vec<f32>)> {
     if view.ndim() != 3 {
         return Err(PyValueError::new_err(format!(
             "a volume is a 3D array, not {}D",
@@ -56,13 +70,19 @@ fn voxels<T: Element + Copy + Into<f64>>(
             .map_err(|_| PyValueError::new_err("a side of over 2^32 voxels"))
     };
     let dims = [side(0)?, side(1)?, side(2)?];
-    // A finite value past f32 would be held as ±Inf: refused as the readers refuse it.
-    if let Some(&v) = view.iter().find(|&&v| {
-        let v: f64 = v.into();
-        v.is_finite() && v.abs() > f32::MAX as f64
-    }) {
+    // A finite value past f32 (only a float64 can hold one) would be held
+    // as ±Inf: refused as the readers refuse it.
+    let past_f32 = |v: &T| {
+        let v: f64 = (*v).into();
+        v.is_finite() && (v as f32).is_infinite()
+    };
+    let overflow = match T::IS_F64 {
+        true => view.iter().find(|v| past_f32(v)),
+        false => None,
+    };
+    if let Some(&v) = overflow {
         return Err(PyValueError::new_err(format!(
-            "a voxel is {}, beyond the 32-bit float range voxray holds values in",
+            "a voxel is {:e}, beyond the 32-bit float range voxray holds values in",
             v.into()
         )));
     }

@@ -122,6 +122,7 @@ def test_many_frames_equal_single_frames(field):
     assert [s["image"] for s in voxray.stats(field)] == [[32, 24]] * 4
     assert [s["resolved"]["camera"]["azimuth"] for s in voxray.stats(field)] == [30, 120, 210, 300]
     assert all(s["resolved"]["camera"]["elevation"] == 15 for s in voxray.stats(field))
+    assert all(isinstance(s["chose"], list) for s in voxray.stats(field))
     fresh = voxray.Renderer(voxray.Volume(FIELD))
     for camera, frame in zip(cameras, stack):
         assert np.array_equal(frame, fresh.render(mode="composite", size=(32, 24), elevation=15, **camera))
@@ -148,6 +149,16 @@ def test_a_cameras_view_replaces_the_calls_angles(field):
     assert np.array_equal(stack[0], coronal) and np.array_equal(stack[1], turned)
     stack = field.render_many([{"azimuth": 75}], mode="mip", size=(16, 16), view="coronal")
     assert np.array_equal(stack[0], turned)
+    # A position under the call's angles, a view under its ortho: replaced.
+    placed = field.render(mode="mip", size=(16, 16), camera_position=(7.0, -30.0, 6.0))
+    stack = field.render_many([{"camera_position": (7.0, -30.0, 6.0)}], mode="mip", size=(16, 16), azimuth=45, elevation=10)
+    assert np.array_equal(stack[0], placed)
+    stack = field.render_many([{"view": "coronal"}], mode="mip", size=(16, 16), ortho=True)
+    assert np.array_equal(stack[0], coronal)
+    with pytest.raises(TypeError, match="camera 0: 'mode' is not a camera keyword"):
+        field.render_many([{"mode": None}])
+    with pytest.raises(ValueError, match="camera 1: .*--zoom"):
+        field.render_many([{}, {"zoom": -1}])
     with pytest.raises(TypeError, match="camera 1: unexpected keyword argument 'azimut'"):
         field.render_many([{}, {"azimut": 3}])
     with pytest.raises(ValueError, match="at least one camera"):

@@ -29,8 +29,10 @@ pub struct View {
 
 impl View {
     /// `args` seen by this camera. A camera's angles replace an inherited
-    /// view or position, its view an inherited position; what the command
-    /// line could not combine, a camera cannot either.
+    /// view or position, its view an inherited position, focal point and
+    /// up; a camera may not give a view with angles, a position or an up,
+    /// nor a fov to an orthographic camera. (A position with angles: the
+    /// position wins, as on the command line's `Camera`.)
     pub fn apply(&self, args: &SceneArgs) -> Result<SceneArgs> {
         let angles = self.azimuth.is_some() || self.elevation.is_some();
         let placed = self.camera_position.is_some() || self.focal_point.is_some();

@@ -138,15 +138,11 @@ pub fn render(args: &RenderArgs, given: &Given, views: &[View]) -> Result<()> {
         let p = prepare(&job.scene, &gpu, given)?;
         check_outputs(&job.outputs().collect::<Vec<_>>(), &p.volume.files)?;
         let mut renderer = Renderer::new(&gpu, &p.volume, p.format).context(p.label.clone())?;
+        let framed = frame_all(views, job, &p, numbered(&args.output))?;
         let mut out = Output::new(job, &p);
-        for (i, view) in views.iter().enumerate() {
-            let seen = view.apply(&job.scene)?;
-            let (camera, (w, h)) = host::frame(&seen, p.camera.target, p.volume.extent())?;
-            if i == 0 {
-                check_memory((w, h), views.len(), numbered(&args.output))?;
-            }
+        for (camera, (w, h), record) in framed {
             let (frame, stats) = renderer.render(&p.scene, &camera, w, h)?;
-            out.add(frame, stats, super::prepare::camera_json(&camera, seen.fit))?;
+            out.add(frame, stats, record)?;
             bar.inc(1);
         }
         drop(renderer);
@@ -165,6 +161,34 @@ pub fn render(args: &RenderArgs, given: &Given, views: &[View]) -> Result<()> {
     // Teardown reports (leaks) count too.
     Gpu::check_validation(&log)?;
     Ok(())
+}
+
+/// A frame's camera, image size, and the camera as `--stats` records it.
+type Framed = (crate::render::Camera, (u32, u32), serde_json::Value);
+
+/// Every view's camera, image size and record, before the first frame: an
+/// animated PNG's frames must share a size and fit in memory.
+fn frame_all(
+    views: &[View],
+    job: &Job,
+    p: &super::prepare::Prepared,
+    per_frame: bool,
+) -> Result<Vec<Framed>> {
+    let framed = views
+        .iter()
+        .map(|view| {
+            let seen = view.apply(&job.scene)?;
+            let (camera, size) = host::frame(&seen, p.camera.target, p.volume.extent())?;
+            let record = super::prepare::camera_json(&camera, seen.fit);
+            Ok((camera, size, record))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let first = framed.first().map_or((1, 1), |f| f.1);
+    if !per_frame && framed.iter().any(|f| f.1 != first) {
+        bail!("the frames of an animated PNG share one size: give --size WxH, or %03d in -o");
+    }
+    check_memory(first, views.len(), per_frame)?;
+    Ok(framed)
 }
 
 fn tell_written(job: &Job, frames: usize, ms: f64) {
