@@ -4,8 +4,7 @@
 
 use std::sync::{Arc, Mutex, MutexGuard, TryLockError};
 
-use numpy::ndarray::{Array3, Array4};
-use numpy::{IntoPyArray, PyArray3, PyArray4};
+use numpy::{PyArray1, PyArray3, PyArray4, PyArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -175,9 +174,7 @@ impl Renderer {
         let (data, (w, h)) =
             self.state()?
                 .frames(py, self.volume.get(), &tokens, &[Tokens::default()])?;
-        let array = Array3::from_shape_vec((h as usize, w as usize, 4), data)
-            .map_err(|e| PyValueError::new_err(e.to_string()))?;
-        Ok(array.into_pyarray(py))
+        PyArray1::from_vec(py, data).reshape([h as usize, w as usize, 4])
     }
 
     /// A frame per camera (each a dict of camera keywords: `azimuth`,
@@ -220,9 +217,7 @@ impl Renderer {
         let (data, (w, h)) = self
             .state()?
             .frames(py, self.volume.get(), &tokens, &views)?;
-        let array = Array4::from_shape_vec((n, h as usize, w as usize, 4), data)
-            .map_err(|e| PyValueError::new_err(e.to_string()))?;
-        Ok(array.into_pyarray(py))
+        PyArray1::from_vec(py, data).reshape([n, h as usize, w as usize, 4])
     }
 
     /// The frame `render(**options)` gives, made by voxray's f64 CPU
@@ -263,9 +258,7 @@ impl Renderer {
             .iter()
             .flat_map(|p| over(*p, plan.background))
             .collect();
-        let array = Array3::from_shape_vec((h as usize, w as usize, 4), flat)
-            .map_err(|e| PyValueError::new_err(e.to_string()))?;
-        Ok(array.into_pyarray(py))
+        PyArray1::from_vec(py, flat).reshape([h as usize, w as usize, 4])
     }
 
     /// The last call's frames' statistics (as `--stats` writes them), one

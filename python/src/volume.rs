@@ -3,7 +3,7 @@
 use std::sync::Arc;
 
 use numpy::ndarray::{ArrayViewD, Axis};
-use numpy::{Element, IntoPyArray, PyArray3, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
+use numpy::{Element, PyArray3, PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -241,9 +241,7 @@ impl Volume {
     /// The voxels as a float32 array `[z, y, x]`, as rendered (in LPS).
     fn to_numpy<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray3<f32>>> {
         let [x, y, z] = self.inner.dims.map(|d| d as usize);
-        let array = numpy::ndarray::Array3::from_shape_vec((z, y, x), self.inner.data.clone())
-            .map_err(|e| PyValueError::new_err(e.to_string()))?;
-        Ok(array.into_pyarray(py))
+        numpy::PyArray1::from_slice(py, &self.inner.data).reshape([z, y, x])
     }
 
     fn __repr__(&self) -> String {

@@ -2,7 +2,6 @@
 //! warm-up, as a table and (with --json) a JSON array.
 
 use anyhow::{bail, Context, Result};
-use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
 use super::{open_gpu, prepare, BenchArgs};
@@ -66,10 +65,7 @@ pub fn run(args: &BenchArgs, given: &super::Given) -> Result<()> {
     let mut renderer = Renderer::new(&gpu, &p.volume, p.format).context(p.label.clone())?;
     let (w, h) = p.size;
     let total = args.steps.len() as u64 * 2 * (args.repeat as u64 + 1);
-    let bar = ProgressBar::new(total).with_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} renders, {elapsed} {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    let bar = super::progress(total, "renders");
     let mut rows = Vec::new();
     for &step in &args.steps {
         let mut pair = Vec::new();

@@ -7,7 +7,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use indicatif::{ProgressBar, ProgressDrawTarget};
 use serde_json::json;
 
 use super::cameras::View;
@@ -220,10 +220,7 @@ fn progress(total: u64, quiet: bool) -> ProgressBar {
     if quiet || total < 2 {
         return ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::hidden());
     }
-    ProgressBar::new(total).with_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} frames, {elapsed} {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    )
+    super::progress(total, "frames")
 }
 
 impl Job {

@@ -43,6 +43,16 @@ pub use prepare::{open_gpu, prepare, resolve, Resolved};
 use prepare::{read_volume, warn};
 pub use unused::Given;
 
+/// A progress bar on standard error (drawn only on a terminal) counting
+/// `total` of `unit` ("renders", "frames").
+pub(crate) fn progress(total: u64, unit: &str) -> indicatif::ProgressBar {
+    let template = format!("{{bar:40}} {{pos}}/{{len}} {unit}, {{elapsed}} {{msg}}");
+    indicatif::ProgressBar::new(total).with_style(
+        indicatif::ProgressStyle::with_template(&template)
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    )
+}
+
 /// Writes one line to standard output.
 pub fn write_line(line: std::fmt::Arguments) -> Result<()> {
     use std::io::Write;

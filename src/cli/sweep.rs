@@ -7,7 +7,6 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use anyhow::{bail, Context, Result};
-use indicatif::{ProgressBar, ProgressStyle};
 
 use super::bench::median;
 use super::{open_gpu, prepare, sweep_chart, Reference, SweepArgs};
@@ -120,10 +119,7 @@ pub fn run(args: &SweepArgs, given: &super::Given) -> Result<()> {
     let mut renderer = Renderer::new(&gpu, &p.volume, p.format).context(p.label.clone())?;
     let (w, h) = p.size;
     let renders = (methods.len() * args.steps.len()) as u64 * (args.repeat as u64 + 1) + 1;
-    let bar = ProgressBar::new(renders).with_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} renders, {elapsed} {msg}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
+    let bar = super::progress(renders, "renders");
     let reference = match args.reference {
         Reference::Exact => {
             let Some((phantom, n)) = p.phantom else {
