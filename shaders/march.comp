@@ -4,7 +4,8 @@
 // and its options are specialization constants, so each pipeline holds only
 // its own loop (lavapipe runs untaken branches under a lane mask). The ray
 // function families live in include/: composite.glsl, reduce.glsl (MIP,
-// MinIP, mean), surface.glsl (distance, iso). build.rs reflects the local
+// MinIP, mean), surface.glsl (distance, iso); cells.glsl integrates the
+// non-composite ones exactly instead (EXACT). build.rs reflects the local
 // size, the bindings, the Params block and these constants into
 // render::passes::shaders::march; the ids come from shared.glsl.
 
@@ -23,6 +24,8 @@ layout(constant_id = 6) const uint SHADOWS = 0u;   // SHADOWS_*
 layout(constant_id = 7) const bool GRADIENTS_ON_THE_FLY = false;
 // Whether composite samples need the gradient: Scene::needs_gradients.
 layout(constant_id = 8) const bool NEEDS_GRADIENT = false;
+// Exact integration over trilinear cells, no samples (cells.glsl): not composite.
+layout(constant_id = 9) const bool EXACT = false;
 
 layout(set = 0, binding = 0) uniform sampler3D u_value;
 // RGBA16F (gradient, value) when the scene needs normals; otherwise the value
@@ -70,6 +73,30 @@ uint brick_distance(uint brick, float r) {
 #include "reduce.glsl"
 #include "surface.glsl"
 
+// The pixel of a first hit at t (distance or iso) of a ray entering at `entry`.
+vec4 surface_pixel(float t, float entry, vec3 dir) {
+    if (MODE == MODE_DISTANCE) {
+        return vec4(tf_exact(t - entry).rgb, 1.0);
+    }
+    vec3 rgb = tf_exact(P.surface.x).rgb;
+    if (SHADING) {
+        rgb = shade(rgb, gradient_at(g_origin_tc + t * g_dir_tc), -dir);
+    }
+    return vec4(rgb, 1.0);
+}
+
+#include "cells.glsl"
+
+// Adds this ray's samples (cells when EXACT) and brick steps to its row's counters.
+void count(uint y, uint taken) {
+    uint row = ROW_COUNTERS * y;
+    atomicAdd(row_counters[row + COUNTER_SAMPLES], taken);
+    if (SKIP) {
+        atomicAdd(row_counters[row + COUNTER_BRICKS_VISITED], g_bricks_visited);
+        atomicAdd(row_counters[row + COUNTER_BRICKS_SKIPPED], g_bricks_skipped);
+    }
+}
+
 void main() {
     uvec2 px = gl_GlobalInvocationID.xy;
     if (px.x >= P.image.x || px.y >= P.image.y) {
@@ -84,7 +111,13 @@ void main() {
     vec3 inv_box = 1.0 / P.box.xyz;
     g_origin_tc = origin * inv_box;
     g_dir_tc = dir * inv_box;
-        vec2 span = ray_span(origin, dir);
+    vec2 span = ray_span(origin, dir);
+    if (EXACT) {
+        uint cells;
+        imageStore(u_out, ivec2(px), march_cells(origin, dir, span, cells));
+        count(px.y, cells);
+        return;
+    }
     if (SKIP) {
         brick_walk_begin(origin, dir);
     }
@@ -118,23 +151,10 @@ void main() {
         } else {
             float t = first_hit(origin, dir, start, dt, n, P.surface.x, taken);
             if (t >= 0.0) {
-                if (MODE == MODE_DISTANCE) {
-                    result = vec4(tf_exact(t - span.x).rgb, 1.0);
-                } else {
-                    vec3 rgb = tf_exact(P.surface.x).rgb;
-                    if (SHADING) {
-                        rgb = shade(rgb, gradient_at(g_origin_tc + t * g_dir_tc), -dir);
-                    }
-                    result = vec4(rgb, 1.0);
-                }
+                result = surface_pixel(t, span.x, dir);
             }
         }
     }
     imageStore(u_out, ivec2(px), result);
-    uint row = ROW_COUNTERS * px.y;
-    atomicAdd(row_counters[row + COUNTER_SAMPLES], taken);
-    if (SKIP) {
-        atomicAdd(row_counters[row + COUNTER_BRICKS_VISITED], g_bricks_visited);
-        atomicAdd(row_counters[row + COUNTER_BRICKS_SKIPPED], g_bricks_skipped);
-    }
+    count(px.y, taken);
 }

@@ -18,29 +18,35 @@ def field():
     return voxray.Renderer(voxray.Volume(FIELD))
 
 
-def axis_view(renderer, **options):
-    """`view="z"` through the whole box at δ = 1, one pixel per column: the
-    samples sit on the voxel centres (tests/exact.rs derives this)."""
+def axis_view(renderer, integration, **options):
+    """`view="z"` through the whole box, one pixel per column. Sampled at
+    δ = 1, the samples sit on the voxel centres (tests/exact.rs derives
+    this); integrated exactly, the column's field is piecewise linear
+    between the centres and constant in the half-voxel borders, so its max
+    is the largest voxel and its integral Σ vᵢ·1: the mean is numpy's too."""
     lo, hi = renderer.volume.value_range
     nz, ny, nx = FIELD.shape
-    return renderer.render(view="z", size=(nx, ny), step=1, tf="gray", window=(lo, hi), **options), lo, hi
+    how = dict(step=1) if integration == "sampled" else dict(integration="exact")
+    return renderer.render(view="z", size=(nx, ny), tf="gray", window=(lo, hi), **how, **options), lo, hi
 
 
-def test_mip_along_z_is_the_column_maximum(field):
-    image, lo, hi = axis_view(field, mode="mip")
+@pytest.mark.parametrize("integration", ["sampled", "exact"])
+def test_mip_along_z_is_the_column_maximum(field, integration):
+    image, lo, hi = axis_view(field, integration, mode="mip")
     # Row 0 is the top of the image: +y.
     expected = (FIELD.max(axis=0)[::-1] - lo) / (hi - lo)
     assert np.abs(image[..., 0] - expected).max() < 1e-5
     assert np.all(image[..., 3] == 1.0)
 
 
-def test_average_along_z_is_the_column_mean(field):
-    image, lo, hi = axis_view(field, mode="average")
+@pytest.mark.parametrize("integration", ["sampled", "exact"])
+def test_average_along_z_is_the_column_mean(field, integration):
+    image, lo, hi = axis_view(field, integration, mode="average")
     expected = (FIELD.astype(np.float64).mean(axis=0)[::-1] - lo) / (hi - lo)
     assert np.abs(image[..., 0] - expected).max() < 1e-5
 
 
-@pytest.mark.parametrize("mode", ["composite", "mip", "average", "iso"])
+@pytest.mark.parametrize("mode", ["composite", "mip", "average", "iso", "exact-mip", "exact-average"])
 def test_agrees_with_the_f64_reference(mode):
     """The f64 CPU marcher on the same texels, rays and table: what is left
     is f32 arithmetic and the driver's filtering, within 1e-3 as in
@@ -49,7 +55,14 @@ def test_agrees_with_the_f64_reference(mode):
     pixel by a voxel's jump). Early exit is a threshold f32 and f64 may
     cross a sample apart, so every sample counts here."""
     renderer = voxray.Renderer(voxray.phantom("blob", 24))
+    exact = mode.startswith("exact-")
+    mode = mode.removeprefix("exact-")
     options = dict(mode=mode, size=(48, 40), azimuth=30, elevation=20, zoom=1.3)
+    if exact:
+        # Cell by cell in closed form against the f64 closed forms: f32
+        # rounding only (tests/integration.rs bounds it by 1e-5 off the
+        # silhouette; the blob is near zero at its box's faces).
+        options.update(integration="exact")
     if mode == "composite":
         options.update(tf="gray", shading=True, early_exit=1)
     if mode == "iso":
@@ -57,7 +70,7 @@ def test_agrees_with_the_f64_reference(mode):
     image = renderer.render(**options)
     reference = renderer.reference(**options)
     assert image.shape == reference.shape == (40, 48, 4)
-    assert np.abs(image - reference).max() < 1e-3
+    assert np.abs(image - reference).max() < (2e-5 if exact else 1e-3)
     assert image[..., 3].max() > 0.1, "the scene shows something"
 
 

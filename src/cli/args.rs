@@ -4,7 +4,8 @@ use std::path::PathBuf;
 
 use crate::render::bricks::MAX_BRICK_EDGE;
 use crate::render::{
-    Brick, Classification, Compositing, Gradients, Mode, Sampling, Shadows, TexelFormat, ViewAxis,
+    Brick, Classification, Compositing, Gradients, Integration, Mode, Sampling, Shadows,
+    TexelFormat, ViewAxis,
 };
 use crate::volume::{Component, DType, NanPolicy, Phantom};
 use clap::{Args, Parser, Subcommand, ValueEnum};
@@ -344,6 +345,10 @@ pub struct SceneArgs {
     /// (view-slices), or on the volume's axis planes (object-slices, 2D-texture slicing).
     #[arg(help_heading = "Quality", long, default_value = "ray", value_parser = Named::<Sampling>::new())]
     pub sampling: Sampling,
+    /// MIP, MinIP, average, distance, iso: sample every step (sampled), or integrate each
+    /// trilinear cell the ray crosses in closed form (exact: no step, no sampling error).
+    #[arg(help_heading = "Quality", long, default_value = "sampled", value_parser = Named::<Integration>::new())]
+    pub integration: Integration,
     /// A 2D transfer function over (value, gradient magnitude) for composite, replacing --tf:
     /// JSON bands, or JSON naming a PNG with its value and gradient ranges.
     #[arg(help_heading = "Transfer function", long)]

@@ -5,14 +5,15 @@ use anyhow::{bail, Context, Result};
 use serde::Serialize;
 
 use super::{open_gpu, prepare, BenchArgs};
-use crate::render::{Gpu, Renderer};
+use crate::render::{Gpu, Integration, Renderer, Scene};
 
 #[derive(Debug, Serialize)]
 struct Row {
     device: String,
     mode: &'static str,
     image: [u32; 2],
-    step: f64,
+    /// None under `--integration exact`, which has no step.
+    step: Option<f64>,
     skip: bool,
     brick: [u32; 3],
     repeat: u32,
@@ -54,9 +55,17 @@ pub fn run(args: &BenchArgs, given: &super::Given) -> Result<()> {
         super::check_outputs(&[path], &p.volume.files)?;
     }
     p.tell();
-    for &step in &args.steps {
-        crate::render::Scene {
-            step,
+    let steps: Vec<Option<f64>> = if p.scene.integration == Integration::Exact {
+        if given.has("steps") {
+            bail!("--steps has no effect here: --integration exact has no step");
+        }
+        vec![None]
+    } else {
+        args.steps.iter().copied().map(Some).collect()
+    };
+    for &step in &steps {
+        Scene {
+            step: step.unwrap_or(p.scene.step),
             ..p.scene.clone()
         }
         .validate()?;
@@ -64,19 +73,20 @@ pub fn run(args: &BenchArgs, given: &super::Given) -> Result<()> {
     let log = gpu.message_log();
     let mut renderer = Renderer::new(&gpu, &p.volume, p.format).context(p.label.clone())?;
     let (w, h) = p.size;
-    let total = args.steps.len() as u64 * 2 * (args.repeat as u64 + 1);
+    let total = steps.len() as u64 * 2 * (args.repeat as u64 + 1);
     let bar = super::progress(total, "renders");
     let mut rows = Vec::new();
-    for &step in &args.steps {
+    for &step in &steps {
         let mut pair = Vec::new();
         for skip in [false, true] {
-            let scene = crate::render::Scene {
-                step,
+            let scene = Scene {
+                step: step.unwrap_or(p.scene.step),
                 skip,
                 ..p.scene.clone()
             };
             bar.set_message(format!(
-                "step {step} skip {}",
+                "step {} skip {}",
+                super::sweep::step_text(step),
                 if skip { "on" } else { "off" }
             ));
             renderer.render(&scene, &p.camera, w, h)?; // warm-up: pipelines, gradient, bricks
@@ -143,7 +153,7 @@ pub fn run(args: &BenchArgs, given: &super::Given) -> Result<()> {
     for r in &rows {
         out!(
             "{:>6} {:>4} {:>10.1} {:>10.1} {:>8.1} {:>12} {:>10.1} {:>8.1}% {:>12} {:>12} {:>7.2}x",
-            r.step,
+            super::sweep::step_text(r.step),
             if r.skip { "on" } else { "off" },
             r.median_ms,
             r.min_ms,

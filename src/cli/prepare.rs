@@ -290,6 +290,7 @@ fn scene(args: &SceneArgs, d: &Defaults, extent: [f64; 3]) -> Result<Scene> {
         compositing: args.compositing,
         classification: args.classification,
         sampling: args.sampling,
+        integration: args.integration,
         shadows: args.shadows,
         gradients: args.gradients,
         tf2d: args

@@ -41,6 +41,7 @@ pub(super) fn resolved(
         "classification": scene.classification.name(),
         "compositing": scene.compositing.name(),
         "sampling": scene.sampling.name(),
+        "integration": scene.integration.name(),
         "jitter": scene.jitter,
         "crop": scene.crop,
         "slab": scene.slab,

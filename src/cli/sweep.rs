@@ -11,7 +11,12 @@ use anyhow::{bail, Context, Result};
 use super::bench::median;
 use super::{open_gpu, prepare, sweep_chart, Reference, SweepArgs};
 use crate::render::metrics::ImageError;
-use crate::render::{Classification, Frame, Gpu, Renderer, Sampling, Scene, Shadows};
+use crate::render::{Classification, Frame, Gpu, Integration, Renderer, Sampling, Scene, Shadows};
+
+/// A step as the table prints it; "-" for exact integration, which has none.
+pub fn step_text(step: Option<f64>) -> String {
+    step.map_or("-".into(), |s| s.to_string())
+}
 
 /// One way of marching a scene, as the sweep names it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -25,11 +30,14 @@ pub enum Method {
     NoRefine,
     /// Composite with shadow rays or the shadow volume.
     Shadows(Shadows),
+    /// MIP, MinIP, average, iso, distance integrated per cell in closed form:
+    /// one point, at no step.
+    Exact,
 }
 
 impl Method {
     /// Every method, in the order `--help` lists them.
-    const ALL: [Method; 9] = [
+    const ALL: [Method; 10] = [
         Method::Classification(Classification::Post),
         Method::Classification(Classification::Pre),
         Method::Classification(Classification::Preint),
@@ -39,6 +47,7 @@ impl Method {
         Method::NoRefine,
         Method::Shadows(Shadows::Ray),
         Method::Shadows(Shadows::Volume),
+        Method::Exact,
     ];
 
     pub fn name(self) -> &'static str {
@@ -49,6 +58,7 @@ impl Method {
             Method::NoRefine => "norefine",
             Method::Shadows(Shadows::Ray) => "shadow-ray",
             Method::Shadows(_) => "shadow-volume",
+            Method::Exact => "exact",
         }
     }
 
@@ -66,8 +76,17 @@ impl Method {
             Method::Sampling(s) => out.sampling = s,
             Method::NoRefine => out.refine = Some(0),
             Method::Shadows(s) => out.shadows = s,
+            Method::Exact => out.integration = Integration::Exact,
         }
         out
+    }
+
+    /// The steps this method is timed at: exact integration has none.
+    fn steps(self, steps: &[f64]) -> Vec<Option<f64>> {
+        match self {
+            Method::Exact => vec![None],
+            _ => steps.iter().copied().map(Some).collect(),
+        }
     }
 }
 
@@ -86,11 +105,11 @@ impl clap::ValueEnum for Method {
     }
 }
 
-/// One method at one step.
+/// One method at one step (none for exact integration).
 #[derive(Debug, Clone)]
 pub struct Point {
     pub method: Method,
-    pub step: f64,
+    pub step: Option<f64>,
     /// Median GPU ms of the frame's passes (classification + march).
     pub ms: f64,
     pub samples: u64,
@@ -110,15 +129,19 @@ pub fn run(args: &SweepArgs, given: &super::Given) -> Result<()> {
     let p = prepare(&args.scene, &gpu, given)?;
     super::check_outputs(&outputs, &p.volume.files)?;
     p.tell();
-    for &method in methods {
-        for &step in &args.steps {
-            method.apply(&p.scene, step).validate()?;
-        }
+    let runs: Vec<(Method, Option<f64>)> = methods
+        .iter()
+        .flat_map(|&m| m.steps(&args.steps).into_iter().map(move |s| (m, s)))
+        .collect();
+    for &(method, step) in &runs {
+        method
+            .apply(&p.scene, step.unwrap_or(p.scene.step))
+            .validate()?;
     }
     let log = gpu.message_log();
     let mut renderer = Renderer::new(&gpu, &p.volume, p.format).context(p.label.clone())?;
     let (w, h) = p.size;
-    let renders = (methods.len() * args.steps.len()) as u64 * (args.repeat as u64 + 1) + 1;
+    let renders = runs.len() as u64 * (args.repeat as u64 + 1) + 1;
     let bar = super::progress(renders, "renders");
     let reference = match args.reference {
         Reference::Exact => {
@@ -154,28 +177,26 @@ pub fn run(args: &SweepArgs, given: &super::Given) -> Result<()> {
     bar.inc(1);
 
     let mut points = Vec::new();
-    for &method in methods {
-        for &step in &args.steps {
-            bar.set_message(format!("{} step {step}", method.name()));
-            let scene = method.apply(&p.scene, step);
-            let (frame, _) = renderer.render(&scene, &p.camera, w, h)?; // warm-up
+    for (method, step) in runs {
+        bar.set_message(format!("{} {}", method.name(), step_text(step)));
+        let scene = method.apply(&p.scene, step.unwrap_or(p.scene.step));
+        let (frame, _) = renderer.render(&scene, &p.camera, w, h)?; // warm-up
+        bar.inc(1);
+        let mut times = Vec::new();
+        let mut samples = 0;
+        for _ in 0..args.repeat {
+            let (_, stats) = renderer.render(&scene, &p.camera, w, h)?;
+            times.push(stats.gpu.march_ms + stats.gpu.classification_ms);
+            samples = stats.samples;
             bar.inc(1);
-            let mut times = Vec::new();
-            let mut samples = 0;
-            for _ in 0..args.repeat {
-                let (_, stats) = renderer.render(&scene, &p.camera, w, h)?;
-                times.push(stats.gpu.march_ms + stats.gpu.classification_ms);
-                samples = stats.samples;
-                bar.inc(1);
-            }
-            points.push(Point {
-                method,
-                step,
-                ms: median(times),
-                samples,
-                error: ImageError::between(&frame, &reference)?,
-            });
         }
+        points.push(Point {
+            method,
+            step,
+            ms: median(times),
+            samples,
+            error: ImageError::between(&frame, &reference)?,
+        });
     }
     bar.finish_and_clear();
     drop(renderer);
@@ -189,7 +210,7 @@ pub fn run(args: &SweepArgs, given: &super::Given) -> Result<()> {
             csv,
             "{},{},{:.4},{},{:.6e},{:.6e},{:.3},{:.6}",
             q.method.name(),
-            q.step,
+            q.step.map_or(String::new(), |s| s.to_string()),
             q.ms,
             q.samples,
             e.rmse,
@@ -225,7 +246,7 @@ pub fn run(args: &SweepArgs, given: &super::Given) -> Result<()> {
         out!(
             "{:>8} {:>7} {:>10.1} {:>12} {:>10.2e} {:>10.2e} {:>8.2} {:>8.4}",
             q.method.name(),
-            q.step,
+            step_text(q.step),
             q.ms,
             q.samples,
             e.rmse,

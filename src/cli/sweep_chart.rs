@@ -95,8 +95,15 @@ pub fn draw(points: &[Point], label: &str) -> Result<Vec<u8>> {
         let (left, right) = body.split_horizontally(600);
         let rmse_range = log_range(points.iter().map(|p| plotted(p.error.rmse)));
         for (area, by_time) in [(&left, true), (&right, false)] {
-            let x_of = |p: &Point| if by_time { p.ms.max(1e-3) } else { p.step };
-            let x_range = log_range(points.iter().map(x_of));
+            // Exact integration has no step: a level line across the step axis.
+            let x_of = |p: &Point| {
+                if by_time {
+                    p.ms.max(1e-3)
+                } else {
+                    p.step.unwrap_or(f64::NAN)
+                }
+            };
+            let x_range = log_range(points.iter().map(x_of).filter(|x| x.is_finite()));
             let mut chart = ChartBuilder::on(area)
                 .caption(
                     if by_time {
@@ -109,7 +116,7 @@ pub fn draw(points: &[Point], label: &str) -> Result<Vec<u8>> {
                 .margin(14)
                 .x_label_area_size(40)
                 .y_label_area_size(64)
-                .build_cartesian_2d(x_range.log_scale(), rmse_range.clone().log_scale())
+                .build_cartesian_2d(x_range.clone().log_scale(), rmse_range.clone().log_scale())
                 .map_err(err)?;
             chart
                 .configure_mesh()
@@ -130,23 +137,34 @@ pub fn draw(points: &[Point], label: &str) -> Result<Vec<u8>> {
                 let colour = Palette99::pick(i).to_rgba();
                 let mine: Vec<&Point> = points.iter().filter(|p| p.method == method).collect();
                 let xy = |p: &&Point| (x_of(p), plotted(p.error.rmse));
+                let line: Vec<(f64, f64)> = match mine.as_slice() {
+                    [one] if one.step.is_none() && !by_time => {
+                        let y = plotted(one.error.rmse);
+                        vec![(x_range.start, y), (x_range.end, y)]
+                    }
+                    _ => mine.iter().map(xy).collect(),
+                };
+                let dots: Vec<&Point> = mine
+                    .iter()
+                    .copied()
+                    .filter(|p| x_of(p).is_finite())
+                    .collect();
                 chart
-                    .draw_series(LineSeries::new(mine.iter().map(xy), colour.stroke_width(2)))
+                    .draw_series(LineSeries::new(line, colour.stroke_width(2)))
                     .map_err(err)?
                     .label(method.name())
                     .legend(move |(x, y)| {
                         PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
                     });
                 chart
-                    .draw_series(mine.iter().map(|p| Circle::new(xy(p), 4, colour.filled())))
+                    .draw_series(dots.iter().map(|p| Circle::new(xy(p), 4, colour.filled())))
                     .map_err(err)?;
                 if by_time {
                     chart
-                        .draw_series(
-                            mine.iter().map(|p| {
-                                Text::new(format!(" {}", p.step), xy(p), ("sans-serif", 12))
-                            }),
-                        )
+                        .draw_series(dots.iter().map(|p| {
+                            let label = p.step.map_or("exact".into(), |s| s.to_string());
+                            Text::new(format!(" {label}"), xy(p), ("sans-serif", 12))
+                        }))
                         .map_err(err)?;
                 }
             }

@@ -22,7 +22,9 @@ pub use camera::{Camera, RayFrame, ViewAxis};
 pub use frame::{encode_rgb_png, Frame, OutputKind};
 pub use gpu::Gpu;
 pub use renderer::{Renderer, MAX_IMAGE_SIDE};
-pub use scene::{Classification, Compositing, Gradients, Lighting, Mode, Sampling, Scene, Shadows};
+pub use scene::{
+    Classification, Compositing, Gradients, Integration, Lighting, Mode, Sampling, Scene, Shadows,
+};
 pub use stats::{FrameStats, MemoryUse, PassTimes};
 pub use texels::{Normalization, TexelFormat};
 pub use transfer::{ControlPoint, TransferFunction};

@@ -3,5 +3,6 @@
 //! ([`analytic`]), and image comparisons ([`metrics`]).
 
 pub mod analytic;
+pub mod cells;
 pub mod metrics;
 pub mod reference;

@@ -5,10 +5,11 @@
 use glam::DVec3;
 use half::f16;
 
+use super::cells::{self, VoxelRay};
 use crate::render::camera::{jitter_phase, Camera};
 use crate::render::march::{sample_lattice, MarchParams};
 use crate::render::passes::gradient::{central_difference, relative_spacing};
-use crate::render::scene::{Compositing, Mode, Scene};
+use crate::render::scene::{Compositing, Integration, Mode, Scene};
 use crate::render::texels::{Normalization, TexelFormat};
 use crate::render::transfer::lookup;
 use crate::volume::Volume;
@@ -99,6 +100,11 @@ impl ReferenceVolume {
         out
     }
 
+    /// Voxels per axis.
+    fn size(&self) -> DVec3 {
+        DVec3::from_array(self.dims.map(|d| d as f64))
+    }
+
     pub fn value(&self, tc: DVec3) -> f64 {
         self.filter(tc, |i| [self.values[i]])[0]
     }
@@ -172,6 +178,37 @@ pub fn render(
                 out.push([0.0; 4]);
                 continue;
             };
+            if scene.integration == Integration::Exact {
+                let voxel = |tc: DVec3| tc * rv.size() - DVec3::splat(0.5);
+                let ray = VoxelRay {
+                    entry: voxel(at(t0)),
+                    dir: d_tc * rv.size(),
+                    len: t1 - t0,
+                };
+                let surface = |t: f64| {
+                    let c = tf(if scene.mode == Mode::Distance {
+                        t - t0
+                    } else {
+                        p.surface[0]
+                    });
+                    let mut rgb = [c[0], c[1], c[2]];
+                    if shading {
+                        rgb = shade(&p, rgb, rv.gradient_at(at(t)), -dir);
+                    }
+                    [rgb[0], rgb[1], rgb[2], 1.0]
+                };
+                out.push(
+                    exact_pixel(
+                        |s| rv.value(at(t0 + s)),
+                        scene.mode,
+                        &ray,
+                        p.surface[0],
+                        &tf,
+                    )
+                    .unwrap_or_else(|t| t.map_or([0.0; 4], |s| surface(t0 + s))),
+                );
+                continue;
+            }
             let phase = scene.jitter.map_or(0.5, |seed| jitter_phase(px, py, seed));
             let (start, dt, phase, n) = sample_lattice(&p, origin, dir, (t0, t1), phase);
             if n == 0 {
@@ -262,6 +299,25 @@ pub fn render(
         }
     }
     out
+}
+
+/// An exactly integrated pixel of a reducing mode (Ok), or where a surface
+/// mode's ray first reaches σ, in s from the entry (Err).
+fn exact_pixel(
+    f: impl Fn(f64) -> f64,
+    mode: Mode,
+    ray: &VoxelRay,
+    sigma: f64,
+    tf: &impl Fn(f64) -> [f64; 4],
+) -> std::result::Result<[f64; 4], Option<f64>> {
+    let r = match mode {
+        Mode::Mip => cells::extreme(f, ray, true),
+        Mode::Minip => cells::extreme(f, ray, false),
+        Mode::Average => cells::mean(f, ray),
+        _ => return Err(cells::first_hit(f, ray, sigma)),
+    };
+    let c = tf(r);
+    Ok([c[0], c[1], c[2], 1.0])
 }
 
 /// The first t with value ≥ σ on the sample lattice, refined by bisection

@@ -12,7 +12,7 @@ use super::shaders::{march, March};
 use super::shared;
 use crate::error::Result;
 use crate::render::camera::RayFrame;
-use crate::render::scene::{Compositing, Gradients, Mode, Sampling, Scene};
+use crate::render::scene::{Compositing, Gradients, Integration, Mode, Sampling, Scene};
 use crate::render::texels::Normalization;
 use crate::render::transfer::LUT_SIZE;
 use crate::vk::{
@@ -34,6 +34,7 @@ pub fn specialization(scene: &Scene) -> march::Spec {
         shadows: scene.shadows as u32,
         gradients_on_the_fly: (scene.gradients == Gradients::OnTheFly).into(),
         needs_gradient: scene.needs_gradients().into(),
+        exact: (scene.integration == Integration::Exact).into(),
     }
 }
 

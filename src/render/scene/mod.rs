@@ -9,7 +9,7 @@ pub mod tf2d;
 pub mod transfer;
 pub(crate) mod transfer_import;
 
-pub use options::{Classification, Compositing, Gradients, Mode, Sampling, Shadows};
+pub use options::{Classification, Compositing, Gradients, Integration, Mode, Sampling, Shadows};
 
 use crate::error::{Error, Result};
 use transfer::TransferFunction;
@@ -76,6 +76,8 @@ pub struct Scene {
     /// MIP, MinIP, average: only a slab this thick (world units) across the
     /// view direction, centred on the point looked at.
     pub slab: Option<f64>,
+    /// MIP, MinIP, average, distance, iso: sampled every δ, or exact per cell.
+    pub integration: Integration,
 }
 
 impl Scene {
@@ -103,6 +105,7 @@ impl Scene {
             refine: None,
             crop: None,
             slab: None,
+            integration: Integration::Sampled,
         }
     }
 
@@ -231,6 +234,9 @@ impl Scene {
                 self.sampling.name()
             )));
         }
+        if self.integration == Integration::Exact {
+            self.validate_exact()?;
+        }
         if self.refine.is_some_and(|n| n > 64) {
             return Err(Error::Scene(
                 "--refine takes at most 64 bisection steps".into(),
@@ -250,6 +256,29 @@ impl Scene {
             }
         }
         self.tf.validate()
+    }
+
+    /// Exact integration has no samples: nothing that places, classifies or
+    /// composites samples applies.
+    fn validate_exact(&self) -> Result<()> {
+        let refuse = |what: &str| {
+            Err(Error::Scene(format!(
+                "--integration exact {what}; it has no samples to place"
+            )))
+        };
+        if self.mode == Mode::Composite {
+            return refuse("is for mip, minip, average, distance and iso, not composite");
+        }
+        if self.jitter.is_some() {
+            return refuse("takes no --jitter");
+        }
+        if self.sampling != Sampling::Ray {
+            return refuse("takes no --sampling");
+        }
+        if self.refine.is_some() {
+            return refuse("finds hits in closed form: it takes no --refine");
+        }
+        Ok(())
     }
 
     /// Bisection steps for iso/distance hits: `refine`, or by default enough

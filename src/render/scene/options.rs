@@ -115,3 +115,17 @@ named_enum! {
         ObjectSlices = 2 => "object-slices": "on the volume's axis planes (2D-texture slicing)",
     }
 }
+
+named_enum! {
+    /// How MIP, MinIP, average, distance and iso integrate along a ray.
+    #[derive(Default)]
+    pub enum Integration {
+        /// Samples every δ along the ray (the default; composite's only way).
+        #[default]
+        Sampled = 0 => "sampled": "samples every --step along the ray",
+        /// Cell by cell in closed form: the trilinear field along a ray is a
+        /// cubic inside each cell, so the mean, max, min and first hit are
+        /// exact to float rounding, whatever the step (march.comp's EXACT).
+        Exact = 1 => "exact": "closed form per trilinear cell: no step, exact to float rounding",
+    }
+}
