@@ -208,18 +208,47 @@ fn exact_iso_hits_and_shades_where_f64_does() {
 }
 
 /// An exact image has no step: two steps 16× apart give the same bits.
+/// Nor does skipping change a bit: a jump lands on the brick face the cell
+/// walk would have reached (the same integer plane, the same arithmetic),
+/// and the cells it passes add nothing (all-zero corners for the mean, a
+/// brick max ≤ the running max for MIP, a range short of σ for iso).
 #[test]
-fn exact_images_do_not_depend_on_the_step() {
+fn exact_images_depend_on_neither_step_nor_skipping() {
     let (gpu, log) = common::gpu();
-    let v = random_field();
+    let head = Phantom::Head.generate(64).unwrap();
     let camera = &cameras()[2];
-    for mode in [Mode::Mip, Mode::Average, Mode::Iso] {
-        let mut scene = exact_scene(mode, TransferFunction::gray(0.0, 1.0), 0.5, true);
-        let a = common::render(&gpu, &v, TexelFormat::R32F, &scene, camera, SIZE);
+    let format = TexelFormat::R32F;
+    let mut renderer = voxray::render::Renderer::new(&gpu, &head, Some(format)).unwrap();
+    for mode in [Mode::Mip, Mode::Minip, Mode::Average, Mode::Iso] {
+        let (lo, hi) = (-1000.0, 1500.0);
+        let mut scene = exact_scene(mode, TransferFunction::gray(lo, hi), 300.0, true);
+        if mode == Mode::Minip {
+            // Inside the skull, where the minimum is not the air's.
+            let e = head.extent();
+            scene.crop = Some([e.map(|x| 0.35 * x), e.map(|x| 0.65 * x)]);
+        }
+        let (skipped, stats) = renderer.render(&scene, camera, SIZE.0, SIZE.1).unwrap();
+        assert!(stats.bricks_skipped > 0, "{mode:?}: nothing skipped");
         scene.step = 0.125;
-        let b = common::render(&gpu, &v, TexelFormat::R32F, &scene, camera, SIZE);
-        assert_eq!(a.pixels, b.pixels, "{mode:?}");
+        let (fine_step, _) = renderer.render(&scene, camera, SIZE.0, SIZE.1).unwrap();
+        assert_eq!(
+            skipped.pixels, fine_step.pixels,
+            "{mode:?}: the step changed the image"
+        );
+        scene.skip = false;
+        let (walked, _) = renderer.render(&scene, camera, SIZE.0, SIZE.1).unwrap();
+        assert_eq!(
+            skipped.pixels, walked.pixels,
+            "{mode:?}: skipping changed the image"
+        );
+        let hit = walked.pixels.iter().filter(|p| p[3] > 0.0).count();
+        let lit = walked.pixels.iter().filter(|p| p[0] > 0.05).count();
+        assert!(
+            hit >= 40 && lit * 4 > hit,
+            "{mode:?}: {lit} of {hit} pixels show"
+        );
     }
+    drop(renderer);
     drop(gpu);
     common::assert_clean(&log);
 }
@@ -300,4 +329,44 @@ fn exact_integration_refuses_what_has_samples() {
         "{err}"
     );
     assert!(!out.exists());
+}
+
+/// A texture larger than one storage binding can address (lavapipe's
+/// maxStorageBufferRange is 128 MiB: 330×330×310 R32F is 135 MB) is read
+/// through the texture instead of the voxel buffer, and is exact the same.
+#[test]
+fn a_texture_too_large_for_a_buffer_is_read_as_a_texture() {
+    let dims = [330u32, 330, 310];
+    let data = (0..dims[2])
+        .flat_map(|z| {
+            (0..dims[1]).flat_map(move |y| {
+                (0..dims[0]).map(move |x| ((7 * x + 13 * y + 5 * z) % 17) as f32)
+            })
+        })
+        .collect();
+    let v = Volume::new(dims, [1.0; 3], DType::F32, data).unwrap();
+    let (gpu, log) = common::gpu();
+    let bytes = 4 * dims.iter().map(|&d| d as u64).product::<u64>();
+    assert!(
+        bytes > gpu.limits().max_storage_buffer_range,
+        "this test is for a device whose storage bindings address less than {bytes} bytes"
+    );
+    let camera = &cameras()[2];
+    let size = (12, 10);
+    let rv = ReferenceVolume::new(&v, TexelFormat::R32F, false);
+    let mut renderer = voxray::render::Renderer::new(&gpu, &v, Some(TexelFormat::R32F)).unwrap();
+    for mode in [Mode::Mip, Mode::Average] {
+        let scene = exact_scene(mode, TransferFunction::gray(0.0, 16.0), 0.5, false);
+        let (frame, stats) = renderer.render(&scene, camera, size.0, size.1).unwrap();
+        assert_eq!(stats.memory.voxel_buffer, 0, "no second copy");
+        let expected = reference::render(&rv, &scene, camera, size.0, size.1);
+        let (err, at) = common::max_abs_diff(&frame, &expected);
+        // f32 positions ~10³ voxels from the eye round by ~10³·2⁻²⁴ ≈ 6e-5
+        // voxel, and this field jumps by up to a whole table per voxel.
+        assert!(err < 3e-4, "{mode:?}: {err:.2e} at {at}");
+        eprintln!("{mode:?}: {err:.2e}");
+    }
+    drop(renderer);
+    drop(gpu);
+    common::assert_clean(&log);
 }

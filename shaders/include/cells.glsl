@@ -8,8 +8,8 @@
 // the sampler clamps (the half-voxel border is constant across). Bricks sit
 // on the same planes: brick b holds cells b·E … (b + 1)·E − 1, whose corners
 // are the voxels its min/max covers, so skipping a brick skips whole cells.
-// Corner values come from texelFetch and are mixed in f32 here: exact on
-// hardware whose trilinear filter has 8-bit weights too.
+// Corner values come from the texels as words (or texelFetch) and are mixed
+// in f32 here: exact on hardware whose trilinear filter has 8-bit weights too.
 
 ivec3 g_dims;       // voxels per axis
 vec3 g_v_entry;     // v at the span's entry (s = 0)
@@ -20,7 +20,16 @@ ivec3 g_cell;       // the cell the walk is in
 ivec3 g_brick = ivec3(-1); // the brick last looked up (SKIP)
 
 float voxel(ivec3 c) {
-    return texelFetch(u_value, clamp(c, ivec3(0), g_dims - 1), 0).r;
+    ivec3 v = clamp(c, ivec3(0), g_dims - 1);
+    if (VOXEL_WORDS == 0u) {
+        return texelFetch(u_value, v, 0).r;
+    }
+    uvec3 u = uvec3(v);
+    uint i = (u.z * uint(g_dims.y) + u.y) * uint(g_dims.x) + u.x;
+    if (VOXEL_WORDS == 32u) {
+        return uintBitsToFloat(voxel_words[i]);
+    }
+    return float((voxel_words[i >> 1u] >> ((i & 1u) * 16u)) & 0xffffu) / 65535.0;
 }
 
 // s of the first cell face ahead of the walk, per axis.
@@ -194,12 +203,30 @@ float skip_cells(float s, float r) {
     return next;
 }
 
+// One cell's segment of length L folded into the running value r: ∫ (average),
+// max (MIP), min (MinIP); for distance and iso, whether it reaches σ.
+bool reduce_cell(vec4 k, float len, inout float r) {
+    if (MODE == MODE_AVERAGE) {
+        r += cubic_integral(k, len);
+    } else if (MODE == MODE_MIP) {
+        r = max(r, max4(cubic_candidates(k, len)));
+    } else if (MODE == MODE_MINIP) {
+        r = min(r, min4(cubic_candidates(k, len)));
+    } else {
+        return max4(cubic_candidates(k, len)) >= P.surface.x;
+    }
+    return false;
+}
+
 // The ray's cells from its entry over a span of `len`, reduced by the mode:
 // max, min or ∫ (MIP, MinIP, average: r), or the first cell reaching σ
-// (distance, iso: `hit` its cubic and [s, s + L]). `taken` counts cells.
+// (distance, iso: `hit` its cubic and [s, L]). `taken` counts cells. With
+// SKIP a cell's corners are fetched whole (the walk may have jumped: a
+// refill under an if would cost lavapipe its fetches on every step anyway);
+// without, four per step, the face ahead (measured on the 256² head MIP:
+// a loop per brick refilling after jumps took 140 ms against this one's 116).
 float walk_cells(float len, out uint taken, out vec4 hit_cubic, out vec2 hit_span) {
     bool surface = MODE == MODE_DISTANCE || MODE == MODE_ISO;
-    float sigma = P.surface.x;
     float r = MODE == MODE_MIP ? -1.0 : (MODE == MODE_MINIP ? 2.0 : 0.0);
     float s = 0.0;
     taken = 0u;
@@ -227,18 +254,10 @@ float walk_cells(float len, out uint taken, out vec4 hit_cubic, out vec2 hit_spa
         float cell_len = max(s_exit - s, 0.0);
         vec4 k = cell_cubic(g_v_entry + s * g_dv - vec3(g_cell));
         taken += 1u;
-        if (MODE == MODE_AVERAGE) {
-            r += cubic_integral(k, cell_len);
-        } else if (MODE == MODE_MIP) {
-            r = max(r, max4(cubic_candidates(k, cell_len)));
-        } else if (MODE == MODE_MINIP) {
-            r = min(r, min4(cubic_candidates(k, cell_len)));
-        } else {
-            if (max4(cubic_candidates(k, cell_len)) >= sigma) {
-                hit_cubic = k;
-                hit_span = vec2(s, cell_len);
-                break;
-            }
+        if (reduce_cell(k, cell_len, r)) {
+            hit_cubic = k;
+            hit_span = vec2(s, cell_len);
+            break;
         }
         if (SKIP) {
             cell_step_all(exits, s_exit);

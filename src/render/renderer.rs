@@ -16,8 +16,9 @@ use super::passes::march::{self, MarchParams, MarchPass, Targets};
 use super::passes::shaders;
 use super::passes::shadow::{self, ShadowPass};
 use super::passes::upload::{TableImage, ValueTexture};
+use super::passes::voxels::{self, VoxelBuffer};
 use super::passes::Tables;
-use super::scene::Scene;
+use super::scene::{Integration, Scene};
 use super::stats::{FrameStats, Measured, MemoryUse, OneOffs};
 use super::texels::{Normalization, TexelFormat};
 use super::transfer::LUT_SIZE;
@@ -64,6 +65,7 @@ struct Plan {
     shadow: Option<shadow::Light>,
     built_gradient: bool,
     built_bricks: bool,
+    built_voxels: bool,
 }
 
 pub struct Renderer {
@@ -74,6 +76,7 @@ pub struct Renderer {
     classify: ClassifyPass,
     shadow: ShadowPass,
     march: MarchPass,
+    voxels: VoxelBuffer,
     frame: FrameResources,
     sampler: Sampler,
 }
@@ -106,6 +109,7 @@ impl Renderer {
             classify: ClassifyPass::default(),
             shadow: ShadowPass::default(),
             march: MarchPass::default(),
+            voxels: VoxelBuffer::default(),
             frame,
         })
     }
@@ -148,7 +152,7 @@ impl Renderer {
         let tables = Tables::bake(scene);
         let plan = self.prepare(scene, &params, &tables);
         let ran = plan.and_then(|plan| {
-            let built = (plan.built_gradient, plan.built_bricks);
+            let built = (plan.built_gradient, plan.built_bricks, plan.built_voxels);
             Ok((built, self.record(scene, &params, plan)?))
         });
         let (built, ran) = match ran {
@@ -192,12 +196,13 @@ impl Renderer {
     }
 
     /// The one-off passes' times: those that ran this frame (`built`:
-    /// gradient, bricks; `ran`: classification, shadow), not reused.
-    fn one_offs(&self, built: (bool, bool), ran: (bool, bool)) -> OneOffs {
+    /// gradient, bricks, voxel words; `ran`: classification, shadow), not reused.
+    fn one_offs(&self, built: (bool, bool, bool), ran: (bool, bool)) -> OneOffs {
         OneOffs {
             upload_ms: self.value.upload_ms,
             gradient_ms: built.0.then_some(self.gradient.ms),
             brick_map_ms: self.bricks.map().filter(|_| built.1).map(|b| b.build_ms),
+            voxel_copy_ms: built.2.then_some(self.voxels.copy_ms),
             classification: ran.0,
             shadow: ran.1,
         }
@@ -223,7 +228,10 @@ impl Renderer {
                 self.gradient
                     .ensure(&device, value, (self.value.spacing, used), cover)?;
         }
-        let spec = march::specialization(scene);
+        let exact = scene.integration == Integration::Exact;
+        let built_voxels = exact && self.voxels.ensure(&device, &self.value)?;
+        let buffered = exact && self.voxels.buffer().is_some();
+        let spec = march::specialization(scene, voxels::word_bits(self.value.format, buffered));
         self.march.ensure(&device, spec)?;
 
         let heap = device.limits.device_local_heap_bytes;
@@ -264,6 +272,7 @@ impl Renderer {
             shadow,
             built_gradient,
             built_bricks,
+            built_voxels,
         })
     }
 
@@ -347,6 +356,11 @@ impl Renderer {
                 .unwrap_or(&targets.counters),
             classified,
             shadow,
+            voxels: self
+                .voxels
+                .buffer()
+                .filter(|_| scene.integration == Integration::Exact)
+                .unwrap_or(&targets.counters),
         }
     }
 
@@ -373,6 +387,11 @@ impl Renderer {
             transfer_function: self.frame.table.image.allocated_bytes,
             classification: self.classify.bytes(),
             shadow_volume: self.shadow.bytes(),
+            voxel_buffer: if scene.integration == Integration::Exact {
+                self.voxels.bytes()
+            } else {
+                0
+            },
             output_image: targets.map_or(0, |t| t.output.allocated_bytes),
             readback_buffer: targets.map_or(0, |t| t.readback.size()),
         }

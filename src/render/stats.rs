@@ -18,6 +18,8 @@ pub struct MemoryUse {
     pub classification: u64,
     /// The light's transmittance per voxel (0 without `--shadows volume`).
     pub shadow_volume: u64,
+    /// The texels as a storage buffer, for `--integration exact` (0 otherwise).
+    pub voxel_buffer: u64,
     pub output_image: u64,
     pub readback_buffer: u64,
 }
@@ -28,6 +30,8 @@ pub struct PassTimes {
     pub upload_ms: f64,
     pub gradient_ms: f64,
     pub brick_map_ms: f64,
+    /// The value texels copied into the voxel buffer (exact integration, once).
+    pub voxel_copy_ms: f64,
     pub tf_upload_ms: f64,
     /// The pre-integration or pre-classification pass (0 for post).
     pub classification_ms: f64,
@@ -40,7 +44,11 @@ pub struct PassTimes {
 impl MemoryUse {
     /// Bytes of the textures that scale with the volume.
     pub fn texture_bytes(&self) -> u64 {
-        self.value_texture + self.gradient_texture + self.classification + self.shadow_volume
+        self.value_texture
+            + self.gradient_texture
+            + self.classification
+            + self.shadow_volume
+            + self.voxel_buffer
     }
 }
 
@@ -50,6 +58,7 @@ pub(crate) struct OneOffs {
     pub upload_ms: f64,
     pub gradient_ms: Option<f64>,
     pub brick_map_ms: Option<f64>,
+    pub voxel_copy_ms: Option<f64>,
     pub classification: bool,
     pub shadow: bool,
 }
@@ -63,6 +72,7 @@ impl PassTimes {
             upload_ms: once.upload_ms,
             gradient_ms: once.gradient_ms.unwrap_or(0.0),
             brick_map_ms: once.brick_map_ms.unwrap_or(0.0),
+            voxel_copy_ms: once.voxel_copy_ms.unwrap_or(0.0),
             tf_upload_ms: at(0),
             classification_ms: if once.classification { at(1) } else { 0.0 },
             shadow_ms: if once.shadow { at(2) } else { 0.0 },

@@ -1,4 +1,5 @@
-//! Host-visible buffers: staging, readback, uniforms and counters.
+//! Buffers: host-visible (staging, readback, uniforms, counters) and
+//! device-local (what shaders read every sample).
 
 use std::sync::Arc;
 
@@ -24,6 +25,34 @@ impl Buffer {
         usage: vk::BufferUsageFlags,
         what: &str,
     ) -> Result<Buffer> {
+        let visible =
+            vk::MemoryPropertyFlags::HOST_VISIBLE | vk::MemoryPropertyFlags::HOST_COHERENT;
+        let memory = (visible, vk::MemoryPropertyFlags::HOST_CACHED);
+        Buffer::new(device, size, usage, memory, what)
+    }
+
+    /// A device-local buffer of `size` bytes, written by device commands.
+    pub fn device_local(
+        device: &Arc<Device>,
+        size: u64,
+        usage: vk::BufferUsageFlags,
+        what: &str,
+    ) -> Result<Buffer> {
+        let memory = (
+            vk::MemoryPropertyFlags::DEVICE_LOCAL,
+            vk::MemoryPropertyFlags::empty(),
+        );
+        Buffer::new(device, size, usage, memory, what)
+    }
+
+    /// A buffer in memory with the `required` and, where there is such, the `preferred` properties.
+    fn new(
+        device: &Arc<Device>,
+        size: u64,
+        usage: vk::BufferUsageFlags,
+        (required, preferred): (vk::MemoryPropertyFlags, vk::MemoryPropertyFlags),
+        what: &str,
+    ) -> Result<Buffer> {
         let info = vk::BufferCreateInfo::default()
             .size(size.max(4))
             .usage(usage)
@@ -34,13 +63,7 @@ impl Buffer {
         device.name_object(raw, what);
         // SAFETY: `raw` was just created from this device.
         let requirements = unsafe { device.raw.get_buffer_memory_requirements(raw) };
-        let memory = Memory::allocate(
-            device,
-            requirements,
-            vk::MemoryPropertyFlags::HOST_VISIBLE | vk::MemoryPropertyFlags::HOST_COHERENT,
-            vk::MemoryPropertyFlags::HOST_CACHED,
-            what,
-        );
+        let memory = Memory::allocate(device, requirements, required, preferred, what);
         let memory = match memory {
             Ok(m) => m,
             Err(e) => {

@@ -47,6 +47,8 @@ pub struct Limits {
     pub max_image_dimension_2d: u32,
     pub max_image_dimension_3d: u32,
     pub max_allocation_bytes: u64,
+    /// maxStorageBufferRange: the most bytes one storage-buffer binding addresses.
+    pub max_storage_buffer_range: u64,
     pub device_local_heap_bytes: u64,
     pub max_push_constants_bytes: u32,
     pub timestamp_period_ns: u32,
@@ -199,6 +201,7 @@ impl Device {
             max_image_dimension_2d: l.max_image_dimension2_d,
             max_image_dimension_3d: l.max_image_dimension3_d,
             max_allocation_bytes,
+            max_storage_buffer_range: l.max_storage_buffer_range as u64,
             device_local_heap_bytes: c.heap_bytes,
             max_push_constants_bytes: l.max_push_constants_size,
             timestamp_period_ns: l.timestamp_period.ceil() as u32,

@@ -21,8 +21,10 @@ use crate::vk::{
     Transition,
 };
 
-/// The specialisation constants of `scene`'s pipeline (also its cache key).
-pub fn specialization(scene: &Scene) -> march::Spec {
+/// The specialisation constants of `scene`'s pipeline (also its cache key);
+/// `voxel_words`: how exact integration reads texels (voxels::word_bits).
+pub fn specialization(scene: &Scene, voxel_words: u32) -> march::Spec {
+    let exact = scene.integration == Integration::Exact;
     march::Spec {
         mode: scene.mode.shader_id(),
         shading: scene.shaded().into(),
@@ -34,7 +36,8 @@ pub fn specialization(scene: &Scene) -> march::Spec {
         shadows: scene.shadows as u32,
         gradients_on_the_fly: (scene.gradients == Gradients::OnTheFly).into(),
         needs_gradient: scene.needs_gradients().into(),
-        exact: (scene.integration == Integration::Exact).into(),
+        exact: exact.into(),
+        voxel_words: if exact { voxel_words } else { 0 },
     }
 }
 
@@ -371,6 +374,7 @@ pub struct Inputs<'a> {
     pub occupancy: &'a Buffer,
     pub classified: Sampled<'a>,
     pub shadow: Sampled<'a>,
+    pub voxels: &'a Buffer,
 }
 
 /// The march pipelines, one per specialisation, built as scenes ask.
@@ -410,6 +414,7 @@ impl MarchPass {
             occupancy: i.occupancy,
             classified: i.classified,
             shadow: i.shadow,
+            voxels: i.voxels,
         };
         let set = rec.bind(pool, pipeline, bindings)?;
         let (w, h) = i.targets.size();

@@ -1,5 +1,5 @@
 //! The GPU passes: [`upload`], [`gradient`], [`bricks`], [`classify`],
-//! [`shadow`], [`march`], each `shaders/<pass>.comp` ↔ its module, which owns
+//! [`shadow`], [`march`] (and [`voxels`], the texels as a buffer), each `shaders/<pass>.comp` ↔ its module, which owns
 //! its pipeline(s), fills its shader's generated push or uniform struct and
 //! records its dispatches (README, "How it works", has the table of what
 //! invalidates each cache). [`shared`] holds the numbers Rust and GLSL
@@ -14,6 +14,7 @@ pub mod shaders;
 pub mod shadow;
 pub mod shared;
 pub mod upload;
+pub mod voxels;
 
 use std::sync::Arc;
 

@@ -230,7 +230,9 @@ impl ValueTexture {
     ) -> Result<ValueTexture> {
         let format = texels::choose_format(device, volume, format)?;
         let norm = Normalization::of(volume);
-        let desc = ImageDesc::volume(volume.dims, format.vk(), ImageUsageFlags::SAMPLED);
+        // TRANSFER_SRC: exact integration copies the texels into a buffer (voxels.rs).
+        let usage = ImageUsageFlags::SAMPLED | ImageUsageFlags::TRANSFER_SRC;
+        let desc = ImageDesc::volume(volume.dims, format.vk(), usage);
         let row_len = volume.dims[0] as usize;
         let upload = volume_image(device, desc, "value texture", |row, bytes| {
             let values = &volume.data[row * row_len..(row + 1) * row_len];
