@@ -370,3 +370,97 @@ fn a_texture_too_large_for_a_buffer_is_read_as_a_texture() {
     drop(gpu);
     common::assert_clean(&log);
 }
+
+/// `sweep --methods exact` is one point with no step, and against
+/// `--reference cells` (the same exact image) it is error-free while
+/// sampling's error falls with δ; `bench` times exact once, with no step.
+#[test]
+fn sweep_and_bench_time_exact_integration_once() {
+    let csv = common::scratch_in("integration", "sweep.csv");
+    let run = common::voxray(&[
+        "sweep",
+        "--phantom",
+        "blob",
+        "--phantom-size",
+        "16",
+        "--size",
+        "24x24",
+        "--mode",
+        "mip",
+        "--steps",
+        "0.25,1",
+        "--methods",
+        "post,exact",
+        "--reference",
+        "cells",
+        "--repeat",
+        "1",
+        "-q",
+        "-o",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let rows: Vec<Vec<&str>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    let rmse = |i: usize| rows[i][4].parse::<f64>().unwrap();
+    assert_eq!(rows.len(), 3, "{text}");
+    assert_eq!((rows[2][0], rows[2][1]), ("exact", ""), "{text}");
+    assert_eq!(rmse(2), 0.0, "{text}");
+    assert!(rmse(0) > 0.0 && rmse(0) < rmse(1), "{text}");
+
+    let json = common::scratch_in("integration", "bench.json");
+    let run = common::voxray(&[
+        "bench",
+        "--phantom",
+        "blob",
+        "--phantom-size",
+        "16",
+        "--size",
+        "16x16",
+        "--mode",
+        "mip",
+        "--integration",
+        "exact",
+        "--repeat",
+        "1",
+        "-q",
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let rows: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let rows = rows.as_array().unwrap();
+    assert_eq!(rows.len(), 2, "skip off and on");
+    assert!(rows.iter().all(|r| r["step"].is_null()));
+    let run = common::voxray(&[
+        "bench",
+        "--phantom",
+        "blob",
+        "--phantom-size",
+        "16",
+        "--mode",
+        "mip",
+        "--integration",
+        "exact",
+        "--steps",
+        "0.5",
+        "-q",
+    ]);
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(
+        !run.status.success() && err.contains("--steps has no effect"),
+        "{err}"
+    );
+}

@@ -170,6 +170,9 @@ pub enum Reference {
     Fine,
     /// A phantom's analytic field, ray cast in f64 on the CPU.
     Exact,
+    /// The trilinear field integrated exactly (`--integration exact`): the
+    /// limit of sampling as δ → 0, for mip, minip, average, distance and iso.
+    Cells,
 }
 
 #[derive(Args, Debug)]

@@ -163,6 +163,15 @@ pub fn run(args: &SweepArgs, given: &super::Given) -> Result<()> {
                 pixels: pixels.iter().map(|c| c.map(|v| v as f32)).collect(),
             }
         }
+        Reference::Cells => {
+            if p.scene.mode == crate::render::Mode::Composite {
+                bail!("--reference cells integrates mip, minip, average, distance and iso exactly; composite has fine and exact");
+            }
+            bar.set_message("exact integration");
+            let scene = Method::Exact.apply(&p.scene, p.scene.step);
+            scene.validate()?;
+            renderer.render(&scene, &p.camera, w, h)?.0
+        }
         Reference::Fine => {
             let step = args.reference_step;
             bar.set_message(format!("reference at step {step}"));
