@@ -532,3 +532,64 @@ fn sweep_writes_csv_and_chart() {
         assert!(coloured > 500, "only {coloured} coloured pixels");
     }
 }
+
+/// `sweep --sources` separates what the step costs from what early
+/// termination, R16 texels and reconstruction add: at --early-exit 0.99 the
+/// blob's termination error (its bound, 1 − A, is 10× the default's) is
+/// larger than the default's by more than 5×, the step's error falls with
+/// δ, and the reconstruction is one step-independent row.
+#[test]
+fn sweep_sources_separates_the_errors() {
+    let rows = |early_exit: &str| -> Vec<(String, String, f64)> {
+        let csv = scratch(&format!("sources_{early_exit}.csv"));
+        let run = voxray(&[
+            "sweep",
+            "--phantom",
+            "blob",
+            "--phantom-size",
+            "32",
+            "--size",
+            "48x48",
+            "--steps",
+            "0.25,1,4",
+            "--reference",
+            "exact",
+            "--sources",
+            "--early-exit",
+            early_exit,
+            "-q",
+            "-o",
+            csv.to_str().unwrap(),
+        ]);
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        std::fs::read_to_string(&csv)
+            .unwrap()
+            .lines()
+            .skip(1)
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                (f[0].to_string(), f[1].to_string(), f[2].parse().unwrap())
+            })
+            .collect()
+    };
+    let at = |rows: &[(String, String, f64)], source: &str, step: &str| {
+        rows.iter()
+            .find(|r| r.0 == source && r.1 == step)
+            .unwrap_or_else(|| panic!("no {source} at {step}: {rows:?}"))
+            .2
+    };
+    let coarse = rows("0.99");
+    let default = rows("0.999");
+    assert!(at(&coarse, "early-exit", "1") > 5.0 * at(&default, "early-exit", "1"));
+    assert!(at(&default, "step", "0.25") < at(&default, "step", "1"));
+    assert!(at(&default, "step", "1") < at(&default, "step", "4"));
+    assert!(at(&default, "reconstruction", "") > 0.0);
+    assert!(
+        at(&default, "r16", "1") < 1e-4,
+        "R16 holds a smooth blob to 1/65535"
+    );
+}

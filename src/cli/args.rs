@@ -209,6 +209,11 @@ pub struct SweepArgs {
     /// Also draw the chart (PNG): error against time, and error against step.
     #[arg(long)]
     pub chart: Option<PathBuf>,
+    /// Instead of methods, the error each source adds at each step: the step
+    /// (every other source exact, against the reference), early termination,
+    /// R16 texels, and with `--reference exact` the trilinear reconstruction.
+    #[arg(long, conflicts_with = "methods")]
+    pub sources: bool,
 }
 
 /// What to render and how: shared by `render` and `bench`.
@@ -326,7 +331,7 @@ pub struct SceneArgs {
     #[arg(help_heading = "Output", long, default_value = "0,0,0", value_parser = parse_f64x3)]
     pub background: [f64; 3],
     /// Composite stops at this accumulated opacity; 1 disables early termination.
-    #[arg(help_heading = "Quality", long, default_value_t = 0.99, value_parser = finite_f64)]
+    #[arg(help_heading = "Quality", long, default_value_t = crate::render::DEFAULT_EARLY_EXIT, value_parser = finite_f64)]
     pub early_exit: f64,
     /// Empty-space skipping over a min/max brick map (never moves a sample).
     #[arg(help_heading = "Performance", long, value_enum, default_value = "auto")]

@@ -26,6 +26,7 @@ mod frames;
 pub mod host;
 mod prepare;
 mod record;
+mod sources;
 mod sweep;
 mod sweep_chart;
 mod tf_plot;
@@ -85,6 +86,7 @@ pub fn run(cli: Cli, given: &Given) -> Result<()> {
     match cli.command {
         Command::Render(args) => render(&args, given),
         Command::Bench(args) => bench::run(&args, given),
+        Command::Sweep(args) if args.sources => sources::run(&args, given),
         Command::Sweep(args) => sweep::run(&args, given),
         Command::Info { volume, read } => info(&volume, &read),
         Command::Devices => devices(),

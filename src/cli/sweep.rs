@@ -105,6 +105,58 @@ impl clap::ValueEnum for Method {
     }
 }
 
+/// The image the sweep measures against (`--reference`).
+pub(super) fn reference_frame(
+    args: &SweepArgs,
+    p: &super::prepare::Prepared,
+    renderer: &mut Renderer,
+    bar: &indicatif::ProgressBar,
+) -> Result<Frame> {
+    let (w, h) = p.size;
+    Ok(match args.reference {
+        Reference::Exact => {
+            let Some((phantom, n)) = p.phantom else {
+                bail!("--reference exact needs an analytic phantom (--phantom blob|sphere|slab|marschner-lobb); use fine");
+            };
+            bar.set_message("exact reference (CPU, f64)");
+            let pixels = crate::render::analytic::render(
+                phantom,
+                n,
+                &p.volume,
+                &p.scene,
+                &p.camera,
+                (w, h),
+            )?;
+            Frame {
+                width: w,
+                height: h,
+                pixels: pixels.iter().map(|c| c.map(|v| v as f32)).collect(),
+            }
+        }
+        Reference::Cells => {
+            if p.scene.mode == crate::render::Mode::Composite {
+                bail!("--reference cells integrates mip, minip, average, distance and iso exactly; composite has fine and exact");
+            }
+            bar.set_message("exact integration");
+            let scene = Method::Exact.apply(&p.scene, p.scene.step);
+            scene.validate()?;
+            renderer.render(&scene, &p.camera, w, h)?.0
+        }
+        Reference::Fine => {
+            let step = args.reference_step;
+            bar.set_message(format!("reference at step {step}"));
+            let mut scene = Method::Classification(Classification::Post).apply(&p.scene, step);
+            // A reference takes every sample: early termination is an error source of its own.
+            scene.early_exit = 1.0;
+            // Shadow methods are measured against shadow rays.
+            if args.methods.iter().any(|m| matches!(m, Method::Shadows(_))) {
+                scene.shadows = Shadows::Ray;
+            }
+            renderer.render(&scene, &p.camera, w, h)?.0
+        }
+    })
+}
+
 /// One method at one step (none for exact integration).
 #[derive(Debug, Clone)]
 pub struct Point {
@@ -143,46 +195,7 @@ pub fn run(args: &SweepArgs, given: &super::Given) -> Result<()> {
     let (w, h) = p.size;
     let renders = runs.len() as u64 * (args.repeat as u64 + 1) + 1;
     let bar = super::progress(renders, "renders");
-    let reference = match args.reference {
-        Reference::Exact => {
-            let Some((phantom, n)) = p.phantom else {
-                bail!("--reference exact needs an analytic phantom (--phantom blob|sphere|slab|marschner-lobb); use fine");
-            };
-            bar.set_message("exact reference (CPU, f64)");
-            let pixels = crate::render::analytic::render(
-                phantom,
-                n,
-                &p.volume,
-                &p.scene,
-                &p.camera,
-                (w, h),
-            )?;
-            Frame {
-                width: w,
-                height: h,
-                pixels: pixels.iter().map(|c| c.map(|v| v as f32)).collect(),
-            }
-        }
-        Reference::Cells => {
-            if p.scene.mode == crate::render::Mode::Composite {
-                bail!("--reference cells integrates mip, minip, average, distance and iso exactly; composite has fine and exact");
-            }
-            bar.set_message("exact integration");
-            let scene = Method::Exact.apply(&p.scene, p.scene.step);
-            scene.validate()?;
-            renderer.render(&scene, &p.camera, w, h)?.0
-        }
-        Reference::Fine => {
-            let step = args.reference_step;
-            bar.set_message(format!("reference at step {step}"));
-            let mut scene = Method::Classification(Classification::Post).apply(&p.scene, step);
-            // Shadow methods are measured against shadow rays.
-            if methods.iter().any(|m| matches!(m, Method::Shadows(_))) {
-                scene.shadows = Shadows::Ray;
-            }
-            renderer.render(&scene, &p.camera, w, h)?.0
-        }
-    };
+    let reference = reference_frame(args, &p, &mut renderer, &bar)?;
     bar.inc(1);
 
     let mut points = Vec::new();

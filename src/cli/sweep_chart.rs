@@ -8,6 +8,7 @@ use anyhow::{anyhow, bail, Context, Result};
 use plotters::prelude::*;
 use plotters::style::{register_font, FontStyle};
 
+use super::sources::Contribution;
 use super::sweep::{Method, Point};
 
 /// Fonts looked for, in order (Debian's fonts-dejavu-core first).
@@ -186,6 +187,89 @@ pub fn draw(points: &[Point], label: &str) -> Result<Vec<u8>> {
     }
     let mut png = std::io::Cursor::new(Vec::new());
     image::RgbImage::from_raw(SIZE.0, SIZE.1, rgb)
+        .context("chart buffer")?
+        .write_to(&mut png, image::ImageFormat::Png)
+        .context("encoding the chart")?;
+    Ok(png.into_inner())
+}
+
+/// The `--sources` chart: RMSE each source adds against the step, one line
+/// per source (a step-independent one level across).
+pub fn draw_sources(rows: &[Contribution], label: &str) -> Result<Vec<u8>> {
+    if rows.is_empty() {
+        bail!("nothing to chart");
+    }
+    load_font()?;
+    let mut sources: Vec<&str> = Vec::new();
+    for c in rows {
+        if !sources.contains(&c.source) {
+            sources.push(c.source);
+        }
+    }
+    const SIDE: (u32, u32) = (700, 520);
+    let mut rgb = vec![0u8; (SIDE.0 * SIDE.1 * 3) as usize];
+    {
+        let err = |e: plotters::drawing::DrawingAreaErrorKind<_>| anyhow!("drawing the chart: {e}");
+        let root = BitMapBackend::with_buffer(&mut rgb, SIDE).into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        let x_range = log_range(rows.iter().filter_map(|c| c.step));
+        let y_range = log_range(rows.iter().map(|c| plotted(c.error.rmse)));
+        let mut chart = ChartBuilder::on(&root)
+            .caption(format!("error sources: {label}"), ("sans-serif", 18))
+            .margin(14)
+            .x_label_area_size(40)
+            .y_label_area_size(64)
+            .build_cartesian_2d(x_range.clone().log_scale(), y_range.log_scale())
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc("step δ (voxels)")
+            .y_desc("RMSE the source adds")
+            .x_labels(6)
+            .y_labels(6)
+            .x_label_formatter(&|v| short(*v))
+            .y_label_formatter(&|v| format!("{v:.0e}"))
+            .light_line_style(RGBColor(236, 236, 236))
+            .draw()
+            .map_err(err)?;
+        for (i, &source) in sources.iter().enumerate() {
+            let colour = Palette99::pick(i).to_rgba();
+            let mine: Vec<&Contribution> = rows.iter().filter(|c| c.source == source).collect();
+            let line: Vec<(f64, f64)> = match mine.as_slice() {
+                [one] if one.step.is_none() => {
+                    let y = plotted(one.error.rmse);
+                    vec![(x_range.start, y), (x_range.end, y)]
+                }
+                _ => mine
+                    .iter()
+                    .filter_map(|c| Some((c.step?, plotted(c.error.rmse))))
+                    .collect(),
+            };
+            chart
+                .draw_series(LineSeries::new(line.clone(), colour.stroke_width(2)))
+                .map_err(err)?
+                .label(source)
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], colour.stroke_width(2))
+                });
+            let dots = mine
+                .iter()
+                .filter_map(|c| Some((c.step?, plotted(c.error.rmse))));
+            chart
+                .draw_series(dots.map(|xy| Circle::new(xy, 4, colour.filled())))
+                .map_err(err)?;
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(err)?;
+        root.present().map_err(err)?;
+    }
+    let mut png = std::io::Cursor::new(Vec::new());
+    image::RgbImage::from_raw(SIDE.0, SIDE.1, rgb)
         .context("chart buffer")?
         .write_to(&mut png, image::ImageFormat::Png)
         .context("encoding the chart")?;

@@ -38,6 +38,12 @@ impl Default for Lighting {
     }
 }
 
+/// Composite's default early-exit opacity. Chosen from the sweep's error
+/// sources (`voxray sweep --sources`): at 0.99 termination cost 2·10⁻³ RMSE on
+/// the head and the chest CT, as much as δ = ½'s step error there; at 0.999
+/// it is 1.5–1.8·10⁻⁴, a tenth of the step error, for 15% more time.
+pub const DEFAULT_EARLY_EXIT: f64 = 0.999;
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scene {
     pub mode: Mode,
@@ -82,7 +88,7 @@ pub struct Scene {
 
 impl Scene {
     /// `mode` through `tf` with the defaults `voxray render` uses: δ = ½
-    /// voxel, shading, headlight, early exit at 0.99, skipping on bricks of 8.
+    /// voxel, shading, headlight, early exit at [`DEFAULT_EARLY_EXIT`], skipping on bricks of 8.
     pub fn new(mode: Mode, tf: TransferFunction) -> Scene {
         Scene {
             mode,
@@ -91,7 +97,7 @@ impl Scene {
             iso: 0.0,
             shading: true,
             lighting: Lighting::default(),
-            early_exit: 0.99,
+            early_exit: DEFAULT_EARLY_EXIT,
             skip: true,
             brick: crate::render::passes::bricks::Brick::Cubic(8),
             jitter: None,

@@ -1,0 +1,160 @@
+//! `voxray sweep --sources`: which error dominates at each step. At each δ
+//! the scene is rendered with every other source exact — no early
+//! termination, R32F texels — and compared with the reference: the step's
+//! own error. Each source is then put back alone and compared with that
+//! image: the error it adds. Early termination at the scene's
+//! `--early-exit` (composite), R16 texels against R32F. With `--reference
+//! exact` (a phantom's analytic field) the steps are measured against the
+//! trilinear image at `--reference-step`, and that image against the
+//! analytic one is the reconstruction's error, which no step removes.
+
+use std::fmt::Write as _;
+use std::path::Path;
+
+use anyhow::{Context, Result};
+
+use super::sweep::reference_frame;
+use super::{open_gpu, prepare, sweep_chart, Reference, SweepArgs};
+use crate::render::metrics::ImageError;
+use crate::render::{Frame, Gpu, Mode, Renderer, Scene, TexelFormat};
+
+/// What one source adds at one step (None: a source no step changes).
+#[derive(Debug, Clone)]
+pub struct Contribution {
+    pub source: &'static str,
+    pub step: Option<f64>,
+    pub error: ImageError,
+}
+
+pub fn run(args: &SweepArgs, given: &super::Given) -> Result<()> {
+    let outputs: Vec<&Path> = std::iter::once(args.output.as_path())
+        .chain(args.chart.as_deref())
+        .collect();
+    super::check_outputs(&outputs, &super::inputs(&args.scene))?;
+    let gpu = open_gpu(&args.scene)?;
+    let p = prepare(&args.scene, &gpu, given)?;
+    super::check_outputs(&outputs, &p.volume.files)?;
+    p.tell();
+    let log = gpu.message_log();
+    let mut exact =
+        Renderer::new(&gpu, &p.volume, Some(TexelFormat::R32F)).context(p.label.clone())?;
+    let mut r16 =
+        Renderer::new(&gpu, &p.volume, Some(TexelFormat::R16)).context(p.label.clone())?;
+    let bar = super::progress(args.steps.len() as u64 * 3 + 2, "renders");
+    let mut reference = reference_frame(args, &p, &mut exact, &bar)?;
+    bar.inc(1);
+    let (w, h) = p.size;
+    let mut rows = Vec::new();
+    if args.reference == Reference::Exact {
+        // The analytic field's image against the trilinear one's limit: the
+        // reconstruction; the steps are then measured against that limit.
+        let scene = Scene {
+            step: args.reference_step,
+            early_exit: 1.0,
+            ..p.scene.clone()
+        };
+        let fine = exact.render(&scene, &p.camera, w, h)?.0;
+        rows.push(contribution("reconstruction", None, &fine, &reference)?);
+        reference = fine;
+    }
+    bar.inc(1);
+    for &step in &args.steps {
+        bar.set_message(format!("step {step}"));
+        let all = Scene {
+            step,
+            early_exit: 1.0,
+            ..p.scene.clone()
+        };
+        all.validate()?;
+        let base = exact.render(&all, &p.camera, w, h)?.0;
+        rows.push(contribution("step", Some(step), &base, &reference)?);
+        if p.scene.mode == Mode::Composite && p.scene.early_exit < 1.0 {
+            let ended = Scene {
+                early_exit: p.scene.early_exit,
+                ..all.clone()
+            };
+            let image = exact.render(&ended, &p.camera, w, h)?.0;
+            rows.push(contribution("early-exit", Some(step), &image, &base)?);
+        }
+        bar.inc(1);
+        let image = r16.render(&all, &p.camera, w, h)?.0;
+        rows.push(contribution("r16", Some(step), &image, &base)?);
+        bar.inc(2);
+    }
+    bar.finish_and_clear();
+    drop((exact, r16));
+    drop(gpu);
+    Gpu::check_validation(&log)?;
+    write(args, &rows, &p.label)?;
+    print(&rows, &args.steps)
+}
+
+fn contribution(
+    source: &'static str,
+    step: Option<f64>,
+    image: &Frame,
+    against: &Frame,
+) -> Result<Contribution> {
+    Ok(Contribution {
+        source,
+        step,
+        error: ImageError::between(image, against)?,
+    })
+}
+
+fn write(args: &SweepArgs, rows: &[Contribution], label: &str) -> Result<()> {
+    let mut csv = String::from("source,step,rmse,max_abs,psnr\n");
+    for c in rows {
+        let e = c.error;
+        let step = c.step.map_or(String::new(), |s| s.to_string());
+        let _ = writeln!(
+            csv,
+            "{},{step},{:.6e},{:.6e},{:.3}",
+            c.source, e.rmse, e.max_abs, e.psnr
+        );
+    }
+    let chart = match &args.chart {
+        Some(path) => Some((path.as_path(), sweep_chart::draw_sources(rows, label)?)),
+        None => None,
+    };
+    let mut files: Vec<(&Path, &[u8])> = vec![(&args.output, csv.as_bytes())];
+    files.extend(chart.iter().map(|(path, png)| (*path, png.as_slice())));
+    Ok(crate::output::write_all_atomically(&files)?)
+}
+
+/// A table of RMSE per step and source, and the source that dominates.
+fn print(rows: &[Contribution], steps: &[f64]) -> Result<()> {
+    let mut sources: Vec<&str> = Vec::new();
+    for c in rows {
+        if !sources.contains(&c.source) {
+            sources.push(c.source);
+        }
+    }
+    let mut head = format!("{:>7}", "step");
+    for s in &sources {
+        let _ = write!(head, " {s:>14}");
+    }
+    out!("{head} {:>14}", "dominant");
+    for &step in steps {
+        let mut line = format!("{step:>7}");
+        let mut top = ("-", 0.0);
+        for s in &sources {
+            let found = rows
+                .iter()
+                .find(|c| c.source == *s && c.step.is_none_or(|t| t == step));
+            match found {
+                Some(c) => {
+                    let _ = write!(line, " {:>14.2e}", c.error.rmse);
+                    if c.error.rmse > top.1 {
+                        top = (c.source, c.error.rmse);
+                    }
+                }
+                None => {
+                    let _ = write!(line, " {:>14}", "-");
+                }
+            }
+        }
+        out!("{line} {:>14}", top.0);
+    }
+    Ok(())
+}
