@@ -151,7 +151,7 @@ void main() {
     uint taken = 0u;
     if (n > 0u) {
         if (MODE == MODE_COMPOSITE) {
-            result = march_composite(origin, dir, start, dt, n, taken);
+            result = march_composite(origin, dir, span, start, dt, n, taken);
         } else if (MODE == MODE_MIP || MODE == MODE_MINIP || MODE == MODE_AVERAGE) {
             result = march_reduce(origin, dir, start, dt, n, taken);
         } else {

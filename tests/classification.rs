@@ -19,7 +19,9 @@ fn rmse(a: &Frame, b: &Frame) -> f64 {
 
 /// On a homogeneous slab, viewed down z through N voxels at step δ (N/δ
 /// samples): post and pre composite every sample, 1 − (1 − α)^N; preint
-/// composites the N/δ − 1 segments between them, 1 − (1 − α)^(N − δ).
+/// composites the N/δ − 1 segments between them and the two half steps
+/// from the box's faces to the first and last samples: 1 − (1 − α)^N too
+/// (without those pieces it was 1 − (1 − α)^(N − δ)).
 #[test]
 fn slab_opacity_is_exact_for_each_classification() {
     let (gpu, log) = common::gpu();
@@ -36,11 +38,7 @@ fn slab_opacity_is_exact_for_each_classification() {
             scene.early_exit = 1.0;
             scene.classification = classification;
             let (frame, _) = renderer.render(&scene, &common::view_z(), n, n).unwrap();
-            let depth = match classification {
-                Classification::Preint => n as f64 - step,
-                _ => n as f64,
-            };
-            let expected = 1.0 - (1.0 - alpha).powf(depth);
+            let expected = 1.0 - (1.0 - alpha).powf(n as f64);
             for x in (n / 4 + 1)..(3 * n / 4 - 1) {
                 let p = frame.pixel(x, n / 2);
                 assert!(

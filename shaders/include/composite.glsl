@@ -79,13 +79,16 @@ vec4 light(vec4 c, vec3 g, vec3 to_eye, vec3 p) {
 // One composite sample at texture coordinate p, premultiplied: the TF
 // colour and step-corrected opacity (classified here, or before
 // interpolation for PRE), times the gradient-opacity ramp, lit if shading.
-// PREINT takes the segment from the previous stored value `front` instead.
-vec4 classify(vec3 p, vec3 to_eye, inout float front) {
+// PREINT takes the segment from the previous sample `front` (gradient,
+// value) instead, lit with the mean of its two ends' gradients: the
+// segment's middle, where post-classification lights each sample's step.
+vec4 classify(vec3 p, vec3 to_eye, inout vec4 front) {
     vec4 gv = gradient_value(p);
     if (CLASSIFY == CLASSIFY_PREINT) {
-        vec4 c = preint_segment(front, gv.a);
-        front = gv.a;
-        return light(c, gv.rgb, to_eye, p);
+        vec4 c = preint_segment(front.a, gv.a);
+        vec3 g = 0.5 * (front.rgb + gv.rgb);
+        front = gv;
+        return light(c, g, to_eye, p);
     } else if (CLASSIFY == CLASSIFY_PRE) {
         return light(textureLod(u_classified, p, 0.0), gv.rgb, to_eye, p);
     } else if (CLASSIFY == CLASSIFY_TF2D) {
@@ -98,33 +101,71 @@ vec4 classify(vec3 p, vec3 to_eye, inout float front) {
     return light_straight(tf_sample(gv.a), gv.rgb, to_eye, p);
 }
 
+// PREINT: the piece of a ray between its entry (or exit) and the nearest
+// sample, a fraction f of a step, from stored value `front` to `back`: the
+// table's segment with its extinction scaled by f (opacity 1 − (1 − A)^f,
+// colour in proportion), lit at p with gradient g. Without these two
+// pieces a ray that enters or leaves the box inside material (a CT cut by
+// its last slices) would lose a step's opacity that post-classification keeps.
+vec4 partial_segment(float front, float back, float f, vec3 g, vec3 to_eye, vec3 p) {
+    vec4 c = preint_segment(front, back);
+    float a = 1.0 - pow(max(1.0 - c.a, 0.0), f);
+    float scale = c.a > 1e-6 ? a / c.a : f;
+    return light(vec4(c.rgb * scale, a), g, to_eye, p);
+}
+
+// PREINT: the pieces before the first sample and after the last, on the
+// ray's span [entry, exit]; where they lie in empty bricks their values
+// make no opacity. Once per ray: four fetches, outside the sample loop.
+void partial_segments(vec2 span, float t0, float dt, uint n, vec3 to_eye, out vec4 first, out vec4 last) {
+    vec3 tc_first = g_origin_tc + (t0 + g_phase * dt) * g_dir_tc;
+    vec3 tc_last = g_origin_tc + (t0 + (float(n) - 1.0 + g_phase) * dt) * g_dir_tc;
+    vec3 tc_exit = g_origin_tc + span.y * g_dir_tc;
+    float entry = value_at(span.x);
+    vec4 at_first = gradient_value(tc_first);
+    vec4 at_exit = gradient_value(tc_exit);
+    float before = clamp((t0 + g_phase * dt - span.x) / dt, 0.0, 1.0);
+    float after = clamp((span.y - (t0 + (float(n) - 1.0 + g_phase) * dt)) / dt, 0.0, 1.0);
+    first = partial_segment(entry, at_first.a, before, at_first.rgb, to_eye, tc_first);
+    last = partial_segment(textureLod(u_value, tc_last, 0.0).r, at_exit.a, after, at_exit.rgb, to_eye, tc_exit);
+}
+
 // Front-to-back emission-absorption with the "under" operator. The table
 // holds opacity already corrected for the step, so no pow per sample.
 // With SKIP only the runs of useful bricks are sampled (see below).
-// PREINT composites the segments between consecutive samples: the first
-// sample of the ray, and the first after a jump, only start a segment (the
-// one they end lies in a brick whose neighbourhood the TF leaves empty).
-vec4 march_composite(vec3 origin, vec3 dir, float t0, float dt, uint n, out uint taken) {
+// PREINT composites the segments between consecutive samples and the two
+// partial ones at the ends: the first sample of the ray only starts a
+// segment, as does the first after a jump (the one it would end lies in a
+// brick whose neighbourhood the TF leaves empty).
+vec4 march_composite(vec3 origin, vec3 dir, vec2 span, float t0, float dt, uint n, out uint taken) {
     vec4 acc = vec4(0.0);
     float stop = P.surface.y;
     vec3 tc = g_origin_tc + (t0 + g_phase * dt) * g_dir_tc;
     vec3 dtc = dt * g_dir_tc;
     vec3 to_eye = -dir;
     taken = 0u;
+    vec4 first_piece = vec4(0.0);
+    vec4 last_piece = vec4(0.0);
+    if (CLASSIFY == CLASSIFY_PREINT) {
+        partial_segments(span, t0, dt, n, to_eye, first_piece, last_piece);
+    }
     if (OVER) {
         // Back to front with the "over" operator: no early termination, no skipping.
         if (CLASSIFY == CLASSIFY_PREINT) {
-            // Segments (k − 1, k), lit with the gradient at their back end as below.
+            // Segments (k − 1, k), lit with their ends' mean gradient as below.
+            acc = last_piece;
             vec4 back = gradient_value(tc + float(n - 1u) * dtc);
             for (uint k = n - 1u; k > 0u; --k) {
                 vec4 front = gradient_value(tc + float(k - 1u) * dtc);
-                vec4 c = light(preint_segment(front.a, back.a), back.rgb, to_eye, tc + float(k) * dtc);
+                vec3 g = 0.5 * (front.rgb + back.rgb);
+                vec4 c = light(preint_segment(front.a, back.a), g, to_eye, tc + float(k) * dtc);
                 acc = c + (1.0 - c.a) * acc;
                 back = front;
             }
+            acc = first_piece + (1.0 - first_piece.a) * acc;
         } else {
             for (uint j = n; j > 0u; --j) {
-                float unused = 0.0;
+                vec4 unused = vec4(0.0);
                 vec4 c = classify(tc + float(j - 1u) * dtc, to_eye, unused);
                 acc = c + (1.0 - c.a) * acc;
             }
@@ -132,8 +173,9 @@ vec4 march_composite(vec3 origin, vec3 dir, float t0, float dt, uint n, out uint
         taken = n;
         return acc;
     }
-    float front = 0.0;
+    vec4 front = vec4(0.0);
     bool fresh = true;
+    acc = first_piece;
     if (SKIP) {
         // Two phases. First the brick walk alone (no fetch but the brick
         // flags) gathers the runs of useful bricks as sample ranges; then a
@@ -193,7 +235,7 @@ vec4 march_composite(vec3 origin, vec3 dir, float t0, float dt, uint n, out uint
             }
             last_end = span_end[spans - 1u];
         }
-        return acc;
+        return acc + (1.0 - acc.a) * last_piece;
     }
     for (uint k = 0u; k < n; ++k) {
         vec4 c = classify(tc + float(k) * dtc, to_eye, front);
@@ -202,8 +244,8 @@ vec4 march_composite(vec3 origin, vec3 dir, float t0, float dt, uint n, out uint
         acc += (1.0 - acc.a) * c;
         taken += 1u;
         if (acc.a >= stop) {
-            break;
+            return acc;
         }
     }
-    return acc;
+    return acc + (1.0 - acc.a) * last_piece;
 }
