@@ -187,3 +187,54 @@ fn preint_beats_post_on_a_narrow_peak_at_large_steps() {
     drop(gpu);
     common::assert_clean(&log);
 }
+
+/// Pre-integration does not lose to post-classification at equal δ ≤ 1, on
+/// the two cases the sweep showed: the chest CT under CT-Bone (a smooth ramp
+/// over a 6000-HU window, where the 256² table used to round off the TF:
+/// short segments now take the 4096-entry 1D table; measured 2.7× below post
+/// at δ = ⅛, 1.4× at ½) and the narrow peak (3–30×). Unshaded: lit, preint
+/// takes its segments' normals from their ends and is within 3–10% of post
+/// on the CT (README). Reference: post at δ = 1/32, every sample.
+#[test]
+fn preint_never_loses_to_post() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
+    let ct = dir.join("ct_lung1_pyradiomics/lung1_image.nrrd");
+    let ct = voxray::volume::Volume::read(&ct, &Default::default()).expect("the shared chest CT");
+    let bone = TransferFunction::preset("ct-bone", (0.0, 1.0)).unwrap();
+    let peak = tf(
+        r#"{"points": [{"value": 0, "rgba": [0,0,0,0]}, {"value": 0.48, "rgba": [0,0,0,0]}, {"value": 0.5, "rgba": [1,0.8,0.5,0.9]}, {"value": 0.52, "rgba": [0,0,0,0]}, {"value": 1, "rgba": [0,0,0,0]}]}"#,
+    );
+    let blob = Phantom::Blob.generate(64).unwrap();
+    let (gpu, log) = common::gpu();
+    for (name, volume, tf, zoom) in [("CT", &ct, bone, 1.3), ("peak", &blob, peak, 2.6)] {
+        let camera = Camera {
+            azimuth: 20.0,
+            elevation: 10.0,
+            zoom,
+            ..Camera::default()
+        };
+        let mut renderer = Renderer::new(&gpu, volume, None).unwrap();
+        let mut render = |classification, step| {
+            let mut scene = common::scene(Mode::Composite, tf.clone(), step, 0.0, false);
+            scene.classification = classification;
+            scene.early_exit = 1.0;
+            renderer.render(&scene, &camera, 96, 96).unwrap().0
+        };
+        let reference = render(Classification::Post, 1.0 / 32.0);
+        for step in [0.125, 0.5, 1.0, 2.0] {
+            let post = rmse(&render(Classification::Post, step), &reference);
+            let preint = rmse(&render(Classification::Preint, step), &reference);
+            eprintln!("{name} δ = {step}: preint {preint:.3e}, post {post:.3e}");
+            // At δ = 2 on the CT the segments' linear value (between samples
+            // two voxels apart) costs preint what post's point samples cost
+            // it: measured 4.70 vs 4.62·10⁻³; elsewhere preint is ahead.
+            let margin = if step >= 2.0 { 1.05 } else { 1.0 };
+            assert!(
+                preint <= margin * post,
+                "{name} δ = {step}: preint {preint:.3e} > {margin} × post {post:.3e}"
+            );
+        }
+    }
+    drop(gpu);
+    common::assert_clean(&log);
+}

@@ -18,7 +18,7 @@ layout(std140, set = 0, binding = 5) uniform Params {
     vec4 brick_edge; // xyz: brick edge per axis, in voxels
     uvec4 jitter;    // x: seed; y: 1 when sample phases are jittered
     vec4 gradient_opacity; // factor = clamp(|grad s| * x + y, 0, 1)
-    vec4 preint;     // pre-integrated table coordinate = u * x + y (texel centres)
+    vec4 preint;     // pre-integrated table coordinate = u * x + y (texel centres); z: entries − 1
     vec4 slice_axis;   // xyz: unit normal of the sampling planes; w: 1 when sampling on planes
     vec4 slice_anchor; // xyz: a point of plane index -1/2; w: plane spacing (world)
     vec4 tf2d;         // x, y: value-axis texel map; z: gradient axis per |grad s|; w: rows

@@ -254,7 +254,7 @@ impl MarchParams {
             brick_edge: super::vec4(self.brick.map(f64::from), 0.0),
             jitter: [self.jitter.unwrap_or(0), self.jitter.is_some() as u32, 0, 0],
             gradient_opacity: f4([self.gradient_opacity[0], self.gradient_opacity[1], 0.0, 0.0]),
-            preint: f4([(n - 1.0) / n, 0.5 / n, 0.0, 0.0]),
+            preint: f4([(n - 1.0) / n, 0.5 / n, n - 1.0, 0.0]),
             slice_axis: v4(axis, self.slices.is_some() as u32 as f64),
             slice_anchor: v4(anchor, h),
             tf2d: f4(self.tf2d),
