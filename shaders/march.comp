@@ -120,7 +120,7 @@ void main() {
     vec2 span = ray_span(origin, dir);
     if (EXACT) {
         uint cells;
-        imageStore(u_out, ivec2(px), march_cells(origin, dir, span, cells));
+        imageStore(u_out, ivec2(px), march_cells(dir, span, cells));
         count(px.y, cells);
         return;
     }
@@ -149,6 +149,8 @@ void main() {
 
     vec4 result = vec4(0.0);
     uint taken = 0u;
+    // A span shorter than its first sample's offset has no sample: blank,
+    // whatever the classification (pre-integration's end pieces included).
     if (n > 0u) {
         if (MODE == MODE_COMPOSITE) {
             result = march_composite(origin, dir, span, start, dt, n, taken);

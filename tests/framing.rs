@@ -271,7 +271,8 @@ fn the_content_is_framed() {
 
 /// VTK-style placement: an eye at (1, −5, 1) looking at (1, 1, 1) through
 /// fov 90 across the narrower side sees, in a 2 × 1 image, its right pixel
-/// 45° right (as the orbit test derives); `--up 0,1,0` looking along +z
+/// 45° right (as the orbit test derives), and with --zoom 2 atan(½) right
+/// from the same eye; `--up 0,1,0` looking along +z
 /// makes image right −x; roll 90 turns image right to up and up to −right.
 #[test]
 fn placed_cameras_and_roll() {
@@ -287,6 +288,19 @@ fn placed_cameras_and_roll() {
         frame.ray(1, 0, 2, 1).1,
         DVec3::new(1.0, 1.0, 0.0).normalize(),
         "right pixel",
+    );
+    // A placed eye stays put under --zoom 2, which halves tan of the field
+    // of view: the right pixel's ndc ½ now points atan(½) right, (½, 1, 0).
+    let zoomed = Camera {
+        zoom: 2.0,
+        ..placed
+    }
+    .frame([2.0; 3], 2, 1);
+    close(zoomed.eye, DVec3::new(1.0, -5.0, 1.0), "zoomed eye");
+    close(
+        zoomed.ray(1, 0, 2, 1).1,
+        DVec3::new(0.5, 1.0, 0.0).normalize(),
+        "zoomed right pixel",
     );
     let below = Camera {
         position: Some([1.0, 1.0, -5.0]),
@@ -358,4 +372,22 @@ fn a_target_frames_like_the_same_box_moved() {
         }
         close(moved.focus, home.focus + lo, "focus");
     }
+}
+
+/// A ray that only touches the box along an edge (entry = exit) has no
+/// span: from (−1, 0, ½) along (1, 1, 0) it meets [0, 1]³ at the single
+/// point (0, 1, ½) at t = 1. One entering it has one, even at a face.
+#[test]
+fn a_ray_touching_an_edge_has_no_span() {
+    use voxray::render::camera::clip_to_region;
+    let (lo, hi) = (DVec3::ZERO, DVec3::ONE);
+    let touching = clip_to_region(
+        DVec3::new(-1.0, 0.0, 0.5),
+        DVec3::new(1.0, 1.0, 0.0),
+        lo,
+        hi,
+    );
+    assert_eq!(touching, None);
+    let through = clip_to_region(DVec3::new(-1.0, 0.25, 0.5), DVec3::X, lo, hi);
+    assert_eq!(through, Some((1.0, 2.0)));
 }

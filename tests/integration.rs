@@ -347,10 +347,11 @@ fn a_texture_too_large_for_a_buffer_is_read_as_a_texture() {
     let v = Volume::new(dims, [1.0; 3], DType::F32, data).unwrap();
     let (gpu, log) = common::gpu();
     let bytes = 4 * dims.iter().map(|&d| d as u64).product::<u64>();
-    assert!(
-        bytes > gpu.limits().max_storage_buffer_range,
-        "this test is for a device whose storage bindings address less than {bytes} bytes"
-    );
+    if bytes <= gpu.limits().max_storage_buffer_range {
+        // A GPU binds it whole (the tests pin lavapipe, which does not).
+        eprintln!("skipping: this device's storage bindings address {bytes} bytes");
+        return;
+    }
     let camera = &cameras()[2];
     let size = (12, 10);
     let rv = ReferenceVolume::new(&v, TexelFormat::R32F, false);

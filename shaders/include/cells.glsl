@@ -41,7 +41,7 @@ void cell_walk_at(float s) {
     g_cell = ivec3(floor(g_v_entry + s * g_dv));
 }
 
-void cell_walk_begin(vec3 origin, vec3 dir, float entry) {
+void cell_walk_begin(vec3 dir, float entry) {
     g_dims = textureSize(u_value, 0);
     g_v_entry = (g_origin_tc + entry * g_dir_tc) * vec3(g_dims) - 0.5;
     g_dv = dir * P.voxel.xyz;
@@ -232,9 +232,13 @@ float walk_cells(float len, out uint taken, out vec4 hit_cubic, out vec2 hit_spa
     taken = 0u;
     hit_span = vec2(-1.0);
     hit_cubic = vec4(0.0);
-    // Each step leaves a cell: a ray crosses at most the sum of the dims
-    // (+3 border cells); the cap only guards against NaN rays.
-    uint steps = uint(g_dims.x + g_dims.y + g_dims.z) + 4u;
+    // Each step leaves a cell, each jump at least a brick (and may land on a
+    // zero-length cell of the brick it left): a ray crosses at most the sum
+    // of the dims (+3 border cells) and of the bricks per axis (+3). The cap
+    // only guards against NaN rays.
+    uvec3 grid = P.grid.xyz;
+    uint steps = uint(g_dims.x + g_dims.y + g_dims.z) + 4u
+               + (SKIP ? 2u * (grid.x + grid.y + grid.z + 3u) : 0u);
     if (!SKIP) {
         fetch_corners();
     }
@@ -270,13 +274,13 @@ float walk_cells(float len, out uint taken, out vec4 hit_cubic, out vec2 hit_spa
 }
 
 // The pixel of an exactly integrated ray over `span`.
-vec4 march_cells(vec3 origin, vec3 dir, vec2 span, out uint taken) {
+vec4 march_cells(vec3 dir, vec2 span, out uint taken) {
     float len = span.y - span.x;
     if (!(len > 0.0)) {
         taken = 0u;
         return vec4(0.0);
     }
-    cell_walk_begin(origin, dir, span.x);
+    cell_walk_begin(dir, span.x);
     vec4 k;
     vec2 hit;
     float r = walk_cells(len, taken, k, hit);

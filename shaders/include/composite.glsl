@@ -17,11 +17,12 @@ vec4 gradient_value(vec3 p) {
 }
 
 // The pre-integrated segment between stored values front and back. One
-// whose values lie within an entry or two of the table (PREINT_SIZE per
+// whose values span less than half an entry of the table (PREINT_SIZE per
 // axis) takes the 1D table (LUT_SIZE entries) at its middle value instead,
-// blended over the second entry: the 2D table's bilinear entries would
-// round off the TF's knots there, which a smooth ramp over a wide window
-// notices at small steps; a segment crossing a narrow peak spans many.
+// blended into the 2D table between half an entry and one: the 2D table's
+// bilinear entries would round off the TF's knots there, which a smooth
+// ramp over a wide window notices at small steps (measured on the chest CT:
+// a blend over [1, 2] entries instead cost the narrow peak 2× at δ = ⅛).
 vec4 preint_segment(float front, float back) {
     vec2 u = clamp(vec2(front, back) * P.tf_map.x + P.tf_map.y, 0.0, 1.0);
     vec4 table = textureLod(u_classified, vec3(u * P.preint.x + P.preint.y, 0.5), 0.0);
@@ -119,7 +120,7 @@ vec4 classify(vec3 p, vec3 to_eye, inout vec4 front) {
 // its last slices) would lose a step's opacity that post-classification keeps.
 vec4 partial_segment(float front, float back, float f, vec3 g, vec3 to_eye, vec3 p) {
     vec4 c = preint_segment(front, back);
-    float a = 1.0 - pow(max(1.0 - c.a, 0.0), f);
+    float a = f > 0.0 ? 1.0 - pow(max(1.0 - c.a, 0.0), f) : 0.0;
     float scale = c.a > 1e-6 ? a / c.a : f;
     return light(vec4(c.rgb * scale, a), g, to_eye, p);
 }
@@ -131,9 +132,11 @@ void partial_segments(vec2 span, float t0, float dt, uint n, vec3 to_eye, out ve
     vec3 tc_first = g_origin_tc + (t0 + g_phase * dt) * g_dir_tc;
     vec3 tc_last = g_origin_tc + (t0 + (float(n) - 1.0 + g_phase) * dt) * g_dir_tc;
     vec3 tc_exit = g_origin_tc + span.y * g_dir_tc;
+    // Values from the value texture: the gradient texture holds nothing
+    // outside the useful bricks' blocks (passes/gradient.rs), where these may lie.
     float entry = value_at(span.x);
-    vec4 at_first = gradient_value(tc_first);
-    vec4 at_exit = gradient_value(tc_exit);
+    vec4 at_first = vec4(gradient_value(tc_first).rgb, textureLod(u_value, tc_first, 0.0).r);
+    vec4 at_exit = vec4(gradient_value(tc_exit).rgb, textureLod(u_value, tc_exit, 0.0).r);
     float before = clamp((t0 + g_phase * dt - span.x) / dt, 0.0, 1.0);
     float after = clamp((span.y - (t0 + (float(n) - 1.0 + g_phase) * dt)) / dt, 0.0, 1.0);
     first = partial_segment(entry, at_first.a, before, at_first.rgb, to_eye, tc_first);

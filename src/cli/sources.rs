@@ -7,16 +7,18 @@
 //! exact` (a phantom's analytic field) the steps are measured against the
 //! trilinear image at `--reference-step`, and that image against the
 //! analytic one is the reconstruction's error, which no step removes.
+//! Nothing is timed (`--repeat` does not apply); the volume is on the
+//! device twice, as R32F and as R16.
 
 use std::fmt::Write as _;
 use std::path::Path;
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 
 use super::sweep::reference_frame;
 use super::{open_gpu, prepare, sweep_chart, Reference, SweepArgs};
 use crate::render::metrics::ImageError;
-use crate::render::{Frame, Gpu, Mode, Renderer, Scene, TexelFormat};
+use crate::render::{Frame, Gpu, Integration, Mode, Renderer, Scene, TexelFormat};
 
 /// What one source adds at one step (None: a source no step changes).
 #[derive(Debug, Clone)]
@@ -27,6 +29,12 @@ pub struct Contribution {
 }
 
 pub fn run(args: &SweepArgs, given: &super::Given) -> Result<()> {
+    if args.steps.is_empty() {
+        bail!("--steps must name a step");
+    }
+    if args.scene.integration == Integration::Exact {
+        bail!("--sources measures what sampling costs; --integration exact takes no samples");
+    }
     let outputs: Vec<&Path> = std::iter::once(args.output.as_path())
         .chain(args.chart.as_deref())
         .collect();

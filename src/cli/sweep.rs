@@ -68,6 +68,7 @@ impl Method {
             classification: Classification::Post,
             jitter: None,
             sampling: Sampling::Ray,
+            integration: Integration::Sampled,
             ..scene.clone()
         };
         match self {

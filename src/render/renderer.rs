@@ -29,19 +29,6 @@ use crate::vk::{
 };
 use crate::volume::Volume;
 
-/// The voxels whose gradients `scene` samples: skipping, only those of its
-/// useful bricks (its samples fall in no others); else every one.
-fn gradient_cover<'a>(bricks: &'a BrickPass, scene: &Scene) -> Cover<'a> {
-    match bricks.map().filter(|_| scene.skips()) {
-        Some(map) => map.useful().map_or(Cover::All, |useful| Cover::Bricks {
-            useful,
-            grid: map.grid,
-            edges: map.edges,
-        }),
-        None => Cover::All,
-    }
-}
-
 /// Largest image side voxray renders.
 pub const MAX_IMAGE_SIDE: u32 = 16384;
 
@@ -222,21 +209,22 @@ impl Renderer {
         }
         let mut built_gradient = false;
         if scene.needs_gradient_texture() {
-            let cover = gradient_cover(&self.bricks, scene);
+            let cover = Cover::of(&self.bricks, scene);
             let used = self.value.image.allocated_bytes;
             built_gradient =
                 self.gradient
                     .ensure(&device, value, (self.value.spacing, used), cover)?;
         }
-        let exact = scene.integration == Integration::Exact;
-        let built_voxels = exact && self.voxels.ensure(&device, &self.value)?;
-        let buffered = exact && self.voxels.buffer().is_some();
+        let built_voxels =
+            scene.integration == Integration::Exact && self.voxels.ensure(&device, &self.value)?;
+        let buffered = self.scene_voxels(scene).is_some();
         let spec = march::specialization(scene, voxels::word_bits(self.value.format, buffered));
         self.march.ensure(&device, spec)?;
 
         let heap = device.limits.device_local_heap_bytes;
         let used = self.value.image.allocated_bytes
-            + self.gradient.texture().map_or(0, |g| g.allocated_bytes);
+            + self.gradient.texture().map_or(0, |g| g.allocated_bytes)
+            + self.voxels.bytes();
         let tf_map = [params.tf_map[0], params.tf_map[1]];
         let classify_left = heap.saturating_sub(used + self.shadow.bytes());
         let classify = self.classify.prepare(
@@ -356,12 +344,15 @@ impl Renderer {
                 .unwrap_or(&targets.counters),
             classified,
             shadow,
-            voxels: self
-                .voxels
-                .buffer()
-                .filter(|_| scene.integration == Integration::Exact)
-                .unwrap_or(&targets.counters),
+            voxels: self.scene_voxels(scene).unwrap_or(&targets.counters),
         }
+    }
+
+    /// The voxel buffer, when this scene reads it (exact integration).
+    fn scene_voxels(&self, scene: &Scene) -> Option<&crate::vk::Buffer> {
+        self.voxels
+            .buffer()
+            .filter(|_| scene.integration == Integration::Exact)
     }
 
     /// The gradient texture, when this scene reads it.
@@ -387,11 +378,7 @@ impl Renderer {
             transfer_function: self.frame.table.image.allocated_bytes,
             classification: self.classify.bytes(),
             shadow_volume: self.shadow.bytes(),
-            voxel_buffer: if scene.integration == Integration::Exact {
-                self.voxels.bytes()
-            } else {
-                0
-            },
+            voxel_buffer: self.scene_voxels(scene).map_or(0, |b| b.size()),
             output_image: targets.map_or(0, |t| t.output.allocated_bytes),
             readback_buffer: targets.map_or(0, |t| t.readback.size()),
         }

@@ -179,34 +179,7 @@ pub fn render(
                 continue;
             };
             if scene.integration == Integration::Exact {
-                let voxel = |tc: DVec3| tc * rv.size() - DVec3::splat(0.5);
-                let ray = VoxelRay {
-                    entry: voxel(at(t0)),
-                    dir: d_tc * rv.size(),
-                    len: t1 - t0,
-                };
-                let surface = |t: f64| {
-                    let c = tf(if scene.mode == Mode::Distance {
-                        t - t0
-                    } else {
-                        p.surface[0]
-                    });
-                    let mut rgb = [c[0], c[1], c[2]];
-                    if shading {
-                        rgb = shade(&p, rgb, rv.gradient_at(at(t)), -dir);
-                    }
-                    [rgb[0], rgb[1], rgb[2], 1.0]
-                };
-                out.push(
-                    exact_pixel(
-                        |s| rv.value(at(t0 + s)),
-                        scene.mode,
-                        &ray,
-                        p.surface[0],
-                        &tf,
-                    )
-                    .unwrap_or_else(|t| t.map_or([0.0; 4], |s| surface(t0 + s))),
-                );
+                out.push(exact_ray(rv, scene, &p, &tf, (origin, dir), (t0, t1)));
                 continue;
             }
             let phase = scene.jitter.map_or(0.5, |seed| jitter_phase(px, py, seed));
@@ -301,23 +274,43 @@ pub fn render(
     out
 }
 
-/// An exactly integrated pixel of a reducing mode (Ok), or where a surface
-/// mode's ray first reaches σ, in s from the entry (Err).
-fn exact_pixel(
-    f: impl Fn(f64) -> f64,
-    mode: Mode,
-    ray: &VoxelRay,
-    sigma: f64,
+/// An exactly integrated ray (`--integration exact`) over its span: the
+/// closed forms of `oracles::cells`, the hit shaded as a sampled one is.
+fn exact_ray(
+    rv: &ReferenceVolume,
+    scene: &Scene,
+    p: &MarchParams,
     tf: &impl Fn(f64) -> [f64; 4],
-) -> std::result::Result<[f64; 4], Option<f64>> {
-    let r = match mode {
-        Mode::Mip => cells::extreme(f, ray, true),
-        Mode::Minip => cells::extreme(f, ray, false),
-        Mode::Average => cells::mean(f, ray),
-        _ => return Err(cells::first_hit(f, ray, sigma)),
+    (origin, dir): (DVec3, DVec3),
+    (t0, t1): (f64, f64),
+) -> [f64; 4] {
+    let (o_tc, d_tc) = (origin / p.extent, dir / p.extent);
+    let at = |t: f64| o_tc + t * d_tc;
+    let ray = VoxelRay {
+        entry: at(t0) * rv.size() - DVec3::splat(0.5),
+        dir: d_tc * rv.size(),
+        len: t1 - t0,
+    };
+    let f = |s: f64| rv.value(at(t0 + s));
+    let r = match scene.mode {
+        Mode::Mip => cells::extreme(f, &ray, true),
+        Mode::Minip => cells::extreme(f, &ray, false),
+        Mode::Average => cells::mean(f, &ray),
+        _ => {
+            let Some(s) = cells::first_hit(f, &ray, p.surface[0]) else {
+                return [0.0; 4];
+            };
+            let distance = scene.mode == Mode::Distance;
+            let c = tf(if distance { s } else { p.surface[0] });
+            let mut rgb = [c[0], c[1], c[2]];
+            if scene.shaded() {
+                rgb = shade(p, rgb, rv.gradient_at(at(t0 + s)), -dir);
+            }
+            return [rgb[0], rgb[1], rgb[2], 1.0];
+        }
     };
     let c = tf(r);
-    Ok([c[0], c[1], c[2], 1.0])
+    [c[0], c[1], c[2], 1.0]
 }
 
 /// The first t with value ≥ σ on the sample lattice, refined by bisection

@@ -56,6 +56,21 @@ pub enum Cover<'a> {
     },
 }
 
+impl<'a> Cover<'a> {
+    /// The voxels whose gradients `scene` samples: skipping, only those of
+    /// its useful bricks (its samples fall in no others); else every one.
+    pub fn of(bricks: &'a super::bricks::BrickPass, scene: &crate::render::Scene) -> Cover<'a> {
+        match bricks.map().filter(|_| scene.skips()) {
+            Some(map) => map.useful().map_or(Cover::All, |useful| Cover::Bricks {
+                useful,
+                grid: map.grid,
+                edges: map.edges,
+            }),
+            None => Cover::All,
+        }
+    }
+}
+
 /// Blocks per axis over `dims` voxels.
 fn block_grid(dims: [u32; 3]) -> [u32; 3] {
     dims.map(|d| d.div_ceil(GRADIENT_BLOCK))

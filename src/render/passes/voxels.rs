@@ -52,7 +52,7 @@ impl VoxelBuffer {
         }
         let image = &value.image;
         let usage = BufferUsageFlags::STORAGE_BUFFER | BufferUsageFlags::TRANSFER_DST;
-        let words = Buffer::device_local(device, image.desc.bytes(), usage, "voxel words")?;
+        let words = Buffer::device_local(device, word_bytes(value), usage, "voxel words")?;
         let one = OneOff::new(device)?;
         let mut rec = one.begin()?;
         one.start(&mut rec)?;
@@ -78,10 +78,16 @@ impl VoxelBuffer {
     }
 }
 
+/// The buffer's size: the texels rounded up to whole words (an odd count of
+/// R16 texels ends in half a word, which the shader reads whole).
+fn word_bytes(value: &ValueTexture) -> u64 {
+    value.image.desc.bytes().next_multiple_of(4)
+}
+
 /// Whether one storage binding addresses the texels, and the heap holds
 /// them twice (texture and buffer).
 fn fits(device: &Device, value: &ValueTexture) -> bool {
-    let bytes = value.image.desc.bytes();
+    let bytes = word_bytes(value);
     let l = device.limits;
     bytes <= l.max_storage_buffer_range
         && bytes <= l.max_allocation_bytes
