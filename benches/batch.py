@@ -11,7 +11,8 @@ one after another in this one run (never beside another job: 2 cores):
 1. the per-frame overhead of Python: `Renderer.render` against `voxray
    bench`'s own frame wall time, same scene and camera (medians);
 2. 36 DRRs: one `voxray render --orbit 36` call, one Python process with
-   one Renderer (`render_many`), 36 `voxray render` calls, and
+   one Renderer (`render_many`), both also with `--integration exact`,
+   36 `voxray render` calls, and
    `plastimatch drr -a 36 -N 10` (exact and uniform) when it is installed;
 3. N DRRs (`--calls`, 100): one Python Renderer against N CLI calls.
 
@@ -97,14 +98,15 @@ def overhead(repeat):
     }
 
 
-def orbit_python(n):
+def orbit_python(n, integration="sampled"):
     return python(f"""
 import json, time
 start = time.perf_counter()
 import voxray
 r = voxray.Renderer(voxray.load({str(CT)!r}))
 ready = time.perf_counter()
-stack = r.render_many(voxray.orbit({n}, elevation=0), mode="average", size=(256, 256))
+stack = r.render_many(voxray.orbit({n}, elevation=0), mode="average", size=(256, 256),
+                      integration={integration!r})
 done = time.perf_counter()
 assert stack.shape == ({n}, 256, 256, 4)
 print(json.dumps({{"process_s": done - start, "frames_s": done - ready}}))
@@ -160,7 +162,10 @@ def main():
             frames = Path(tmp) / "orbit"
             frames.mkdir()
             r["cli_orbit36_s"] = wall([VOXRAY, "render", CT, *SCENE, "--orbit", "36", "-o", frames / "%03d.png"])
+            r["cli_orbit36_exact_s"] = wall([VOXRAY, "render", CT, *SCENE, "--orbit", "36",
+                                             "--integration", "exact", "-o", frames / "%03d.png"])
             r["python_orbit36"] = orbit_python(36)
+            r["python_orbit36_exact"] = orbit_python(36, "exact")
             r["cli_calls36_s"] = cli_calls(36, tmp)
         if wanted("plastimatch"):
             r["plastimatch_exact36_s"] = plastimatch("exact", tmp)
@@ -197,6 +202,13 @@ def table(r, calls):
              f"{r['python_orbit36']['process_s']:.2f} s ({r['python_orbit36']['frames_s']:.2f} s of frames)",
              vs_pm(r["python_orbit36"]["process_s"])),
             ("36 DRRs: 36 `voxray render` calls", f"{r['cli_calls36_s']:.2f} s", ""),
+        ],
+        "cli_orbit36_exact_s": lambda: [
+            ("36 DRRs integrated exactly: one `voxray render --orbit 36 --integration exact`",
+             f"{r['cli_orbit36_exact_s']:.2f} s", vs_pm(r["cli_orbit36_exact_s"])),
+            ("36 DRRs integrated exactly: one Python Renderer",
+             f"{r['python_orbit36_exact']['process_s']:.2f} s ({r['python_orbit36_exact']['frames_s']:.2f} s of frames)",
+             vs_pm(r["python_orbit36_exact"]["process_s"])),
         ],
         "plastimatch_exact36_s": lambda: [
             ("36 DRRs: `plastimatch drr -i exact`", f"{pm:.2f} s" if pm else "not installed", ""),
