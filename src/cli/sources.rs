@@ -16,7 +16,7 @@ use std::path::Path;
 use anyhow::{bail, Context, Result};
 
 use super::sweep::reference_frame;
-use super::{open_gpu, prepare, sweep_chart, Reference, SweepArgs};
+use super::{sweep_chart, Reference, SweepArgs};
 use crate::render::metrics::ImageError;
 use crate::render::{Frame, Gpu, Integration, Mode, Renderer, Scene, TexelFormat};
 
@@ -35,14 +35,7 @@ pub fn run(args: &SweepArgs, given: &super::Given) -> Result<()> {
     if args.scene.integration == Integration::Exact {
         bail!("--sources measures what sampling costs; --integration exact takes no samples");
     }
-    let outputs: Vec<&Path> = std::iter::once(args.output.as_path())
-        .chain(args.chart.as_deref())
-        .collect();
-    super::check_outputs(&outputs, &super::inputs(&args.scene))?;
-    let gpu = open_gpu(&args.scene)?;
-    let p = prepare(&args.scene, &gpu, given)?;
-    super::check_outputs(&outputs, &p.volume.files)?;
-    p.tell();
+    let (gpu, p) = super::sweep::start(args, given)?;
     let log = gpu.message_log();
     let mut exact =
         Renderer::new(&gpu, &p.volume, Some(TexelFormat::R32F)).context(p.label.clone())?;

@@ -106,6 +106,23 @@ impl clap::ValueEnum for Method {
     }
 }
 
+/// What a sweep starts from: its outputs checked (against the inputs named,
+/// then the files read), the device and the prepared scene.
+pub(super) fn start(
+    args: &SweepArgs,
+    given: &super::Given,
+) -> Result<(Gpu, super::prepare::Prepared)> {
+    let outputs: Vec<&Path> = std::iter::once(args.output.as_path())
+        .chain(args.chart.as_deref())
+        .collect();
+    super::check_outputs(&outputs, &super::inputs(&args.scene))?;
+    let gpu = open_gpu(&args.scene)?;
+    let p = prepare(&args.scene, &gpu, given)?;
+    super::check_outputs(&outputs, &p.volume.files)?;
+    p.tell();
+    Ok((gpu, p))
+}
+
 /// The image the sweep measures against (`--reference`).
 pub(super) fn reference_frame(
     args: &SweepArgs,
@@ -174,14 +191,7 @@ pub fn run(args: &SweepArgs, given: &super::Given) -> Result<()> {
         bail!("--repeat must be at least 1, and --steps and --methods must name something");
     }
     let methods = &args.methods;
-    let outputs: Vec<&Path> = std::iter::once(args.output.as_path())
-        .chain(args.chart.as_deref())
-        .collect();
-    super::check_outputs(&outputs, &super::inputs(&args.scene))?;
-    let gpu = open_gpu(&args.scene)?;
-    let p = prepare(&args.scene, &gpu, given)?;
-    super::check_outputs(&outputs, &p.volume.files)?;
-    p.tell();
+    let (gpu, p) = start(args, given)?;
     let runs: Vec<(Method, Option<f64>)> = methods
         .iter()
         .flat_map(|&m| m.steps(&args.steps).into_iter().map(move |s| (m, s)))

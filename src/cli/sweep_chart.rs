@@ -69,6 +69,29 @@ fn plotted(rmse: f64) -> f64 {
     rmse.max(1e-6)
 }
 
+/// The RGB buffer of a chart as PNG bytes.
+fn png(rgb: Vec<u8>, (width, height): (u32, u32)) -> Result<Vec<u8>> {
+    let mut png = std::io::Cursor::new(Vec::new());
+    image::RgbImage::from_raw(width, height, rgb)
+        .context("chart buffer")?
+        .write_to(&mut png, image::ImageFormat::Png)
+        .context("encoding the chart")?;
+    Ok(png.into_inner())
+}
+
+/// The series' legend, boxed, in `corner`.
+fn legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    corner: SeriesLabelPosition,
+) -> std::result::Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    chart
+        .configure_series_labels()
+        .position(corner)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+}
+
 /// The chart's size in pixels.
 const SIZE: (u32, u32) = (1200, 520);
 
@@ -169,28 +192,18 @@ pub fn draw(points: &[Point], label: &str) -> Result<Vec<u8>> {
                         .map_err(err)?;
                 }
             }
-            chart
-                .configure_series_labels()
-                // Where the curves are not: error falls toward the lower right in
-                // time, and rises with the step.
-                .position(if by_time {
-                    SeriesLabelPosition::LowerLeft
-                } else {
-                    SeriesLabelPosition::LowerRight
-                })
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .draw()
-                .map_err(err)?;
+            // Where the curves are not: error falls toward the lower right in
+            // time, and rises with the step.
+            let corner = if by_time {
+                SeriesLabelPosition::LowerLeft
+            } else {
+                SeriesLabelPosition::LowerRight
+            };
+            legend(&mut chart, corner).map_err(err)?;
         }
         root.present().map_err(err)?;
     }
-    let mut png = std::io::Cursor::new(Vec::new());
-    image::RgbImage::from_raw(SIZE.0, SIZE.1, rgb)
-        .context("chart buffer")?
-        .write_to(&mut png, image::ImageFormat::Png)
-        .context("encoding the chart")?;
-    Ok(png.into_inner())
+    png(rgb, SIZE)
 }
 
 /// The `--sources` chart: RMSE each source adds against the step, one line
@@ -259,19 +272,8 @@ pub fn draw_sources(rows: &[Contribution], label: &str) -> Result<Vec<u8>> {
                 .draw_series(dots.map(|xy| Circle::new(xy, 4, colour.filled())))
                 .map_err(err)?;
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(err)?;
+        legend(&mut chart, SeriesLabelPosition::UpperLeft).map_err(err)?;
         root.present().map_err(err)?;
     }
-    let mut png = std::io::Cursor::new(Vec::new());
-    image::RgbImage::from_raw(SIDE.0, SIDE.1, rgb)
-        .context("chart buffer")?
-        .write_to(&mut png, image::ImageFormat::Png)
-        .context("encoding the chart")?;
-    Ok(png.into_inner())
+    png(rgb, SIDE)
 }
