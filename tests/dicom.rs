@@ -381,3 +381,17 @@ fn frames_without_positions_sit_a_thickness_apart() {
     assert_eq!(v.spacing[2], 3.0);
     assert_eq!(v.origin, [5.0, 6.0, 7.0]);
 }
+
+/// Two slices are a stack: their gap (2 mm) is the spacing, not the Slice
+/// Thickness (3 mm) that a single slice falls back on.
+#[test]
+fn two_slices_are_their_gap_apart() {
+    let slice = |z: f64| Dicom::slice(z, "1.2.3").set(tags::SLICE_THICKNESS, VR::DS, "3");
+    let dir = folder(
+        "two-slices",
+        &[("a.dcm", slice(0.0)), ("b.dcm", slice(2.0))],
+    );
+    let v = read(&dir).unwrap();
+    assert_eq!(v.dims[2], 2);
+    assert_eq!(v.spacing[2], 2.0);
+}

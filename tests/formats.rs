@@ -2,7 +2,7 @@
 //! raw, on files written here byte by byte.
 
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use flate2::write::GzEncoder;
 use flate2::Compression;
@@ -466,4 +466,26 @@ fn a_raw_file_without_layout_names_the_options() {
         .unwrap_err()
         .to_string();
     assert!(err.contains("--dims X,Y,Z and --dtype"), "{err}");
+}
+
+/// A missing file says so in words of its own, once (not the OS's text,
+/// which the message used to print twice).
+#[test]
+fn a_missing_file_is_named_as_missing() {
+    let path = std::env::temp_dir().join("voxray-formats-no-such-dir/scan.nrrd");
+    let err = Volume::read(&path, &ReadOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(err.ends_with("no such file"), "{err}");
+    assert!(!err.contains("os error"), "{err}");
+}
+
+/// `{stem}` in output names: the file name less every volume extension.
+#[test]
+fn file_stems_drop_volume_extensions() {
+    use voxray::volume::file_stem;
+    assert_eq!(file_stem(Path::new("data/scan.nii.gz")), "scan");
+    assert_eq!(file_stem(Path::new("CT.NRRD")), "CT");
+    assert_eq!(file_stem(Path::new("a.b.mha")), "a.b");
+    assert_eq!(file_stem(Path::new("studies/series")), "series");
 }
