@@ -77,7 +77,12 @@ fn the_phases_add_up_to_the_process() {
         .iter()
         .map(|b| b["shader"].as_str().unwrap())
         .collect();
-    assert_eq!(shaders, ["bricks", "gradient", "march"], "{builds:?}");
+    // The head is pre-integrated by default: its table has a pass of its own.
+    assert_eq!(
+        shaders,
+        ["bricks", "gradient", "march", "preint"],
+        "{builds:?}"
+    );
     let built: f64 = builds.iter().map(|b| b["ms"].as_f64().unwrap()).sum();
     assert!(built > 0.0 && passes > 0.0);
     assert!(

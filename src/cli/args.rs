@@ -346,9 +346,10 @@ pub struct SceneArgs {
     #[arg(help_heading = "Quality", long, default_value = "under", value_parser = Named::<Compositing>::new())]
     pub compositing: Compositing,
     /// Composite classification: after interpolation (post), of voxels before it (pre),
-    /// or pre-integrated segments between samples (preint).
-    #[arg(help_heading = "Transfer function", long, default_value = "post", value_parser = Named::<Classification>::new())]
-    pub classification: Classification,
+    /// or pre-integrated segments between samples (preint). Default: post, preint with
+    /// the head preset (its thin bands would alias into rings).
+    #[arg(help_heading = "Transfer function", long, value_parser = Named::<Classification>::new())]
+    pub classification: Option<Classification>,
     /// Where samples lie: every step along each ray, on planes facing the viewer
     /// (view-slices), or on the volume's axis planes (object-slices, 2D-texture slicing).
     #[arg(help_heading = "Quality", long, default_value = "ray", value_parser = Named::<Sampling>::new())]

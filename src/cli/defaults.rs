@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use crate::render::{Mode, TransferFunction};
+use crate::render::{Classification, Mode, TransferFunction};
 use crate::volume::histogram::Histogram;
 use crate::volume::{Phantom, Volume};
 use anyhow::{bail, Result};
@@ -27,6 +27,7 @@ pub struct Defaults {
     pub tf_name: String,
     pub window: (f64, f64),
     pub iso: f64,
+    pub classification: Classification,
     /// What was derived rather than given, one phrase each.
     pub chosen: Vec<String>,
 }
@@ -103,6 +104,7 @@ pub(super) fn defaults(args: &SceneArgs, mode: Mode, over: &Over) -> Result<Defa
             v
         }
     };
+    let classification = classification(args, mode, &tf_name, &mut chosen);
     let mut tf = match over.tf {
         Some(tf) => tf.clone(),
         None => resolve_tf(&tf_name, window)?,
@@ -123,8 +125,34 @@ pub(super) fn defaults(args: &SceneArgs, mode: Mode, over: &Over) -> Result<Defa
         tf_name,
         window,
         iso,
+        classification,
         chosen,
     })
+}
+
+/// Post-classification samples α(s(x)) every step: where the value changes
+/// across one step by more than a band of the TF, it aliases the band into
+/// wood-grain rings. The head preset's bands are 40–50 HU wide, and the
+/// head's edges change by ~120 HU per default step, so it is pre-integrated
+/// (4× less error than post at δ ½: README, "Classification"). Slicer's
+/// presets ramp over ≥ 600 HU and keep post, which is 1.6–2.2× faster.
+fn classification(
+    args: &SceneArgs,
+    mode: Mode,
+    tf_name: &str,
+    chosen: &mut Vec<String>,
+) -> Classification {
+    match args.classification {
+        Some(c) => c,
+        None if mode == Mode::Composite && tf_name == "head" && args.tf2d.is_none() => {
+            chosen.push(
+                "--classification preint (the head preset's thin bands would alias into rings)"
+                    .into(),
+            );
+            Classification::Preint
+        }
+        None => Classification::Post,
+    }
 }
 
 /// A preset by name, else a JSON file.

@@ -288,7 +288,7 @@ fn scene(args: &SceneArgs, d: &Defaults, extent: [f64; 3]) -> Result<Scene> {
         jitter: args.jitter,
         gradient_opacity: args.gradient_opacity,
         compositing: args.compositing,
-        classification: args.classification,
+        classification: d.classification,
         sampling: args.sampling,
         integration: args.integration,
         shadows: args.shadows,

@@ -158,68 +158,99 @@ fn head(n: u32) -> Vec<f32> {
     let to_unit = |i: usize| (i as f64 + 0.5) / n as f64 * 2.0 - 1.0;
     let nn = n as usize;
     let mut data = vec![-1000f32; nn * nn * nn];
-    // Each ellipsoid only visits its bounding box, so 256³ takes well under a
-    // second. Edges are anti-aliased over two voxels (coverage from the
-    // approximate distance to the surface), so gradients are smooth.
-    let voxel = 2.0 / n as f64;
-    let ramp = 2.0 * voxel;
-    for el in &HEAD {
-        let (s, c) = el.phi_deg.to_radians().sin_cos();
-        let reach = el.axes[0].max(el.axes[1]) + ramp;
-        let mean_axis = (el.axes[0] + el.axes[1] + el.axes[2]) / 3.0;
-        let lo =
-            |centre: f64, r: f64| (((centre - r + 1.0) / 2.0 * n as f64).floor().max(0.0)) as usize;
-        let hi =
-            |centre: f64, r: f64| (((centre + r + 1.0) / 2.0 * n as f64).ceil() as usize).min(nn);
-        let (x0, x1) = (lo(el.centre[0], reach), hi(el.centre[0], reach));
-        let (y0, y1) = (lo(el.centre[1], reach), hi(el.centre[1], reach));
-        let (z0, z1) = (
-            lo(el.centre[2], el.axes[2] + ramp),
-            hi(el.centre[2], el.axes[2] + ramp),
-        );
-        for k in z0..z1 {
-            let dz = (to_unit(k) - el.centre[2]) / el.axes[2];
-            for j in y0..y1 {
-                let dy = to_unit(j) - el.centre[1];
-                let row = (k * nn + j) * nn;
-                for i in x0..x1 {
-                    let dx = to_unit(i) - el.centre[0];
-                    let u = (c * dx + s * dy) / el.axes[0];
-                    let v = (-s * dx + c * dy) / el.axes[1];
-                    let r = (u * u + v * v + dz * dz).sqrt();
-                    let coverage = ((1.0 - r) * mean_axis / ramp + 0.5).clamp(0.0, 1.0);
-                    data[row + i] += (el.hu * coverage) as f32;
+    // Every edge is blurred by a Gaussian point-spread function (a
+    // scanner's, roughly) of σ = 1.5/256 of the box's width: 1.5 voxels at the
+    // default 256³, the same head at every size from 128³ up (0.75 voxel
+    // there), never less than 0.75 voxel below. Trilinear interpolation errs
+    // by about h²·f''/8 across an edge, which the head TF's 50 HU bands turn
+    // into voxel terraces (bull's-eyes where a shell faces a lattice axis):
+    // ~30 HU at σ = 1 voxel (visible even at δ = 1/16), ~13 HU at 1.5 (none).
+    // Each ellipsoid only visits its bounding box, out to 5σ; z slabs in parallel.
+    let sigma = (2.0 * 1.5 / 256.0f64).max(2.0 * 0.75 / n as f64);
+    let reach = 5.0 * sigma;
+    let bounds = |c: f64, r: f64| {
+        let lo = ((c - r + 1.0) / 2.0 * n as f64).floor().max(0.0) as usize;
+        (
+            lo,
+            (((c + r + 1.0) / 2.0 * n as f64).ceil() as usize).min(nn),
+        )
+    };
+    let slab = nn * nn;
+    let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
+    let per = nn.div_ceil(threads);
+    std::thread::scope(|scope| {
+        for (chunk, slices) in data.chunks_mut(per * slab).enumerate() {
+            scope.spawn(move || {
+                let first = chunk * per;
+                let last = first + slices.len() / slab;
+                for el in &HEAD {
+                    let turn = el.phi_deg.to_radians().sin_cos();
+                    let xy = el.axes[0].max(el.axes[1]) + reach;
+                    let (x0, x1) = bounds(el.centre[0], xy);
+                    let (y0, y1) = bounds(el.centre[1], xy);
+                    let (z0, z1) = bounds(el.centre[2], el.axes[2] + reach);
+                    for k in z0.max(first)..z1.min(last) {
+                        for j in y0..y1 {
+                            let row = ((k - first) * nn + j) * nn;
+                            for i in x0..x1 {
+                                let q = [to_unit(i), to_unit(j), to_unit(k)];
+                                slices[row + i] += (el.hu * el.coverage(turn, q, sigma)) as f32;
+                            }
+                        }
+                    }
                 }
-            }
+            });
         }
-    }
-    // A scanner's point-spread function, roughly: without it the thin scalp
-    // and skull shells show voxel terraces under trilinear interpolation.
-    for axis in 0..3 {
-        smooth_axis(&mut data, nn, axis);
-    }
+    });
     data
 }
 
-/// One pass of the [1, 2, 1] / 4 filter along `axis` of an n³ volume, edges clamped.
-fn smooth_axis(data: &mut [f32], n: usize, axis: usize) {
-    let stride = [1, n, n * n][axis];
-    let mut line = vec![0f32; n];
-    for start in 0..n * n {
-        // Enumerate the n² lines along `axis` by their first voxel.
-        let (a, b) = (start % n, start / n);
-        let base = match axis {
-            0 => a * n + b * n * n,
-            1 => a + b * n * n,
-            _ => a + b * n,
+impl Ellipsoid {
+    /// The fraction of a Gaussian (σ) blur of the solid ellipsoid at `q`:
+    /// Φ(d / σ) of the signed distance d to the surface (positive inside),
+    /// d to first order, (1 − r) / |∇r| for r the ellipsoid's radial
+    /// coordinate (1 on the surface); `turn` is the rotation's (sin, cos).
+    fn coverage(&self, (s, c): (f64, f64), q: [f64; 3], sigma: f64) -> f64 {
+        let (dx, dy) = (q[0] - self.centre[0], q[1] - self.centre[1]);
+        let u = [
+            (c * dx + s * dy) / self.axes[0],
+            (-s * dx + c * dy) / self.axes[1],
+            (q[2] - self.centre[2]) / self.axes[2],
+        ];
+        let r = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt();
+        // ∂r/∂q in the ellipsoid's rotated frame: u_i / (r·a_i).
+        let g = (0..3)
+            .map(|i| (u[i] / self.axes[i]).powi(2))
+            .sum::<f64>()
+            .sqrt()
+            / r;
+        let d = if r > 0.0 {
+            (1.0 - r) / g
+        } else {
+            self.axes.into_iter().fold(f64::INFINITY, f64::min)
         };
-        for (t, v) in line.iter_mut().enumerate() {
-            *v = data[base + t * stride];
+        // Beyond 5σ the blur differs from the solid by < 3·10⁻⁷ (0.3 mHU of
+        // the largest step): no erfc, which is most of the cost.
+        match d / sigma {
+            x if x > 5.0 => 1.0,
+            x if x < -5.0 => 0.0,
+            x => 0.5 * erfc(-x / std::f64::consts::SQRT_2),
         }
-        for t in 0..n {
-            let prev = line[t.saturating_sub(1)];
-            let next = line[(t + 1).min(n - 1)];
-            data[base + t * stride] = 0.25 * prev + 0.5 * line[t] + 0.25 * next;
-        }
+    }
+}
+
+/// The complementary error function, Abramowitz & Stegun 7.1.26 (absolute
+/// error ≤ 1.5e-7, below an f32 voxel's rounding of a 2000 HU range).
+fn erfc(x: f64) -> f64 {
+    let t = 1.0 / (1.0 + 0.327_591_1 * x.abs());
+    let poly = t
+        * (0.254_829_592
+            + t * (-0.284_496_736
+                + t * (1.421_413_741 + t * (-1.453_152_027 + t * 1.061_405_429))));
+    let e = poly * (-x * x).exp();
+    if x >= 0.0 {
+        e
+    } else {
+        2.0 - e
     }
 }
