@@ -90,6 +90,44 @@ fn chosen_defaults_are_said() {
     assert!(!given.contains("chose --iso"), "{given}");
 }
 
+/// The head preset is pre-integrated unless told otherwise (its thin bands
+/// would alias into rings: tests/rings.rs); every other composite is post,
+/// and only the default is said.
+#[test]
+fn the_head_preset_is_pre_integrated_by_default() {
+    let out = common::scratch_in("first", "classified.png");
+    let run = |extra: &[&str]| {
+        let mut args = vec!["render", "--phantom-size", "16", "--size", "8x8", "--stats"];
+        args.extend(["-o", out.to_str().unwrap()]);
+        args.extend_from_slice(extra);
+        let run = common::voxray(&args);
+        let err = String::from_utf8_lossy(&run.stderr).into_owned();
+        assert!(run.status.success(), "{extra:?}: {err}");
+        let stats: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+        (
+            stats["resolved"]["classification"]
+                .as_str()
+                .unwrap()
+                .to_string(),
+            err,
+        )
+    };
+    let (head, said) = run(&[]);
+    assert_eq!(head, "preint");
+    assert!(said.contains("chose --classification preint"), "{said}");
+    for extra in [
+        &["--tf", "ct-bone"][..],
+        &["--classification", "post"],
+        &["--tf", "gray"],
+    ] {
+        let (c, said) = run(extra);
+        assert_eq!(c, "post", "{extra:?}");
+        assert!(!said.contains("--classification"), "{extra:?}: {said}");
+    }
+    let (c, _) = run(&["--classification", "pre"]);
+    assert_eq!(c, "pre");
+}
+
 /// `--stats` records the parameters as resolved (enough to render the same
 /// image again); success prints one summary line, `--quiet` none.
 #[test]

@@ -117,11 +117,19 @@ fn the_first_image_has_no_rings() {
     let mut post = scene.to_vec();
     post.extend(["--classification", "post"]);
     let old = ring_energy(&render("head_post.exr", &post), &fine);
-    eprintln!("ring energy: default {default:.2e}, post at δ ½ {old:.2e}");
-    // The measure sees the rings post-classification leaves here...
+    post.extend(["--step", "0.25"]);
+    let quarter = ring_energy(&render("head_post_quarter.exr", &post), &fine);
+    eprintln!("ring energy: default {default:.2e}, post at δ ½ {old:.2e}, at δ ¼ {quarter:.2e}");
+    // The measure sees the rings post-classification leaves here, at half
+    // the default step too...
     assert!(old > 3.0 * ONE_LEVEL, "post at δ ½: {old:.2e}");
-    // ... and the default leaves none.
+    assert!(quarter > ONE_LEVEL, "post at δ ¼: {quarter:.2e}");
+    // ... and the default leaves none, with room (on any device).
     assert!(default <= ONE_LEVEL, "the default: {default:.2e}");
+    assert!(
+        default <= 0.5 * old,
+        "the default {default:.2e} against post {old:.2e}"
+    );
 }
 
 #[test]

@@ -8,7 +8,7 @@ use numpy::{PyArray1, PyArray3, PyArray4, PyArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use voxray::cli::host;
+use voxray::cli::{host, tolerance};
 use voxray::cli::{Over, Resolved};
 use voxray::render::reference::{self, ReferenceVolume};
 use voxray::render::{Camera, Classification, Frame, Gpu, Sampling, Shadows, TexelFormat};
@@ -244,7 +244,8 @@ impl Renderer {
         {
             return Err(PyValueError::new_err(
                 "the reference models post-classified 1D TFs sampled along rays without shadows: \
-                 shadows, tf2d, classification and sampling keep their defaults here",
+                 shadows, tf2d, classification and sampling keep their defaults here (the head \
+                 preset defaults to classification='preint': pass classification='post')",
             ));
         }
         let (w, h) = plan.size;
@@ -306,6 +307,8 @@ struct Plan {
     /// What `--stats` says of the frame beyond its own statistics: the
     /// resolved parameters (this camera's), the defaults chosen.
     record: serde_json::Value,
+    /// `tolerance=E`: the settings are chosen on the first frame's camera.
+    tolerance: Option<f64>,
 }
 
 impl State {
@@ -331,6 +334,7 @@ impl State {
             size,
             background,
             record: serde_json::json!({ "resolved": parameters, "chose": chosen }),
+            tolerance: args.tolerance,
         })
     }
 
@@ -361,6 +365,22 @@ impl State {
                 "every camera of render_many must give frames of one size",
             ));
         }
+        let mut plans = plans;
+        if let Some((e, first)) = plans.first().and_then(|p| Some((p.tolerance?, p))) {
+            // One choice for every frame, as `voxray render --orbit` makes it.
+            let inner = &mut self.inner;
+            let choice = py
+                .detach(|| {
+                    tolerance::choose(inner, &first.scene, &first.camera, first.size, e, None)
+                })
+                .map_err(|e| to_py(&e))?;
+            let record =
+                serde_json::to_value(&choice).map_err(|e| PyValueError::new_err(e.to_string()))?;
+            for plan in &mut plans {
+                plan.scene = choice.scene.clone();
+                plan.record["tolerance"] = record.clone();
+            }
+        }
         let mut out = Vec::new();
         self.stats.clear();
         for plan in plans {
@@ -377,6 +397,9 @@ impl State {
             let mut stats = serde_json::to_value(&stats).map_err(json_error)?;
             stats["resolved"] = plan.record["resolved"].clone();
             stats["chose"] = plan.record["chose"].clone();
+            if let Some(choice) = plan.record.get("tolerance") {
+                stats["tolerance"] = choice.clone();
+            }
             self.stats.push(stats.to_string());
         }
         Ok((out, size))

@@ -1,6 +1,7 @@
 """The Python package against truths: numpy's reductions, the f64
 reference, the CLI's image of the same file, and its own single frames."""
 
+import json
 import subprocess
 
 import numpy as np
@@ -283,6 +284,27 @@ def test_phantom_and_presets():
     assert image[..., 3].max() > 0.5, "the head's own TF shows it"
     with pytest.raises(ValueError, match="no phantom"):
         voxray.phantom("teapot")
+
+
+def test_a_tolerance_chooses_the_settings(field):
+    image = field.render(size=(32, 32), tolerance=3e-3)
+    stats = json.loads(field.last_stats()[0])
+    choice = stats["tolerance"]
+    assert choice["estimate"] * 1.1 <= 3e-3
+    assert stats["step"] == choice["step"] or choice["step"] is None
+    assert np.array_equal(
+        image, field.render(size=(32, 32), step=choice["step"], early_exit=choice["early_exit"],
+                            classification=choice["classification"])
+    )
+    with pytest.raises(ValueError, match="--tolerance chooses it"):
+        field.render(size=(32, 32), tolerance=1e-3, step=0.5)
+
+
+def test_the_head_reference_asks_for_post():
+    head = voxray.Renderer(voxray.phantom("head", 24))
+    with pytest.raises(ValueError, match="classification='post'"):
+        head.reference(size=(8, 8))
+    assert head.reference(size=(8, 8), classification="post").shape == (8, 8, 4)
 
 
 def test_the_gil_is_released_while_the_device_works():

@@ -56,12 +56,16 @@ class Renderer:
     def render(self, **options: Any) -> npt.NDArray[np.float32]:
         """An ``(H, W, 4)`` float32 frame: premultiplied linear RGBA (opaque
         over ``background`` when given). ``tf`` may be a preset name, a TF
-        file or a list of ``(value, (r, g, b, a))``."""
+        file or a list of ``(value, (r, g, b, a))``. ``tolerance=E`` picks
+        the cheapest step, classification and early exit whose RMSE,
+        estimated on a sparse subset of this frame's rays, is at most E
+        (``last_stats()`` reports the estimate and the choice)."""
     def render_many(self, cameras: Sequence[dict[str, Any]], **options: Any) -> npt.NDArray[np.float32]:
         """An ``(N, H, W, 4)`` stack, a frame per camera dict."""
     def reference(self, **options: Any) -> npt.NDArray[np.float64]:
         """The f64 CPU reference of ``render(**options)`` on the same texels
-        (slow; post-classified 1D TFs along rays, no shadows)."""
+        (slow; post-classified 1D TFs along rays, no shadows: the head
+        preset's default is pre-integration, so pass ``classification="post"``)."""
     def last_stats(self) -> list[str]:
         """The last call's frame statistics, one JSON object per frame."""
     @property

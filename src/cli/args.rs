@@ -198,7 +198,7 @@ pub struct SweepArgs {
     #[arg(long, value_enum, default_value = "fine")]
     pub reference: Reference,
     /// Step of the `fine` reference, in voxels (with shadow methods: shadow rays at this step).
-    #[arg(long, default_value_t = 1.0 / 32.0, value_parser = finite_f64)]
+    #[arg(long, default_value_t = super::tolerance::REFERENCE_STEP, value_parser = finite_f64)]
     pub reference_step: f64,
     /// Timed renders per point (median), after one warm-up.
     #[arg(long, default_value_t = 3)]
@@ -254,6 +254,11 @@ pub struct SceneArgs {
     /// Ray step in voxels (of the smallest spacing).
     #[arg(help_heading = "Quality", long, default_value_t = 0.5, value_parser = finite_f64)]
     pub step: f64,
+    /// The cheapest step, classification, integration and early exit whose error,
+    /// estimated on a sparse subset of this scene's rays, is at most E (RMSE of
+    /// premultiplied RGB, display units 0-1); `--stats` reports the estimate and the choice.
+    #[arg(help_heading = "Quality", long, value_name = "E", value_parser = finite_f64)]
+    pub tolerance: Option<f64>,
     /// Gradient-normal shading (composite and iso).
     #[arg(help_heading = "Quality", long, value_enum, default_value = "on")]
     pub shading: OnOff,

@@ -50,16 +50,26 @@ pub fn run(args: &BenchArgs, given: &super::Given) -> Result<()> {
         super::check_outputs(&[path], &super::inputs(&args.scene))?;
     }
     let gpu = open_gpu(&args.scene)?;
-    let p = prepare(&args.scene, &gpu, given)?;
+    let mut p = prepare(&args.scene, &gpu, given)?;
     if let Some(path) = &args.json {
         super::check_outputs(&[path], &p.volume.files)?;
     }
     p.tell();
+    let log = gpu.message_log();
+    let mut renderer = Renderer::new(&gpu, &p.volume, p.format).context(p.label.clone())?;
+    if args.scene.tolerance.is_some() && given.has("steps") {
+        bail!("--steps has no effect here: --tolerance chooses the step");
+    }
+    if let Some(choice) = super::tolerance::apply(&args.scene, &mut renderer, &p)? {
+        p.scene = choice.scene;
+    }
     let steps: Vec<Option<f64>> = if p.scene.integration == Integration::Exact {
         if given.has("steps") {
             bail!("--steps has no effect here: --integration exact has no step");
         }
         vec![None]
+    } else if args.scene.tolerance.is_some() {
+        vec![Some(p.scene.step)]
     } else {
         args.steps.iter().copied().map(Some).collect()
     };
@@ -70,8 +80,6 @@ pub fn run(args: &BenchArgs, given: &super::Given) -> Result<()> {
         }
         .validate()?;
     }
-    let log = gpu.message_log();
-    let mut renderer = Renderer::new(&gpu, &p.volume, p.format).context(p.label.clone())?;
     let (w, h) = p.size;
     let total = steps.len() as u64 * 2 * (args.repeat as u64 + 1);
     let bar = super::progress(total, "renders");

@@ -134,8 +134,8 @@ pub(super) fn defaults(args: &SceneArgs, mode: Mode, over: &Over) -> Result<Defa
 /// across one step by more than a band of the TF, it aliases the band into
 /// wood-grain rings. The head preset's bands are 40–50 HU wide, and the
 /// head's edges change by ~120 HU per default step, so it is pre-integrated
-/// (4× less error than post at δ ½: README, "Classification"). Slicer's
-/// presets ramp over ≥ 600 HU and keep post, which is 1.6–2.2× faster.
+/// (5.7× less error than post at δ ½: README, "Defaults without rings").
+/// Slicer's presets ramp over ≥ 600 HU and keep post, 1.6–2.2× faster.
 fn classification(
     args: &SceneArgs,
     mode: Mode,

@@ -139,9 +139,12 @@ pub fn render(args: &RenderArgs, given: &Given, views: &[View]) -> Result<()> {
         check_outputs(&job.outputs().collect::<Vec<_>>(), &p.volume.files)?;
         let mut renderer = Renderer::new(&gpu, &p.volume, p.format).context(p.label.clone())?;
         let framed = frame_all(views, job, &p, numbered(&args.output))?;
+        // One choice for every frame, made for the volume's own camera.
+        let choice = bar.suspend(|| super::tolerance::apply(&job.scene, &mut renderer, &p))?;
+        let scene = choice.map_or_else(|| p.scene.clone(), |c| c.scene);
         let mut out = Output::new(job, &p);
         for (camera, (w, h), record) in framed {
-            let (frame, stats) = renderer.render(&p.scene, &camera, w, h)?;
+            let (frame, stats) = renderer.render(&scene, &camera, w, h)?;
             out.add(frame, stats, record)?;
             bar.inc(1);
         }

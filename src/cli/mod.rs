@@ -31,6 +31,7 @@ mod sweep;
 mod sweep_chart;
 mod tf_plot;
 pub mod timeline;
+pub mod tolerance;
 mod unused;
 
 use crate::render::{Gpu, OutputKind, Renderer};
@@ -178,7 +179,12 @@ fn render(args: &RenderArgs, given: &Given) -> Result<()> {
     let log = gpu.message_log();
     let mut renderer = Renderer::new(&gpu, &p.volume, p.format).context(p.label.clone())?;
     time.mark("upload");
-    let (frame, stats) = renderer.render(&p.scene, &p.camera, p.size.0, p.size.1)?;
+    let choice = tolerance::apply(&args.scene, &mut renderer, &p)?;
+    let scene = choice.as_ref().map_or(&p.scene, |c| &c.scene);
+    if choice.is_some() {
+        time.mark("tolerance");
+    }
+    let (frame, stats) = renderer.render(scene, &p.camera, p.size.0, p.size.1)?;
     time.mark("frame");
     drop(renderer);
     drop(gpu);
@@ -193,7 +199,9 @@ fn render(args: &RenderArgs, given: &Given) -> Result<()> {
         _ => frame.encode(kind, background)?,
     };
     time.mark("encode");
-    write_outputs(args, &image, time, |time| stats_json(&stats, &p, time))?;
+    write_outputs(args, &image, time, |time| {
+        stats_json(&stats, &p, time, choice.as_ref())
+    })?;
     // Said once everything succeeded: a failure is one line.
     p.tell();
     if !args.scene.quiet {
@@ -234,16 +242,20 @@ fn write_outputs(
 }
 
 /// The frame's `--stats` JSON with the read time, every resolved
-/// parameter, and the process phases so far.
+/// parameter, the process phases so far and what `--tolerance` chose.
 fn stats_json(
     stats: &crate::render::FrameStats,
     p: &prepare::Prepared,
     time: &timeline::Timeline,
+    choice: Option<&tolerance::Choice>,
 ) -> Result<String> {
     let mut value = serde_json::to_value(stats)?;
     value["read_ms"] = json!(p.read_ms);
     value["resolved"] = p.resolved.clone();
     value["process"] = time.to_json();
+    if let Some(choice) = choice {
+        value["tolerance"] = serde_json::to_value(choice)?;
+    }
     Ok(serde_json::to_string_pretty(&value)? + "\n")
 }
 

@@ -33,6 +33,8 @@ pub enum Method {
     /// MIP, MinIP, average, iso, distance integrated per cell in closed form:
     /// one point, at no step.
     Exact,
+    /// What `--tolerance` chose (not a `--methods` name: one point).
+    Tolerance,
 }
 
 impl Method {
@@ -59,6 +61,7 @@ impl Method {
             Method::Shadows(Shadows::Ray) => "shadow-ray",
             Method::Shadows(_) => "shadow-volume",
             Method::Exact => "exact",
+            Method::Tolerance => "tolerance",
         }
     }
 
@@ -78,6 +81,8 @@ impl Method {
             Method::NoRefine => out.refine = Some(0),
             Method::Shadows(s) => out.shadows = s,
             Method::Exact => out.integration = Integration::Exact,
+            // The chosen scene is the sweep's own (see `run`).
+            Method::Tolerance => return scene.clone(),
         }
         out
     }
@@ -186,6 +191,35 @@ pub struct Point {
     pub error: ImageError,
 }
 
+/// `scene` rendered once (a warm-up, measured) and timed `repeat` times.
+fn measure(
+    renderer: &mut Renderer,
+    p: &super::prepare::Prepared,
+    scene: &Scene,
+    repeat: u32,
+    reference: &Frame,
+    bar: &indicatif::ProgressBar,
+) -> Result<Point> {
+    let (w, h) = p.size;
+    let (frame, _) = renderer.render(scene, &p.camera, w, h)?; // warm-up
+    bar.inc(1);
+    let mut times = Vec::new();
+    let mut samples = 0;
+    for _ in 0..repeat {
+        let (_, stats) = renderer.render(scene, &p.camera, w, h)?;
+        times.push(stats.gpu.march_ms + stats.gpu.classification_ms);
+        samples = stats.samples;
+        bar.inc(1);
+    }
+    Ok(Point {
+        method: Method::Tolerance,
+        step: Some(scene.step),
+        ms: median(times),
+        samples,
+        error: ImageError::between(&frame, reference)?,
+    })
+}
+
 pub fn run(args: &SweepArgs, given: &super::Given) -> Result<()> {
     if args.repeat == 0 || args.steps.is_empty() || args.methods.is_empty() {
         bail!("--repeat must be at least 1, and --steps and --methods must name something");
@@ -203,7 +237,6 @@ pub fn run(args: &SweepArgs, given: &super::Given) -> Result<()> {
     }
     let log = gpu.message_log();
     let mut renderer = Renderer::new(&gpu, &p.volume, p.format).context(p.label.clone())?;
-    let (w, h) = p.size;
     let renders = runs.len() as u64 * (args.repeat as u64 + 1) + 1;
     let bar = super::progress(renders, "renders");
     let reference = reference_frame(args, &p, &mut renderer, &bar)?;
@@ -213,23 +246,22 @@ pub fn run(args: &SweepArgs, given: &super::Given) -> Result<()> {
     for (method, step) in runs {
         bar.set_message(format!("{} {}", method.name(), step_text(step)));
         let scene = method.apply(&p.scene, step.unwrap_or(p.scene.step));
-        let (frame, _) = renderer.render(&scene, &p.camera, w, h)?; // warm-up
-        bar.inc(1);
-        let mut times = Vec::new();
-        let mut samples = 0;
-        for _ in 0..args.repeat {
-            let (_, stats) = renderer.render(&scene, &p.camera, w, h)?;
-            times.push(stats.gpu.march_ms + stats.gpu.classification_ms);
-            samples = stats.samples;
-            bar.inc(1);
-        }
-        points.push(Point {
-            method,
-            step,
-            ms: median(times),
-            samples,
-            error: ImageError::between(&frame, &reference)?,
-        });
+        let mut point = measure(&mut renderer, &p, &scene, args.repeat, &reference, &bar)?;
+        (point.method, point.step) = (method, step);
+        points.push(point);
+    }
+    if let Some(choice) = super::tolerance::apply(&args.scene, &mut renderer, &p)? {
+        bar.set_message("tolerance");
+        let mut point = measure(
+            &mut renderer,
+            &p,
+            &choice.scene,
+            args.repeat,
+            &reference,
+            &bar,
+        )?;
+        (point.method, point.step) = (Method::Tolerance, choice.step);
+        points.push(point);
     }
     bar.finish_and_clear();
     drop(renderer);

@@ -68,6 +68,12 @@ pub fn refuse_unused(given: &Given, args: &SceneArgs, scene: &Scene) -> Result<(
         ("step", scene.integration == Integration::Sampled, "--integration exact has no step: it integrates each cell in closed form".into()),
         ("phantom_size", args.volume.is_none(), "it sizes a phantom, and a VOLUME is given".into()),
     ];
+    if args.tolerance.is_some() {
+        let chosen = ["step", "classification", "early_exit", "integration"];
+        if let Some(id) = chosen.into_iter().find(|id| given.has(id)) {
+            bail!("{} has no effect here: --tolerance chooses it", flag(id));
+        }
+    }
     for &(id, used, ref why) in rules {
         if given.has(id) && !used {
             bail!("{} has no effect here: {why}", flag(id));

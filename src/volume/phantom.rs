@@ -82,7 +82,13 @@ impl Phantom {
                     0.0
                 }
             }
-            Phantom::Head => 0.0,
+            Phantom::Head => {
+                let q = p.map(|x| x / n * 2.0 - 1.0);
+                let sigma = head_sigma(n as u32);
+                HEAD.iter().fold(-1000.0, |v, el| {
+                    v + el.hu * el.coverage(el.phi_deg.to_radians().sin_cos(), q, sigma)
+                })
+            }
         }
     }
 }
@@ -162,11 +168,12 @@ fn head(n: u32) -> Vec<f32> {
     // scanner's, roughly) of σ = 1.5/256 of the box's width: 1.5 voxels at the
     // default 256³, the same head at every size from 128³ up (0.75 voxel
     // there), never less than 0.75 voxel below. Trilinear interpolation errs
-    // by about h²·f''/8 across an edge, which the head TF's 50 HU bands turn
-    // into voxel terraces (bull's-eyes where a shell faces a lattice axis):
-    // ~30 HU at σ = 1 voxel (visible even at δ = 1/16), ~13 HU at 1.5 (none).
+    // by about h²·f''/8 across an edge, f'' ∝ 1/σ² (25 HU through the scalp
+    // and skull at 1.5 voxels: the tests below), which the head TF's 50 HU
+    // bands turn into voxel terraces, bull's-eyes where a shell faces a
+    // lattice axis: visible at σ = 1 voxel even at δ = 1/16, gone at 1.5.
     // Each ellipsoid only visits its bounding box, out to 5σ; z slabs in parallel.
-    let sigma = (2.0 * 1.5 / 256.0f64).max(2.0 * 0.75 / n as f64);
+    let sigma = head_sigma(n);
     let reach = 5.0 * sigma;
     let bounds = |c: f64, r: f64| {
         let lo = ((c - r + 1.0) / 2.0 * n as f64).floor().max(0.0) as usize;
@@ -205,11 +212,18 @@ fn head(n: u32) -> Vec<f32> {
     data
 }
 
+/// The head's blur σ in its [−1, 1] units at `n`³ (see [`head`]).
+fn head_sigma(n: u32) -> f64 {
+    (2.0 * 1.5 / 256.0f64).max(2.0 * 0.75 / n as f64)
+}
+
 impl Ellipsoid {
-    /// The fraction of a Gaussian (σ) blur of the solid ellipsoid at `q`:
-    /// Φ(d / σ) of the signed distance d to the surface (positive inside),
-    /// d to first order, (1 − r) / |∇r| for r the ellipsoid's radial
-    /// coordinate (1 on the surface); `turn` is the rotation's (sin, cos).
+    /// About the fraction of a Gaussian (σ) blur of the solid ellipsoid at
+    /// `q`: Φ(d / σ) of the signed distance d to the surface (positive
+    /// inside), d to first order, (1 − r) / |∇r| for r the ellipsoid's
+    /// radial coordinate (1 on the surface); `turn` is the rotation's (sin,
+    /// cos). That is the blur of a plane: close for semi-axes ≳ 3σ; the
+    /// smallest lesions (semi-axes ~2σ) keep more contrast than a blur would.
     fn coverage(&self, (s, c): (f64, f64), q: [f64; 3], sigma: f64) -> f64 {
         let (dx, dy) = (q[0] - self.centre[0], q[1] - self.centre[1]);
         let u = [
@@ -218,14 +232,14 @@ impl Ellipsoid {
             (q[2] - self.centre[2]) / self.axes[2],
         ];
         let r = (u[0] * u[0] + u[1] * u[1] + u[2] * u[2]).sqrt();
-        // ∂r/∂q in the ellipsoid's rotated frame: u_i / (r·a_i).
-        let g = (0..3)
-            .map(|i| (u[i] / self.axes[i]).powi(2))
-            .sum::<f64>()
-            .sqrt()
-            / r;
         let d = if r > 0.0 {
-            (1.0 - r) / g
+            // |∂r/∂q|: in the ellipsoid's rotated frame, u_i / (r·a_i).
+            let w = [
+                u[0] / self.axes[0],
+                u[1] / self.axes[1],
+                u[2] / self.axes[2],
+            ];
+            (1.0 - r) * r / (w[0] * w[0] + w[1] * w[1] + w[2] * w[2]).sqrt()
         } else {
             self.axes.into_iter().fold(f64::INFINITY, f64::min)
         };
@@ -240,7 +254,7 @@ impl Ellipsoid {
 }
 
 /// The complementary error function, Abramowitz & Stegun 7.1.26 (absolute
-/// error ≤ 1.5e-7, below an f32 voxel's rounding of a 2000 HU range).
+/// error ≤ 1.5e-7: 1.6e-4 HU of the largest step).
 fn erfc(x: f64) -> f64 {
     let t = 1.0 / (1.0 + 0.327_591_1 * x.abs());
     let poly = t
@@ -252,5 +266,70 @@ fn erfc(x: f64) -> f64 {
         e
     } else {
         2.0 - e
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn erfc_matches_its_table() {
+        // Abramowitz & Stegun table 7.1: erf(0.5), erf(1), erf(2).
+        let table = [
+            (0.0, 0.0),
+            (0.5, 0.520_499_878),
+            (1.0, 0.842_700_793),
+            (2.0, 0.995_322_265),
+        ];
+        for (x, erf) in table {
+            assert!((1.0 - erfc(x) - erf).abs() < 2e-7, "erfc({x})");
+            assert!((erfc(-x) - (1.0 + erf)).abs() < 2e-7, "erfc(-{x})");
+        }
+    }
+
+    /// The voxels are the field at their centres, and trilinear
+    /// interpolation between them errs by at most 30 HU along a line
+    /// through the scalp and skull: h²·max|f''|/8 with f'' of the two outer
+    /// edges together, (920 + 1080 HU)·0.242/σ², is 27 HU at σ = 1.5 voxels
+    /// (measured: 24.8); at σ = 1 voxel it would be 60.
+    #[test]
+    fn the_heads_voxels_sample_a_band_limited_field() {
+        let n = 256;
+        let v = Phantom::Head.generate(n).unwrap();
+        let field = |p: [f64; 3]| Phantom::Head.value(n, p);
+        let centre = |i: usize| i as f64 + 0.5;
+        for (i, j, k) in [
+            (128, 128, 128),
+            (20, 128, 128),
+            (128, 10, 100),
+            (60, 200, 30),
+        ] {
+            let want = field([centre(i), centre(j), centre(k)]);
+            assert!(
+                (v.at(i, j, k) as f64 - want).abs() < 1e-2,
+                "voxel ({i}, {j}, {k})"
+            );
+        }
+        let trilinear = |p: [f64; 3]| {
+            let b = p.map(|x| x - 0.5);
+            let i0 = b.map(|x| x.floor() as usize);
+            let f = b.map(f64::fract);
+            (0..8)
+                .map(|c| {
+                    let o = [c & 1, (c >> 1) & 1, (c >> 2) & 1];
+                    let w: f64 = (0..3)
+                        .map(|a| if o[a] == 1 { f[a] } else { 1.0 - f[a] })
+                        .product();
+                    w * v.at(i0[0] + o[0], i0[1] + o[1], i0[2] + o[2]) as f64
+                })
+                .sum::<f64>()
+        };
+        // Along +x off the lattice's planes, out through the shells (x ≈ 216–222).
+        let worst = (0..4000)
+            .map(|s| [200.0 + 40.0 * s as f64 / 4000.0, 128.3, 127.6])
+            .map(|p| (trilinear(p) - field(p)).abs())
+            .fold(0.0, f64::max);
+        assert!((1.0..=30.0).contains(&worst), "trilinear error {worst} HU");
     }
 }

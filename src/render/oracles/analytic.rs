@@ -19,7 +19,8 @@ use crate::volume::{Phantom, Volume};
 const SUBSTEP: f64 = 1.0 / 128.0;
 
 /// Renders `phantom` (generated at `n`³) as `scene` through `camera`, exactly.
-/// The built-in head has no analytic field: an error.
+/// The built-in head is refused: its field (eleven blurred ellipsoids) is
+/// too costly to ray cast at 1/128 voxel.
 pub fn render(
     phantom: Phantom,
     n: u32,
@@ -30,7 +31,7 @@ pub fn render(
 ) -> Result<Vec<[f64; 4]>> {
     if phantom == Phantom::Head {
         return Err(Error::Scene(
-            "the head phantom has no analytic field: use --reference fine".into(),
+            "the head phantom is too costly to ray cast analytically: use --reference fine".into(),
         ));
     }
     let extent = volume.extent();
