@@ -105,27 +105,18 @@ fn cases() -> Vec<Case> {
 }
 
 /// The truth: the analytic image of a phantom, else the scene converged
-/// (exact integration; composite: post at δ = 1/32, every sample).
+/// (post at δ = 1/32, every sample: sweep's fine reference).
 fn truth(case: &Case, renderer: &mut Renderer, camera: &Camera) -> Frame {
     if let Some((phantom, n)) = case.phantom {
         let pixels = analytic::render(phantom, n, &case.volume, &case.scene, camera, SIZE).unwrap();
-        return Frame {
-            width: SIZE.0,
-            height: SIZE.1,
-            pixels: pixels.iter().map(|c| c.map(|v| v as f32)).collect(),
-        };
+        return Frame::from_f64(SIZE.0, SIZE.1, &pixels);
     }
-    let scene = if case.scene.mode == Mode::Composite {
-        Scene {
-            step: 1.0 / 32.0,
-            early_exit: 1.0,
-            ..case.scene.clone()
-        }
-    } else {
-        Scene {
-            integration: Integration::Exact,
-            ..case.scene.clone()
-        }
+    // The fine reference of `voxray sweep` (the issue's), for every mode.
+    let scene = Scene {
+        step: tolerance::REFERENCE_STEP,
+        early_exit: 1.0,
+        classification: Classification::Post,
+        ..case.scene.clone()
     };
     renderer.render(&scene, camera, SIZE.0, SIZE.1).unwrap().0
 }
@@ -148,9 +139,7 @@ fn ladder(case: &Case, renderer: &mut Renderer, camera: &Camera, truth: &Frame) 
         let steps: Vec<f64> = if integration == Integration::Exact {
             vec![0.5]
         } else {
-            (0..=12)
-                .map(|k| 4.0 * 0.5f64.powf(k as f64 / 2.0))
-                .collect()
+            tolerance::ladder()
         };
         for step in steps {
             scenes.push(Scene {
@@ -227,8 +216,10 @@ fn tolerances_are_met_at_near_the_least_cost() {
             met += usize::from(rmse <= e);
             cheap += usize::from(ratio <= 1.5);
             report.push(format!(
-                "{}, E {e:e}: {} {} δ {:?}: estimate {:.2e}, true {rmse:.2e}, cost {ratio:.2}× the cheapest",
-                case.name, choice.integration, choice.classification, choice.step, choice.estimate
+                "{}, E {e:e}: {}: estimate {:.2e}, true {rmse:.2e}, cost {ratio:.2}× the cheapest",
+                case.name,
+                choice.flags(),
+                choice.estimate
             ));
         }
     }

@@ -236,6 +236,11 @@ impl Renderer {
             let plan = state.plan(volume, &tokens, &Tokens::default())?;
             (plan, state.inner.format())
         };
+        if tokens.scene.iter().any(|t| flag(t) == "--tolerance") {
+            return Err(PyValueError::new_err(
+                "the reference renders the scene as given: tolerance chooses for render()",
+            ));
+        }
         let s = &plan.scene;
         if s.shadows != Shadows::Off
             || s.tf2d.is_some()

@@ -257,7 +257,7 @@ pub struct SceneArgs {
     /// The cheapest step, classification, integration and early exit whose error,
     /// estimated on a sparse subset of this scene's rays, is at most E (RMSE of
     /// premultiplied RGB, display units 0-1); `--stats` reports the estimate and the choice.
-    #[arg(help_heading = "Quality", long, value_name = "E", value_parser = finite_f64)]
+    #[arg(help_heading = "Quality", long, value_name = "E", value_parser = tolerance)]
     pub tolerance: Option<f64>,
     /// Gradient-normal shading (composite and iso).
     #[arg(help_heading = "Quality", long, value_enum, default_value = "on")]
@@ -426,6 +426,12 @@ fn parse_light(s: &str) -> Result<Light, String> {
 
 fn finite_f64(s: &str) -> Result<f64, String> {
     numbers::<1>(s, ',').map(|[v]| v)
+}
+
+fn tolerance(s: &str) -> Result<f64, String> {
+    let e = finite_f64(s)?;
+    super::tolerance::check(e).map_err(|why| why.to_string())?;
+    Ok(e)
 }
 
 fn finite_f32(s: &str) -> Result<f32, String> {

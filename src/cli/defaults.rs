@@ -145,6 +145,9 @@ fn classification(
     match args.classification {
         Some(c) => c,
         None if mode == Mode::Composite && tf_name == "head" && args.tf2d.is_none() => {
+            if args.tolerance.is_some() {
+                return Classification::Preint; // --tolerance chooses, and says so
+            }
             chosen.push(
                 "--classification preint (the head preset's thin bands would alias into rings)"
                     .into(),

@@ -135,16 +135,25 @@ pub fn render(args: &RenderArgs, given: &Given, views: &[View]) -> Result<()> {
     let log = gpu.message_log();
     let bar = progress((jobs.len() * views.len()) as u64, args.scene.quiet);
     for job in &jobs {
-        let p = prepare(&job.scene, &gpu, given)?;
+        let mut p = prepare(&job.scene, &gpu, given)?;
         check_outputs(&job.outputs().collect::<Vec<_>>(), &p.volume.files)?;
         let mut renderer = Renderer::new(&gpu, &p.volume, p.format).context(p.label.clone())?;
         let framed = frame_all(views, job, &p, numbered(&args.output))?;
-        // One choice for every frame, made for the volume's own camera.
-        let choice = bar.suspend(|| super::tolerance::apply(&job.scene, &mut renderer, &p))?;
-        let scene = choice.map_or_else(|| p.scene.clone(), |c| c.scene);
-        let mut out = Output::new(job, &p);
+        // One choice for every frame, made for the first frame's camera.
+        let first = framed.first().map(|(camera, size, _)| (camera, *size));
+        let choice = match first {
+            Some(view) => {
+                bar.suspend(|| super::tolerance::apply(&job.scene, &mut renderer, &p, view))?
+            }
+            None => None,
+        };
+        if let Some(choice) = &choice {
+            choice.patch(&mut p.resolved);
+            p.scene = choice.scene.clone();
+        }
+        let mut out = Output::new(job, &p, choice.as_ref());
         for (camera, (w, h), record) in framed {
-            let (frame, stats) = renderer.render(&scene, &camera, w, h)?;
+            let (frame, stats) = renderer.render(&p.scene, &camera, w, h)?;
             out.add(frame, stats, record)?;
             bar.inc(1);
         }
@@ -244,11 +253,18 @@ struct Output<'a> {
     frames: Vec<serde_json::Value>,
     first: Option<FrameStats>,
     ms: f64,
+    /// What `--tolerance` chose, for the report.
+    tolerance: Option<serde_json::Value>,
 }
 
 impl<'a> Output<'a> {
-    fn new(job: &'a Job, p: &'a super::prepare::Prepared) -> Self {
+    fn new(
+        job: &'a Job,
+        p: &'a super::prepare::Prepared,
+        choice: Option<&super::tolerance::Choice>,
+    ) -> Self {
         Output {
+            tolerance: choice.and_then(|c| serde_json::to_value(c).ok()),
             job,
             p,
             staged: crate::output::Staged::default(),
@@ -319,6 +335,9 @@ impl<'a> Output<'a> {
         value["read_ms"] = json!(self.p.read_ms);
         value["resolved"] = self.p.resolved.clone();
         value["frames"] = json!(self.frames);
+        if let Some(choice) = &self.tolerance {
+            value["tolerance"] = choice.clone();
+        }
         let report = serde_json::to_string_pretty(&value)? + "\n";
         if let Some(path) = &self.job.stats {
             self.staged.add(path, report.as_bytes())?;

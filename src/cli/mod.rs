@@ -172,19 +172,20 @@ fn render(args: &RenderArgs, given: &Given) -> Result<()> {
     check_outputs(&outputs, &inputs(&args.scene))?;
     let gpu = open_gpu(&args.scene)?;
     time.mark("device");
-    let p = prepare(&args.scene, &gpu, given)?;
+    let mut p = prepare(&args.scene, &gpu, given)?;
     check_outputs(&outputs, &p.volume.files)?;
     time.mark("scene");
     time.split_last("read", p.read_ms);
     let log = gpu.message_log();
     let mut renderer = Renderer::new(&gpu, &p.volume, p.format).context(p.label.clone())?;
     time.mark("upload");
-    let choice = tolerance::apply(&args.scene, &mut renderer, &p)?;
-    let scene = choice.as_ref().map_or(&p.scene, |c| &c.scene);
-    if choice.is_some() {
+    let choice = tolerance::apply(&args.scene, &mut renderer, &p, (&p.camera, p.size))?;
+    if let Some(choice) = &choice {
+        choice.patch(&mut p.resolved);
+        p.scene = choice.scene.clone();
         time.mark("tolerance");
     }
-    let (frame, stats) = renderer.render(scene, &p.camera, p.size.0, p.size.1)?;
+    let (frame, stats) = renderer.render(&p.scene, &p.camera, p.size.0, p.size.1)?;
     time.mark("frame");
     drop(renderer);
     drop(gpu);

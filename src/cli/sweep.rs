@@ -81,8 +81,8 @@ impl Method {
             Method::NoRefine => out.refine = Some(0),
             Method::Shadows(s) => out.shadows = s,
             Method::Exact => out.integration = Integration::Exact,
-            // The chosen scene is the sweep's own (see `run`).
-            Method::Tolerance => return scene.clone(),
+            // Not a `--methods` name: the tolerance row's scene is chosen (`run`).
+            Method::Tolerance => {}
         }
         out
     }
@@ -150,11 +150,7 @@ pub(super) fn reference_frame(
                 &p.camera,
                 (w, h),
             )?;
-            Frame {
-                width: w,
-                height: h,
-                pixels: pixels.iter().map(|c| c.map(|v| v as f32)).collect(),
-            }
+            Frame::from_f64(w, h, &pixels)
         }
         Reference::Cells => {
             if p.scene.mode == crate::render::Mode::Composite {
@@ -250,7 +246,9 @@ pub fn run(args: &SweepArgs, given: &super::Given) -> Result<()> {
         (point.method, point.step) = (method, step);
         points.push(point);
     }
-    if let Some(choice) = super::tolerance::apply(&args.scene, &mut renderer, &p)? {
+    let choice = bar
+        .suspend(|| super::tolerance::apply(&args.scene, &mut renderer, &p, (&p.camera, p.size)))?;
+    if let Some(choice) = choice {
         bar.set_message("tolerance");
         let mut point = measure(
             &mut renderer,

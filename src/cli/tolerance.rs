@@ -33,9 +33,6 @@ use crate::volume::{Phantom, Volume};
 /// and its reference is not the truth.
 pub const MARGIN: f64 = 1.1;
 
-/// The ladder's finest step.
-const FINEST: f64 = 0.0625;
-
 /// The step of the probe's fine reference: `sweep --reference fine`'s.
 pub const REFERENCE_STEP: f64 = 1.0 / 32.0;
 
@@ -64,12 +61,15 @@ pub struct Candidate {
 pub struct Choice {
     pub tolerance: f64,
     pub estimate: f64,
+    /// None under exact integration, which has no step.
     pub step: Option<f64>,
-    pub classification: &'static str,
+    /// Composite only, as the early exit.
+    pub classification: Option<&'static str>,
     pub integration: &'static str,
-    pub early_exit: f64,
-    /// The probe image's size.
+    pub early_exit: Option<f64>,
+    /// The probe image's size, and how many renders it took.
     pub probe: [u32; 2],
+    pub renders: usize,
     /// Host ms of every probe render.
     pub probe_ms: f64,
     pub candidates: Vec<Candidate>,
@@ -78,7 +78,7 @@ pub struct Choice {
 }
 
 /// The ladder of steps, coarse to fine: 4, 2√2, 2, …, 1/16.
-fn ladder() -> Vec<f64> {
+pub fn ladder() -> Vec<f64> {
     (0..=12)
         .map(|k| 4.0 * 0.5f64.powf(k as f64 / 2.0))
         .collect()
@@ -131,7 +131,9 @@ fn walk(
             missed = Some((step, estimate));
             continue;
         }
-        if let Some(between) = missed.and_then(|m| interpolate(m, (step, estimate), target)) {
+        // Aimed 5% inside the target: a power law between rungs is a guess.
+        if let Some(between) = missed.and_then(|m| interpolate(m, (step, estimate), target / 1.05))
+        {
             s.step = between;
             let (frame, samples) = probe(&s)?;
             out.push(candidate(&s, &frame, samples, reference)?);
@@ -145,10 +147,14 @@ fn walk(
 /// it has no error to estimate, and a probe does not see every ray (one
 /// pixel of the chest CT's DRR, a chord shorter than a step, holds 4.7e-3
 /// of RMSE at 192² for every δ ≥ ½; the probe's rays miss it).
-fn prefer_exact(candidates: &[Candidate], best: &Candidate) -> Candidate {
+fn prefer_exact(candidates: &[Candidate], best: &Candidate, e: f64) -> Candidate {
     candidates
         .iter()
-        .find(|c| c.scene.integration == Integration::Exact && c.cost <= EXACT_PREMIUM * best.cost)
+        .find(|c| {
+            c.scene.integration == Integration::Exact
+                && c.estimate * MARGIN <= e
+                && c.cost <= EXACT_PREMIUM * best.cost
+        })
         .unwrap_or(best)
         .clone()
 }
@@ -197,89 +203,107 @@ pub fn choose(
     e: f64,
     analytic: Option<Analytic>,
 ) -> Result<Choice> {
-    if !(e.is_finite() && e > 0.0 && e < 1.0) {
-        bail!("--tolerance {e}: an RMSE in display units, in (0, 1)");
-    }
+    check(e)?;
     let (pw, ph) = probe_size(w, h);
     let started = std::time::Instant::now();
+    let renders = std::cell::Cell::new(0);
     let mut probe = |s: &Scene| -> Result<(Frame, u64)> {
+        renders.set(renders.get() + 1);
         let (frame, stats) = renderer.render(s, camera, pw, ph)?;
         Ok((frame, stats.samples))
     };
+    let composite = scene.mode == Mode::Composite;
     let base = Scene {
-        early_exit: 1.0 - e / 4.0,
+        // The bound (1 − A)·max colour is E/4; only composite terminates.
+        early_exit: if composite {
+            1.0 - e / 4.0
+        } else {
+            scene.early_exit
+        },
         integration: Integration::Sampled,
         ..scene.clone()
     };
     let exact = analytic.and_then(|(phantom, n, volume)| {
         analytic::render(phantom, n, volume, &base, camera, (pw, ph)).ok()
     });
-    let reference = match exact {
-        Some(pixels) => Frame {
-            width: pw,
-            height: ph,
-            pixels: pixels.iter().map(|c| c.map(|v| v as f32)).collect(),
-        },
+    let (reference, mut candidates) = match exact {
+        Some(pixels) => (Frame::from_f64(pw, ph, &pixels), Vec::new()),
         None => probe_reference(&base, &mut probe)?,
     };
-    let mut candidates = Vec::new();
+    let reference_is_exact = !candidates.is_empty();
     for s in methods(&base) {
         if s.integration == Integration::Exact {
-            let (frame, samples) = probe(&s)?;
-            candidates.push(candidate(&s, &frame, samples, &reference)?);
+            // Unless it is the reference itself (a candidate already).
+            if !reference_is_exact {
+                let (frame, samples) = probe(&s)?;
+                candidates.push(candidate(&s, &frame, samples, &reference)?);
+            }
             continue;
         }
         let budget = cheapest(&candidates, e).map_or(f64::INFINITY, |c| c.cost);
         candidates.extend(walk(s, e / MARGIN, budget, &mut probe, &reference)?);
     }
     let probe_ms = started.elapsed().as_secs_f64() * 1e3;
-    let Some(best) = cheapest(&candidates, e).map(|best| prefer_exact(&candidates, best)) else {
+    let Some(best) = cheapest(&candidates, e).map(|best| prefer_exact(&candidates, best, e)) else {
         let least = candidates
             .iter()
             .map(|c| c.estimate)
             .fold(f64::INFINITY, f64::min);
         bail!(
-            "--tolerance {e}: no setting is estimated to meet it (the least estimate, {least:.2e}, down to δ = {FINEST}{}); ask for more, or render with --step",
-            if scene.mode == Mode::Composite { " pre-integrated or post" } else { "" }
+            "--tolerance {e}: no setting is estimated to meet it (the least estimate is {least:.2e}, down to δ = {}); ask for more, or render with --step",
+            ladder().last().copied().unwrap_or(0.0)
         );
     };
     Ok(Choice {
         tolerance: e,
         estimate: best.estimate,
         step: best.step,
-        classification: best.classification,
+        classification: composite.then_some(best.classification),
         integration: best.integration,
-        early_exit: best.scene.early_exit,
+        early_exit: composite.then_some(best.scene.early_exit),
         probe: [pw, ph],
+        renders: renders.get(),
         probe_ms,
         candidates,
         scene: best.scene,
     })
 }
 
-/// The probe's reference image where no analytic one exists: exact
-/// integration where the scene allows it, else what `voxray sweep
-/// --reference fine` measures against (post-classification at
-/// [`REFERENCE_STEP`], every sample), so an estimate is of the error a
-/// sweep would report.
+/// Refuses a tolerance that is not an RMSE in display units.
+pub fn check(e: f64) -> Result<()> {
+    if !(e.is_finite() && e > 0.0 && e < 1.0) {
+        bail!("--tolerance {e}: an RMSE in display units, in (0, 1)");
+    }
+    Ok(())
+}
+
+/// The probe's reference image where no analytic one exists, and the
+/// candidates it already is: exact integration where the scene allows it
+/// (itself a candidate, of no error), else what `voxray sweep --reference
+/// fine` measures against (post-classification at [`REFERENCE_STEP`],
+/// every sample, no jitter, sampled along rays).
 fn probe_reference(
     base: &Scene,
     probe: &mut impl FnMut(&Scene) -> Result<(Frame, u64)>,
-) -> Result<Frame> {
+) -> Result<(Frame, Vec<Candidate>)> {
     let exact = Scene {
         integration: Integration::Exact,
         ..base.clone()
     };
     if base.mode != Mode::Composite && exact.validate().is_ok() {
-        return Ok(probe(&exact)?.0);
+        let (frame, samples) = probe(&exact)?;
+        let itself = candidate(&exact, &frame, samples, &frame)?;
+        return Ok((frame, vec![itself]));
     }
     let fine = Scene {
         step: REFERENCE_STEP,
         classification: Classification::Post,
         early_exit: 1.0,
+        jitter: None,
+        sampling: crate::render::Sampling::Ray,
         ..base.clone()
     };
-    Ok(probe(&fine)?.0)
+    Ok((probe(&fine)?.0, Vec::new()))
 }
 
 /// The methods a scene's ladders are walked with (valid ones only).
@@ -316,33 +340,57 @@ fn candidate(s: &Scene, frame: &Frame, samples: u64, reference: &Frame) -> Resul
     })
 }
 
-/// `--tolerance` for a prepared scene about to be rendered with `renderer`:
+/// `--tolerance` for a prepared scene about to be rendered with `renderer`
+/// seen by `camera` at `size` (of its first frame, when there are several):
 /// the choice (its scene replaces the prepared one), or None without it.
 pub(super) fn apply(
     args: &super::SceneArgs,
     renderer: &mut Renderer,
     p: &super::prepare::Prepared,
+    (camera, size): (&Camera, (u32, u32)),
 ) -> Result<Option<Choice>> {
     let Some(e) = args.tolerance else {
         return Ok(None);
     };
     let analytic = p.phantom.map(|(phantom, n)| (phantom, n, &p.volume));
-    let choice = choose(renderer, &p.scene, &p.camera, p.size, e, analytic)?;
+    let choice = choose(renderer, &p.scene, camera, size, e, analytic)?;
     if !args.quiet {
-        let step = choice
-            .step
-            .map_or("no step".into(), |s| format!("--step {s:.4}"));
         eprintln!(
-            "voxray: --tolerance {e}: chose {step}, {} {}, --early-exit {} (estimated RMSE {:.2e}, {} probe renders at {}×{}, {:.0} ms)",
-            choice.integration,
-            choice.classification,
-            choice.early_exit,
+            "voxray: --tolerance {e}: chose {} (estimated RMSE {:.2e}; {} probe renders at {}×{}, {:.0} ms)",
+            choice.flags(),
             choice.estimate,
-            choice.candidates.len(),
+            choice.renders,
             choice.probe[0],
             choice.probe[1],
             choice.probe_ms
         );
     }
     Ok(Some(choice))
+}
+
+impl Choice {
+    /// The choice as the options that give it.
+    pub fn flags(&self) -> String {
+        let mut out = match self.step {
+            Some(step) => format!("--step {step}"),
+            None => "--integration exact".into(),
+        };
+        if let Some(c) = self.classification {
+            out += &format!(" --classification {c}");
+        }
+        if let Some(a) = self.early_exit {
+            out += &format!(" --early-exit {a}");
+        }
+        out
+    }
+
+    /// `resolved` (the parameters `--stats` and a PNG record) as chosen.
+    pub fn patch(&self, resolved: &mut serde_json::Value) {
+        let s = &self.scene;
+        resolved["step"] = s.step.into();
+        resolved["early_exit"] = s.early_exit.into();
+        resolved["classification"] = s.classification.name().into();
+        resolved["integration"] = s.integration.name().into();
+        resolved["tolerance"] = self.tolerance.into();
+    }
 }

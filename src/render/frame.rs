@@ -39,6 +39,15 @@ impl OutputKind {
 }
 
 impl Frame {
+    /// A frame of f64 pixels (the CPU oracles'), rounded to f32.
+    pub fn from_f64(width: u32, height: u32, pixels: &[[f64; 4]]) -> Frame {
+        Frame {
+            width,
+            height,
+            pixels: pixels.iter().map(|c| c.map(|v| v as f32)).collect(),
+        }
+    }
+
     pub fn pixel(&self, x: u32, y: u32) -> [f32; 4] {
         self.pixels[(y * self.width + x) as usize]
     }

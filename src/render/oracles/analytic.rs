@@ -34,6 +34,20 @@ pub fn render(
             "the head phantom is too costly to ray cast analytically: use --reference fine".into(),
         ));
     }
+    // What it does not model is refused, not ignored: an image of another
+    // scene would be measured against (sweep, --tolerance).
+    let unmodelled = [
+        (scene.crop.is_some(), "--crop"),
+        (scene.slab.is_some(), "--slab"),
+        (scene.tf2d.is_some(), "--tf2d"),
+        (scene.gradient_opacity.is_some(), "--gradient-opacity"),
+        (scene.shadows != crate::render::Shadows::Off, "--shadows"),
+    ];
+    if let Some((_, what)) = unmodelled.iter().find(|(given, _)| *given) {
+        return Err(Error::Scene(format!(
+            "the analytic reference does not model {what}: use --reference fine"
+        )));
+    }
     let extent = volume.extent();
     let frame = camera.frame(extent, width, height);
     let p = MarchParams::new(
