@@ -238,21 +238,24 @@ fn tolerances_are_met_at_near_the_least_cost() {
     );
 }
 
+/// A 16³ blob at 32², quiet: the command-line tests' scene.
+const BLOB: [&str; 7] = [
+    "--phantom",
+    "blob",
+    "--phantom-size",
+    "16",
+    "--size",
+    "32x32",
+    "-q",
+];
+
 #[test]
 fn the_choice_is_reported_and_what_it_chooses_is_refused() {
     let out = common::scratch_in("tolerance", "blob.png");
     let stats = common::scratch_in("tolerance", "blob.json");
-    let base = [
-        "render",
-        "--phantom",
-        "blob",
-        "--phantom-size",
-        "16",
-        "--size",
-        "32x32",
-        "-q",
-    ];
-    let mut args = base.to_vec();
+    let mut base = vec!["render"];
+    base.extend(BLOB);
+    let mut args = base.clone();
     args.extend(["--tolerance", "3e-3", "-o", out.to_str().unwrap()]);
     args.extend(["--stats", stats.to_str().unwrap()]);
     let run = common::voxray(&args);
@@ -291,7 +294,7 @@ fn the_choice_is_reported_and_what_it_chooses_is_refused() {
             "no setting is estimated to meet it",
         ),
     ] {
-        let mut args = base.to_vec();
+        let mut args = base.clone();
         args.extend(extra);
         args.extend(["-o", out.to_str().unwrap()]);
         let run = common::voxray(&args);
@@ -306,19 +309,9 @@ fn the_choice_is_reported_and_what_it_chooses_is_refused() {
 #[test]
 fn sweep_and_bench_take_the_choice() {
     let csv = common::scratch_in("tolerance", "sweep.csv");
-    let scene = [
-        "--phantom",
-        "blob",
-        "--phantom-size",
-        "16",
-        "--size",
-        "32x32",
-        "-q",
-        "--repeat",
-        "1",
-    ];
+    let scene: Vec<&str> = BLOB.into_iter().chain(["--repeat", "1"]).collect();
     let mut args = vec!["sweep"];
-    args.extend(scene);
+    args.extend(&scene);
     args.extend([
         "--steps",
         "0.5,2",
@@ -346,7 +339,7 @@ fn sweep_and_bench_take_the_choice() {
     assert!(rmse <= 3e-3, "{text}");
     let json = common::scratch_in("tolerance", "bench.json");
     let mut args = vec!["bench"];
-    args.extend(scene);
+    args.extend(&scene);
     args.extend(["--tolerance", "3e-3", "--json", json.to_str().unwrap()]);
     let run = common::voxray(&args);
     assert!(
@@ -364,15 +357,9 @@ fn sweep_and_bench_take_the_choice() {
     );
     // An orbit takes one choice for all its frames.
     let frames = common::scratch_in("tolerance", "orbit_%d.png");
-    let mut args = vec![
-        "render",
-        "--phantom",
-        "blob",
-        "--phantom-size",
-        "16",
-        "--size",
-        "32x32",
-    ];
+    // Not quiet: the choice is said once.
+    let mut args = vec!["render"];
+    args.extend(&BLOB[..6]);
     args.extend([
         "--orbit",
         "2",
