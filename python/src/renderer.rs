@@ -236,7 +236,7 @@ impl Renderer {
             let plan = state.plan(volume, &tokens, &Tokens::default())?;
             (plan, state.inner.format())
         };
-        if tokens.scene.iter().any(|t| flag(t) == "--tolerance") {
+        if plan.tolerance.is_some() {
             return Err(PyValueError::new_err(
                 "the reference renders the scene as given: tolerance chooses for render()",
             ));

@@ -187,11 +187,12 @@ pub struct Point {
     pub error: ImageError,
 }
 
-/// `scene` rendered once (a warm-up, measured) and timed `repeat` times.
+/// `scene`, the sweep's `(method, step)`, rendered once (a warm-up,
+/// measured) and timed `repeat` times.
 fn measure(
     renderer: &mut Renderer,
     p: &super::prepare::Prepared,
-    scene: &Scene,
+    (scene, method, step): (&Scene, Method, Option<f64>),
     repeat: u32,
     reference: &Frame,
     bar: &indicatif::ProgressBar,
@@ -208,8 +209,8 @@ fn measure(
         bar.inc(1);
     }
     Ok(Point {
-        method: Method::Tolerance,
-        step: Some(scene.step),
+        method,
+        step,
         ms: median(times),
         samples,
         error: ImageError::between(&frame, reference)?,
@@ -242,24 +243,29 @@ pub fn run(args: &SweepArgs, given: &super::Given) -> Result<()> {
     for (method, step) in runs {
         bar.set_message(format!("{} {}", method.name(), step_text(step)));
         let scene = method.apply(&p.scene, step.unwrap_or(p.scene.step));
-        let mut point = measure(&mut renderer, &p, &scene, args.repeat, &reference, &bar)?;
-        (point.method, point.step) = (method, step);
-        points.push(point);
+        let run = (&scene, method, step);
+        points.push(measure(
+            &mut renderer,
+            &p,
+            run,
+            args.repeat,
+            &reference,
+            &bar,
+        )?);
     }
     let choice = bar
         .suspend(|| super::tolerance::apply(&args.scene, &mut renderer, &p, (&p.camera, p.size)))?;
     if let Some(choice) = choice {
         bar.set_message("tolerance");
-        let mut point = measure(
+        let run = (&choice.scene, Method::Tolerance, choice.step);
+        points.push(measure(
             &mut renderer,
             &p,
-            &choice.scene,
+            run,
             args.repeat,
             &reference,
             &bar,
-        )?;
-        (point.method, point.step) = (Method::Tolerance, choice.step);
-        points.push(point);
+        )?);
     }
     bar.finish_and_clear();
     drop(renderer);

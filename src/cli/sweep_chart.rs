@@ -92,6 +92,47 @@ fn legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
         .draw()
 }
 
+/// Log–log axes on `area` with the sweep's look: `caption` at its font
+/// size, axis descriptions `(x, y)`, six labels each, light grid lines.
+type LogLog<'a, DB> = ChartContext<'a, DB, Cartesian2d<LogCoord<f64>, LogCoord<f64>>>;
+
+fn log_log<'a, DB: DrawingBackend + 'a>(
+    area: &DrawingArea<DB, plotters::coord::Shift>,
+    (caption, size): (&str, u32),
+    (x, y): (std::ops::Range<f64>, std::ops::Range<f64>),
+    (x_desc, y_desc): (&str, &str),
+) -> std::result::Result<LogLog<'a, DB>, DrawingAreaErrorKind<DB::ErrorType>> {
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, ("sans-serif", size))
+        .margin(14)
+        .x_label_area_size(40)
+        .y_label_area_size(64)
+        .build_cartesian_2d(x.log_scale(), y.log_scale())?;
+    chart
+        .configure_mesh()
+        .x_desc(x_desc)
+        .y_desc(y_desc)
+        .x_labels(6)
+        .y_labels(6)
+        .x_label_formatter(&|v| short(*v))
+        .y_label_formatter(&|v| format!("{v:.0e}"))
+        .light_line_style(RGBColor(236, 236, 236))
+        .draw()?;
+    Ok(chart)
+}
+
+/// Each distinct key of `items`, in the order first seen (a legend's order).
+fn first_seen<T, K: PartialEq>(items: &[T], key: impl Fn(&T) -> K) -> Vec<K> {
+    let mut out: Vec<K> = Vec::new();
+    for item in items {
+        let k = key(item);
+        if !out.contains(&k) {
+            out.push(k);
+        }
+    }
+    out
+}
+
 /// The chart's size in pixels.
 const SIZE: (u32, u32) = (1200, 520);
 
@@ -101,12 +142,7 @@ pub fn draw(points: &[Point], label: &str) -> Result<Vec<u8>> {
         bail!("nothing to chart");
     }
     load_font()?;
-    let mut methods: Vec<Method> = Vec::new();
-    for p in points {
-        if !methods.contains(&p.method) {
-            methods.push(p.method);
-        }
-    }
+    let methods: Vec<Method> = first_seen(points, |p| p.method);
     let mut rgb = vec![0u8; (SIZE.0 * SIZE.1 * 3) as usize];
     {
         let err = |e: plotters::drawing::DrawingAreaErrorKind<_>| anyhow!("drawing the chart: {e}");
@@ -128,35 +164,23 @@ pub fn draw(points: &[Point], label: &str) -> Result<Vec<u8>> {
                 }
             };
             let x_range = log_range(points.iter().map(x_of).filter(|x| x.is_finite()));
-            let mut chart = ChartBuilder::on(area)
-                .caption(
-                    if by_time {
-                        "error against time (points: step δ in voxels)"
-                    } else {
-                        "error against step"
-                    },
-                    ("sans-serif", 16),
-                )
-                .margin(14)
-                .x_label_area_size(40)
-                .y_label_area_size(64)
-                .build_cartesian_2d(x_range.clone().log_scale(), rmse_range.clone().log_scale())
-                .map_err(err)?;
-            chart
-                .configure_mesh()
-                .x_desc(if by_time {
-                    "GPU ms per frame (median)"
-                } else {
-                    "step δ (voxels)"
-                })
-                .y_desc("RMSE against the reference")
-                .x_labels(6)
-                .y_labels(6)
-                .x_label_formatter(&|v| short(*v))
-                .y_label_formatter(&|v| format!("{v:.0e}"))
-                .light_line_style(RGBColor(236, 236, 236))
-                .draw()
-                .map_err(err)?;
+            let caption = if by_time {
+                "error against time (points: step δ in voxels)"
+            } else {
+                "error against step"
+            };
+            let x_desc = if by_time {
+                "GPU ms per frame (median)"
+            } else {
+                "step δ (voxels)"
+            };
+            let mut chart = log_log(
+                area,
+                (caption, 16),
+                (x_range.clone(), rmse_range.clone()),
+                (x_desc, "RMSE against the reference"),
+            )
+            .map_err(err)?;
             for (i, &method) in methods.iter().enumerate() {
                 let colour = Palette99::pick(i).to_rgba();
                 let mine: Vec<&Point> = points.iter().filter(|p| p.method == method).collect();
@@ -213,12 +237,7 @@ pub fn draw_sources(rows: &[Contribution], label: &str) -> Result<Vec<u8>> {
         bail!("nothing to chart");
     }
     load_font()?;
-    let mut sources: Vec<&str> = Vec::new();
-    for c in rows {
-        if !sources.contains(&c.source) {
-            sources.push(c.source);
-        }
-    }
+    let sources: Vec<&str> = first_seen(rows, |c| c.source);
     const SIDE: (u32, u32) = (700, 520);
     let mut rgb = vec![0u8; (SIDE.0 * SIDE.1 * 3) as usize];
     {
@@ -227,24 +246,13 @@ pub fn draw_sources(rows: &[Contribution], label: &str) -> Result<Vec<u8>> {
         root.fill(&WHITE).map_err(err)?;
         let x_range = log_range(rows.iter().filter_map(|c| c.step));
         let y_range = log_range(rows.iter().map(|c| plotted(c.error.rmse)));
-        let mut chart = ChartBuilder::on(&root)
-            .caption(format!("error sources: {label}"), ("sans-serif", 18))
-            .margin(14)
-            .x_label_area_size(40)
-            .y_label_area_size(64)
-            .build_cartesian_2d(x_range.clone().log_scale(), y_range.log_scale())
-            .map_err(err)?;
-        chart
-            .configure_mesh()
-            .x_desc("step δ (voxels)")
-            .y_desc("RMSE the source adds")
-            .x_labels(6)
-            .y_labels(6)
-            .x_label_formatter(&|v| short(*v))
-            .y_label_formatter(&|v| format!("{v:.0e}"))
-            .light_line_style(RGBColor(236, 236, 236))
-            .draw()
-            .map_err(err)?;
+        let mut chart = log_log(
+            &root,
+            (&format!("error sources: {label}"), 18),
+            (x_range.clone(), y_range),
+            ("step δ (voxels)", "RMSE the source adds"),
+        )
+        .map_err(err)?;
         for (i, &source) in sources.iter().enumerate() {
             let colour = Palette99::pick(i).to_rgba();
             let mine: Vec<&Contribution> = rows.iter().filter(|c| c.source == source).collect();

@@ -120,8 +120,7 @@ fn walk(
     let mut missed: Option<(f64, f64)> = None;
     for step in ladder() {
         s.step = step;
-        let (frame, samples) = probe(&s)?;
-        let c = candidate(&s, &frame, samples, reference)?;
+        let c = tried(&s, probe, reference)?;
         let (estimate, cost) = (c.estimate, c.cost);
         out.push(c);
         if cost > budget {
@@ -135,8 +134,7 @@ fn walk(
         if let Some(between) = missed.and_then(|m| interpolate(m, (step, estimate), target / 1.05))
         {
             s.step = between;
-            let (frame, samples) = probe(&s)?;
-            out.push(candidate(&s, &frame, samples, reference)?);
+            out.push(tried(&s, probe, reference)?);
         }
         break;
     }
@@ -235,8 +233,7 @@ pub fn choose(
         if s.integration == Integration::Exact {
             // Unless it is the reference itself (a candidate already).
             if !reference_is_exact {
-                let (frame, samples) = probe(&s)?;
-                candidates.push(candidate(&s, &frame, samples, &reference)?);
+                candidates.push(tried(&s, &mut probe, &reference)?);
             }
             continue;
         }
@@ -327,6 +324,17 @@ fn methods(base: &Scene) -> Vec<Scene> {
     all.into_iter().filter(|s| s.validate().is_ok()).collect()
 }
 
+/// `s` rendered on the probe and estimated against `reference`.
+fn tried(
+    s: &Scene,
+    probe: &mut impl FnMut(&Scene) -> Result<(Frame, u64)>,
+    reference: &Frame,
+) -> Result<Candidate> {
+    let (frame, samples) = probe(s)?;
+    candidate(s, &frame, samples, reference)
+}
+
+/// `s`'s probe `frame` (of `samples`) as a candidate against `reference`.
 fn candidate(s: &Scene, frame: &Frame, samples: u64, reference: &Frame) -> Result<Candidate> {
     let exact = s.integration == Integration::Exact;
     Ok(Candidate {
