@@ -43,7 +43,8 @@ layout(set = 0, binding = 4) buffer Counters { uint row_counters[]; };
 layout(set = 0, binding = 6) readonly buffer Ranges { vec2 brick_range[]; };
 layout(set = 0, binding = 7) readonly buffer Occupancy { uint brick_empty_distance[]; };
 // PRE: the premultiplied RGBA16F volume; PREINT: the segment table as a
-// size x size x 1 volume; TF2D: the 2D TF table, columns x rows x 1; POST:
+// size x size x 2 volume (each segment, its back-weighted share); TF2D:
+// the 2D TF table, columns x rows x 1; POST:
 // the value texture again, never read.
 layout(set = 0, binding = 8) uniform sampler3D u_classified;
 // SHADOWS_VOLUME: the light's transmittance per voxel (R32F); else the value texture, never read.

@@ -4,8 +4,14 @@
 // ray step along which the value runs linearly from u_f to u_b. The baked
 // table already holds one step's opacity, so the segment is integrated as m
 // sub-steps, each with its extinction divided by m (m follows how many table
-// entries the segment crosses). Written as a size x size x 1 volume, so the
-// march reads it through a sampler3D like its other textures.
+// entries the segment crosses). Written as a size x size x 2 volume, so the
+// march reads it through a sampler3D like its other textures: layer 0 the
+// segment's colour and opacity, layer 1 their share weighted by the position
+// s in [0, 1] from front to back, so a lit march can interpolate lighting
+// along the segment: lit = (total - back) lit at the front + back lit at the
+// back (Lum, Wilson, Ma 2004).
+
+#extension GL_GOOGLE_include_directive : require
 
 layout(local_size_x = 8, local_size_y = 8) in;
 
@@ -17,6 +23,8 @@ layout(push_constant) uniform Push {
     uint tf_size;    // entries of the baked TF table
     uint max_steps;  // sub-steps for a segment crossing the whole table
 } C;
+
+#include "optics.glsl"
 
 vec4 tf_at(float u) {
     int last = int(C.tf_size) - 1;
@@ -35,12 +43,18 @@ void main() {
     float crossed = abs(u_back - u_front) * float(C.tf_size - 1u);
     uint m = clamp(uint(ceil(crossed)) + 1u, 1u, C.max_steps);
     float transmit = 1.0;
-    vec3 colour = vec3(0.0);
+    vec4 total = vec4(0.0);
+    vec4 back = vec4(0.0);
     for (uint i = 0u; i < m; ++i) {
         vec4 c = tf_at(mix(u_front, u_back, (float(i) + 0.5) / float(m)));
-        float a = 1.0 - exp(log(max(1.0 - c.a, 1e-7)) / float(m));
-        colour += transmit * a * c.rgb;
+        float tau = optical_depth(c.a) / float(m);
+        float a = one_minus_exp(tau);
+        vec4 piece = transmit * a * vec4(c.rgb, 1.0);
+        total += piece;
+        // The sub-step emits toward its front as it absorbs (back_weight).
+        back += (float(i) + back_weight(tau)) / float(m) * piece;
         transmit *= 1.0 - a;
     }
-    imageStore(u_preint, ivec3(id, 0), vec4(colour, 1.0 - transmit));
+    imageStore(u_preint, ivec3(id, 0), total);
+    imageStore(u_preint, ivec3(id, 1), back);
 }

@@ -188,25 +188,34 @@ fn preint_beats_post_on_a_narrow_peak_at_large_steps() {
     common::assert_clean(&log);
 }
 
-/// Pre-integration does not lose to post-classification at equal δ ≤ 1, on
-/// the two cases the sweep showed: the chest CT under CT-Bone (a smooth ramp
-/// over a 6000-HU window, where the 256² table used to round off the TF:
-/// short segments now take the 4096-entry 1D table; measured 2.7× below post
-/// at δ = ⅛, 1.4× at ½) and the narrow peak (3–30×). Unshaded: lit, preint
-/// takes its segments' normals from their ends and is within 3–10% of post
-/// on the CT (README). Reference: post at δ = 1/32, every sample.
+/// Pre-integration does not lose to post-classification at equal δ, shaded
+/// or not, on the chest CT under CT-Bone (a smooth ramp over a 6000-HU
+/// window, which the 256² table used to round off: short segments take
+/// the 4096-entry 1D table), the narrow peak (3–50× below post), and the
+/// MNI brain under the gray window voxray chooses for it (Otsu to the
+/// 99.5th percentile: 89–228, fixed here), which it used to lose 1.8× unshaded: clamping values
+/// below the window to its bottom (now split, as above) and the chord's
+/// curvature error (now shifted). Shaded, each segment's lighting is
+/// interpolated between its ends. Reference: post at δ = 1/64, every sample.
 #[test]
 fn preint_never_loses_to_post() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
-    let ct = dir.join("ct_lung1_pyradiomics/lung1_image.nrrd");
-    let ct = voxray::volume::Volume::read(&ct, &Default::default()).expect("the shared chest CT");
+    let read = |p: &str| Volume::read(&dir.join(p), &Default::default()).expect(p);
+    let ct = read("ct_lung1_pyradiomics/lung1_image.nrrd");
+    let mni = read("mri_mni152_2009a/mni_icbm152_t1_tal_nlin_sym_09a_converted.nii.gz");
     let bone = TransferFunction::preset("ct-bone", (0.0, 1.0)).unwrap();
+    let gray = TransferFunction::gray(89.0, 228.0);
     let peak = tf(
         r#"{"points": [{"value": 0, "rgba": [0,0,0,0]}, {"value": 0.48, "rgba": [0,0,0,0]}, {"value": 0.5, "rgba": [1,0.8,0.5,0.9]}, {"value": 0.52, "rgba": [0,0,0,0]}, {"value": 1, "rgba": [0,0,0,0]}]}"#,
     );
     let blob = Phantom::Blob.generate(64).unwrap();
     let (gpu, log) = common::gpu();
-    for (name, volume, tf, zoom) in [("CT", &ct, bone, 1.3), ("peak", &blob, peak, 2.6)] {
+    let scenes = [
+        ("CT", &ct, bone, 1.3),
+        ("peak", &blob, peak, 2.6),
+        ("MNI", &mni, gray, 1.0),
+    ];
+    for (name, volume, tf, zoom) in scenes {
         let camera = Camera {
             azimuth: 20.0,
             elevation: 10.0,
@@ -214,27 +223,86 @@ fn preint_never_loses_to_post() {
             ..Camera::default()
         };
         let mut renderer = Renderer::new(&gpu, volume, None).unwrap();
-        let mut render = |classification, step| {
-            let mut scene = common::scene(Mode::Composite, tf.clone(), step, 0.0, false);
-            scene.classification = classification;
-            scene.early_exit = 1.0;
-            renderer.render(&scene, &camera, 96, 96).unwrap().0
-        };
-        let reference = render(Classification::Post, 1.0 / 32.0);
-        for step in [0.125, 0.5, 1.0, 2.0] {
-            let post = rmse(&render(Classification::Post, step), &reference);
-            let preint = rmse(&render(Classification::Preint, step), &reference);
-            eprintln!("{name} δ = {step}: preint {preint:.3e}, post {post:.3e}");
-            // At δ = 2 on the CT the segments' linear value (between samples
-            // two voxels apart) costs preint what post's point samples cost
-            // it: measured 4.70 vs 4.62·10⁻³; elsewhere preint is ahead.
-            let margin = if step >= 2.0 { 1.05 } else { 1.0 };
-            assert!(
-                preint <= margin * post,
-                "{name} δ = {step}: preint {preint:.3e} > {margin} × post {post:.3e}"
-            );
+        for shading in [false, true] {
+            let mut render = |classification, step| {
+                let mut scene = common::scene(Mode::Composite, tf.clone(), step, 0.0, shading);
+                scene.classification = classification;
+                scene.early_exit = 1.0;
+                renderer.render(&scene, &camera, 96, 96).unwrap().0
+            };
+            let reference = render(Classification::Post, 1.0 / 64.0);
+            for step in [0.125, 0.5, 1.0, 2.0] {
+                let post = rmse(&render(Classification::Post, step), &reference);
+                let preint = rmse(&render(Classification::Preint, step), &reference);
+                eprintln!(
+                    "{name} shaded {shading} δ = {step}: preint {preint:.3e}, post {post:.3e}"
+                );
+                assert!(
+                    preint <= post,
+                    "{name} shaded {shading} δ = {step}: preint {preint:.3e} > post {post:.3e}"
+                );
+            }
         }
     }
+    drop(gpu);
+    common::assert_clean(&log);
+}
+
+/// On a field linear along the ray, pre-integration is exact at any step:
+/// its segments are the field's, the curvature shift is zero, and a segment
+/// whose values leave the TF's table is split where they cross its edges
+/// (clamping them instead took a value below the window for the window's
+/// bottom, so a step from below it into the window ramped up over the whole
+/// step: measured 5.5·10⁻³ too much opacity at δ = 4 before the split).
+/// The view looks down z through a ramp v = z − ½ (voxel units, clamped at
+/// the faces), under a tent TF from 16 to 32 whose table spans just the
+/// tent, so every ray crosses both table edges, with opacity beyond both
+/// (the TF's edge entries). Expected opacity:
+/// 1 − exp(−∫ τ(v(z)) dz), with τ = −ln(1 − α) per voxel, integrated in f64
+/// (10⁵ midpoint steps).
+#[test]
+fn preint_is_exact_on_a_linear_ramp_across_the_table_edges() {
+    let (gpu, log) = common::gpu();
+    let (n, depth) = (16u32, 64u32);
+    let data = (0..n * n * depth).map(|i| (i / (n * n)) as f32).collect();
+    let dims = [n, n, depth];
+    let volume = Volume::new(dims, [1.0; 3], voxray::volume::DType::F32, data).unwrap();
+    let peak = 0.1;
+    let tf = tf(&format!(
+        r#"{{"points": [{{"value": 16, "rgba": [0.8, 0.6, 0.4, 0.01]}}, {{"value": 24, "rgba": [0.8, 0.6, 0.4, {peak}]}}, {{"value": 32, "rgba": [0.8, 0.6, 0.4, 0.02]}}]}}"#
+    ));
+    // The tent, and the TF's edge entries beyond it (0.01 below, 0.02 above).
+    let alpha = |v: f64| match v {
+        v if v < 16.0 => 0.01,
+        v if v > 32.0 => 0.02,
+        v if v < 24.0 => 0.01 + (peak - 0.01) * (v - 16.0) / 8.0,
+        v => peak + (0.02 - peak) * (v - 24.0) / 8.0,
+    };
+    let steps = 100_000;
+    let h = depth as f64 / steps as f64;
+    let optical_depth: f64 = (0..steps)
+        .map(|i| {
+            let v = ((i as f64 + 0.5) * h - 0.5).clamp(0.0, depth as f64 - 1.0);
+            -(1.0 - alpha(v)).ln() * h
+        })
+        .sum();
+    let expected = 1.0 - (-optical_depth).exp();
+    let mut renderer = Renderer::new(&gpu, &volume, None).unwrap();
+    for step in [0.5, 1.0, 2.0, 3.0, 4.0] {
+        let mut scene = common::scene(Mode::Composite, tf.clone(), step, 0.0, false);
+        scene.early_exit = 1.0;
+        scene.classification = Classification::Preint;
+        let (frame, _) = renderer.render(&scene, &common::view_z(), n, n).unwrap();
+        let p = frame.pixel(n / 2, n / 2);
+        eprintln!("δ = {step}: opacity {} vs {expected:.6}", p[3]);
+        assert!(
+            (p[3] as f64 - expected).abs() < 2e-4,
+            "δ = {step}: opacity {} vs {expected}",
+            p[3]
+        );
+        assert!((p[0] - 0.8 * p[3]).abs() < 1e-4, "premultiplied red");
+    }
+    drop(renderer);
     drop(gpu);
     common::assert_clean(&log);
 }

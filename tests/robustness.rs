@@ -306,14 +306,21 @@ fn under_and_over_agree() {
     )
     .unwrap();
     let mut renderer = Renderer::new(&gpu, &volume, None).unwrap();
-    let mut scene = common::scene(Mode::Composite, tf, 0.5, 0.5, true);
-    scene.early_exit = 1.0;
-    let (under, _) = renderer.render(&scene, &Camera::default(), 40, 40).unwrap();
-    scene.compositing = voxray::render::Compositing::Over;
-    let (over, stats) = renderer.render(&scene, &Camera::default(), 40, 40).unwrap();
-    assert!(!stats.skip, "over cannot skip");
-    let worst = common::max_frame_diff(&under, &over);
-    assert!(worst < 1e-5, "under and over differ by {worst}");
+    // Each classification, pre-integration's own back-to-front loop included.
+    for classification in voxray::render::Classification::ALL {
+        let mut scene = common::scene(Mode::Composite, tf.clone(), 0.5, 0.5, true);
+        scene.early_exit = 1.0;
+        scene.classification = classification;
+        let (under, _) = renderer.render(&scene, &Camera::default(), 40, 40).unwrap();
+        scene.compositing = voxray::render::Compositing::Over;
+        let (over, stats) = renderer.render(&scene, &Camera::default(), 40, 40).unwrap();
+        assert!(!stats.skip, "over cannot skip");
+        let worst = common::max_frame_diff(&under, &over);
+        assert!(
+            worst < 1e-5,
+            "{classification:?}: under and over differ by {worst}"
+        );
+    }
     drop(renderer);
     drop(gpu);
     common::assert_clean(&log);

@@ -16,20 +16,7 @@ vec4 gradient_value(vec3 p) {
     return vec4(0.0, 0.0, 0.0, textureLod(u_value, p, 0.0).r);
 }
 
-// The pre-integrated segment between stored values front and back. One
-// whose values span less than half an entry of the table (PREINT_SIZE per
-// axis) takes the 1D table (LUT_SIZE entries) at its middle value instead,
-// blended into the 2D table between half an entry and one: the 2D table's
-// bilinear entries would round off the TF's knots there, which a smooth
-// ramp over a wide window notices at small steps (measured on the chest CT:
-// a blend over [1, 2] entries instead cost the narrow peak 2× at δ = ⅛).
-vec4 preint_segment(float front, float back) {
-    vec2 u = clamp(vec2(front, back) * P.tf_map.x + P.tf_map.y, 0.0, 1.0);
-    vec4 table = textureLod(u_classified, vec3(u * P.preint.x + P.preint.y, 0.5), 0.0);
-    vec4 mid = tf_sample(0.5 * (front + back));
-    float entries = abs(u.y - u.x) * P.preint.z;
-    return mix(vec4(mid.rgb * mid.a, mid.a), table, clamp(2.0 * entries - 1.0, 0.0, 1.0));
-}
+#include "segment.glsl"
 
 // The light's transmittance from texture coordinate p: a march toward the
 // light from one step past p to the box, with the same table and step.
@@ -60,14 +47,13 @@ float visibility(vec3 p) {
 }
 
 // Gradient opacity, lighting and shadows on a straight (not premultiplied)
-// colour c at texture coordinate p with gradient g; returns it premultiplied.
-// Shadows dim what the light adds (diffuse, specular) or, unshaded,
-// everything but the ambient share.
-vec4 light_straight(vec4 c, vec3 g, vec3 to_eye, vec3 p) {
+// colour c with gradient g, where the light's visibility is vis; returns it
+// premultiplied. Shadows dim what the light adds (diffuse, specular) or,
+// unshaded, everything but the ambient share.
+vec4 lit_straight(vec4 c, vec3 g, vec3 to_eye, float vis) {
     if (GRADIENT_OPACITY) {
         c.a *= clamp(length(g) * P.gradient_opacity.x + P.gradient_opacity.y, 0.0, 1.0);
     }
-    float vis = SHADOWS != SHADOWS_OFF ? visibility(p) : 1.0;
     if (SHADING) {
         c.rgb = shade_lit(c.rgb, g, to_eye, vis);
     } else if (SHADOWS != SHADOWS_OFF) {
@@ -76,30 +62,54 @@ vec4 light_straight(vec4 c, vec3 g, vec3 to_eye, vec3 p) {
     return vec4(c.rgb * c.a, c.a);
 }
 
+// The same for a colour that arrives premultiplied.
+vec4 lit_premultiplied(vec4 c, vec3 g, vec3 to_eye, float vis) {
+    return lit_straight(vec4(c.rgb / max(c.a, 1e-12), c.a), g, to_eye, vis);
+}
+
+// lit_straight at texture coordinate p, whose visibility it looks up.
+vec4 light_straight(vec4 c, vec3 g, vec3 to_eye, vec3 p) {
+    return lit_straight(c, g, to_eye, SHADOWS != SHADOWS_OFF ? visibility(p) : 1.0);
+}
+
 // The same for a colour that arrives premultiplied (pre-classified voxels,
 // pre-integrated segments).
 vec4 light(vec4 c, vec3 g, vec3 to_eye, vec3 p) {
     if (!SHADING && !GRADIENT_OPACITY && SHADOWS == SHADOWS_OFF) {
         return c;
     }
-    return light_straight(vec4(c.rgb / max(c.a, 1e-12), c.a), g, to_eye, p);
+    return lit_premultiplied(c, g, to_eye, SHADOWS != SHADOWS_OFF ? visibility(p) : 1.0);
+}
+
+// A pre-integrated segment c lit with lighting interpolated along it: the
+// share `back_share` of it with the back end's gradient, the rest with the
+// front's (what lighting does to each is linear in the premultiplied
+// colour, so the shares light apart and add).
+vec4 light_segment(vec4 c, vec4 back_share, vec3 g_front, vec3 g_back, vec3 to_eye, vec3 p) {
+    if (!SHADING && !GRADIENT_OPACITY) {
+        return light(c, g_back, to_eye, p);
+    }
+    float vis = SHADOWS != SHADOWS_OFF ? visibility(p) : 1.0;
+    vec4 front_share = max(c - back_share, 0.0);
+    return lit_premultiplied(front_share, g_front, to_eye, vis) + lit_premultiplied(back_share, g_back, to_eye, vis);
 }
 
 // One composite sample at texture coordinate p, premultiplied: the TF
 // colour and step-corrected opacity (classified here, or before
 // interpolation for PRE), times the gradient-opacity ramp, lit if shading.
 // PREINT takes the segment from the previous sample `front` (gradient,
-// value) instead, lit with the mean of its two ends' gradients: the
-// segment's middle, where post-classification lights each sample's step
-// (measured against weighting the ends by their opacity: 1.6 vs 1.8·10⁻²
-// RMSE on the shaded chest CT at δ = 2, 1.6 vs 2.1·10⁻² on the head).
+// value) instead, its ends shifted for the field's curvature, lit with
+// lighting interpolated between its ends (light_segment).
 vec4 classify(vec3 p, vec3 to_eye, inout vec4 front) {
     vec4 gv = gradient_value(p);
     if (CLASSIFY == CLASSIFY_PREINT) {
-        vec4 c = preint_segment(front.a, gv.a);
-        vec3 g = 0.5 * (front.rgb + gv.rgb);
+        vec2 ends = shifted_ends(front.a, gv.a);
+        vec4 back_share;
+        vec4 c = preint_segment(ends.x, ends.y, back_share);
+        g_before = front.a;
+        vec4 f = front;
         front = gv;
-        return light(c, g, to_eye, p);
+        return light_segment(c, back_share, f.rgb, gv.rgb, to_eye, p);
     } else if (CLASSIFY == CLASSIFY_PRE) {
         return light(textureLod(u_classified, p, 0.0), gv.rgb, to_eye, p);
     } else if (CLASSIFY == CLASSIFY_TF2D) {
@@ -119,10 +129,9 @@ vec4 classify(vec3 p, vec3 to_eye, inout vec4 front) {
 // pieces a ray that enters or leaves the box inside material (a CT cut by
 // its last slices) would lose a step's opacity that post-classification keeps.
 vec4 partial_segment(float front, float back, float f, vec3 g, vec3 to_eye, vec3 p) {
-    vec4 c = preint_segment(front, back);
-    float a = f > 0.0 ? 1.0 - pow(max(1.0 - c.a, 0.0), f) : 0.0;
-    float scale = c.a > 1e-6 ? a / c.a : f;
-    return light(vec4(c.rgb * scale, a), g, to_eye, p);
+    vec4 unused;
+    vec4 c = preint_segment(front, back, unused);
+    return light(c * piece_scale(c, f), g, to_eye, p);
 }
 
 // PREINT: the pieces before the first sample and after the last, on the
@@ -160,20 +169,28 @@ vec4 march_composite(vec3 origin, vec3 dir, vec2 span, float t0, float dt, uint 
     vec4 first_piece = vec4(0.0);
     vec4 last_piece = vec4(0.0);
     if (CLASSIFY == CLASSIFY_PREINT) {
+        table_edges();
         partial_segments(span, t0, dt, n, to_eye, first_piece, last_piece);
     }
     if (OVER) {
         // Back to front with the "over" operator: no early termination, no skipping.
         if (CLASSIFY == CLASSIFY_PREINT) {
-            // Segments (k − 1, k), lit with their ends' mean gradient as below.
+            // Segments (k − 1, k), shifted and lit as below; the shift's
+            // second difference takes the sample before the segment.
             acc = last_piece;
             vec4 back = gradient_value(tc + float(n - 1u) * dtc);
+            vec4 front = n > 1u ? gradient_value(tc + float(n - 2u) * dtc) : back;
             for (uint k = n - 1u; k > 0u; --k) {
-                vec4 front = gradient_value(tc + float(k - 1u) * dtc);
-                vec3 g = 0.5 * (front.rgb + back.rgb);
-                vec4 c = light(preint_segment(front.a, back.a), g, to_eye, tc + float(k) * dtc);
+                vec4 before = k > 1u ? gradient_value(tc + float(k - 2u) * dtc) : front;
+                g_before_ok = k > 1u;
+                g_before = before.a;
+                vec2 ends = shifted_ends(front.a, back.a);
+                vec4 share;
+                vec4 c = preint_segment(ends.x, ends.y, share);
+                c = light_segment(c, share, front.rgb, back.rgb, to_eye, tc + float(k) * dtc);
                 acc = c + (1.0 - c.a) * acc;
                 back = front;
+                front = before;
             }
             acc = first_piece + (1.0 - first_piece.a) * acc;
         } else {
@@ -229,8 +246,14 @@ vec4 march_composite(vec3 origin, vec3 dir, vec2 span, float t0, float dt, uint 
             // Pre-integration starts afresh unless this run continues the last.
             fresh = k != last_end;
             while (s < spans) {
+                if (CLASSIFY == CLASSIFY_PREINT && fresh && k > 0u) {
+                    // The sample before a run, for the next segment's
+                    // curvature shift (as if nothing were skipped).
+                    front.a = textureLod(u_value, tc + float(k - 1u) * dtc, 0.0).r;
+                }
                 vec4 c = classify(tc + float(k) * dtc, to_eye, front);
                 c = CLASSIFY == CLASSIFY_PREINT && fresh ? vec4(0.0) : c;
+                g_before_ok = k > 0u;
                 fresh = false;
                 acc += (1.0 - acc.a) * c;
                 taken += 1u;
@@ -253,6 +276,7 @@ vec4 march_composite(vec3 origin, vec3 dir, vec2 span, float t0, float dt, uint 
     for (uint k = 0u; k < n; ++k) {
         vec4 c = classify(tc + float(k) * dtc, to_eye, front);
         c = CLASSIFY == CLASSIFY_PREINT && fresh ? vec4(0.0) : c;
+        g_before_ok = k > 0u;
         fresh = false;
         acc += (1.0 - acc.a) * c;
         taken += 1u;

@@ -84,13 +84,16 @@ pub fn ladder() -> Vec<f64> {
         .collect()
 }
 
-/// Cost per sample relative to post (lavapipe, 512²): pre-integration's
-/// table lookups and end pieces (head 884 vs 546 ms for 60.2 vs 44.6 M
-/// samples; chest CT 931 vs 425 ms for 59.8 vs 32.0 M: 1.2× and 1.17×).
+/// Cost per sample relative to post (lavapipe, the chest CT with CT-Bone):
+/// pre-integration's table lookups, its split at the table's edges and
+/// curvature shift (unshaded, 384², δ = ½: 20.6–29.2 against 45.0 M
+/// samples/s), and lit, its second table lookup and second lighting (384²:
+/// 16.1–16.5 against 37.6–40.8 M/s; `docs/sweep_ct.csv`, 256²: 2.0–3.1×).
 pub fn cost_per_sample(scene: &Scene) -> f64 {
     match (scene.integration, scene.classification) {
         (Integration::Exact, _) => EXACT_COST,
-        (_, Classification::Preint) => 1.2,
+        (_, Classification::Preint) if scene.needs_gradients() => 2.8,
+        (_, Classification::Preint) => 1.8,
         _ => 1.0,
     }
 }

@@ -4,7 +4,8 @@
 //! (uploaded). All read the baked TF table, which already holds the step's
 //! opacity, so the output is rebuilt when the method, TF, window or step
 //! changes (see [`key`]) and reused otherwise; the table costs 256² short
-//! integrals, the volume one pass over it.
+//! integrals (two layers: each segment, and its share weighted toward its
+//! back end, for lighting), the volume one pass over it.
 
 use std::sync::Arc;
 
@@ -120,7 +121,7 @@ impl ClassifyPass {
         let (desc, label) = match which {
             Classification::Preint => (
                 ImageDesc::volume(
-                    [PREINT_SIZE, PREINT_SIZE, 1],
+                    [PREINT_SIZE, PREINT_SIZE, 2],
                     Format::R32G32B32A32_SFLOAT,
                     storage(),
                 ),
