@@ -14,20 +14,16 @@ bool g_before_ok = false;
 // mean is the field's, not the chord's: the chord between samples δ apart
 // lies above a field curving down by v''δ²/12 on average, which the second
 // difference v[k−2] − 2v[k−1] + v[k] ≈ v''δ² estimates, so both ends move
-// by minus a twelfth of it (nothing at the ray's first segment). They stay
-// within the three samples' range: at a step edge the second difference is
-// no curvature, and a value outside the samples' bricks' range could make
-// opacity where skipping assumed none. On a smooth field this is the
-// dominant error of pre-integration: a 1D model of the march on a smooth
-// ramp put it at 5× post's error, and 15× below post's once shifted (δ = ⅛).
+// by minus a twelfth of it (nothing at the ray's first segment), at most a
+// sixth of the three samples' range. Not clamped to that range: near an
+// extremum the field's mean lies outside it (clamping lost to post on 14 of
+// 80 rows of benches/classification_suite.sh, worst 1.20×, against 3 and
+// 1.10×). On a smooth field this is the dominant error of pre-integration:
+// a 1D model of the march on a smooth ramp put it at 5× post's error, and
+// 15× below post's once shifted (δ = ⅛).
 vec2 shifted_ends(float front, float back) {
-    if (!g_before_ok) {
-        return vec2(front, back);
-    }
-    float shift = (2.0 * front - g_before - back) / 12.0;
-    float lo = min(g_before, min(front, back));
-    float hi = max(g_before, max(front, back));
-    return clamp(vec2(front, back) + shift, lo, hi);
+    float shift = g_before_ok ? (2.0 * front - g_before - back) / 12.0 : 0.0;
+    return vec2(front, back) + shift;
 }
 
 // A piece of a step: the table entry c (a whole step) over a fraction f of
