@@ -6,6 +6,10 @@ scene by scene, alternating. Writes suite.json and suite.md (warm frame ms,
 cold process ms, samples, VTK/voxray ratios, geometric means, worst scene).
 
     PEERS=/tmp/peers python3 benches/suite.py [--out DIR] [--only NAME] [--repeat N]
+    python3 benches/suite.py --classification [--out DIR] [--only NAME]
+
+`--classification` is the accuracy suite of pre-integration against
+post-classification instead (no peers, no timing; see `classification`).
 
 Needs the peers' venv at $PEERS/venv (../shared/peers/README.md) and a
 release build (cargo build --release). Both renderers read the same raw file
@@ -15,6 +19,7 @@ normalised over the value range, opacity 0 below LO rising to MAX at HI, grey = 
 """
 
 import argparse
+import csv
 import gzip
 import json
 import math
@@ -35,6 +40,20 @@ VIEW = ["--zoom", "1.3", "--azimuth", "30", "--elevation", "20", "--fov", "30"]
 
 def sidecar(name):
     return json.loads((DATA / name / f"{name}.json").read_text())
+
+
+# Suffixes voxray reads natively (the sidecar covers the rest through its raw file).
+NATIVE = (".nrrd", ".nhdr", ".nii", ".nii.gz", ".mha", ".mhd", ".dcm")
+
+
+def native_input(name):
+    """What voxray reads for a shared volume: the first file here in a format it reads
+    natively (a DICOM slice as its series' folder), else the sidecar (its raw file)."""
+    for listed in sidecar(name)["files_here"]:
+        if listed.endswith(NATIVE):
+            path = DATA / name / listed
+            return path.parent if listed.endswith(".dcm") and "/" in listed else path
+    return DATA / name / f"{name}.json"
 
 
 def raw_volume(name, out):
@@ -191,17 +210,55 @@ def table(rows):
     return "\n".join(lines)
 
 
+def classification(args, names):
+    """Pre-integration against post-classification on every shared volume and the built-in
+    head at voxray's default TF, shaded and not: one `voxray sweep` each, then preint RMSE /
+    post RMSE per step (below 1: preint wins) and the worst row. The reference is post at
+    δ = 1/128: at 1/32 it is itself further from the truth than preint at ⅛ on volumes whose
+    TF turns opaque at the window's top (the MD water density)."""
+    env = dict(os.environ)
+    env.setdefault("VK_DRIVER_FILES", "/usr/share/vulkan/icd.d/lvp_icd.x86_64.json")
+    sources = [(n, [str(native_input(n))]) for n in names]
+    sources.append(("head", ["--phantom", "head", "--phantom-size", "128"]))
+    steps = ["0.125", "0.25", "0.5", "1", "2"]
+    print(f"{'volume, shading':40} preint / post RMSE at δ = {', '.join(steps)}")
+    worst = (0.0, "")
+    for name, source in sources:
+        if args.only and args.only not in name:
+            continue
+        for shading in ("off", "on"):
+            csv_path = args.out / f"{name}-{shading}.csv"
+            timed([str(VOXRAY), "sweep", *source, "--shading", shading, "--azimuth", "20",
+                   "--elevation", "10", "--size", "128x128", "--steps", ",".join(steps),
+                   "--methods", "post,preint", "--reference-step", "0.0078125", "-q",
+                   "-o", str(csv_path)], env)
+            rows = list(csv.DictReader(csv_path.open()))
+            rmse = {(r["method"], float(r["step"])): float(r["rmse"]) for r in rows}
+            ratios = [rmse[("preint", float(s))] / max(rmse[("post", float(s))], 1e-30) for s in steps]
+            label = f"{name}-{shading}"
+            print(f"{label:40} " + " ".join(f"{x:.2f}" for x in ratios), flush=True)
+            worst = max(worst, (max(ratios), label))
+    print(f"worst: {worst[0]:.2f} ({worst[1]})")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", type=Path, default=Path(os.environ.get("PEERS", "/tmp/peers")) / "suite")
     ap.add_argument("--only", help="run the volumes whose name contains this")
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--classification", action="store_true",
+                    help="the pre-integration against post accuracy suite instead")
     args = ap.parse_args()
+    names = sorted(p.name for p in DATA.iterdir() if (p / f"{p.name}.json").exists())
+    if args.classification:
+        if not VOXRAY.exists():
+            sys.exit("needs target/release/voxray (cargo build --release)")
+        args.out.mkdir(parents=True, exist_ok=True)
+        return classification(args, names)
     peers_python = str(Path(os.environ.get("PEERS", "/tmp/peers")) / "venv" / "bin" / "python")
     if not Path(peers_python).exists() or not VOXRAY.exists():
         sys.exit("needs $PEERS/venv (../shared/peers/README.md) and target/release/voxray")
     args.out.mkdir(parents=True, exist_ok=True)
-    names = sorted(p.name for p in DATA.iterdir() if (p / f"{p.name}.json").exists())
     volumes = [(n, lambda n=n: raw_volume(n, args.out)) for n in names]
     volumes += [(f"blobs{s}", lambda s=s: phantom(s, args.out, peers_python)) for s in (128, 256)]
     rows = []

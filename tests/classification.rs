@@ -124,6 +124,61 @@ fn skipping_leaves_pre_and_preint_unchanged() {
     common::assert_clean(&log);
 }
 
+/// Pre-integration's curvature shift can take a segment's ends outside
+/// its samples' range: a ray crossing a one-voxel plane of 1 at 42° from
+/// its normal sees a tent 1.35 steps wide at δ = 1, so a sample near the
+/// top (p ≳ 0.9) has neighbours about 0.74 lower and both ends of its
+/// segments rise by about 2 · 0.74 / 12 ≈ 0.12, above 1. A TF clear up to
+/// 1.01 and opaque above it then shows the plane, which every brick's range
+/// (at most 1) calls empty: skipping must keep it (the brick map widens
+/// preint's ranges by the shift's bound) and still skip the empty bricks.
+#[test]
+fn skipping_keeps_what_the_curvature_shift_reveals() {
+    let (gpu, log) = common::gpu();
+    let n = 24;
+    let mut data = vec![0.0f32; n * n * n];
+    for i in (0..n * n * n).filter(|i| i % n == n / 2) {
+        data[i] = 1.0;
+    }
+    let dims = [n as u32; 3];
+    let volume = Volume::new(dims, [1.0; 3], voxray::volume::DType::F32, data).unwrap();
+    let tf = tf(
+        r#"{"points": [{"value": 0, "rgba": [0,0,0,0]}, {"value": 1.01, "rgba": [0,0,0,0]}, {"value": 1.03, "rgba": [1,1,1,0.9]}, {"value": 1.1, "rgba": [1,1,1,0.9]}]}"#,
+    );
+    let camera = Camera {
+        azimuth: 35.0,
+        elevation: 25.0,
+        ..Camera::default()
+    };
+    let mut renderer = Renderer::new(&gpu, &volume, None).unwrap();
+    for shading in [false, true] {
+        let mut scene = common::scene(Mode::Composite, tf.clone(), 1.0, 0.0, shading);
+        scene.classification = Classification::Preint;
+        scene.brick = voxray::render::Brick::Cubic(4);
+        scene.skip = false;
+        let (off, off_stats) = renderer.render(&scene, &camera, 48, 48).unwrap();
+        scene.skip = true;
+        let (on, on_stats) = renderer.render(&scene, &camera, 48, 48).unwrap();
+        let shown = off.pixels.iter().map(|p| p[3]).fold(0.0f32, f32::max);
+        assert!(
+            shown > 0.05,
+            "shading {shading}: the shift shows nothing ({shown})"
+        );
+        let worst = common::max_frame_diff(&off, &on);
+        assert!(
+            worst <= 1e-6,
+            "shading {shading}: skipping changes the image by {worst}"
+        );
+        assert!(
+            on_stats.samples < off_stats.samples,
+            "shading {shading}: nothing skipped"
+        );
+    }
+    drop(renderer);
+    drop(gpu);
+    common::assert_clean(&log);
+}
+
 /// The failure pre-integration exists for: a TF peak 0.04 wide on a blob
 /// whose value changes by ~0.1 per voxel near the peak's isosurface. At
 /// δ = 2 post-classification samples straddle the peak (rings, gaps);

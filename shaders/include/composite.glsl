@@ -94,6 +94,16 @@ vec4 light_segment(vec4 c, vec4 back_share, vec3 g_front, vec3 g_back, vec3 to_e
     return lit_premultiplied(front_share, g_front, to_eye, vis) + lit_premultiplied(back_share, g_back, to_eye, vis);
 }
 
+// PREINT: the step from sample `front` to `back` (gradient, value), its
+// ends shifted for the field's curvature (g_before: the sample before
+// front), lit at p with lighting interpolated between its ends.
+vec4 preint_step(vec4 front, vec4 back, vec3 to_eye, vec3 p) {
+    vec2 ends = shifted_ends(front.a, back.a);
+    vec4 back_share;
+    vec4 c = preint_segment(ends.x, ends.y, SHADING || GRADIENT_OPACITY, back_share);
+    return light_segment(c, back_share, front.rgb, back.rgb, to_eye, p);
+}
+
 // One composite sample at texture coordinate p, premultiplied: the TF
 // colour and step-corrected opacity (classified here, or before
 // interpolation for PRE), times the gradient-opacity ramp, lit if shading.
@@ -103,13 +113,10 @@ vec4 light_segment(vec4 c, vec4 back_share, vec3 g_front, vec3 g_back, vec3 to_e
 vec4 classify(vec3 p, vec3 to_eye, inout vec4 front) {
     vec4 gv = gradient_value(p);
     if (CLASSIFY == CLASSIFY_PREINT) {
-        vec2 ends = shifted_ends(front.a, gv.a);
-        vec4 back_share;
-        vec4 c = preint_segment(ends.x, ends.y, back_share);
+        vec4 c = preint_step(front, gv, to_eye, p);
         g_before = front.a;
-        vec4 f = front;
         front = gv;
-        return light_segment(c, back_share, f.rgb, gv.rgb, to_eye, p);
+        return c;
     } else if (CLASSIFY == CLASSIFY_PRE) {
         return light(textureLod(u_classified, p, 0.0), gv.rgb, to_eye, p);
     } else if (CLASSIFY == CLASSIFY_TF2D) {
@@ -130,7 +137,7 @@ vec4 classify(vec3 p, vec3 to_eye, inout vec4 front) {
 // its last slices) would lose a step's opacity that post-classification keeps.
 vec4 partial_segment(float front, float back, float f, vec3 g, vec3 to_eye, vec3 p) {
     vec4 unused;
-    vec4 c = preint_segment(front, back, unused);
+    vec4 c = preint_segment(front, back, false, unused);
     return light(c * piece_scale(c, f), g, to_eye, p);
 }
 
@@ -184,10 +191,7 @@ vec4 march_composite(vec3 origin, vec3 dir, vec2 span, float t0, float dt, uint 
                 vec4 before = k > 1u ? gradient_value(tc + float(k - 2u) * dtc) : front;
                 g_before_ok = k > 1u;
                 g_before = before.a;
-                vec2 ends = shifted_ends(front.a, back.a);
-                vec4 share;
-                vec4 c = preint_segment(ends.x, ends.y, share);
-                c = light_segment(c, share, front.rgb, back.rgb, to_eye, tc + float(k) * dtc);
+                vec4 c = preint_step(front, back, to_eye, tc + float(k) * dtc);
                 acc = c + (1.0 - c.a) * acc;
                 back = front;
                 front = before;

@@ -17,7 +17,7 @@ bool g_before_ok = false;
 // by minus a twelfth of it (nothing at the ray's first segment), at most a
 // sixth of the three samples' range. Not clamped to that range: near an
 // extremum the field's mean lies outside it (clamping lost to post on 14 of
-// 80 rows of benches/classification_suite.sh, worst 1.20×, against 3 and
+// 80 rows of `benches/suite.py --classification`, worst 1.20×, against 3 and
 // 1.10×). On a smooth field this is the dominant error of pre-integration:
 // a 1D model of the march on a smooth ramp put it at 5× post's error, and
 // 15× below post's once shifted (δ = ⅛).
@@ -58,8 +58,8 @@ vec4 edge_piece(float u, float f) {
 // parts outside take the TF's edge entry (a value below the window is not
 // a step of values rising from the window's bottom), the part inside its
 // table entry over that fraction of the step.
-vec4 table_segment(vec2 q, bool lit, out vec4 back_share) {
-    vec2 u = clamp(q, 0.0, 1.0);
+// u is q clamped to [0, 1].
+vec4 table_segment(vec2 q, vec2 u, bool lit, out vec4 back_share) {
     vec2 uv = u * P.preint.x + P.preint.y;
     vec4 inside = textureLod(u_classified, vec3(uv, 0.25), 0.0);
     vec4 inside_back = lit ? textureLod(u_classified, vec3(uv, 0.75), 0.0) : vec4(0.0);
@@ -83,7 +83,8 @@ vec4 table_segment(vec2 q, bool lit, out vec4 back_share) {
 }
 
 // The pre-integrated segment between stored values front and back (see
-// the top of the file). One whose values span less than half an entry of
+// the top of the file), and in back_share its back-weighted share when
+// `lit` (else zeros). One whose values span less than half an entry of
 // the table (PREINT_SIZE per axis) takes the 1D table (LUT_SIZE entries)
 // at its middle value instead, blended into the 2D table between half an
 // entry and one: the 2D table's bilinear entries would round off the TF's
@@ -91,20 +92,17 @@ vec4 table_segment(vec2 q, bool lit, out vec4 back_share) {
 // steps (measured on the chest CT: a blend over [1, 2] entries instead cost
 // the narrow peak 2× at δ = ⅛). The middle value's constant segment puts
 // back_weight(τ) of itself at the back.
-vec4 preint_segment(float front, float back, out vec4 back_share) {
-    bool lit = SHADING || GRADIENT_OPACITY;
+vec4 preint_segment(float front, float back, bool lit, out vec4 back_share) {
     vec2 q = vec2(front, back) * P.tf_map.x + P.tf_map.y;
-    vec4 table_back;
-    vec4 table = table_segment(q, lit, table_back);
-    vec4 mid = tf_sample(0.5 * (front + back));
     vec2 u = clamp(q, 0.0, 1.0);
+    vec4 table_back;
+    vec4 table = table_segment(q, u, lit, table_back);
+    vec4 mid = tf_sample(0.5 * (front + back));
     float w = clamp(2.0 * abs(u.y - u.x) * P.preint.z - 1.0, 0.0, 1.0);
-    vec4 whole = mix(vec4(mid.rgb * mid.a, mid.a), table, w);
-    if (lit) {
-        float at_back = back_weight(optical_depth(mid.a));
-        back_share = mix(at_back * vec4(mid.rgb * mid.a, mid.a), table_back, w);
-    } else {
-        back_share = vec4(0.0);
+    vec4 constant = vec4(mid.rgb * mid.a, mid.a);
+    back_share = lit ? table_back : vec4(0.0);
+    if (lit && w < 1.0) {
+        back_share = mix(back_weight(optical_depth(mid.a)) * constant, table_back, w);
     }
-    return whole;
+    return mix(constant, table, w);
 }

@@ -78,15 +78,22 @@ impl BrickMap {
                 let mut margin = 3;
                 let mut ranges = std::borrow::Cow::Borrowed(ranges);
                 if scene.classification == Classification::Preint {
-                    // A segment runs between samples in neighbouring bricks:
-                    // a brick is empty only if the TF is clear over its
-                    // neighbourhood's range. The table's bilinear filter
-                    // reaches one of its entries further.
-                    // Conservative: a step is at most `scene.step` voxels along any axis.
+                    // A segment runs from the sample before a brick's, and
+                    // its curvature shift reads the one before that: a
+                    // brick is empty only if the TF is clear over the range
+                    // of its neighbourhood two steps wide (a step is at most
+                    // `scene.step` voxels along any axis), widened by the
+                    // shift's bound, a sixth of that range (segment.glsl
+                    // `shifted_ends`). The table's bilinear filter reaches
+                    // one of its entries further.
                     let reach = self
                         .edges
-                        .map(|e| (scene.step / e as f64).ceil().max(1.0) as usize);
-                    ranges = dilate(&ranges, params.grid, reach).into();
+                        .map(|e| (2.0 * scene.step / e as f64).ceil().max(1.0) as usize);
+                    ranges = dilate(&ranges, params.grid, reach)
+                        .into_iter()
+                        .map(|[lo, hi]| [lo - (hi - lo) / 6.0, hi + (hi - lo) / 6.0])
+                        .collect::<Vec<_>>()
+                        .into();
                     margin += table.len().div_ceil(PREINT_SIZE as usize - 1);
                 }
                 // A brick of stored zeros whose neighbours hold only zeros
