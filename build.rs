@@ -28,7 +28,7 @@ mod shared;
 #[path = "shaders/reflect.rs"]
 mod reflect;
 
-use reflect::{Field, Interface, Kind};
+use reflect::{Field, Interface, Kind, SlotInfo};
 
 /// `shared.glsl`: every shared constant as a GLSL constant.
 fn shared_glsl() -> String {
@@ -64,7 +64,13 @@ impl IncludeHandler for Includes {
     }
 }
 
-fn compile(compiler: &Compiler, path: &Path, include_dir: &Path) -> Result<Vec<u32>, String> {
+/// `path` compiled to SPIR-V with `defines` (`#define NAME` each).
+fn compile(
+    compiler: &Compiler,
+    path: &Path,
+    include_dir: &Path,
+    defines: &[(&str, Option<&str>)],
+) -> Result<Vec<u32>, String> {
     let text = fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let source = ShaderSource::from(text);
     let options = CompilerOptions {
@@ -86,7 +92,7 @@ fn compile(compiler: &Compiler, path: &Path, include_dir: &Path) -> Result<Vec<u
         &source,
         ShaderStage::Compute,
         &options,
-        None::<&[(&str, Option<&str>)]>,
+        Some(defines),
         Some(&mut includes),
     )
     .map_err(locate)?;
@@ -265,8 +271,25 @@ fn generate(stem: &str, i: &Interface) -> Result<String, String> {
     let spec = write_spec(&mut m, stem, i);
     write_bindings(&mut m, i);
     let _ = writeln!(m, "}}");
-    let slots: Vec<String> = i
-        .slots
+    let ty = type_name(stem);
+    let _ = writeln!(m, "/// `shaders/{stem}.comp`.");
+    let _ = writeln!(m, "pub struct {ty};");
+    let types = [push.as_str(), spec.as_str(), stem];
+    write_impl(&mut m, &ty, stem, &i.slots, local, types);
+    Ok(m)
+}
+
+/// `impl vk::Shader` for type `ty`: the SPIR-V `OUT_DIR/{spv}.spv` with
+/// these slots, and its push, spec and bindings types (the last a module's).
+fn write_impl(
+    m: &mut String,
+    ty: &str,
+    spv: &str,
+    slots: &[SlotInfo],
+    local: [u32; 3],
+    [push, spec, module]: [&str; 3],
+) {
+    let slots: Vec<String> = slots
         .iter()
         .map(|s| {
             let format = s
@@ -280,14 +303,11 @@ fn generate(stem: &str, i: &Interface) -> Result<String, String> {
             )
         })
         .collect();
-    let ty = type_name(stem);
-    let _ = writeln!(m, "/// `shaders/{stem}.comp`.");
-    let _ = writeln!(m, "pub struct {ty};");
     let _ = writeln!(m, "impl crate::vk::Shader for {ty} {{");
-    let _ = writeln!(m, "    const NAME: &'static str = \"{stem}\";");
+    let _ = writeln!(m, "    const NAME: &'static str = \"{spv}\";");
     let _ = writeln!(
         m,
-        "    const SPIRV: &'static [u8] = include_bytes!(concat!(env!(\"OUT_DIR\"), \"/{stem}.spv\"));"
+        "    const SPIRV: &'static [u8] = include_bytes!(concat!(env!(\"OUT_DIR\"), \"/{spv}.spv\"));"
     );
     let _ = writeln!(m, "    const LOCAL_SIZE: [u32; 3] = {local:?};");
     let _ = writeln!(
@@ -297,9 +317,96 @@ fn generate(stem: &str, i: &Interface) -> Result<String, String> {
     );
     let _ = writeln!(m, "    type Push = {push};");
     let _ = writeln!(m, "    type Spec = {spec};");
-    let _ = writeln!(m, "    type Bindings<'a> = {stem}::Bindings<'a>;");
+    let _ = writeln!(m, "    type Bindings<'a> = {module}::Bindings<'a>;");
     let _ = writeln!(m, "}}");
+}
+
+/// The variants a shader asks for, one line each: `// variant NAME: DEFINE`
+/// compiles it again with `#define DEFINE` as `NAME`.
+fn variants(text: &str) -> Vec<(String, String)> {
+    text.lines()
+        .filter_map(|l| l.strip_prefix("// variant "))
+        .filter_map(|l| l.split_once(':'))
+        .map(|(name, define)| (name.trim().to_string(), define.trim().to_string()))
+        .collect()
+}
+
+/// Variant `name` of `stem`, whose interface is `base`'s but for its
+/// storage images' formats (else an error): a type of its own (its SPIR-V,
+/// its slots) sharing the base's structs.
+fn generate_variant(
+    stem: &str,
+    name: &str,
+    base: &Interface,
+    mut variant: Interface,
+) -> Result<String, String> {
+    let formats: Vec<_> = variant.slots.iter().map(|s| s.format).collect();
+    for (v, b) in variant.slots.iter_mut().zip(&base.slots) {
+        v.format = b.format;
+    }
+    if variant != *base {
+        return Err(format!(
+            "shaders/{stem}.comp: variant {name} changes more than storage formats"
+        ));
+    }
+    for (v, f) in variant.slots.iter_mut().zip(formats) {
+        v.format = f;
+    }
+    let local = base.local_size.unwrap_or([1, 1, 1]);
+    let push = if base.push.is_some() {
+        format!("{stem}::Push")
+    } else {
+        "()".into()
+    };
+    let spec = if base.spec.is_empty() {
+        "()".into()
+    } else {
+        format!("{stem}::Spec")
+    };
+    let ty = type_name(name);
+    let mut m = String::new();
+    let _ = writeln!(
+        m,
+        "/// `shaders/{stem}.comp` compiled as `{name}`: its interface but for storage formats."
+    );
+    let _ = writeln!(m, "pub struct {ty};");
+    write_impl(
+        &mut m,
+        &ty,
+        name,
+        &variant.slots,
+        local,
+        [&push, &spec, stem],
+    );
     Ok(m)
+}
+
+/// `path` and its variants compiled into OUT_DIR, and their Rust side.
+fn build_shader(
+    compiler: &Compiler,
+    path: &Path,
+    include_dir: &Path,
+    out: &Path,
+) -> Result<String, String> {
+    let stem = path
+        .file_stem()
+        .unwrap_or_default()
+        .to_string_lossy()
+        .into_owned();
+    let build = |name: &str, defines: &[(&str, Option<&str>)]| {
+        let words = compile(compiler, path, include_dir, defines)?;
+        let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
+        fs::write(out.join(format!("{name}.spv")), bytes).expect("OUT_DIR is writable");
+        reflect::reflect(&words, &file_name(path))
+    };
+    let base = build(&stem, &[])?;
+    let mut code = generate(&stem, &base)?;
+    let text = fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    for (name, define) in variants(&text) {
+        let variant = build(&name, &[(define.as_str(), None)])?;
+        code.push_str(&generate_variant(&stem, &name, &base, variant)?);
+    }
+    Ok(code)
 }
 
 fn main() {
@@ -322,13 +429,7 @@ fn main() {
     let mut code =
         String::from("// Generated by build.rs from the reflected SPIR-V of shaders/*.comp.\n");
     for path in &entries {
-        let stem = path.file_stem().unwrap_or_default().to_string_lossy();
-        let generated = compile(compiler, path, &include_dir).and_then(|words| {
-            let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
-            fs::write(out.join(format!("{stem}.spv")), bytes).expect("OUT_DIR is writable");
-            generate(&stem, &reflect::reflect(&words, &file_name(path))?)
-        });
-        match generated {
+        match build_shader(compiler, path, &include_dir, &out) {
             Ok(text) => code.push_str(&text),
             Err(message) => failures.push(message),
         }

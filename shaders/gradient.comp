@@ -6,6 +6,7 @@
 // touch: passes/gradient.rs). C.spacing is relative to the finest axis
 // (gradient.rs: relative_spacing): g is per finest voxel, the same for a
 // file in metres or micrometres.
+// variant gradient_f32: GRADIENT_F32
 #include "shared.glsl"
 
 // One workgroup a block: the local size is GRADIENT_BLOCK³ (gradient.rs asserts it).
@@ -15,7 +16,13 @@ layout(local_size_x = 4, local_size_y = 4, local_size_z = 4) in;
 layout(constant_id = 0) const bool LISTED = true;
 
 layout(set = 0, binding = 0) uniform sampler3D u_value;
+// RGBA16F by default; the variant (build.rs) stores RGBA32F, the exact
+// gradient `voxray sweep --sources` measures the default's rounding against.
+#ifdef GRADIENT_F32
+layout(set = 0, binding = 1, rgba32f) uniform writeonly image3D u_gradient;
+#else
 layout(set = 0, binding = 1, rgba16f) uniform writeonly image3D u_gradient;
+#endif
 // Each block's first voxel (xyz); the dispatch covers blocks C.first.x … .
 layout(set = 0, binding = 2) readonly buffer Blocks { uvec4 blocks[]; };
 

@@ -9,6 +9,7 @@ use rspirv::dr::{Instruction, Module, Operand};
 use rspirv::spirv::{Decoration, ExecutionMode, Op, StorageClass};
 
 /// A field of a generated struct: name, Rust type, offset and size in bytes.
+#[derive(Debug, PartialEq)]
 pub struct Field {
     /// The GLSL name.
     pub glsl: String,
@@ -196,7 +197,7 @@ fn snake(name: &str) -> String {
 }
 
 /// What build.rs found in one module.
-#[derive(Default)]
+#[derive(Debug, Default, PartialEq)]
 pub struct Interface {
     pub local_size: Option<[u32; 3]>,
     pub slots: Vec<SlotInfo>,
@@ -227,6 +228,7 @@ impl Kind {
 }
 
 /// One binding of set 0.
+#[derive(Debug, PartialEq)]
 pub struct SlotInfo {
     pub binding: u32,
     /// The Rust field name in `Bindings`.
@@ -241,6 +243,7 @@ pub struct SlotInfo {
 }
 
 /// One specialisation constant.
+#[derive(Debug, PartialEq)]
 pub struct SpecInfo {
     pub id: u32,
     /// The Rust field name in `Spec`.

@@ -593,3 +593,79 @@ fn sweep_sources_separates_the_errors() {
         "R16 holds a smooth blob to 1/65535"
     );
 }
+
+/// The tables and the gradient texture are sources of their own. A TF peak
+/// 0.1 wide baked into 16 entries (a step of 1/15) loses its shape: its
+/// `tf-table` row (16 against 64 entries) is at least 100× the default's
+/// (4096 against 16384; measured 5.6e-2 against 6.9e-6); pre-integration's
+/// table at 16 entries per axis likewise (8.7e-3 against 6.4e-5 at 256).
+/// `gradient-f16` is a row only where the scene reads RGBA16F gradients:
+/// shaded, not `--gradients texture-f32`, not unshaded.
+#[test]
+fn sweep_sources_separates_tables_and_gradients() {
+    let tf = scratch("peak.json");
+    std::fs::write(
+        &tf,
+        r#"{"points": [{"value": 0, "rgba": [0,0,0,0]}, {"value": 0.45, "rgba": [0,0,0,0]}, {"value": 0.5, "rgba": [1,0.8,0.5,0.6]}, {"value": 0.55, "rgba": [0,0,0,0]}, {"value": 1, "rgba": [0,0,0,0]}]}"#,
+    )
+    .unwrap();
+    let rows = |name: &str, extra: &[&str]| -> Vec<(String, f64)> {
+        let csv = scratch(&format!("tables_{name}.csv"));
+        let tf = tf.to_str().unwrap();
+        let mut args = vec![
+            "sweep",
+            "--phantom",
+            "blob",
+            "--phantom-size",
+            "32",
+            "--size",
+            "48x48",
+            "--steps",
+            "1",
+            "--reference",
+            "exact",
+            "--tf",
+            tf,
+            "--sources",
+            "-q",
+            "-o",
+        ];
+        args.push(csv.to_str().unwrap());
+        args.extend(extra);
+        let run = voxray(&args);
+        assert!(
+            run.status.success(),
+            "{}",
+            String::from_utf8_lossy(&run.stderr)
+        );
+        std::fs::read_to_string(&csv)
+            .unwrap()
+            .lines()
+            .skip(1)
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                (f[0].to_string(), f[2].parse().unwrap())
+            })
+            .collect()
+    };
+    let at =
+        |rows: &[(String, f64)], source: &str| rows.iter().find(|r| r.0 == source).map(|r| r.1);
+    let default = rows("default", &[]);
+    let coarse = rows("coarse", &["--tf-entries", "16"]);
+    assert!(at(&coarse, "tf-table").unwrap() > 100.0 * at(&default, "tf-table").unwrap());
+    assert!(
+        at(&default, "preint-table").is_none(),
+        "post has no pre-integration table"
+    );
+    let preint = rows("preint", &["--classification", "preint"]);
+    let coarse = rows(
+        "preint16",
+        &["--classification", "preint", "--preint-entries", "16"],
+    );
+    assert!(at(&coarse, "preint-table").unwrap() > 100.0 * at(&preint, "preint-table").unwrap());
+    assert!(at(&default, "gradient-f16").unwrap() > 0.0);
+    for extra in [["--gradients", "texture-f32"], ["--shading", "off"]] {
+        let none = rows(extra[1], &extra);
+        assert!(at(&none, "gradient-f16").is_none(), "{extra:?}: {none:?}");
+    }
+}

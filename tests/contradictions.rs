@@ -83,6 +83,9 @@ fn command_line_numbers_are_finite_and_in_range() {
         ("--early-exit", "2"),
         ("--step", "inf"),
         ("--ambient", "1e40"),
+        ("--tf-entries", "1"),
+        ("--tf-entries", "65537"),
+        ("--preint-entries", "4097"),
     ] {
         let args = [
             "render",

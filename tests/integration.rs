@@ -113,7 +113,7 @@ fn max_diff(frame: &Frame, expected: &[[f64; 4]], keep: impl Fn(usize) -> bool) 
 /// silhouette and on it, and how many pixels saw the volume.
 fn error(volume: &Volume, format: TexelFormat, scene: &Scene) -> ([f64; 2], usize) {
     let (gpu, log) = common::gpu();
-    let rv = ReferenceVolume::new(volume, format, false);
+    let rv = ReferenceVolume::new(volume, format);
     let (mut worst, mut lit) = ([0.0f64; 2], 0);
     for camera in cameras() {
         let frame = common::render(&gpu, volume, format, scene, &camera, SIZE);
@@ -354,7 +354,7 @@ fn a_texture_too_large_for_a_buffer_is_read_as_a_texture() {
     }
     let camera = &cameras()[2];
     let size = (12, 10);
-    let rv = ReferenceVolume::new(&v, TexelFormat::R32F, false);
+    let rv = ReferenceVolume::new(&v, TexelFormat::R32F);
     let mut renderer = voxray::render::Renderer::new(&gpu, &v, Some(TexelFormat::R32F)).unwrap();
     for mode in [Mode::Mip, Mode::Average] {
         let scene = exact_scene(mode, TransferFunction::gray(0.0, 16.0), 0.5, false);

@@ -4,33 +4,59 @@
 //! std430 offset) and specialisation constant (name, constant_id). The
 //! generated Rust structs are asserted against the reflection at compile
 //! time; this test catches a reflection or generator that misreads the
-//! shaders.
+//! shaders. A variant (`// variant NAME: DEFINE`) is read with its define.
 
 use std::path::Path;
 
 use voxray::render::passes::shaders::{
-    bricks, classify, gradient, march, preint, shadow, Bricks, Classify, Gradient, March, Preint,
-    Shadow,
+    bricks, classify, gradient, march, preint, shadow, Bricks, Classify, Gradient, GradientF32,
+    March, Preint, Shadow,
 };
 use voxray::render::passes::shared;
 use voxray::vk::{DescriptorType, Format, Shader, Specialization};
 
 /// The shader's source with its includes spliced in and comments removed.
 fn source(stem: &str) -> String {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
-    let text = std::fs::read_to_string(dir.join(format!("{stem}.comp"))).unwrap();
-    flatten(&text, &dir.join("include"))
+    source_with(stem, &[])
 }
 
-fn flatten(text: &str, include: &Path) -> String {
+/// The same with `defines` set: `#ifdef` / `#ifndef` / `#else` / `#endif`
+/// keep the lines they select.
+fn source_with(stem: &str, defines: &[&str]) -> String {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("shaders");
+    let text = std::fs::read_to_string(dir.join(format!("{stem}.comp"))).unwrap();
+    flatten(&text, &dir.join("include"), defines)
+}
+
+fn flatten(text: &str, include: &Path, defines: &[&str]) -> String {
     let mut out = String::new();
+    // Per open conditional: whether its current branch is kept.
+    let mut kept: Vec<bool> = Vec::new();
     for line in text.lines() {
         let line = line.split("//").next().unwrap_or("");
-        match line.trim().strip_prefix("#include \"") {
+        let directive = line.trim();
+        if let Some(name) = directive.strip_prefix("#ifdef ") {
+            kept.push(defines.contains(&name.trim()));
+            continue;
+        } else if let Some(name) = directive.strip_prefix("#ifndef ") {
+            kept.push(!defines.contains(&name.trim()));
+            continue;
+        } else if directive == "#else" {
+            let top = kept.last_mut().expect("#else inside a conditional");
+            *top = !*top;
+            continue;
+        } else if directive == "#endif" {
+            kept.pop().expect("#endif closes a conditional");
+            continue;
+        }
+        if kept.contains(&false) {
+            continue;
+        }
+        match directive.strip_prefix("#include \"") {
             Some(name) if name != "shared.glsl\"" => {
                 let name = name.trim_end_matches('"');
                 let inner = std::fs::read_to_string(include.join(name)).unwrap();
-                out.push_str(&flatten(&inner, include));
+                out.push_str(&flatten(&inner, include, defines));
             }
             Some(_) => {}
             None => {
@@ -156,8 +182,13 @@ fn local_size(src: &str) -> [u32; 3] {
 
 /// Holds `S`'s generated interface against `stem.comp`'s source.
 fn check<S: Shader>(stem: &str, push: &[(&str, usize)]) {
-    let src = source(stem);
-    assert_eq!(S::NAME, stem);
+    check_variant::<S>(stem, (stem, &[]), push);
+}
+
+/// The same for the variant `name` of `stem.comp`, read with `defines`.
+fn check_variant<S: Shader>(stem: &str, (name, defines): (&str, &[&str]), push: &[(&str, usize)]) {
+    let src = source_with(stem, defines);
+    assert_eq!(S::NAME, name);
     assert_eq!(S::LOCAL_SIZE, local_size(&src), "{stem}: local size");
     let slots: Vec<_> = (0u32..)
         .zip(S::SLOTS)
@@ -201,6 +232,8 @@ fn every_shader_interface_matches_its_source() {
     check::<Bricks>("bricks", bricks::Push::FIELDS);
     check::<Classify>("classify", classify::Push::FIELDS);
     check::<Gradient>("gradient", gradient::Push::FIELDS);
+    let f32 = ("gradient_f32", &["GRADIENT_F32"][..]);
+    check_variant::<GradientF32>("gradient", f32, gradient::Push::FIELDS);
     check::<March>("march", &[]);
     check::<Preint>("preint", preint::Push::FIELDS);
     check::<Shadow>("shadow", shadow::Push::FIELDS);

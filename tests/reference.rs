@@ -50,7 +50,7 @@ fn check_with(
         // apart. It has its own test (exact.rs); here every sample counts.
         scene.early_exit = 1.0;
         adjust(&mut scene);
-        let rv = ReferenceVolume::new(&volume, format, scene.needs_gradient_texture());
+        let rv = ReferenceVolume::for_scene(&volume, format, &scene);
         for camera in cameras() {
             let frame = common::render(&gpu, &volume, format, &scene, &camera, SIZE);
             let expected = reference::render(&rv, &scene, &camera, SIZE.0, SIZE.1);
@@ -218,4 +218,35 @@ fn composite_with_gradients_on_the_fly_matches_reference() {
             s.gradient_opacity = Some([0.0, 0.05]);
         },
     );
+}
+
+/// The RGBA32F gradient texture (`gradient_f32`, what `sweep --sources`
+/// measures RGBA16F against) is exact: the GPU meets the unrounded
+/// reference within 1e-5 (measured 9.6e-7: f32 arithmetic), where RGBA16F's
+/// rounding moves the shaded blob by 7.1e-4, so a variant that stored halves
+/// would fail by 70×.
+#[test]
+fn the_f32_gradient_texture_is_exact() {
+    let (gpu, log) = common::gpu();
+    let volume = Phantom::Blob.generate(24).unwrap();
+    let mut scene = common::scene(Mode::Composite, blob_tf(), 0.5, 0.0, true);
+    scene.early_exit = 1.0;
+    let camera = &cameras()[0];
+    let half = common::render(&gpu, &volume, TexelFormat::R32F, &scene, camera, SIZE);
+    scene.gradients = voxray::render::Gradients::TextureF32;
+    let full = common::render(&gpu, &volume, TexelFormat::R32F, &scene, camera, SIZE);
+    let rv = ReferenceVolume::for_scene(&volume, TexelFormat::R32F, &scene);
+    let expected = reference::render(&rv, &scene, camera, SIZE.0, SIZE.1);
+    let (err, _) = common::max_abs_diff(&full, &expected);
+    let rounding = common::max_frame_diff(&half, &full) as f64;
+    assert!(
+        err <= 1e-5,
+        "RGBA32F against the exact reference: {err:.2e}"
+    );
+    assert!(
+        rounding >= 1e-4,
+        "RGBA16F moves the image by {rounding:.2e} only: the test cannot tell them apart"
+    );
+    drop(gpu);
+    common::assert_clean(&log);
 }

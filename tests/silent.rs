@@ -26,7 +26,7 @@ fn ignored_options_are_refused() {
         r#"{"gradient_range": [0, 1], "bands": [{"gradient": 0, "points": [{"value": 0, "rgba": [1, 1, 1, 1]}]}]}"#,
     )
     .unwrap();
-    let cases: [(&[&str], &str); 10] = [
+    let cases: [(&[&str], &str); 11] = [
         (
             &["--mode", "iso", "--window", "200,1000"],
             "--window has no effect",
@@ -61,6 +61,10 @@ fn ignored_options_are_refused() {
             &["--shading", "off", "--gradients", "on-the-fly"],
             "--gradients has no effect",
         ),
+        (
+            &["--classification", "post", "--preint-entries", "512"],
+            "--preint-entries has no effect",
+        ),
     ];
     for (extra, message) in cases {
         let (code, err) = run(extra);
@@ -74,6 +78,14 @@ fn ignored_options_are_refused() {
         &["--mode", "iso", "--iso", "0.5"],
         &["--ambient", "0.3", "--light", "1,0,0"],
         &["--mode", "average"],
+        &[
+            "--classification",
+            "preint",
+            "--preint-entries",
+            "64",
+            "--tf-entries",
+            "512",
+        ],
         // Shadows dim unshaded composite by the ambient share, along the light.
         &[
             "--shading",

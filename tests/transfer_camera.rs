@@ -103,22 +103,24 @@ fn ct_bone_reproduces_slicer_points() {
 }
 
 /// The baked table has its ends on the domain ends, so a linear ramp is
-/// reproduced exactly; opacity correction is 1 − (1 − α)^δ.
+/// reproduced exactly at any size; opacity correction is 1 − (1 − α)^δ.
 #[test]
 fn baked_table_is_exact_for_ramps_and_corrects_opacity() {
     let tf = TransferFunction::gray(10.0, 20.0);
-    let table = tf.bake(None);
-    assert_eq!(table.len(), LUT_SIZE);
-    for u in [0.0, 0.123, 0.5, 0.987, 1.0] {
-        let got = lookup(&table, u);
-        assert!((got[0] - u).abs() < 1e-12, "{u}: {got:?}");
+    for entries in [2, 17, LUT_SIZE as u32] {
+        let table = tf.bake(None, entries);
+        assert_eq!(table.len(), entries as usize);
+        for u in [0.0, 0.123, 0.5, 0.987, 1.0] {
+            let got = lookup(&table, u);
+            assert!((got[0] - u).abs() < 1e-12, "{entries}, {u}: {got:?}");
+        }
     }
-    let corrected = tf.bake(Some(0.25));
+    let corrected = tf.bake(Some(0.25), LUT_SIZE as u32);
     let a = lookup(&corrected, 1.0)[3];
     assert_eq!(a, 1.0, "fully opaque stays opaque");
     let half =
         TransferFunction::from_json(r#"{"points": [{"value": 0, "rgba": [1,1,1,0.5]}]}"#).unwrap();
-    let a = half.bake(Some(2.0))[0][3];
+    let a = half.bake(Some(2.0), LUT_SIZE as u32)[0][3];
     assert!((a - 0.75).abs() < 1e-12, "two voxels of 0.5 opacity: {a}");
 }
 

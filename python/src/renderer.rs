@@ -256,8 +256,7 @@ impl Renderer {
         let (w, h) = plan.size;
         let data = &volume.inner;
         let pixels = py.detach(|| {
-            let with_gradient = plan.scene.needs_gradient_texture();
-            let rv = ReferenceVolume::new(data, format, with_gradient);
+            let rv = ReferenceVolume::for_scene(data, format, &plan.scene);
             reference::render(&rv, &plan.scene, &plan.camera, w, h)
         });
         let flat: Vec<f64> = pixels

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use crate::render::bricks::MAX_BRICK_EDGE;
 use crate::render::{
     Brick, Classification, Compositing, Gradients, Integration, Mode, Sampling, Shadows,
-    TexelFormat, ViewAxis,
+    TableSizes, TexelFormat, ViewAxis,
 };
 use crate::volume::{Component, DType, NanPolicy, Phantom};
 use clap::{Args, Parser, Subcommand, ValueEnum};
@@ -211,7 +211,8 @@ pub struct SweepArgs {
     pub chart: Option<PathBuf>,
     /// Instead of methods, the error each source adds at each step: the step
     /// (every other source exact, against the reference), early termination,
-    /// R16 texels, and with `--reference exact` the trilinear reconstruction.
+    /// the TF and pre-integration table sizes, R16 texels, RGBA16F gradients,
+    /// and with `--reference exact` the trilinear reconstruction.
     #[arg(long, conflicts_with = "methods")]
     pub sources: bool,
 }
@@ -363,12 +364,19 @@ pub struct SceneArgs {
     /// trilinear cell the ray crosses in closed form (exact: no step, no sampling error).
     #[arg(help_heading = "Quality", long, default_value = "sampled", value_parser = Named::<Integration>::new())]
     pub integration: Integration,
+    /// Entries of the baked TF table (more follow its knots more closely; at most 65536).
+    #[arg(help_heading = "Transfer function", long, default_value_t = TableSizes::DEFAULT.tf)]
+    pub tf_entries: u32,
+    /// Entries per axis of the pre-integration table (--classification preint; at most 4096).
+    #[arg(help_heading = "Transfer function", long, default_value_t = TableSizes::DEFAULT.preint)]
+    pub preint_entries: u32,
     /// A 2D transfer function over (value, gradient magnitude) for composite, replacing --tf:
     /// JSON bands, or JSON naming a PNG with its value and gradient ranges.
     #[arg(help_heading = "Transfer function", long)]
     pub tf2d: Option<PathBuf>,
     /// Composite gradients: the precomputed RGBA16F texture (8 bytes/voxel and a pass),
-    /// or central differences at each sample (6 more fetches, no memory).
+    /// central differences at each sample (6 more fetches, no memory), or the texture
+    /// in RGBA32F (16 bytes/voxel: exact values and gradients).
     #[arg(help_heading = "Quality", long, default_value = "texture", value_parser = Named::<Gradients>::new())]
     pub gradients: Gradients,
     /// Volumetric shadows (composite): a march toward the light per sample (ray, slow),

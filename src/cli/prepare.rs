@@ -4,8 +4,9 @@
 
 use std::path::Path;
 
+use crate::render::texels::gradient_texels;
 use crate::render::tf2d::TransferFunction2D;
-use crate::render::{Camera, Gpu, Gradients, Lighting, Mode, Scene, TexelFormat};
+use crate::render::{Camera, Gpu, Lighting, Mode, Scene, TableSizes, TexelFormat};
 use crate::vk::Limits;
 use crate::volume::histogram::Histogram;
 use crate::volume::{Phantom, RawLayout, ReadOptions, SizeLimit, Volume};
@@ -59,20 +60,22 @@ pub(super) fn read_volume(
 /// What the device (and the host) can hold of this scene's volume, known
 /// before it is read.
 fn size_limit(args: &SceneArgs, device: &Limits) -> SizeLimit {
-    let gradients = args.gradients == Gradients::Texture
-        && Scene::samples_gradients(
-            args.mode,
-            args.shading == OnOff::On,
-            args.gradient_opacity.is_some(),
-            args.tf2d.is_some(),
-        );
+    let sampled = Scene::samples_gradients(
+        args.mode,
+        args.shading == OnOff::On,
+        args.gradient_opacity.is_some(),
+        args.tf2d.is_some(),
+    );
+    let gradient_bytes = gradient_texels(args.gradients)
+        .filter(|_| sampled)
+        .map_or(0, |(_, bytes)| bytes);
     let host_voxels = crate::input::available_memory().map_or(u64::MAX, |bytes| {
         bytes / crate::volume::HOST_BYTES_PER_VOXEL
     });
     SizeLimit {
         downsample: args.downsample,
         host_voxels,
-        ..crate::render::texels::size_limit(device, args.format, gradients)
+        ..crate::render::texels::size_limit(device, args.format, gradient_bytes)
     }
 }
 
@@ -293,6 +296,10 @@ fn scene(args: &SceneArgs, d: &Defaults, extent: [f64; 3]) -> Result<Scene> {
         integration: args.integration,
         shadows: args.shadows,
         gradients: args.gradients,
+        tables: TableSizes {
+            tf: args.tf_entries,
+            preint: args.preint_entries,
+        },
         tf2d: args
             .tf2d
             .as_deref()

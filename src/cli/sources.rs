@@ -1,14 +1,17 @@
 //! `voxray sweep --sources`: which error dominates at each step. At each δ
 //! the scene is rendered with every other source exact — no early
-//! termination, R32F texels — and compared with the reference: the step's
-//! own error. Each source is then put back alone and compared with that
-//! image: the error it adds. Early termination at the scene's
-//! `--early-exit` (composite), R16 texels against R32F. With `--reference
-//! exact` (a phantom's analytic field) the steps are measured against the
-//! trilinear image at `--reference-step`, and that image against the
-//! analytic one is the reconstruction's error, which no step removes.
-//! Nothing is timed (`--repeat` does not apply); the volume is on the
-//! device twice, as R32F and as R16.
+//! termination, R32F values, an RGBA32F gradient texture, TF and
+//! pre-integration tables four times as fine — and compared with the
+//! reference: the step's own error. Each source is then put back alone and
+//! compared with that image: the error it adds. Early termination at the
+//! scene's `--early-exit` (composite), R16 texels against R32F, the
+//! scene's table sizes, RGBA16F gradients (shaded or gradient-opacity
+//! composite). With `--reference exact` (a phantom's analytic field) the
+//! steps are measured against the trilinear image at `--reference-step`,
+//! and that image against the analytic one is the reconstruction's error,
+//! which no step removes. Nothing is timed (`--repeat` does not apply); the
+//! volume is on the device as R32F and as R16 (and R32F again for RGBA16F
+//! gradients, so no gradient texture is rebuilt per step).
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -18,7 +21,9 @@ use anyhow::{bail, Context, Result};
 use super::sweep::reference_frame;
 use super::{sweep_chart, Reference, SweepArgs};
 use crate::render::metrics::ImageError;
-use crate::render::{Frame, Gpu, Integration, Mode, Renderer, Scene, TexelFormat};
+use crate::render::{
+    Frame, Gpu, Gradients, Integration, Mode, Renderer, Scene, TableSizes, TexelFormat,
+};
 
 /// What one source adds at one step (None: a source no step changes).
 #[derive(Debug, Clone)]
@@ -26,6 +31,70 @@ pub struct Contribution {
     pub source: &'static str,
     pub step: Option<f64>,
     pub error: ImageError,
+}
+
+/// The scene at `step` with every source but the step exact: no early
+/// termination, RGBA32F gradients where it reads a texture, tables four
+/// times as fine (within the device's 1D image limit).
+fn all_exact(scene: &Scene, step: f64, max_1d: u32) -> Scene {
+    let fine = TableSizes {
+        tf: (4 * scene.tables.tf).min(TableSizes::MAX.tf).min(max_1d),
+        preint: (4 * scene.tables.preint).min(TableSizes::MAX.preint),
+    };
+    let gradients = match scene.gradients {
+        Gradients::Texture => Gradients::TextureF32,
+        other => other,
+    };
+    Scene {
+        step,
+        early_exit: 1.0,
+        gradients,
+        tables: fine,
+        ..scene.clone()
+    }
+}
+
+/// The sources put back one at a time into `all` (see the top of the
+/// file): each one's name and scene, where the user's scene has it.
+fn put_back(scene: &Scene, all: &Scene) -> Vec<(&'static str, Scene)> {
+    let mut out = Vec::new();
+    if scene.mode == Mode::Composite && scene.early_exit < 1.0 {
+        out.push((
+            "early-exit",
+            Scene {
+                early_exit: scene.early_exit,
+                ..all.clone()
+            },
+        ));
+    }
+    if all.tables.tf != scene.tables.tf {
+        let tables = TableSizes {
+            tf: scene.tables.tf,
+            ..all.tables
+        };
+        out.push((
+            "tf-table",
+            Scene {
+                tables,
+                ..all.clone()
+            },
+        ));
+    }
+    let preint = scene.classification == crate::render::Classification::Preint;
+    if preint && all.tables.preint != scene.tables.preint {
+        let tables = TableSizes {
+            preint: scene.tables.preint,
+            ..all.tables
+        };
+        out.push((
+            "preint-table",
+            Scene {
+                tables,
+                ..all.clone()
+            },
+        ));
+    }
+    out
 }
 
 pub fn run(args: &SweepArgs, given: &super::Given) -> Result<()> {
@@ -37,23 +106,25 @@ pub fn run(args: &SweepArgs, given: &super::Given) -> Result<()> {
     }
     let (gpu, p) = super::sweep::start(args, given)?;
     let log = gpu.message_log();
-    let mut exact =
-        Renderer::new(&gpu, &p.volume, Some(TexelFormat::R32F)).context(p.label.clone())?;
-    let mut r16 =
-        Renderer::new(&gpu, &p.volume, Some(TexelFormat::R16)).context(p.label.clone())?;
-    let bar = super::progress(args.steps.len() as u64 * 3 + 2, "renders");
-    let mut reference = reference_frame(args, &p, &mut exact, &bar)?;
+    let max_1d = gpu.limits().max_image_dimension_1d;
+    let renderer = |format| Renderer::new(&gpu, &p.volume, Some(format)).context(p.label.clone());
+    let mut exact = renderer(TexelFormat::R32F)?;
+    let mut r16 = renderer(TexelFormat::R16)?;
+    // RGBA16F gradients where the scene reads them from a texture.
+    let halves = p.scene.needs_gradient_texture() && p.scene.gradients == Gradients::Texture;
+    let mut half = halves.then(|| renderer(TexelFormat::R32F)).transpose()?;
+    let per_step =
+        2 + put_back(&p.scene, &all_exact(&p.scene, 1.0, max_1d)).len() + halves as usize;
+    let bar = super::progress((args.steps.len() * per_step) as u64 + 2, "renders");
+    let exact_scene = all_exact(&p.scene, p.scene.step, max_1d);
+    let mut reference = reference_frame(args, (&p, &exact_scene), &mut exact, &bar)?;
     bar.inc(1);
     let (w, h) = p.size;
     let mut rows = Vec::new();
     if args.reference == Reference::Exact {
         // The analytic field's image against the trilinear one's limit: the
         // reconstruction; the steps are then measured against that limit.
-        let scene = Scene {
-            step: args.reference_step,
-            early_exit: 1.0,
-            ..p.scene.clone()
-        };
+        let scene = all_exact(&p.scene, args.reference_step, max_1d);
         let fine = exact.render(&scene, &p.camera, w, h)?.0;
         rows.push(contribution("reconstruction", None, &fine, &reference)?);
         reference = fine;
@@ -61,29 +132,31 @@ pub fn run(args: &SweepArgs, given: &super::Given) -> Result<()> {
     bar.inc(1);
     for &step in &args.steps {
         bar.set_message(format!("step {step}"));
-        let all = Scene {
-            step,
-            early_exit: 1.0,
-            ..p.scene.clone()
-        };
+        let all = all_exact(&p.scene, step, max_1d);
         all.validate()?;
         let base = exact.render(&all, &p.camera, w, h)?.0;
         rows.push(contribution("step", Some(step), &base, &reference)?);
-        if p.scene.mode == Mode::Composite && p.scene.early_exit < 1.0 {
-            let ended = Scene {
-                early_exit: p.scene.early_exit,
-                ..all.clone()
-            };
-            let image = exact.render(&ended, &p.camera, w, h)?.0;
-            rows.push(contribution("early-exit", Some(step), &image, &base)?);
-        }
         bar.inc(1);
+        for (source, scene) in put_back(&p.scene, &all) {
+            let image = exact.render(&scene, &p.camera, w, h)?.0;
+            rows.push(contribution(source, Some(step), &image, &base)?);
+            bar.inc(1);
+        }
         let image = r16.render(&all, &p.camera, w, h)?.0;
         rows.push(contribution("r16", Some(step), &image, &base)?);
-        bar.inc(2);
+        bar.inc(1);
+        if let Some(half) = half.as_mut() {
+            let scene = Scene {
+                gradients: Gradients::Texture,
+                ..all.clone()
+            };
+            let image = half.render(&scene, &p.camera, w, h)?.0;
+            rows.push(contribution("gradient-f16", Some(step), &image, &base)?);
+            bar.inc(1);
+        }
     }
     bar.finish_and_clear();
-    drop((exact, r16));
+    drop((exact, r16, half));
     drop(gpu);
     Gpu::check_validation(&log)?;
     write(args, &rows, &p.label)?;

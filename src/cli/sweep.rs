@@ -128,10 +128,11 @@ pub(super) fn start(
     Ok((gpu, p))
 }
 
-/// The image the sweep measures against (`--reference`).
+/// The image the sweep measures against (`--reference`) for `scene`: the
+/// prepared one, or `--sources` its every source exact.
 pub(super) fn reference_frame(
     args: &SweepArgs,
-    p: &super::prepare::Prepared,
+    (p, scene): (&super::prepare::Prepared, &Scene),
     renderer: &mut Renderer,
     bar: &indicatif::ProgressBar,
 ) -> Result<Frame> {
@@ -142,29 +143,23 @@ pub(super) fn reference_frame(
                 bail!("--reference exact needs an analytic phantom (--phantom blob|sphere|slab|marschner-lobb); use fine");
             };
             bar.set_message("exact reference (CPU, f64)");
-            let pixels = crate::render::analytic::render(
-                phantom,
-                n,
-                &p.volume,
-                &p.scene,
-                &p.camera,
-                (w, h),
-            )?;
+            let pixels =
+                crate::render::analytic::render(phantom, n, &p.volume, scene, &p.camera, (w, h))?;
             Frame::from_f64(w, h, &pixels)
         }
         Reference::Cells => {
-            if p.scene.mode == crate::render::Mode::Composite {
+            if scene.mode == crate::render::Mode::Composite {
                 bail!("--reference cells integrates mip, minip, average, distance and iso exactly; composite has fine and exact");
             }
             bar.set_message("exact integration");
-            let scene = Method::Exact.apply(&p.scene, p.scene.step);
+            let scene = Method::Exact.apply(scene, scene.step);
             scene.validate()?;
             renderer.render(&scene, &p.camera, w, h)?.0
         }
         Reference::Fine => {
             let step = args.reference_step;
             bar.set_message(format!("reference at step {step}"));
-            let mut scene = Method::Classification(Classification::Post).apply(&p.scene, step);
+            let mut scene = Method::Classification(Classification::Post).apply(scene, step);
             // A reference takes every sample: early termination is an error source of its own.
             scene.early_exit = 1.0;
             // Shadow methods are measured against shadow rays.
@@ -236,7 +231,7 @@ pub fn run(args: &SweepArgs, given: &super::Given) -> Result<()> {
     let mut renderer = Renderer::new(&gpu, &p.volume, p.format).context(p.label.clone())?;
     let renders = runs.len() as u64 * (args.repeat as u64 + 1) + 1;
     let bar = super::progress(renders, "renders");
-    let reference = reference_frame(args, &p, &mut renderer, &bar)?;
+    let reference = reference_frame(args, (&p, &p.scene), &mut renderer, &bar)?;
     bar.inc(1);
 
     let mut points = Vec::new();

@@ -7,7 +7,7 @@ use clap::parser::ValueSource;
 use clap::ArgMatches;
 
 use super::args::SceneArgs;
-use crate::render::{Integration, Mode, Scene, Shadows};
+use crate::render::{Classification, Integration, Mode, Scene, Shadows};
 
 /// The options given on the command line (clap ids: field names).
 #[derive(Debug, Default, Clone)]
@@ -65,6 +65,8 @@ pub fn refuse_unused(given: &Given, args: &SceneArgs, scene: &Scene) -> Result<(
         ("shininess", scene.shaded(), unlit(scene)),
         ("gradients", scene.needs_gradients(), "this scene samples no gradients (composite with shading, gradient opacity or --tf2d does)".into()),
         ("tf", args.tf2d.is_none(), "--tf2d classifies instead".into()),
+        ("tf_entries", args.tf2d.is_none(), "--tf2d classifies instead".into()),
+        ("preint_entries", scene.classification == Classification::Preint, "only --classification preint uses it".into()),
         ("step", scene.integration == Integration::Sampled, "--integration exact has no step: it integrates each cell in closed form".into()),
         ("phantom_size", args.volume.is_none(), "it sizes a phantom, and a VOLUME is given".into()),
     ];

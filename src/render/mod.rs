@@ -24,7 +24,7 @@ pub use gpu::Gpu;
 pub use renderer::{Renderer, MAX_IMAGE_SIDE};
 pub use scene::{
     Classification, Compositing, Gradients, Integration, Lighting, Mode, Sampling, Scene, Shadows,
-    DEFAULT_EARLY_EXIT,
+    TableSizes, DEFAULT_EARLY_EXIT,
 };
 pub use stats::{FrameStats, MemoryUse, PassTimes};
 pub use texels::{Normalization, TexelFormat};

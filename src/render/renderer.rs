@@ -20,7 +20,7 @@ use super::passes::voxels::{self, VoxelBuffer};
 use super::passes::Tables;
 use super::scene::{Integration, Scene};
 use super::stats::{FrameStats, Measured, MemoryUse, OneOffs};
-use super::texels::{Normalization, TexelFormat};
+use super::texels::{gradient_texels, Normalization, TexelFormat};
 use super::transfer::LUT_SIZE;
 use crate::error::{Error, Result};
 use crate::vk::{
@@ -208,12 +208,14 @@ impl Renderer {
                 .prepare_occupancy(&device, scene, params, tables)?;
         }
         let mut built_gradient = false;
-        if scene.needs_gradient_texture() {
+        if let Some((format, _)) =
+            gradient_texels(scene.gradients).filter(|_| scene.needs_gradients())
+        {
             let cover = Cover::of(&self.bricks, scene);
             let used = self.value.image.allocated_bytes;
             built_gradient =
                 self.gradient
-                    .ensure(&device, value, (self.value.spacing, used), cover)?;
+                    .ensure(&device, value, (self.value.spacing, used), cover, format)?;
         }
         let built_voxels =
             scene.integration == Integration::Exact && self.voxels.ensure(&device, &self.value)?;
@@ -250,6 +252,9 @@ impl Renderer {
         {
             f.targets = None;
             f.targets = Some(Targets::new(&device, (params.width, params.height))?);
+        }
+        if f.table.len() != tables.table.len() {
+            f.table = TableImage::new(&device, tables.table.len())?;
         }
         f.table.write(&tables.table)?;
         f.params.write(bytemuck::bytes_of(&params.to_gpu()));

@@ -2,6 +2,7 @@
 //! range, as R32_SFLOAT (exact) or R16_UNORM (half the bytes).
 
 use crate::error::{Error, Result};
+use crate::render::scene::Gradients;
 use crate::vk::{Device, Format, FormatFeatureFlags, Limits};
 use crate::volume::SizeLimit;
 use crate::volume::Volume;
@@ -32,7 +33,17 @@ impl TexelFormat {
     }
 }
 
-/// Bytes per voxel of the gradient texture (RGBA16F).
+/// The gradient texture `gradients` makes: its format and bytes per
+/// voxel (None: gradients on the fly, no texture).
+pub fn gradient_texels(gradients: Gradients) -> Option<(Format, u64)> {
+    match gradients {
+        Gradients::Texture => Some((Format::R16G16B16A16_SFLOAT, 8)),
+        Gradients::TextureF32 => Some((Format::R32G32B32A32_SFLOAT, 16)),
+        Gradients::OnTheFly => None,
+    }
+}
+
+/// Bytes per voxel of the default gradient texture (RGBA16F).
 pub const GRADIENT_TEXEL_BYTES: u64 = 8;
 
 /// The affine map from data values to stored [0, 1] values.
@@ -113,14 +124,14 @@ pub fn choose_format(
 }
 
 /// What a device holds of a volume: values as `format` (None: R16, the
-/// smallest `choose_format` falls back to) and, with `gradients`, the
-/// RGBA16F gradient texture beside them in the device-local heap, each
+/// smallest `choose_format` falls back to) and a gradient texture of
+/// `gradient_bytes` per voxel (0: none) beside them in the device-local heap, each
 /// within maxMemoryAllocationSize and every side within
 /// maxImageDimension3D (lavapipe would accept more). Host and downsampling
 /// are left unlimited for the caller to set.
-pub fn size_limit(limits: &Limits, format: Option<TexelFormat>, gradients: bool) -> SizeLimit {
+pub fn size_limit(limits: &Limits, format: Option<TexelFormat>, gradient_bytes: u64) -> SizeLimit {
     let value = format.unwrap_or(TexelFormat::R16).bytes();
-    let gradient = if gradients { GRADIENT_TEXEL_BYTES } else { 0 };
+    let gradient = gradient_bytes;
     let allocation = limits
         .max_allocation_bytes
         .min(limits.device_local_heap_bytes);
@@ -135,5 +146,5 @@ pub fn size_limit(limits: &Limits, format: Option<TexelFormat>, gradients: bool)
 
 /// Refuses a volume whose value texture alone does not fit the device.
 fn fits_device(device: &Device, dims: [u32; 3], format: TexelFormat) -> Result<()> {
-    size_limit(&device.limits, Some(format), false).check(dims)
+    size_limit(&device.limits, Some(format), 0).check(dims)
 }

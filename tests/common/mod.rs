@@ -101,11 +101,8 @@ pub fn against_reference(
     size: (u32, u32),
 ) -> (Frame, f64) {
     let frame = render(gpu, volume, TexelFormat::R32F, scene, camera, size);
-    let rv = voxray::render::reference::ReferenceVolume::new(
-        volume,
-        TexelFormat::R32F,
-        scene.needs_gradient_texture(),
-    );
+    let rv =
+        voxray::render::reference::ReferenceVolume::for_scene(volume, TexelFormat::R32F, scene);
     let expected = voxray::render::reference::render(&rv, scene, camera, size.0, size.1);
     let (err, _) = max_abs_diff(&frame, &expected);
     (frame, err)

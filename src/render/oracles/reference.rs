@@ -9,7 +9,7 @@ use super::cells::{self, VoxelRay};
 use crate::render::camera::{jitter_phase, Camera};
 use crate::render::march::{sample_lattice, MarchParams};
 use crate::render::passes::gradient::{central_difference, relative_spacing};
-use crate::render::scene::{Compositing, Integration, Mode, Scene};
+use crate::render::scene::{Compositing, Gradients, Integration, Mode, Scene};
 use crate::render::texels::{Normalization, TexelFormat};
 use crate::render::transfer::lookup;
 use crate::volume::Volume;
@@ -39,7 +39,23 @@ fn round_f16(v: f64) -> f64 {
 }
 
 impl ReferenceVolume {
-    pub fn new(volume: &Volume, format: TexelFormat, with_gradient: bool) -> ReferenceVolume {
+    /// The values as `format` stores them, without gradients.
+    pub fn new(volume: &Volume, format: TexelFormat) -> ReferenceVolume {
+        ReferenceVolume::build(volume, format, None)
+    }
+
+    /// The values, and the gradient texture `scene` samples (if any) as
+    /// its format stores it: RGBA16F rounded toward zero, RGBA32F exact.
+    pub fn for_scene(volume: &Volume, format: TexelFormat, scene: &Scene) -> ReferenceVolume {
+        let texture = scene.needs_gradient_texture().then_some(scene.gradients);
+        ReferenceVolume::build(volume, format, texture)
+    }
+
+    fn build(volume: &Volume, format: TexelFormat, texture: Option<Gradients>) -> ReferenceVolume {
+        let round = match texture {
+            Some(Gradients::Texture) => round_f16,
+            _ => |v: f64| v,
+        };
         let norm = Normalization::of(volume);
         let values: Vec<f64> = volume
             .data
@@ -48,14 +64,14 @@ impl ReferenceVolume {
             .collect();
         let d = volume.dims.map(|d| d as usize);
         let relative = relative_spacing(volume.spacing);
-        let gradient = with_gradient.then(|| {
+        let gradient = texture.map(|_| {
             let mut out = Vec::with_capacity(values.len());
             for k in 0..d[2] {
                 for j in 0..d[1] {
                     for i in 0..d[0] {
                         let g = central_difference(&values, volume.dims, relative, [i, j, k]);
                         let s = values[(k * d[1] + j) * d[0] + i];
-                        out.push([g[0], g[1], g[2], s].map(round_f16));
+                        out.push([g[0], g[1], g[2], s].map(round));
                     }
                 }
             }
@@ -164,7 +180,7 @@ pub fn render(
         (width, height),
     );
     let correction = (scene.mode == Mode::Composite).then_some(scene.step);
-    let table = scene.tf.bake(correction);
+    let table = scene.tf.bake(correction, scene.tables.tf);
     let tf = |q: f64| lookup(&table, q * p.tf_map[0] + p.tf_map[1]);
     let size = p.extent;
     let shading = scene.shaded();

@@ -14,13 +14,12 @@ use super::upload;
 use super::Tables;
 use crate::error::{Error, Result};
 use crate::render::scene::{Classification, Scene};
-use crate::render::transfer::LUT_SIZE;
 use crate::vk::{
     Buffer, ComputePipeline, DescriptorPool, Device, Format, Image, ImageDesc, ImageLayout,
     ImageUsageFlags, Recorder, Sampled, Sampler, Transition,
 };
 
-/// Entries per axis of the pre-integrated table.
+/// Entries per axis of the pre-integrated table, by default (`TableSizes`).
 pub const PREINT_SIZE: u32 = 256;
 /// Sub-steps of a segment that crosses the whole TF table.
 pub const PREINT_MAX_STEPS: u32 = 512;
@@ -29,9 +28,15 @@ pub const PREINT_MAX_STEPS: u32 = 512;
 /// coordinate map (which fold in the TF, the window and the step). A frame
 /// whose key matches the last one reuses its output.
 pub fn key(which: Classification, table: &[[f64; 4]], tf_map: [f64; 2]) -> u64 {
+    key_sized(which, table, tf_map, 0)
+}
+
+/// [`key`] for an output of `size` entries per axis (the pre-integrated table).
+fn key_sized(which: Classification, table: &[[f64; 4]], tf_map: [f64; 2], size: u32) -> u64 {
     use std::hash::{Hash, Hasher};
     let mut h = std::collections::hash_map::DefaultHasher::new();
     which.hash(&mut h);
+    size.hash(&mut h);
     for v in table.iter().flatten().chain(&tf_map) {
         v.to_bits().hash(&mut h);
     }
@@ -101,6 +106,10 @@ impl ClassifyPass {
     ) -> Result<Pending> {
         let key = match &tables.tf2d {
             Some((baked, _)) => key(scene.classification, baked, tf_map),
+            None if scene.classification == Classification::Preint => {
+                let size = scene.tables.preint;
+                key_sized(scene.classification, &tables.table, tf_map, size)
+            }
             None => key(scene.classification, &tables.table, tf_map),
         };
         if tables.tf2d.is_none() && scene.classification == Classification::Post {
@@ -121,7 +130,7 @@ impl ClassifyPass {
         let (desc, label) = match which {
             Classification::Preint => (
                 ImageDesc::volume(
-                    [PREINT_SIZE, PREINT_SIZE, 2],
+                    [scene.tables.preint, scene.tables.preint, 2],
                     Format::R32G32B32A32_SFLOAT,
                     storage(),
                 ),
@@ -132,7 +141,14 @@ impl ClassifyPass {
                 "pre-classified volume",
             ),
         };
-        // Lavapipe accepts allocations past its heap: check ourselves.
+        // Lavapipe accepts allocations past its heap and its sides: check ourselves.
+        let side = device.limits.max_image_dimension_3d;
+        if desc.extent.iter().any(|&e| e > side) {
+            return Err(Error::DeviceLimit {
+                what: label.into(),
+                detail: format!("{:?} texels, maxImageDimension3D is {side}", desc.extent),
+            });
+        }
         if desc.bytes() > heap_left {
             return Err(Error::DeviceLimit {
                 what: label.into(),
@@ -185,12 +201,13 @@ impl ClassifyPass {
                     preint: image,
                 },
             )?;
+            let size = image.desc.extent[0];
             let push = preint::Push {
-                size: PREINT_SIZE,
-                tf_size: LUT_SIZE as u32,
+                size,
+                tf_size: lut.image.desc.extent[0],
                 max_steps: PREINT_MAX_STEPS,
             };
-            rec.dispatch(pipeline, set, &push, [PREINT_SIZE, PREINT_SIZE, 1])?;
+            rec.dispatch(pipeline, set, &push, [size, size, 1])?;
         } else {
             let pipeline = self.classify.as_ref().ok_or_else(missing)?;
             let bindings = classify::Bindings {
@@ -204,7 +221,7 @@ impl ClassifyPass {
             let push = classify::Push {
                 dims: super::ivec4(dims, 0),
                 tf_map: [x as f32, y as f32, 0.0, 0.0],
-                tf_size: LUT_SIZE as u32,
+                tf_size: lut.image.desc.extent[0],
             };
             rec.dispatch(pipeline, set, &push, dims)?;
         }

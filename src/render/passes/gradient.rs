@@ -1,11 +1,11 @@
 //! The gradient pass (`gradient.comp`): (∇s, s) per voxel into an RGBA16F
-//! volume, block by block: a scene that skips empty bricks gets gradients
+//! volume (RGBA32F: its `gradient_f32` variant), block by block: a scene that skips empty bricks gets gradients
 //! only in the blocks its useful bricks touch (its samples read no others),
 //! and a later scene adds the blocks it needs that are missing.
 
 use std::sync::Arc;
 
-use super::shaders::{gradient, Gradient};
+use super::shaders::{gradient, Gradient, GradientF32};
 use super::shared::GRADIENT_BLOCK;
 use super::OneOff;
 use crate::error::{Error, Result};
@@ -26,12 +26,27 @@ const _: () = assert!(
 /// workgroups every Vulkan device takes per axis.
 const BLOCKS_PER_DISPATCH: usize = 65535;
 
-/// The pass, its pipeline and its output, built on first use.
+/// The pass' pipelines for one shader variant (one storage format): over a
+/// list of blocks, and (a first run wanting every block) over the grid.
+struct Pipelines<S: Shader> {
+    listed: Option<ComputePipeline<S>>,
+    grid: Option<ComputePipeline<S>>,
+}
+
+impl<S: Shader> Default for Pipelines<S> {
+    fn default() -> Self {
+        Pipelines {
+            listed: None,
+            grid: None,
+        }
+    }
+}
+
+/// The pass, its pipelines and its output, built on first use.
 #[derive(Default)]
 pub struct GradientPass {
-    /// Over a list of blocks, and (a first run wanting every block) over the grid.
-    listed: Option<ComputePipeline<Gradient>>,
-    grid: Option<ComputePipeline<Gradient>>,
+    half: Pipelines<Gradient>,
+    full: Pipelines<GradientF32>,
     texture: Option<Image>,
     /// Per GRADIENT_BLOCK³ block of voxels (x fastest): whether the
     /// texture holds its gradients.
@@ -118,7 +133,7 @@ pub fn blocks_wanted(cover: Cover, dims: [u32; 3]) -> Vec<bool> {
 }
 
 impl GradientPass {
-    /// The RGBA16F texture (in GENERAL layout), once built.
+    /// The texture (in GENERAL layout), once built.
     pub fn texture(&self) -> Option<&Image> {
         self.texture.as_ref()
     }
@@ -131,16 +146,24 @@ impl GradientPass {
     }
 
     /// Fills the blocks `cover` reads that the texture lacks (making the
-    /// texture first); `heap_used` is what the device-local heap already
-    /// holds. Returns whether the pass ran now.
+    /// texture in `format` first, or again in another); `heap_used` is what
+    /// the device-local heap already holds. Returns whether the pass ran now.
     pub fn ensure(
         &mut self,
         device: &Arc<Device>,
         value: (&Image, &Sampler),
         (spacing, heap_used): ([f64; 3], u64),
         cover: Cover,
+        format: Format,
     ) -> Result<bool> {
         let dims = value.0.desc.extent;
+        if self
+            .texture
+            .as_ref()
+            .is_some_and(|t| t.desc.format != format)
+        {
+            self.texture = None;
+        }
         if self.texture.is_some() && self.done.iter().all(|&d| d) {
             return Ok(false);
         }
@@ -150,7 +173,7 @@ impl GradientPass {
             // brick face may interpolate, with a weight of rounding error, a
             // texel beyond its brick, which must then be finite.
             let partial = wanted.iter().any(|&w| !w);
-            self.texture = Some(new_texture(device, dims, heap_used, partial)?);
+            self.texture = Some(new_texture(device, (dims, format), heap_used, partial)?);
             self.laid_out = partial;
             self.done = vec![false; wanted.len()];
         }
@@ -168,77 +191,109 @@ impl GradientPass {
                 [x, y, z, 0]
             })
             .collect();
-        self.ms = self.run(device, value, spacing, &origins)?;
-        missing.iter().for_each(|&i| self.done[i] = true);
-        Ok(true)
-    }
-
-    /// Dispatches the pass over `origins` (each block's first voxel) into
-    /// the texture; its GPU ms.
-    fn run(
-        &mut self,
-        device: &Arc<Device>,
-        (value, sampler): (&Image, &Sampler),
-        spacing: [f64; 3],
-        origins: &[[u32; 4]],
-    ) -> Result<f64> {
-        let image = self
+        let texture = self
             .texture
             .as_ref()
             .ok_or_else(|| Error::Internal("gradient texture missing".into()))?;
-        // Every block: the grid, without the list's indirection (about 10%
-        // a voxel on lavapipe); the list binding then holds one block.
-        let every = origins.len() == self.done.len();
-        let list = block_list(device, if every { &origins[..1] } else { origins })?;
-        let slot = if every {
-            &mut self.grid
-        } else {
-            &mut self.listed
+        let target = Target {
+            texture,
+            laid_out: self.laid_out,
+            value,
+            spacing,
         };
-        let spec = gradient::Spec {
-            listed: (!every).into(),
+        let blocks = self.done.len();
+        self.ms = match format {
+            Format::R32G32B32A32_SFLOAT => run(&mut self.full, target, device, &origins, blocks)?,
+            _ => run(&mut self.half, target, device, &origins, blocks)?,
         };
-        let pipeline = super::built(slot, || ComputePipeline::new(device, &spec))?;
-        let one = OneOff::new(device)?;
-        let mut rec = one.begin()?;
-        if self.laid_out {
-            // GENERAL already: the clear, or earlier frames' reads, come first.
-            let compute = PipelineStageFlags::COMPUTE_SHADER | PipelineStageFlags::TRANSFER;
-            let write = AccessFlags::SHADER_WRITE;
-            rec.memory_barrier((compute, AccessFlags::TRANSFER_WRITE), (compute, write));
-        } else {
-            rec.transition(image, Transition::TO_STORAGE_WRITE);
-            self.laid_out = true;
-        }
-        let set = rec.bind(
-            &one.pool,
-            pipeline,
-            gradient::Bindings {
-                value: Sampled::read_only(value, sampler),
-                gradient: image,
-                blocks: &list,
-            },
-        )?;
-        let dims = value.desc.extent;
-        let push = |first: usize| gradient::Push {
-            dims: super::ivec4(dims, 0),
-            spacing: super::vec4(relative_spacing(spacing), 0.0),
-            first: [first as u32, 0, 0, 0],
-        };
-        one.start(&mut rec)?;
-        if every {
-            rec.dispatch(pipeline, set, &push(0), dims)?;
-        } else {
-            for first in (0..origins.len()).step_by(BLOCKS_PER_DISPATCH) {
-                let n = (origins.len() - first).min(BLOCKS_PER_DISPATCH) as u32;
-                let b = GRADIENT_BLOCK;
-                rec.dispatch(pipeline, set, &push(first), [b, b, b * n])?;
-            }
-        }
-        one.stop(&mut rec)?;
-        super::after_compute_writes(&mut rec, false);
-        one.finish(rec)
+        self.laid_out = true;
+        missing.iter().for_each(|&i| self.done[i] = true);
+        Ok(true)
     }
+}
+
+/// Where the pass writes and what it reads: the texture (`laid_out`: in
+/// GENERAL layout already), the value texture, the spacing.
+struct Target<'a> {
+    texture: &'a Image,
+    laid_out: bool,
+    value: (&'a Image, &'a Sampler),
+    spacing: [f64; 3],
+}
+
+/// Dispatches variant `S` over `origins` (each block's first voxel; all
+/// `blocks` of them: the grid) into the texture; its GPU ms.
+fn run<S>(
+    pipelines: &mut Pipelines<S>,
+    target: Target<'_>,
+    device: &Arc<Device>,
+    origins: &[[u32; 4]],
+    blocks: usize,
+) -> Result<f64>
+where
+    S: for<'b> Shader<
+        Push = gradient::Push,
+        Spec = gradient::Spec,
+        Bindings<'b> = gradient::Bindings<'b>,
+    >,
+{
+    let Target {
+        texture: image,
+        laid_out,
+        value: (value, sampler),
+        spacing,
+    } = target;
+    // Every block: the grid, without the list's indirection (about 10%
+    // a voxel on lavapipe); the list binding then holds one block.
+    let every = origins.len() == blocks;
+    let list = block_list(device, if every { &origins[..1] } else { origins })?;
+    let slot = if every {
+        &mut pipelines.grid
+    } else {
+        &mut pipelines.listed
+    };
+    let spec = gradient::Spec {
+        listed: (!every).into(),
+    };
+    let pipeline = super::built(slot, || ComputePipeline::<S>::new(device, &spec))?;
+    let one = OneOff::new(device)?;
+    let mut rec = one.begin()?;
+    if laid_out {
+        // GENERAL already: the clear, or earlier frames' reads, come first.
+        let compute = PipelineStageFlags::COMPUTE_SHADER | PipelineStageFlags::TRANSFER;
+        let write = AccessFlags::SHADER_WRITE;
+        rec.memory_barrier((compute, AccessFlags::TRANSFER_WRITE), (compute, write));
+    } else {
+        rec.transition(image, Transition::TO_STORAGE_WRITE);
+    }
+    let set = rec.bind(
+        &one.pool,
+        pipeline,
+        gradient::Bindings {
+            value: Sampled::read_only(value, sampler),
+            gradient: image,
+            blocks: &list,
+        },
+    )?;
+    let dims = value.desc.extent;
+    let push = |first: usize| gradient::Push {
+        dims: super::ivec4(dims, 0),
+        spacing: super::vec4(relative_spacing(spacing), 0.0),
+        first: [first as u32, 0, 0, 0],
+    };
+    one.start(&mut rec)?;
+    if every {
+        rec.dispatch(pipeline, set, &push(0), dims)?;
+    } else {
+        for first in (0..origins.len()).step_by(BLOCKS_PER_DISPATCH) {
+            let n = (origins.len() - first).min(BLOCKS_PER_DISPATCH) as u32;
+            let b = GRADIENT_BLOCK;
+            rec.dispatch(pipeline, set, &push(first), [b, b, b * n])?;
+        }
+    }
+    one.stop(&mut rec)?;
+    super::after_compute_writes(&mut rec, false);
+    one.finish(rec)
 }
 
 /// The blocks' origins in a storage buffer for the listed dispatch.
@@ -253,18 +308,18 @@ fn block_list(device: &Arc<Device>, origins: &[[u32; 4]]) -> Result<Buffer> {
     Ok(list)
 }
 
-/// The RGBA16F texture over `dims`, refused when it and what the heap
+/// The texture over `dims` in `format`, refused when it and what the heap
 /// holds (`heap_used`) exceed the device-local heap; `cleared` to zero in
 /// GENERAL layout, else left undefined for a pass that writes all of it.
 fn new_texture(
     device: &Arc<Device>,
-    dims: [u32; 3],
+    (dims, format): ([u32; 3], Format),
     heap_used: u64,
     cleared: bool,
 ) -> Result<Image> {
     let desc = ImageDesc::volume(
         dims,
-        Format::R16G16B16A16_SFLOAT,
+        format,
         ImageUsageFlags::STORAGE | ImageUsageFlags::SAMPLED | ImageUsageFlags::TRANSFER_DST,
     );
     // Lavapipe accepts allocations past its heap: check the sum ourselves.

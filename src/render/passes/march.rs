@@ -7,14 +7,12 @@ use std::sync::Arc;
 
 use glam::DVec3;
 
-use super::classify::PREINT_SIZE;
 use super::shaders::{march, March};
 use super::shared;
 use crate::error::Result;
 use crate::render::camera::RayFrame;
 use crate::render::scene::{Compositing, Gradients, Integration, Mode, Sampling, Scene};
 use crate::render::texels::Normalization;
-use crate::render::transfer::LUT_SIZE;
 use crate::vk::{
     AccessFlags, Buffer, BufferUsageFlags, ComputePipeline, DescriptorPool, Device, Format, Image,
     ImageDesc, ImageLayout, ImageUsageFlags, PipelineStageFlags, Recorder, Sampled, Sampler,
@@ -55,7 +53,7 @@ pub fn tf_map(scene: &Scene, norm: &Normalization) -> [f64; 4] {
     } else {
         (norm.span() / width, (norm.lo - d0) / width)
     };
-    let n = LUT_SIZE as f64;
+    let n = f64::from(scene.tables.tf);
     let scale = (n - 1.0) / n;
     [x, y, x * scale, y * scale + 0.5 / n]
 }
@@ -129,6 +127,7 @@ pub struct MarchParams {
     pub region: [DVec3; 2],
     /// A slab across the view: (unit normal, centre, half thickness).
     pub slab: Option<(DVec3, DVec3, f64)>,
+    pub tables: crate::render::scene::TableSizes,
 }
 
 impl MarchParams {
@@ -193,6 +192,7 @@ impl MarchParams {
                     ]
                 }),
             slab: scene.slab.map(|w| (frame.forward(), frame.focus, w / 2.0)),
+            tables: scene.tables,
             slices: match scene.sampling {
                 Sampling::Ray => None,
                 Sampling::ViewSlices => Some((frame.forward(), frame.eye, scene.step * unit)),
@@ -229,7 +229,7 @@ impl MarchParams {
         let f = &self.frame;
         let v4 = |v: DVec3, w: f64| super::vec4(v.to_array(), w);
         let f4 = |v: [f64; 4]| v.map(|x| x as f32);
-        let n = PREINT_SIZE as f64;
+        let n = f64::from(self.tables.preint);
         let (axis, anchor, h) = self.slices.unwrap_or((DVec3::Z, DVec3::ZERO, 1.0));
         march::Params {
             eye: v4(f.eye, 0.0),
@@ -247,7 +247,7 @@ impl MarchParams {
                 self.width,
                 self.height,
                 self.refine_iterations,
-                LUT_SIZE as u32,
+                self.tables.tf,
             ],
             voxel: super::vec4(self.to_voxel, self.gradient_unit),
             grid: [self.grid[0], self.grid[1], self.grid[2], 0],

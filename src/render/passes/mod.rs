@@ -129,7 +129,7 @@ impl Tables {
     pub fn bake(scene: &crate::render::Scene) -> Tables {
         let correction = (scene.mode == crate::render::Mode::Composite).then_some(scene.step);
         Tables {
-            table: scene.tf.bake(correction),
+            table: scene.tf.bake(correction, scene.tables.tf),
             tf2d: scene.tf2d.as_ref().map(|t| (t.bake(scene.step), t.columns)),
         }
     }

@@ -2,7 +2,10 @@
 //! SPIR-V: per `shaders/NAME.comp` a type `Name` implementing
 //! [`crate::vk::Shader`] and a module `name` with its uniform block(s),
 //! `Push`, `Spec` and `Bindings` (fields named as in the GLSL, offsets
-//! asserted against the SPIR-V at compile time).
+//! asserted against the SPIR-V at compile time). A shader's variants
+//! (`// variant NAME: DEFINE` in its source: the file compiled again with
+//! that define) get a type each that shares its module, their interface
+//! checked to differ from the base only in storage image formats.
 #![allow(missing_docs)]
 
 include!(concat!(env!("OUT_DIR"), "/shaders.rs"));

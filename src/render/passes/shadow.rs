@@ -15,7 +15,6 @@ use super::shaders::{shadow, Shadow};
 use super::Tables;
 use crate::error::{Error, Result};
 use crate::render::scene::{Classification, Scene, Shadows};
-use crate::render::transfer::LUT_SIZE;
 use crate::vk::{
     AccessFlags, ComputePipeline, DescriptorPool, Device, Format, Image, ImageDesc,
     ImageUsageFlags, PipelineStageFlags, Recorder, Sampled, Transition,
@@ -63,7 +62,7 @@ fn push(
     axes: [usize; 3],
     step: i32,
     light: &Light,
-    tf_map: [f64; 2],
+    (tf_map, table_len): ([f64; 2], u32),
 ) -> shadow::Push {
     let toward = DVec3::from_array([0, 1, 2].map(|i| light.toward[i] / light.spacing[i]));
     let a = axes[0];
@@ -72,7 +71,7 @@ fn push(
         dims: super::ivec4(dims, slice as i32),
         axes: [a as i32, axes[1] as i32, axes[2] as i32, step],
         toward: super::vec4(toward.to_array(), exponent),
-        tf_map: super::vec4([tf_map[0], tf_map[1], LUT_SIZE as f64], 0.0),
+        tf_map: super::vec4([tf_map[0], tf_map[1], table_len as f64], 0.0),
     }
 }
 
@@ -187,7 +186,14 @@ impl ShadowPass {
         for i in 0..n {
             let slice = if step > 0 { i } else { n - 1 - i };
             let threads = [dims[axes[1]], dims[axes[2]], 1];
-            let push = push(dims, slice, axes, step, &light, tf_map);
+            let push = push(
+                dims,
+                slice,
+                axes,
+                step,
+                &light,
+                (tf_map, lut.desc.extent[0]),
+            );
             rec.dispatch(pipeline, set, &push, threads)?;
             rec.memory_barrier(
                 (

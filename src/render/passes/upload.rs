@@ -167,6 +167,13 @@ pub struct TableImage {
 
 impl TableImage {
     pub fn new(device: &Arc<Device>, len: usize) -> Result<TableImage> {
+        let most = device.limits.max_image_dimension_1d;
+        if len > most as usize {
+            return Err(crate::Error::DeviceLimit {
+                what: "transfer-function table".into(),
+                detail: format!("{len} entries, maxImageDimension1D is {most}"),
+            });
+        }
         let desc = ImageDesc::table(
             len as u32,
             Format::R32G32B32A32_SFLOAT,
@@ -187,7 +194,7 @@ impl TableImage {
     }
 
     /// Writes `table` for the next recorded upload (between submissions);
-    /// it must have the image's length (the shaders are told `LUT_SIZE`).
+    /// it must have the image's length (the shaders are told it).
     pub fn write(&mut self, table: &[[f64; 4]]) -> Result<()> {
         if table.len() != self.len() {
             return Err(crate::Error::Internal(format!(

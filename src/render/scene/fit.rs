@@ -13,7 +13,7 @@ fn shows(scene: &Scene) -> Box<dyn Fn(f32) -> bool + '_> {
     let (lo, hi) = scene.tf.domain();
     match scene.mode {
         Mode::Composite if scene.tf2d.is_none() => {
-            let table = scene.tf.bake(None);
+            let table = scene.tf.bake(None, scene.tables.tf);
             let last = table.len() - 1;
             let opaque = |i: usize| table[i][3] > 0.0;
             let Some(first) = (0..=last).find(|&i| opaque(i)) else {

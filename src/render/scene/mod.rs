@@ -38,6 +38,34 @@ impl Default for Lighting {
     }
 }
 
+/// Entries of the tables a scene bakes: the 1D TF's, and per axis the
+/// pre-integrated segment table's (composite with `preint`). More entries
+/// follow a TF's knots more closely; `voxray sweep --sources` measures what
+/// the defaults cost against tables four times as fine.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct TableSizes {
+    pub tf: u32,
+    pub preint: u32,
+}
+
+impl TableSizes {
+    pub const DEFAULT: TableSizes = TableSizes {
+        tf: transfer::LUT_SIZE as u32,
+        preint: crate::render::passes::classify::PREINT_SIZE,
+    };
+    /// The most entries each may have (the device's image limits may allow fewer).
+    pub const MAX: TableSizes = TableSizes {
+        tf: 65536,
+        preint: 4096,
+    };
+}
+
+impl Default for TableSizes {
+    fn default() -> Self {
+        TableSizes::DEFAULT
+    }
+}
+
 /// Composite's default early-exit opacity. Chosen from the sweep's error
 /// sources (`voxray sweep --sources`): at 0.99 termination cost 2·10⁻³ RMSE on
 /// the head and the chest CT, as much as δ = ½'s step error there; at 0.999
@@ -84,6 +112,8 @@ pub struct Scene {
     pub slab: Option<f64>,
     /// MIP, MinIP, average, distance, iso: sampled every δ, or exact per cell.
     pub integration: Integration,
+    /// Entries of the baked TF and pre-integration tables.
+    pub tables: TableSizes,
 }
 
 impl Scene {
@@ -112,6 +142,7 @@ impl Scene {
             crop: None,
             slab: None,
             integration: Integration::Sampled,
+            tables: TableSizes::DEFAULT,
         }
     }
 
@@ -152,7 +183,7 @@ impl Scene {
     /// Whether the gradient texture (and its pass) is needed: gradients at
     /// samples, from the texture rather than on the fly.
     pub fn needs_gradient_texture(&self) -> bool {
-        self.needs_gradients() && self.gradients == Gradients::Texture
+        self.needs_gradients() && self.gradients != Gradients::OnTheFly
     }
 
     /// Checks the parameters a user can get wrong.
@@ -253,6 +284,14 @@ impl Scene {
                 return Err(Error::Scene(
                     "--gradient-opacity LO,HI needs 0 ≤ LO < HI".into(),
                 ));
+            }
+        }
+        let (t, max) = (self.tables, TableSizes::MAX);
+        for (flag, n, most) in [("tf", t.tf, max.tf), ("preint", t.preint, max.preint)] {
+            if !(2..=most).contains(&n) {
+                return Err(Error::Scene(format!(
+                    "--{flag}-entries {n}: must be in [2, {most}]"
+                )));
             }
         }
         if let Some(d) = l.toward_light {

@@ -83,6 +83,9 @@ named_enum! {
         /// Central differences at each sample: six more value fetches, no
         /// memory, no pass (the seed's trade-off).
         OnTheFly = 1 => "on-the-fly": "central differences per sample (6 more fetches, no memory)",
+        /// The same texture in RGBA32F: exact values and gradients at twice
+        /// the memory (what `voxray sweep --sources` measures RGBA16F against).
+        TextureF32 = 2 => "texture-f32": "precomputed RGBA32F texture (16 bytes/voxel, one pass)",
     }
 }
 

@@ -236,14 +236,15 @@ impl TransferFunction {
         }
     }
 
-    /// The lookup table: `LUT_SIZE` entries spanning `domain()` end to end.
+    /// The lookup table: `entries` (≥ 2) spanning `domain()` end to end.
     /// With `step` (in voxels) the opacity is corrected for that step,
     /// α' = 1 − (1 − α)^step, so the shader needs no `pow` per sample.
-    pub fn bake(&self, step: Option<f64>) -> Vec<[f64; 4]> {
+    pub fn bake(&self, step: Option<f64>, entries: u32) -> Vec<[f64; 4]> {
         let (lo, hi) = self.domain();
-        (0..LUT_SIZE)
+        let last = entries.max(2) - 1;
+        (0..=last)
             .map(|i| {
-                let v = lo + (hi - lo) * i as f64 / (LUT_SIZE - 1) as f64;
+                let v = lo + (hi - lo) * i as f64 / last as f64;
                 let mut c = self.eval(v);
                 if let Some(step) = step {
                     c[3] = 1.0 - (1.0 - c[3].min(1.0)).powf(step);
@@ -282,7 +283,7 @@ mod tests {
             points: vec![cp(5.0, blue), cp(5.0, red)],
         };
         assert_eq!(step.domain(), (5.0, 6.0));
-        let table = step.bake(None);
+        let table = step.bake(None, LUT_SIZE as u32);
         assert_eq!(table[0], blue);
         assert_eq!(table[LUT_SIZE - 1], red);
         assert_eq!(step.eval(4.0), blue);

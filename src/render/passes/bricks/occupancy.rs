@@ -6,7 +6,6 @@ use std::sync::Arc;
 use super::BrickMap;
 use crate::error::Result;
 use crate::render::passes::brick_distance::empty_distance;
-use crate::render::passes::classify::PREINT_SIZE;
 use crate::render::passes::march::MarchParams;
 use crate::render::scene::{Classification, Mode, Scene};
 use crate::vk::{Buffer, BufferUsageFlags, Device};
@@ -94,7 +93,7 @@ impl BrickMap {
                         .map(|[lo, hi]| [lo - (hi - lo) / 6.0, hi + (hi - lo) / 6.0])
                         .collect::<Vec<_>>()
                         .into();
-                    margin += table.len().div_ceil(PREINT_SIZE as usize - 1);
+                    margin += table.len().div_ceil(scene.tables.preint as usize - 1);
                 }
                 // A brick of stored zeros whose neighbours hold only zeros
                 // too, under a table whose first entry is clear, needs no
