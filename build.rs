@@ -296,10 +296,11 @@ fn write_impl(
                 .format
                 .map_or("None".to_string(), |f| format!("Some(ash::vk::Format::{f})"));
             format!(
-                "crate::vk::Slot {{ name: \"{}\", kind: ash::vk::DescriptorType::{}, dimensions: {}, format: {format} }}",
+                "crate::vk::Slot {{ name: \"{}\", kind: ash::vk::DescriptorType::{}, dimensions: {}, arrayed: {}, format: {format} }}",
                 s.glsl,
                 s.kind.vk(),
-                s.dimensions
+                s.dimensions,
+                s.arrayed
             )
         })
         .collect();

@@ -9,7 +9,8 @@ cold process ms, samples, VTK/voxray ratios, geometric means, worst scene).
     python3 benches/suite.py --classification [--out DIR] [--only NAME]
 
 `--classification` is the accuracy suite of pre-integration against
-post-classification instead (no peers, no timing; see `classification`).
+post-classification instead (no peers, no timing; see `classification`),
+on lavapipe unless VK_DRIVER_FILES names another driver.
 
 Needs the peers' venv at $PEERS/venv (../shared/peers/README.md) and a
 release build (cargo build --release). Both renderers read the same raw file

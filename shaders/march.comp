@@ -42,16 +42,17 @@ layout(set = 0, binding = 4) buffer Counters { uint row_counters[]; };
 // per brick, its L∞ distance in bricks to the nearest useful one (0: useful).
 layout(set = 0, binding = 6) readonly buffer Ranges { vec2 brick_range[]; };
 layout(set = 0, binding = 7) readonly buffer Occupancy { uint brick_empty_distance[]; };
-// PRE: the premultiplied RGBA16F volume; PREINT: the segment table as a
-// size x size x 2 volume (each segment, its back-weighted share); TF2D:
-// the 2D TF table, columns x rows x 1; POST:
-// the value texture again, never read.
+// PRE: the premultiplied RGBA16F volume; else the value texture, never read.
 layout(set = 0, binding = 8) uniform sampler3D u_classified;
 // SHADOWS_VOLUME: the light's transmittance per voxel (R32F); else the value texture, never read.
 layout(set = 0, binding = 9) uniform sampler3D u_shadow;
 // The value texels, x fastest (render::passes::voxels), when VOXEL_WORDS > 0;
 // else the row counters, never read.
 layout(set = 0, binding = 10) readonly buffer Voxels { uint voxel_words[]; };
+// PREINT: the segment table, size x size in two layers (each segment, its
+// back-weighted share); TF2D: the 2D TF table, columns x rows, one layer;
+// else a 1 x 1 stand-in, never read.
+layout(set = 0, binding = 11) uniform sampler2DArray u_table;
 
 #include "params.glsl"
 

@@ -4,8 +4,9 @@
 // ray step along which the value runs linearly from u_f to u_b. The baked
 // table already holds one step's opacity, so the segment is integrated as m
 // sub-steps, each with its extinction divided by m (m follows how many table
-// entries the segment crosses). Written as a size x size x 2 volume, so the
-// march reads it through a sampler3D like its other textures: layer 0 the
+// entries the segment crosses). Written as two size x size layers of a 2D
+// array, which the march filters bilinearly (four taps; a 3D texture's
+// trilinear filter took eight): layer 0 the
 // segment's colour and opacity, layer 1 their share weighted by the position
 // s in [0, 1] from front to back, so a lit march can interpolate lighting
 // along the segment: lit = (total - back) lit at the front + back lit at the
@@ -16,7 +17,7 @@
 layout(local_size_x = 8, local_size_y = 8) in;
 
 layout(set = 0, binding = 0) uniform sampler1D u_tf;
-layout(set = 0, binding = 1, rgba32f) uniform writeonly image3D u_preint;
+layout(set = 0, binding = 1, rgba32f) uniform writeonly image2DArray u_preint;
 
 layout(push_constant) uniform Push {
     uint size;       // table entries per axis

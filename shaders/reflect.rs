@@ -98,19 +98,19 @@ impl<'m> Reflection<'m> {
         self.names.get(&target).cloned().unwrap_or_default()
     }
 
-    /// An image binding's dimensionality and, for a storage image, its
-    /// `vk::Format`; (0, None) for buffers.
+    /// An image binding's dimensionality, whether it is arrayed and, for a
+    /// storage image, its `vk::Format`; (0, false, None) for buffers.
     fn image_facts(
         &self,
         kind: Kind,
         def: &Instruction,
         name: &str,
-    ) -> Result<(u8, Option<&'static str>), String> {
+    ) -> Result<(u8, bool, Option<&'static str>), String> {
         use rspirv::spirv::{Dim, ImageFormat as F};
         let image = match kind {
             Kind::CombinedImageSampler => self.def(id(def.operands.first()))?,
             Kind::StorageImage => def,
-            _ => return Ok((0, None)),
+            _ => return Ok((0, false, None)),
         };
         let o = &image.operands;
         let dimensions = match o.get(1) {
@@ -119,8 +119,9 @@ impl<'m> Reflection<'m> {
             Some(Operand::Dim(Dim::Dim3D)) => 3,
             other => return Err(format!("{name}: unsupported image dimension {other:?}")),
         };
+        let arrayed = literal(o.get(3)) == 1;
         if kind == Kind::CombinedImageSampler {
-            return Ok((dimensions, None));
+            return Ok((dimensions, arrayed, None));
         }
         if literal(o.get(5)) != 2 {
             return Err(format!(
@@ -133,7 +134,7 @@ impl<'m> Reflection<'m> {
             Some(Operand::ImageFormat(F::R32f)) => "R32_SFLOAT",
             other => return Err(format!("{name}: unsupported storage format {other:?}")),
         };
-        Ok((dimensions, Some(format)))
+        Ok((dimensions, arrayed, Some(format)))
     }
 
     /// The Rust type of a 32-bit scalar or vector block member, with its size.
@@ -238,6 +239,8 @@ pub struct SlotInfo {
     pub kind: Kind,
     /// An image's dimensionality (1, 2, 3); 0 for buffers.
     pub dimensions: u8,
+    /// Whether the image is an array of 2D layers.
+    pub arrayed: bool,
     /// A storage image's `vk::Format` constant name.
     pub format: Option<&'static str>,
 }
@@ -381,7 +384,7 @@ fn reflect_variable(
             ))
         }
     };
-    let (dimensions, format) = r.image_facts(kind, pointee_def, &r.name(result))?;
+    let (dimensions, arrayed, format) = r.image_facts(kind, pointee_def, &r.name(result))?;
     if r.decorations.get(&(result, Decoration::DescriptorSet)) != Some(&0) {
         return Err(format!("{} is not in descriptor set 0", r.name(result)));
     }
@@ -407,6 +410,7 @@ fn reflect_variable(
         glsl,
         kind,
         dimensions,
+        arrayed,
         format,
     });
     Ok(())

@@ -179,6 +179,52 @@ fn skipping_keeps_what_the_curvature_shift_reveals() {
     common::assert_clean(&log);
 }
 
+/// Skipping's occupancy depends on the pre-integration table's size (how
+/// far its bilinear filter reaches past a brick's values): a renderer that
+/// drew 1024 entries and then 16 matches a fresh one at 16. The field steps
+/// from 0.45 to 0.5 across one voxel (0.75 of 16 entries' 1/15 a step: the
+/// 2D table), the TF is clear up to 0.52. At 16 entries the table's filter
+/// reaches the peak's rise (measured: opacity 4.9e-3); at 1024 its margin,
+/// 0.0012, and the curvature shift's sixth of 0.05 stay below 0.52, so
+/// every brick is empty. With the size missing from the occupancy's key the
+/// reused renderer skipped everything and differed by that 4.9e-3.
+#[test]
+fn occupancy_follows_the_preint_table_size() {
+    let (gpu, log) = common::gpu();
+    let n = 24;
+    let data: Vec<f32> = (0..n * n * n)
+        .map(|i| if i % n < n / 2 { 0.45 } else { 0.5 })
+        .collect();
+    let edge = Volume::new([n as u32; 3], [1.0; 3], voxray::volume::DType::F32, data).unwrap();
+    let tf = tf(
+        r#"{"points": [{"value": 0, "rgba": [0,0,0,0]}, {"value": 0.52, "rgba": [0,0,0,0]}, {"value": 0.56, "rgba": [1,0.5,0.2,0.8]}, {"value": 0.6, "rgba": [0,0,0,0]}, {"value": 1, "rgba": [0,0,0,0]}]}"#,
+    );
+    let camera = Camera {
+        azimuth: 60.0,
+        elevation: 20.0,
+        ..Camera::default()
+    };
+    let scene = |entries: u32| {
+        let mut s = common::scene(Mode::Composite, tf.clone(), 1.0, 0.0, false);
+        s.classification = Classification::Preint;
+        s.brick = voxray::render::Brick::Cubic(4);
+        s.tables.preint = entries;
+        s
+    };
+    let mut reused = Renderer::new(&gpu, &edge, None).unwrap();
+    let (fine, _) = reused.render(&scene(1024), &camera, 48, 48).unwrap();
+    let (after, _) = reused.render(&scene(16), &camera, 48, 48).unwrap();
+    let mut fresh = Renderer::new(&gpu, &edge, None).unwrap();
+    let (coarse, _) = fresh.render(&scene(16), &camera, 48, 48).unwrap();
+    let moved = common::max_frame_diff(&fine, &coarse);
+    assert!(moved > 1e-3, "16 entries change the image by {moved} only");
+    let worst = common::max_frame_diff(&after, &coarse);
+    assert!(worst <= 1e-6, "a reused renderer differs by {worst}");
+    drop((reused, fresh));
+    drop(gpu);
+    common::assert_clean(&log);
+}
+
 /// The failure pre-integration exists for: a TF peak 0.04 wide on a blob
 /// whose value changes by ~0.1 per voxel near the peak's isosurface. At
 /// δ = 2 post-classification samples straddle the peak (rings, gaps);

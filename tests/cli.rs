@@ -600,7 +600,8 @@ fn sweep_sources_separates_the_errors() {
 /// (4096 against 16384; measured 5.6e-2 against 6.9e-6); pre-integration's
 /// table at 16 entries per axis likewise (8.7e-3 against 6.4e-5 at 256).
 /// `gradient-f16` is a row only where the scene reads RGBA16F gradients:
-/// shaded, not `--gradients texture-f32`, not unshaded.
+/// shaded (measured 1.25e-5 on this blob), not `--gradients texture-f32`,
+/// not unshaded.
 #[test]
 fn sweep_sources_separates_tables_and_gradients() {
     let tf = scratch("peak.json");
@@ -663,7 +664,7 @@ fn sweep_sources_separates_tables_and_gradients() {
         &["--classification", "preint", "--preint-entries", "16"],
     );
     assert!(at(&coarse, "preint-table").unwrap() > 100.0 * at(&preint, "preint-table").unwrap());
-    assert!(at(&default, "gradient-f16").unwrap() > 0.0);
+    assert!(at(&default, "gradient-f16").unwrap() > 1e-6);
     for extra in [["--gradients", "texture-f32"], ["--shading", "off"]] {
         let none = rows(extra[1], &extra);
         assert!(at(&none, "gradient-f16").is_none(), "{extra:?}: {none:?}");

@@ -85,7 +85,6 @@ fn command_line_numbers_are_finite_and_in_range() {
         ("--ambient", "1e40"),
         ("--tf-entries", "1"),
         ("--tf-entries", "65537"),
-        ("--preint-entries", "4097"),
     ] {
         let args = [
             "render",
@@ -102,6 +101,21 @@ fn command_line_numbers_are_finite_and_in_range() {
         let stderr = String::from_utf8_lossy(&run.stderr);
         assert!(!run.status.success(), "{flag} {value} accepted");
         assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+        assert!(!out.exists(), "{flag} {value} wrote {o}");
+    }
+    // The tables' sizes, where the scene uses them, each named with its range.
+    for (flag, value, range) in [
+        ("--tf-entries", "1", "[2, 65536]"),
+        ("--preint-entries", "4097", "[2, 4096]"),
+    ] {
+        let args = ["render", "-o", o, "--size", "8x8", "--phantom-size", "8"];
+        let args = [&args[..], &["--classification", "preint", flag, value]].concat();
+        let run = common::voxray(&args);
+        let stderr = String::from_utf8_lossy(&run.stderr);
+        assert!(
+            stderr.contains(&format!("{flag} {value}: must be in {range}")),
+            "{stderr}"
+        );
         assert!(!out.exists(), "{flag} {value} wrote {o}");
     }
     let tf = scratch("t.json");

@@ -104,15 +104,22 @@ fn block_members(src: &str, opening: &str) -> Vec<(String, usize)> {
 }
 
 /// A binding as the GLSL declares it.
-type Declared = (u32, String, DescriptorType, u8, Option<Format>);
+type Declared = (u32, String, DescriptorType, (u8, bool), Option<Format>);
 
-/// An image type's dimensionality (`sampler3D`, `image2D`): 1, 2 or 3.
-fn dimensions(ty: &str) -> u8 {
-    ty.trim_end_matches('D')
+/// An image type's dimensionality (`sampler3D`, `image2D`: 1, 2 or 3) and
+/// whether it is an array (`sampler2DArray`).
+fn dimensions(ty: &str) -> (u8, bool) {
+    let (base, arrayed) = match ty.strip_suffix("Array") {
+        Some(base) => (base, true),
+        None => (ty, false),
+    };
+    let n = base
+        .trim_end_matches('D')
         .chars()
         .last()
         .and_then(|c| c.to_digit(10))
-        .unwrap_or(0) as u8
+        .unwrap_or(0) as u8;
+    (n, arrayed)
 }
 
 /// A storage image's format from its layout qualifier.
@@ -126,7 +133,8 @@ fn storage_format(line: &str) -> Option<Format> {
     })
 }
 
-/// Every `binding = N` declaration: (N, name, kind, image dimensions, storage format).
+/// Every `binding = N` declaration: (N, name, kind, image dimensions and
+/// arrayness, storage format).
 fn bindings(src: &str) -> Vec<Declared> {
     let mut out: Vec<_> = src
         .lines()
@@ -150,8 +158,10 @@ fn bindings(src: &str) -> Vec<Declared> {
                     dimensions(ty),
                     storage_format(line),
                 ),
-                ["uniform", block, ..] => (DescriptorType::UNIFORM_BUFFER, *block, 0, None),
-                ["buffer", block, ..] => (DescriptorType::STORAGE_BUFFER, *block, 0, None),
+                ["uniform", block, ..] => {
+                    (DescriptorType::UNIFORM_BUFFER, *block, (0, false), None)
+                }
+                ["buffer", block, ..] => (DescriptorType::STORAGE_BUFFER, *block, (0, false), None),
                 other => panic!("unread declaration {other:?}"),
             };
             Some((binding, name.to_string(), kind, dims, format))
@@ -192,7 +202,15 @@ fn check_variant<S: Shader>(stem: &str, (name, defines): (&str, &[&str]), push: 
     assert_eq!(S::LOCAL_SIZE, local_size(&src), "{stem}: local size");
     let slots: Vec<_> = (0u32..)
         .zip(S::SLOTS)
-        .map(|(i, s)| (i, s.name.to_string(), s.kind, s.dimensions, s.format))
+        .map(|(i, s)| {
+            (
+                i,
+                s.name.to_string(),
+                s.kind,
+                (s.dimensions, s.arrayed),
+                s.format,
+            )
+        })
         .collect();
     assert_eq!(slots, bindings(&src), "{stem}: bindings");
     let expected_push = if src.contains("push_constant") {

@@ -133,3 +133,26 @@ fn a_downsample_past_a_side_is_a_warning() {
         "{err}"
     );
 }
+
+/// A sweep whose methods include preint uses `--preint-entries` whatever
+/// the scene's own classification; one without refuses it.
+#[test]
+fn sweep_methods_count_as_using_the_preint_table() {
+    let csv = common::scratch_in("silent", "sweep.csv");
+    let run = |methods: &str| {
+        let mut args = vec!["sweep", "-q", "-o", csv.to_str().unwrap(), "--steps", "1"];
+        args.extend_from_slice(&SMALL);
+        args.extend_from_slice(&["--classification", "post", "--preint-entries", "64"]);
+        args.extend_from_slice(&["--methods", methods]);
+        common::voxray(&args)
+    };
+    let used = run("post,preint");
+    assert!(
+        used.status.success(),
+        "{}",
+        String::from_utf8_lossy(&used.stderr)
+    );
+    let unused = run("post");
+    assert_eq!(unused.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&unused.stderr).contains("--preint-entries has no effect"));
+}

@@ -123,7 +123,7 @@ vec4 classify(vec3 p, vec3 to_eye, inout vec4 front) {
         float u = clamp(gv.a * P.tf_map.x + P.tf_map.y, 0.0, 1.0);
         float rows = P.tf2d.w;
         float g = clamp(length(gv.rgb) * P.tf2d.z, 0.0, 1.0) * (rows - 1.0) / rows + 0.5 / rows;
-        vec4 c = textureLod(u_classified, vec3(u * P.tf2d.x + P.tf2d.y, g, 0.5), 0.0);
+        vec4 c = textureLod(u_table, vec3(u * P.tf2d.x + P.tf2d.y, g, 0.0), 0.0);
         return light_straight(c, gv.rgb, to_eye, p);
     }
     return light_straight(tf_sample(gv.a), gv.rgb, to_eye, p);

@@ -61,8 +61,8 @@ vec4 edge_piece(float u, float f) {
 // u is q clamped to [0, 1].
 vec4 table_segment(vec2 q, vec2 u, bool lit, out vec4 back_share) {
     vec2 uv = u * P.preint.x + P.preint.y;
-    vec4 inside = textureLod(u_classified, vec3(uv, 0.25), 0.0);
-    vec4 inside_back = lit ? textureLod(u_classified, vec3(uv, 0.75), 0.0) : vec4(0.0);
+    vec4 inside = textureLod(u_table, vec3(uv, 0.0), 0.0);
+    vec4 inside_back = lit ? textureLod(u_table, vec3(uv, 1.0), 0.0) : vec4(0.0);
     float d = q.y - q.x;
     if (u == q || d == 0.0) {
         back_share = inside_back;

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use crate::render::texels::gradient_texels;
 use crate::render::tf2d::TransferFunction2D;
-use crate::render::{Camera, Gpu, Lighting, Mode, Scene, TableSizes, TexelFormat};
+use crate::render::{Camera, Gpu, Gradients, Lighting, Mode, Scene, TableSizes, TexelFormat};
 use crate::vk::Limits;
 use crate::volume::histogram::Histogram;
 use crate::volume::{Phantom, RawLayout, ReadOptions, SizeLimit, Volume};
@@ -215,9 +215,27 @@ pub fn open_gpu(args: &SceneArgs) -> Result<Gpu> {
 /// Reads the volume (refused from its header when `gpu` cannot hold it)
 /// and resolves the scene.
 pub fn prepare(args: &SceneArgs, gpu: &Gpu, given: &super::Given) -> Result<Prepared> {
+    prepare_within(args, given, size_limit(args, &gpu.limits()))
+}
+
+/// `prepare` for `sweep --sources`, whose renders hold the volume as R32F
+/// beside an RGBA32F gradient texture: that limit, checked before the read.
+pub fn prepare_exact(args: &SceneArgs, gpu: &Gpu, given: &super::Given) -> Result<Prepared> {
+    let exact = SceneArgs {
+        format: Some(TexelFormat::R32F),
+        gradients: match args.gradients {
+            Gradients::Texture => Gradients::TextureF32,
+            other => other,
+        },
+        ..args.clone()
+    };
+    prepare_within(args, given, size_limit(&exact, &gpu.limits()))
+}
+
+fn prepare_within(args: &SceneArgs, given: &super::Given, limit: SizeLimit) -> Result<Prepared> {
     camera(args)?;
     let started = std::time::Instant::now();
-    let (volume, phantom) = load(args, size_limit(args, &gpu.limits()))?;
+    let (volume, phantom) = load(args, limit)?;
     let read_dims = volume.dims;
     let volume = volume.downsample(args.downsample)?;
     let read_ms = started.elapsed().as_secs_f64() * 1e3;

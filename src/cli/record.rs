@@ -6,7 +6,7 @@ use serde_json::json;
 use super::args::Fit;
 use super::defaults::Defaults;
 use super::SceneArgs;
-use crate::render::{Camera, Mode, Scene};
+use crate::render::{Camera, Classification, Mode, Scene};
 
 /// The scene's parameters after defaults, as `--stats` records them: enough
 /// to render the same image again.
@@ -39,6 +39,9 @@ pub(super) fn resolved(
         "gradients": scene.gradients.name(),
         "gradient_opacity": scene.gradient_opacity,
         "classification": scene.classification.name(),
+        "tf_entries": (!tf2d).then_some(scene.tables.tf),
+        "preint_entries": (scene.classification == Classification::Preint)
+            .then_some(scene.tables.preint),
         "compositing": scene.compositing.name(),
         "sampling": scene.sampling.name(),
         "integration": scene.integration.name(),

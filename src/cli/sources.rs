@@ -9,9 +9,10 @@
 //! composite). With `--reference exact` (a phantom's analytic field) the
 //! steps are measured against the trilinear image at `--reference-step`,
 //! and that image against the analytic one is the reconstruction's error,
-//! which no step removes. Nothing is timed (`--repeat` does not apply); the
-//! volume is on the device as R32F and as R16 (and R32F again for RGBA16F
-//! gradients, so no gradient texture is rebuilt per step).
+//! which no step removes. Nothing is timed (`--repeat` does not apply). One
+//! renderer at a time holds the volume: R32F with RGBA32F gradients for the
+//! steps and the sources it can put back, then R16, then R32F with RGBA16F
+//! gradients; the size limit is the first's, checked before the read.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -22,7 +23,8 @@ use super::sweep::reference_frame;
 use super::{sweep_chart, Reference, SweepArgs};
 use crate::render::metrics::ImageError;
 use crate::render::{
-    Frame, Gpu, Gradients, Integration, Mode, Renderer, Scene, TableSizes, TexelFormat,
+    Classification, Frame, Gpu, Gradients, Integration, Mode, Renderer, Scene, TableSizes,
+    TexelFormat,
 };
 
 /// What one source adds at one step (None: a source no step changes).
@@ -55,44 +57,49 @@ fn all_exact(scene: &Scene, step: f64, max_1d: u32) -> Scene {
 }
 
 /// The sources put back one at a time into `all` (see the top of the
-/// file): each one's name and scene, where the user's scene has it.
+/// file) that the exact renderer measures: each one's name and scene, where
+/// the user's scene has it.
 fn put_back(scene: &Scene, all: &Scene) -> Vec<(&'static str, Scene)> {
     let mut out = Vec::new();
-    if scene.mode == Mode::Composite && scene.early_exit < 1.0 {
-        out.push((
+    let mut add = |source, changed: Scene| {
+        if changed != *all {
+            out.push((source, changed));
+        }
+    };
+    if scene.mode == Mode::Composite {
+        add(
             "early-exit",
             Scene {
                 early_exit: scene.early_exit,
                 ..all.clone()
             },
-        ));
+        );
     }
-    if all.tables.tf != scene.tables.tf {
+    if scene.tf2d.is_none() {
         let tables = TableSizes {
             tf: scene.tables.tf,
             ..all.tables
         };
-        out.push((
+        add(
             "tf-table",
             Scene {
                 tables,
                 ..all.clone()
             },
-        ));
+        );
     }
-    let preint = scene.classification == crate::render::Classification::Preint;
-    if preint && all.tables.preint != scene.tables.preint {
+    if scene.classification == Classification::Preint {
         let tables = TableSizes {
             preint: scene.tables.preint,
             ..all.tables
         };
-        out.push((
+        add(
             "preint-table",
             Scene {
                 tables,
                 ..all.clone()
             },
-        ));
+        );
     }
     out
 }
@@ -104,63 +111,99 @@ pub fn run(args: &SweepArgs, given: &super::Given) -> Result<()> {
     if args.scene.integration == Integration::Exact {
         bail!("--sources measures what sampling costs; --integration exact takes no samples");
     }
-    let (gpu, p) = super::sweep::start(args, given)?;
+    let (gpu, p) = super::sweep::start(args, given, true)?;
     let log = gpu.message_log();
     let max_1d = gpu.limits().max_image_dimension_1d;
-    let renderer = |format| Renderer::new(&gpu, &p.volume, Some(format)).context(p.label.clone());
-    let mut exact = renderer(TexelFormat::R32F)?;
-    let mut r16 = renderer(TexelFormat::R16)?;
+    let exact = |step| all_exact(&p.scene, step, max_1d);
     // RGBA16F gradients where the scene reads them from a texture.
     let halves = p.scene.needs_gradient_texture() && p.scene.gradients == Gradients::Texture;
-    let mut half = halves.then(|| renderer(TexelFormat::R32F)).transpose()?;
-    let per_step =
-        2 + put_back(&p.scene, &all_exact(&p.scene, 1.0, max_1d)).len() + halves as usize;
+    let per_step = 2 + put_back(&p.scene, &exact(1.0)).len() + usize::from(halves);
     let bar = super::progress((args.steps.len() * per_step) as u64 + 2, "renders");
-    let exact_scene = all_exact(&p.scene, p.scene.step, max_1d);
-    let mut reference = reference_frame(args, (&p, &exact_scene), &mut exact, &bar)?;
-    bar.inc(1);
-    let (w, h) = p.size;
-    let mut rows = Vec::new();
-    if args.reference == Reference::Exact {
-        // The analytic field's image against the trilinear one's limit: the
-        // reconstruction; the steps are then measured against that limit.
-        let scene = all_exact(&p.scene, args.reference_step, max_1d);
-        let fine = exact.render(&scene, &p.camera, w, h)?.0;
-        rows.push(contribution("reconstruction", None, &fine, &reference)?);
-        reference = fine;
-    }
-    bar.inc(1);
-    for &step in &args.steps {
-        bar.set_message(format!("step {step}"));
-        let all = all_exact(&p.scene, step, max_1d);
-        all.validate()?;
-        let base = exact.render(&all, &p.camera, w, h)?.0;
-        rows.push(contribution("step", Some(step), &base, &reference)?);
-        bar.inc(1);
-        for (source, scene) in put_back(&p.scene, &all) {
-            let image = exact.render(&scene, &p.camera, w, h)?.0;
-            rows.push(contribution(source, Some(step), &image, &base)?);
-            bar.inc(1);
-        }
-        let image = r16.render(&all, &p.camera, w, h)?.0;
-        rows.push(contribution("r16", Some(step), &image, &base)?);
-        bar.inc(1);
-        if let Some(half) = half.as_mut() {
-            let scene = Scene {
-                gradients: Gradients::Texture,
-                ..all.clone()
-            };
-            let image = half.render(&scene, &p.camera, w, h)?.0;
-            rows.push(contribution("gradient-f16", Some(step), &image, &base)?);
-            bar.inc(1);
-        }
+    // One renderer at a time: the device holds one copy of the volume.
+    let renderer = |format| Renderer::new(&gpu, &p.volume, Some(format)).context(p.label.clone());
+    let (mut rows, bases) = exact_pass(args, &p, renderer(TexelFormat::R32F)?, (&exact, &bar))?;
+    let against_bases = |renderer: Renderer, source, change: &dyn Fn(Scene) -> Scene| {
+        measure_against(renderer, (source, change), (&p, &bases), (&exact, &bar))
+    };
+    rows.extend(against_bases(renderer(TexelFormat::R16)?, "r16", &|s| s)?);
+    if halves {
+        let half = |s: Scene| Scene {
+            gradients: Gradients::Texture,
+            ..s
+        };
+        rows.extend(against_bases(
+            renderer(TexelFormat::R32F)?,
+            "gradient-f16",
+            &half,
+        )?);
     }
     bar.finish_and_clear();
-    drop((exact, r16, half));
     drop(gpu);
     Gpu::check_validation(&log)?;
     write(args, &rows, &p.label)?;
     print(&rows, &args.steps)
+}
+
+/// Each step and its base image (every source but the step exact).
+type Bases = Vec<(f64, Frame)>;
+
+/// The renders of the exact renderer: the reference (and, with `--reference
+/// exact`, the reconstruction), and per step the base (the step's own
+/// error) and the sources it puts back. Returns the rows and each step's base.
+fn exact_pass(
+    args: &SweepArgs,
+    p: &super::prepare::Prepared,
+    mut renderer: Renderer,
+    (exact, bar): (&dyn Fn(f64) -> Scene, &indicatif::ProgressBar),
+) -> Result<(Vec<Contribution>, Bases)> {
+    let (w, h) = p.size;
+    let mut reference = reference_frame(args, (p, &exact(p.scene.step)), &mut renderer, bar)?;
+    bar.inc(1);
+    let mut rows = Vec::new();
+    if args.reference == Reference::Exact {
+        // The analytic field's image against the trilinear one's limit: the
+        // reconstruction; the steps are then measured against that limit.
+        let fine = renderer
+            .render(&exact(args.reference_step), &p.camera, w, h)?
+            .0;
+        rows.push(contribution("reconstruction", None, &fine, &reference)?);
+        reference = fine;
+    }
+    bar.inc(1);
+    let mut bases = Vec::new();
+    for &step in &args.steps {
+        bar.set_message(format!("step {step}"));
+        let all = exact(step);
+        all.validate()?;
+        let base = renderer.render(&all, &p.camera, w, h)?.0;
+        rows.push(contribution("step", Some(step), &base, &reference)?);
+        bar.inc(1);
+        for (source, scene) in put_back(&p.scene, &all) {
+            let image = renderer.render(&scene, &p.camera, w, h)?.0;
+            rows.push(contribution(source, Some(step), &image, &base)?);
+            bar.inc(1);
+        }
+        bases.push((step, base));
+    }
+    Ok((rows, bases))
+}
+
+/// `source`: `renderer` at each step's exact scene, changed by `change`,
+/// against that step's base.
+fn measure_against(
+    mut renderer: Renderer,
+    (source, change): (&'static str, &dyn Fn(Scene) -> Scene),
+    (p, bases): (&super::prepare::Prepared, &[(f64, Frame)]),
+    (exact, bar): (&dyn Fn(f64) -> Scene, &indicatif::ProgressBar),
+) -> Result<Vec<Contribution>> {
+    let (w, h) = p.size;
+    let mut rows = Vec::new();
+    for (step, base) in bases {
+        let image = renderer.render(&change(exact(*step)), &p.camera, w, h)?.0;
+        rows.push(contribution(source, Some(*step), &image, base)?);
+        bar.inc(1);
+    }
+    Ok(rows)
 }
 
 fn contribution(

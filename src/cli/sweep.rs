@@ -112,17 +112,23 @@ impl clap::ValueEnum for Method {
 }
 
 /// What a sweep starts from: its outputs checked (against the inputs named,
-/// then the files read), the device and the prepared scene.
+/// then the files read), the device and the prepared scene (`exact`: within
+/// what `--sources`' exact renders hold, `prepare_exact`).
 pub(super) fn start(
     args: &SweepArgs,
     given: &super::Given,
+    exact: bool,
 ) -> Result<(Gpu, super::prepare::Prepared)> {
     let outputs: Vec<&Path> = std::iter::once(args.output.as_path())
         .chain(args.chart.as_deref())
         .collect();
     super::check_outputs(&outputs, &super::inputs(&args.scene))?;
     let gpu = open_gpu(&args.scene)?;
-    let p = prepare(&args.scene, &gpu, given)?;
+    let p = if exact {
+        super::prepare::prepare_exact(&args.scene, &gpu, given)?
+    } else {
+        prepare(&args.scene, &gpu, given)?
+    };
     super::check_outputs(&outputs, &p.volume.files)?;
     p.tell();
     Ok((gpu, p))
@@ -217,7 +223,12 @@ pub fn run(args: &SweepArgs, given: &super::Given) -> Result<()> {
         bail!("--repeat must be at least 1, and --steps and --methods must name something");
     }
     let methods = &args.methods;
-    let (gpu, p) = start(args, given)?;
+    // A preint method uses the pre-integration table whatever the scene's classification.
+    let given = match methods.contains(&Method::Classification(Classification::Preint)) {
+        true => given.without("preint_entries"),
+        false => given.clone(),
+    };
+    let (gpu, p) = start(args, &given, false)?;
     let runs: Vec<(Method, Option<f64>)> = methods
         .iter()
         .flat_map(|&m| m.steps(&args.steps).into_iter().map(move |s| (m, s)))

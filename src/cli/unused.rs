@@ -28,6 +28,11 @@ impl Given {
     pub fn has(&self, id: &str) -> bool {
         self.0.iter().any(|g| g == id)
     }
+
+    /// The same without `id` (an option a caller knows to be used).
+    pub fn without(&self, id: &str) -> Given {
+        Given(self.0.iter().filter(|g| *g != id).cloned().collect())
+    }
 }
 
 /// `--name` of a clap id.

@@ -15,7 +15,7 @@ use super::passes::gradient::{Cover, GradientPass};
 use super::passes::march::{self, MarchParams, MarchPass, Targets};
 use super::passes::shaders;
 use super::passes::shadow::{self, ShadowPass};
-use super::passes::upload::{TableImage, ValueTexture};
+use super::passes::upload::{self, TableImage, ValueTexture};
 use super::passes::voxels::{self, VoxelBuffer};
 use super::passes::Tables;
 use super::scene::{Integration, Scene};
@@ -24,8 +24,8 @@ use super::texels::{gradient_texels, Normalization, TexelFormat};
 use super::transfer::LUT_SIZE;
 use crate::error::{Error, Result};
 use crate::vk::{
-    AccessFlags, Buffer, BufferUsageFlags, DescriptorPool, Device, PipelineStageFlags, QueryPool,
-    Recorder, Sampled, Sampler,
+    AccessFlags, Buffer, BufferUsageFlags, DescriptorPool, Device, Format, Image, ImageDesc,
+    ImageUsageFlags, PipelineStageFlags, QueryPool, Recorder, Sampled, Sampler,
 };
 use crate::volume::Volume;
 
@@ -66,6 +66,8 @@ pub struct Renderer {
     voxels: VoxelBuffer,
     frame: FrameResources,
     sampler: Sampler,
+    /// A 1 × 1 layer bound where no scene reads a 2D table (`u_table`).
+    table_stand_in: Image,
 }
 
 impl Renderer {
@@ -89,6 +91,7 @@ impl Renderer {
         };
         Ok(Renderer {
             sampler: Sampler::new(&device, true)?,
+            table_stand_in: table_stand_in(&device)?,
             device,
             value,
             gradient: GradientPass::default(),
@@ -323,13 +326,17 @@ impl Renderer {
         let gradient = self
             .scene_gradient(scene)
             .map_or(stand_in, |g| Sampled::general(g, sampler));
-        let classified = match self.classify.output() {
-            Some((image, layout)) => Sampled {
-                image,
-                sampler,
-                layout,
-            },
-            None => stand_in,
+        let output = self.classify.output().map(|(image, layout)| Sampled {
+            image,
+            sampler,
+            layout,
+        });
+        // Pre-classified voxels are a volume; a segment or 2D TF table, layers.
+        let table_stand_in = Sampled::read_only(&self.table_stand_in, sampler);
+        let (classified, table) = match output {
+            Some(o) if o.image.desc.arrayed => (stand_in, o),
+            Some(o) => (o, table_stand_in),
+            None => (stand_in, table_stand_in),
         };
         let shadow = self
             .shadow
@@ -350,6 +357,7 @@ impl Renderer {
             classified,
             shadow,
             voxels: self.scene_voxels(scene).unwrap_or(&targets.counters),
+            table,
         }
     }
 
@@ -397,4 +405,20 @@ fn check_size(width: u32, height: u32) -> Result<()> {
         )));
     }
     Ok(())
+}
+
+/// The 2D-array stand-in for `u_table`, uploaded (a descriptor's image must
+/// be in the layout it names even where no code path samples it).
+fn table_stand_in(device: &Arc<Device>) -> Result<Image> {
+    let desc = ImageDesc::layers(
+        [1, 1, 1],
+        Format::R32G32B32A32_SFLOAT,
+        ImageUsageFlags::SAMPLED,
+    );
+    let (image, staging) =
+        upload::staged_image(device, desc, "2D table stand-in", |bytes| bytes.fill(0))?;
+    let mut rec = Recorder::begin(device)?;
+    upload::record_copy(&mut rec, &staging, &image)?;
+    rec.submit()?;
+    Ok(image)
 }

@@ -260,10 +260,7 @@ impl<'a> Recorder<'a> {
     /// Clears all of `image` (in GENERAL layout, made with TRANSFER_DST
     /// usage) to zero: a transfer write.
     pub fn clear_to_zero(&mut self, image: &'a Image) {
-        let range = vk::ImageSubresourceRange::default()
-            .aspect_mask(vk::ImageAspectFlags::COLOR)
-            .level_count(1)
-            .layer_count(1);
+        let range = crate::vk::image::color_range();
         let zero = vk::ClearColorValue { float32: [0.0; 4] };
         // SAFETY: recording state; one colour mip level and layer, which every
         // image here has, in the GENERAL layout the caller promises.
@@ -390,6 +387,11 @@ impl<'a> Recorder<'a> {
 
 fn copy_region(image: &Image) -> vk::BufferImageCopy {
     let e = image.desc.extent;
+    let (depth, layers) = if image.desc.arrayed {
+        (1, e[2])
+    } else {
+        (e[2], 1)
+    };
     vk::BufferImageCopy {
         buffer_offset: 0,
         buffer_row_length: 0,
@@ -398,13 +400,13 @@ fn copy_region(image: &Image) -> vk::BufferImageCopy {
             aspect_mask: vk::ImageAspectFlags::COLOR,
             mip_level: 0,
             base_array_layer: 0,
-            layer_count: 1,
+            layer_count: layers,
         },
         image_offset: vk::Offset3D::default(),
         image_extent: vk::Extent3D {
             width: e[0],
             height: e[1],
-            depth: e[2],
+            depth,
         },
     }
 }

@@ -130,14 +130,18 @@ fn check_bindings<S: Shader>(bindings: &[Binding]) -> Result<()> {
         };
         if let Some(image) = image {
             let format = slot.format.unwrap_or(image.desc.format);
-            if image.desc.dimensions != slot.dimensions || image.desc.format != format {
+            let shape = (image.desc.dimensions, image.desc.arrayed);
+            if shape != (slot.dimensions, slot.arrayed) || image.desc.format != format {
+                let arrayed = |a: bool| if a { " array" } else { "" };
                 return Err(Error::Internal(format!(
-                    "{} binding {i} ({}) is a {}D {:?} image, a {}D {:?} was given",
+                    "{} binding {i} ({}) is a {}D{} {:?} image, a {}D{} {:?} was given",
                     S::NAME,
                     slot.name,
                     slot.dimensions,
+                    arrayed(slot.arrayed),
                     slot.format,
                     image.desc.dimensions,
+                    arrayed(image.desc.arrayed),
                     image.desc.format
                 )));
             }

@@ -1,4 +1,5 @@
-//! Images (1D lookup tables, 2D output, 3D volumes), their views and samplers.
+//! Images (1D lookup tables, 2D output and tables, 2D arrays of tables, 3D
+//! volumes), their views and samplers.
 
 use std::sync::Arc;
 
@@ -8,13 +9,16 @@ use super::device::Device;
 use super::memory::Memory;
 use crate::error::{Error, Result};
 
-/// What an image is; `extent` uses 1 for unused dimensions.
+/// What an image is; `extent` uses 1 for unused dimensions. An `arrayed`
+/// image is 2D with `extent[2]` layers (a `sampler2DArray`: bilinear within
+/// a layer, four taps where a 3D image's trilinear filter takes eight).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct ImageDesc {
     pub extent: [u32; 3],
     pub format: vk::Format,
     pub usage: vk::ImageUsageFlags,
     pub dimensions: u8,
+    pub arrayed: bool,
 }
 
 impl ImageDesc {
@@ -24,6 +28,46 @@ impl ImageDesc {
             format,
             usage,
             dimensions: 3,
+            arrayed: false,
+        }
+    }
+
+    /// `layers` 2D images of `width` × `height`, one arrayed image.
+    pub fn layers(
+        [width, height, layers]: [u32; 3],
+        format: vk::Format,
+        usage: vk::ImageUsageFlags,
+    ) -> Self {
+        ImageDesc {
+            extent: [width, height, layers],
+            format,
+            usage,
+            dimensions: 2,
+            arrayed: true,
+        }
+    }
+
+    /// The Vulkan extent and array layers.
+    fn extent_and_layers(&self) -> (vk::Extent3D, u32) {
+        let [width, height, depth] = self.extent;
+        if self.arrayed {
+            (
+                vk::Extent3D {
+                    width,
+                    height,
+                    depth: 1,
+                },
+                depth,
+            )
+        } else {
+            (
+                vk::Extent3D {
+                    width,
+                    height,
+                    depth,
+                },
+                1,
+            )
         }
     }
 
@@ -33,6 +77,7 @@ impl ImageDesc {
             format,
             usage,
             dimensions: 2,
+            arrayed: false,
         }
     }
 
@@ -42,6 +87,7 @@ impl ImageDesc {
             format,
             usage,
             dimensions: 1,
+            arrayed: false,
         }
     }
 
@@ -64,6 +110,7 @@ impl ImageDesc {
     fn kinds(&self) -> (vk::ImageType, vk::ImageViewType) {
         match self.dimensions {
             1 => (vk::ImageType::TYPE_1D, vk::ImageViewType::TYPE_1D),
+            2 if self.arrayed => (vk::ImageType::TYPE_2D, vk::ImageViewType::TYPE_2D_ARRAY),
             2 => (vk::ImageType::TYPE_2D, vk::ImageViewType::TYPE_2D),
             _ => (vk::ImageType::TYPE_3D, vk::ImageViewType::TYPE_3D),
         }
@@ -101,6 +148,10 @@ impl Image {
         desc: ImageDesc,
         what: &str,
     ) -> Result<Option<Image>> {
+        if desc.arrayed {
+            // Written row by row through one subresource layout: not layers.
+            return Ok(None);
+        }
         let (image_type, _) = desc.kinds();
         // SAFETY: property query on a live physical device.
         let props = unsafe {
@@ -152,7 +203,9 @@ impl Image {
             2 => limits.max_image_dimension_2d,
             _ => limits.max_image_dimension_3d,
         };
-        if let Some(&too_big) = desc.extent.iter().find(|&&e| e > max_dim) {
+        // An arrayed image's layers are within every device's minimum, 256.
+        let sides = if desc.arrayed { 2 } else { 3 };
+        if let Some(&too_big) = desc.extent[..sides].iter().find(|&&e| e > max_dim) {
             return Err(Error::DeviceLimit {
                 what: what.to_string(),
                 detail: format!(
@@ -162,6 +215,7 @@ impl Image {
             });
         }
         let (image_type, view_type) = desc.kinds();
+        let (extent, layers) = desc.extent_and_layers();
         let initial_layout = if tiling == vk::ImageTiling::LINEAR {
             vk::ImageLayout::PREINITIALIZED
         } else {
@@ -170,13 +224,9 @@ impl Image {
         let info = vk::ImageCreateInfo::default()
             .image_type(image_type)
             .format(desc.format)
-            .extent(vk::Extent3D {
-                width: desc.extent[0],
-                height: desc.extent[1],
-                depth: desc.extent[2],
-            })
+            .extent(extent)
             .mip_levels(1)
-            .array_layers(1)
+            .array_layers(layers)
             .samples(vk::SampleCountFlags::TYPE_1)
             .tiling(tiling)
             .usage(desc.usage)
@@ -265,13 +315,14 @@ impl Image {
     }
 }
 
+/// Every layer of the one mip level of a colour image.
 pub(crate) fn color_range() -> vk::ImageSubresourceRange {
     vk::ImageSubresourceRange {
         aspect_mask: vk::ImageAspectFlags::COLOR,
         base_mip_level: 0,
         level_count: 1,
         base_array_layer: 0,
-        layer_count: 1,
+        layer_count: vk::REMAINING_ARRAY_LAYERS,
     }
 }
 

@@ -20,6 +20,8 @@ pub struct Slot {
     pub kind: vk::DescriptorType,
     /// An image's dimensionality (1, 2 or 3); 0 for buffers.
     pub dimensions: u8,
+    /// Whether the image is an array of 2D layers (`sampler2DArray`, `image2DArray`).
+    pub arrayed: bool,
     /// A storage image's format (the GLSL layout qualifier).
     pub format: Option<vk::Format>,
 }

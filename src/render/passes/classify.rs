@@ -21,7 +21,8 @@ use crate::vk::{
 
 /// Entries per axis of the pre-integrated table, by default (`TableSizes`).
 pub const PREINT_SIZE: u32 = 256;
-/// Sub-steps of a segment that crosses the whole TF table.
+/// Sub-steps of a segment that crosses the whole default TF table (one per
+/// 8 entries; a larger table gets as many per entry).
 pub const PREINT_MAX_STEPS: u32 = 512;
 
 /// What a pass' output depends on: the method and the baked table with its
@@ -129,7 +130,7 @@ impl ClassifyPass {
         let which = scene.classification;
         let (desc, label) = match which {
             Classification::Preint => (
-                ImageDesc::volume(
+                ImageDesc::layers(
                     [scene.tables.preint, scene.tables.preint, 2],
                     Format::R32G32B32A32_SFLOAT,
                     storage(),
@@ -141,14 +142,8 @@ impl ClassifyPass {
                 "pre-classified volume",
             ),
         };
-        // Lavapipe accepts allocations past its heap and its sides: check ourselves.
-        let side = device.limits.max_image_dimension_3d;
-        if desc.extent.iter().any(|&e| e > side) {
-            return Err(Error::DeviceLimit {
-                what: label.into(),
-                detail: format!("{:?} texels, maxImageDimension3D is {side}", desc.extent),
-            });
-        }
+        // Lavapipe accepts allocations past its heap: check ourselves (and
+        // `Image::new` its sides).
         if desc.bytes() > heap_left {
             return Err(Error::DeviceLimit {
                 what: label.into(),
@@ -205,7 +200,7 @@ impl ClassifyPass {
             let push = preint::Push {
                 size,
                 tf_size: lut.image.desc.extent[0],
-                max_steps: PREINT_MAX_STEPS,
+                max_steps: PREINT_MAX_STEPS.max(lut.image.desc.extent[0] / 8),
             };
             rec.dispatch(pipeline, set, &push, [size, size, 1])?;
         } else {
@@ -230,9 +225,9 @@ impl ClassifyPass {
     }
 }
 
-/// The 2D TF's baked table as a columns × rows × 1 RGBA32F image, staged.
+/// The 2D TF's baked table as one columns × rows RGBA32F layer, staged.
 fn tf2d_table(device: &Arc<Device>, baked: &[[f64; 4]], size: [u32; 2]) -> Result<(Image, Buffer)> {
-    let desc = ImageDesc::volume(
+    let desc = ImageDesc::layers(
         [size[0], size[1], 1],
         Format::R32G32B32A32_SFLOAT,
         ImageUsageFlags::SAMPLED,

@@ -11,8 +11,8 @@ use super::OneOff;
 use crate::error::{Error, Result};
 use crate::vk::Shader;
 use crate::vk::{
-    AccessFlags, Buffer, BufferUsageFlags, ComputePipeline, Device, Format, Image, ImageDesc,
-    ImageUsageFlags, PipelineStageFlags, Recorder, Sampled, Sampler, Transition,
+    AccessFlags, Buffer, BufferUsageFlags, ComputePipeline, Device, Format, FormatFeatureFlags,
+    Image, ImageDesc, ImageUsageFlags, PipelineStageFlags, Recorder, Sampled, Sampler, Transition,
 };
 
 // A listed dispatch runs one workgroup a block.
@@ -204,7 +204,12 @@ impl GradientPass {
         let blocks = self.done.len();
         self.ms = match format {
             Format::R32G32B32A32_SFLOAT => run(&mut self.full, target, device, &origins, blocks)?,
-            _ => run(&mut self.half, target, device, &origins, blocks)?,
+            Format::R16G16B16A16_SFLOAT => run(&mut self.half, target, device, &origins, blocks)?,
+            other => {
+                return Err(Error::Internal(format!(
+                    "no gradient pass writes {other:?}"
+                )))
+            }
         };
         self.laid_out = true;
         missing.iter().for_each(|&i| self.done[i] = true);
@@ -322,6 +327,15 @@ fn new_texture(
         format,
         ImageUsageFlags::STORAGE | ImageUsageFlags::SAMPLED | ImageUsageFlags::TRANSFER_DST,
     );
+    // Linear filtering and storage of RGBA16F are every device's; of RGBA32F, optional.
+    let needed =
+        FormatFeatureFlags::SAMPLED_IMAGE_FILTER_LINEAR | FormatFeatureFlags::STORAGE_IMAGE;
+    if !device.format_features(format).contains(needed) {
+        return Err(Error::Unsupported(format!(
+            "{} cannot store and filter {format:?} gradients; use --gradients texture",
+            device.name()
+        )));
+    }
     // Lavapipe accepts allocations past its heap: check the sum ourselves.
     let heap = device.limits.device_local_heap_bytes;
     let total = heap_used + desc.bytes();
@@ -330,7 +344,7 @@ fn new_texture(
             what: "gradient texture".into(),
             detail: format!(
                 "value + gradient textures need {total} bytes, the device-local heap holds {heap}; \
-                 try --gradients on-the-fly, --shading off or --format r16"
+                 try --gradients on-the-fly (or texture, not texture-f32), --shading off or --format r16"
             ),
         });
     }

@@ -375,6 +375,7 @@ pub struct Inputs<'a> {
     pub classified: Sampled<'a>,
     pub shadow: Sampled<'a>,
     pub voxels: &'a Buffer,
+    pub table: Sampled<'a>,
 }
 
 /// The march pipelines, one per specialisation, built as scenes ask.
@@ -415,6 +416,7 @@ impl MarchPass {
             classified: i.classified,
             shadow: i.shadow,
             voxels: i.voxels,
+            table: i.table,
         };
         let set = rec.bind(pool, pipeline, bindings)?;
         let (w, h) = i.targets.size();

@@ -167,13 +167,6 @@ pub struct TableImage {
 
 impl TableImage {
     pub fn new(device: &Arc<Device>, len: usize) -> Result<TableImage> {
-        let most = device.limits.max_image_dimension_1d;
-        if len > most as usize {
-            return Err(crate::Error::DeviceLimit {
-                what: "transfer-function table".into(),
-                detail: format!("{len} entries, maxImageDimension1D is {most}"),
-            });
-        }
         let desc = ImageDesc::table(
             len as u32,
             Format::R32G32B32A32_SFLOAT,

@@ -57,7 +57,7 @@ named_enum! {
         Pre = shared::CLASSIFY_PRE => "pre": "classify voxels, interpolate colours (RGBA16F volume)",
         /// Pre-integrated segments between consecutive samples (Engel et al.):
         /// a narrow TF peak between two samples is not missed.
-        Preint = shared::CLASSIFY_PREINT => "preint": "pre-integrated segments between samples (256²×2 table)",
+        Preint = shared::CLASSIFY_PREINT => "preint": "pre-integrated segments between samples (a 2D table, --preint-entries per axis)",
     }
 }
 

@@ -14,7 +14,7 @@ impl BrickMap {
     /// Makes this scene's occupancy buffer, each brick's distance to the
     /// nearest useful one (0: useful; see [`empty_distance`]; a 2D TF counts
     /// each value at its most opaque gradient), unless the last scene's key
-    /// (mode, classification, step, tables and their maps) was the same.
+    /// (mode, classification, step, tables, their sizes and maps) was the same.
     pub fn prepare_occupancy(
         &mut self,
         device: &Arc<Device>,
@@ -146,6 +146,8 @@ fn occupancy_key(
         ),
     };
     tables.hash(&mut h);
+    // The pre-integration table's size sets preint's margin.
+    scene.tables.hash(&mut h);
     scene.mode.hash(&mut h);
     [scene.step, params.surface[0]]
         .map(f64::to_bits)
