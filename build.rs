@@ -28,6 +28,9 @@ mod shared;
 #[path = "shaders/reflect.rs"]
 mod reflect;
 
+#[path = "shaders/variants.rs"]
+mod variants;
+
 use reflect::{Field, Interface, Kind, SlotInfo};
 
 /// `shared.glsl`: every shared constant as a GLSL constant.
@@ -322,66 +325,6 @@ fn write_impl(
     let _ = writeln!(m, "}}");
 }
 
-/// The variants a shader asks for, one line each: `// variant NAME: DEFINE`
-/// compiles it again with `#define DEFINE` as `NAME`.
-fn variants(text: &str) -> Vec<(String, String)> {
-    text.lines()
-        .filter_map(|l| l.strip_prefix("// variant "))
-        .filter_map(|l| l.split_once(':'))
-        .map(|(name, define)| (name.trim().to_string(), define.trim().to_string()))
-        .collect()
-}
-
-/// Variant `name` of `stem`, whose interface is `base`'s but for its
-/// storage images' formats (else an error): a type of its own (its SPIR-V,
-/// its slots) sharing the base's structs.
-fn generate_variant(
-    stem: &str,
-    name: &str,
-    base: &Interface,
-    mut variant: Interface,
-) -> Result<String, String> {
-    let formats: Vec<_> = variant.slots.iter().map(|s| s.format).collect();
-    for (v, b) in variant.slots.iter_mut().zip(&base.slots) {
-        v.format = b.format;
-    }
-    if variant != *base {
-        return Err(format!(
-            "shaders/{stem}.comp: variant {name} changes more than storage formats"
-        ));
-    }
-    for (v, f) in variant.slots.iter_mut().zip(formats) {
-        v.format = f;
-    }
-    let local = base.local_size.unwrap_or([1, 1, 1]);
-    let push = if base.push.is_some() {
-        format!("{stem}::Push")
-    } else {
-        "()".into()
-    };
-    let spec = if base.spec.is_empty() {
-        "()".into()
-    } else {
-        format!("{stem}::Spec")
-    };
-    let ty = type_name(name);
-    let mut m = String::new();
-    let _ = writeln!(
-        m,
-        "/// `shaders/{stem}.comp` compiled as `{name}`: its interface but for storage formats."
-    );
-    let _ = writeln!(m, "pub struct {ty};");
-    write_impl(
-        &mut m,
-        &ty,
-        name,
-        &variant.slots,
-        local,
-        [&push, &spec, stem],
-    );
-    Ok(m)
-}
-
 /// `path` and its variants compiled into OUT_DIR, and their Rust side.
 fn build_shader(
     compiler: &Compiler,
@@ -403,9 +346,9 @@ fn build_shader(
     let base = build(&stem, &[])?;
     let mut code = generate(&stem, &base)?;
     let text = fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    for (name, define) in variants(&text) {
+    for (name, define) in variants::listed(&text) {
         let variant = build(&name, &[(define.as_str(), None)])?;
-        code.push_str(&generate_variant(&stem, &name, &base, variant)?);
+        code.push_str(&variants::generate(&stem, &name, &base, variant)?);
     }
     Ok(code)
 }
