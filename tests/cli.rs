@@ -533,6 +533,28 @@ fn sweep_writes_csv_and_chart() {
     }
 }
 
+/// `voxray sweep … --sources` with `args` (its CSV output added): the rows
+/// as (source, step, RMSE).
+fn sources_rows(args: &[&str], csv: &std::path::Path) -> Vec<(String, String, f64)> {
+    let mut all = vec!["sweep", "--sources", "-q", "-o", csv.to_str().unwrap()];
+    all.extend_from_slice(args);
+    let run = voxray(&all);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    std::fs::read_to_string(csv)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            (f[0].to_string(), f[1].to_string(), f[2].parse().unwrap())
+        })
+        .collect()
+}
+
 /// `sweep --sources` separates what the step costs from what early
 /// termination, R16 texels and reconstruction add: at --early-exit 0.99 the
 /// blob's termination error (its bound, 1 − A, is 10× the default's) is
@@ -540,10 +562,9 @@ fn sweep_writes_csv_and_chart() {
 /// δ, and the reconstruction is one step-independent row.
 #[test]
 fn sweep_sources_separates_the_errors() {
-    let rows = |early_exit: &str| -> Vec<(String, String, f64)> {
+    let rows = |early_exit: &str| {
         let csv = scratch(&format!("sources_{early_exit}.csv"));
-        let run = voxray(&[
-            "sweep",
+        let args = [
             "--phantom",
             "blob",
             "--phantom-size",
@@ -554,27 +575,10 @@ fn sweep_sources_separates_the_errors() {
             "0.25,1,4",
             "--reference",
             "exact",
-            "--sources",
             "--early-exit",
             early_exit,
-            "-q",
-            "-o",
-            csv.to_str().unwrap(),
-        ]);
-        assert!(
-            run.status.success(),
-            "{}",
-            String::from_utf8_lossy(&run.stderr)
-        );
-        std::fs::read_to_string(&csv)
-            .unwrap()
-            .lines()
-            .skip(1)
-            .map(|l| {
-                let f: Vec<&str> = l.split(',').collect();
-                (f[0].to_string(), f[1].to_string(), f[2].parse().unwrap())
-            })
-            .collect()
+        ];
+        sources_rows(&args, &csv)
     };
     let at = |rows: &[(String, String, f64)], source: &str, step: &str| {
         rows.iter()
@@ -610,11 +614,9 @@ fn sweep_sources_separates_tables_and_gradients() {
         r#"{"points": [{"value": 0, "rgba": [0,0,0,0]}, {"value": 0.45, "rgba": [0,0,0,0]}, {"value": 0.5, "rgba": [1,0.8,0.5,0.6]}, {"value": 0.55, "rgba": [0,0,0,0]}, {"value": 1, "rgba": [0,0,0,0]}]}"#,
     )
     .unwrap();
-    let rows = |name: &str, extra: &[&str]| -> Vec<(String, f64)> {
+    let rows = |name: &str, extra: &[&str]| {
         let csv = scratch(&format!("tables_{name}.csv"));
-        let tf = tf.to_str().unwrap();
         let mut args = vec![
-            "sweep",
             "--phantom",
             "blob",
             "--phantom-size",
@@ -626,31 +628,14 @@ fn sweep_sources_separates_tables_and_gradients() {
             "--reference",
             "exact",
             "--tf",
-            tf,
-            "--sources",
-            "-q",
-            "-o",
+            tf.to_str().unwrap(),
         ];
-        args.push(csv.to_str().unwrap());
         args.extend(extra);
-        let run = voxray(&args);
-        assert!(
-            run.status.success(),
-            "{}",
-            String::from_utf8_lossy(&run.stderr)
-        );
-        std::fs::read_to_string(&csv)
-            .unwrap()
-            .lines()
-            .skip(1)
-            .map(|l| {
-                let f: Vec<&str> = l.split(',').collect();
-                (f[0].to_string(), f[2].parse().unwrap())
-            })
-            .collect()
+        sources_rows(&args, &csv)
     };
-    let at =
-        |rows: &[(String, f64)], source: &str| rows.iter().find(|r| r.0 == source).map(|r| r.1);
+    let at = |rows: &[(String, String, f64)], source: &str| {
+        rows.iter().find(|r| r.0 == source).map(|r| r.2)
+    };
     let default = rows("default", &[]);
     let coarse = rows("coarse", &["--tf-entries", "16"]);
     assert!(at(&coarse, "tf-table").unwrap() > 100.0 * at(&default, "tf-table").unwrap());

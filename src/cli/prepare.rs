@@ -6,7 +6,7 @@ use std::path::Path;
 
 use crate::render::texels::gradient_texels;
 use crate::render::tf2d::TransferFunction2D;
-use crate::render::{Camera, Gpu, Gradients, Lighting, Mode, Scene, TableSizes, TexelFormat};
+use crate::render::{Camera, Gpu, Lighting, Mode, Scene, TableSizes, TexelFormat};
 use crate::vk::Limits;
 use crate::volume::histogram::Histogram;
 use crate::volume::{Phantom, RawLayout, ReadOptions, SizeLimit, Volume};
@@ -223,10 +223,7 @@ pub fn prepare(args: &SceneArgs, gpu: &Gpu, given: &super::Given) -> Result<Prep
 pub fn prepare_exact(args: &SceneArgs, gpu: &Gpu, given: &super::Given) -> Result<Prepared> {
     let exact = SceneArgs {
         format: Some(TexelFormat::R32F),
-        gradients: match args.gradients {
-            Gradients::Texture => Gradients::TextureF32,
-            other => other,
-        },
+        gradients: args.gradients.exact(),
         ..args.clone()
     };
     prepare_within(args, given, size_limit(&exact, &gpu.limits()))

@@ -43,14 +43,10 @@ fn all_exact(scene: &Scene, step: f64, max_1d: u32) -> Scene {
         tf: (4 * scene.tables.tf).min(TableSizes::MAX.tf).min(max_1d),
         preint: (4 * scene.tables.preint).min(TableSizes::MAX.preint),
     };
-    let gradients = match scene.gradients {
-        Gradients::Texture => Gradients::TextureF32,
-        other => other,
-    };
     Scene {
         step,
         early_exit: 1.0,
-        gradients,
+        gradients: scene.gradients.exact(),
         tables: fine,
         ..scene.clone()
     }

@@ -89,6 +89,16 @@ named_enum! {
     }
 }
 
+impl Gradients {
+    /// The same source without rounding: RGBA32F for the RGBA16F texture.
+    pub fn exact(self) -> Gradients {
+        match self {
+            Gradients::Texture => Gradients::TextureF32,
+            other => other,
+        }
+    }
+}
+
 named_enum! {
     /// Volumetric shadows from the light (composite).
     #[derive(Default)]
