@@ -180,7 +180,8 @@ def run_voxray(volume, scene, tf, repeat, out_dir):
     timed([str(VOXRAY), "bench", *args, "--steps", "0.5", "--repeat", str(repeat), "-q",
            "--json", str(bench)], env)
     rows = json.loads(bench.read_text())
-    row = next(r for r in rows if r["skip"] == (scene[1] != "mip"))
+    # The warm frame of what `render` chose (--skip auto).
+    row = next(r for r in rows if r["skip"] == stats["skip"])
     return {"warm_ms": row["median_wall_ms"], "cold_ms": stats["process"]["wall_ms"],
             "process_ms": process_ms, "samples": row["samples"],
             "phases": {k: round(v, 1) for k, v in stats["process"].items()},

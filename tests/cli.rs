@@ -655,3 +655,39 @@ fn sweep_sources_separates_tables_and_gradients() {
         assert!(at(&none, "gradient-f16").is_none(), "{extra:?}: {none:?}");
     }
 }
+
+/// `--skip auto` walks the brick map for MIP and MinIP from 2^20 voxels on
+/// (below, a ray crosses too few bricks to repay the walk), never for the
+/// mean (a DRR's air is its minimum), always for composite: 101³ voxels lie
+/// just below the threshold, 102³ just above.
+#[test]
+fn skip_auto_follows_the_mode_and_the_volume_size() {
+    let out = scratch("skip_auto.png");
+    for (mode, side, skips) in [
+        ("mip", "101", false),
+        ("mip", "102", true),
+        ("minip", "101", false),
+        ("minip", "102", true),
+        ("average", "102", false),
+        ("composite", "8", true),
+    ] {
+        let o = voxray(&[
+            "render",
+            "--phantom",
+            "blob",
+            "--phantom-size",
+            side,
+            "--mode",
+            mode,
+            "--size",
+            "4x4",
+            "-q",
+            "--stats",
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let stats: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(stats["skip"], skips, "{mode} at {side}³");
+    }
+}

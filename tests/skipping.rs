@@ -143,6 +143,74 @@ fn world_cubic_bricks_are_exact_and_tighter_on_anisotropic_grids() {
     );
 }
 
+/// Skipping MIP and MinIP take a ray's bricks by bound, highest (lowest)
+/// first, and stop once none left can change the running value. Along a
+/// ramp rising with z, seen along z, the last of 8 bricks holds the maximum:
+/// taken first, it leaves every other brick out, so a MIP ray takes about
+/// 1/8 of its samples (measured 0.117; front to back it would take them all:
+/// each brick raises the maximum). MinIP finds its minimum in the first
+/// brick either way (0.133).
+#[test]
+fn mip_takes_the_brick_with_the_highest_bound_first() {
+    let n = 64u32;
+    let data: Vec<f32> = (0..n * n * n).map(|i| (i / (n * n)) as f32).collect();
+    let volume = Volume::new([n; 3], [1.0; 3], voxray::volume::DType::F32, data).unwrap();
+    let (gpu, log) = common::gpu();
+    let mut renderer = Renderer::new(&gpu, &volume, None).unwrap();
+    for mode in [Mode::Mip, Mode::Minip] {
+        let mut scene = common::scene(mode, TransferFunction::gray(0.0, 63.0), 0.5, 0.0, false);
+        scene.skip = false;
+        let (off, off_stats) = renderer.render(&scene, &common::view_z(), n, n).unwrap();
+        scene.skip = true;
+        let (on, on_stats) = renderer.render(&scene, &common::view_z(), n, n).unwrap();
+        assert!(common::max_frame_diff(&off, &on) <= 1e-6, "{mode:?}");
+        let share = on_stats.samples as f64 / off_stats.samples as f64;
+        assert!(share < 0.2, "{mode:?}: {share} of the samples taken");
+    }
+    drop(renderer);
+    drop(gpu);
+    common::assert_clean(&log);
+}
+
+/// On noise no sample reaches its brick's maximum, so a MIP ray keeps more
+/// bricks than one pass holds (8) and walks again from where the last pass
+/// stopped: more brick steps than the mean's single walk (measured 2.25×), and
+/// the same image as without skipping.
+#[test]
+fn mip_on_noise_walks_in_passes_and_stays_exact() {
+    let n = 40u32;
+    let data: Vec<f32> = (0..n * n * n)
+        .map(|i| (i.wrapping_mul(2654435761) >> 8) as f32 / 16777216.0)
+        .collect();
+    let volume = Volume::new([n; 3], [1.0; 3], voxray::volume::DType::F32, data).unwrap();
+    compare(&volume, Brick::Cubic(4), 40);
+    let (gpu, log) = common::gpu();
+    let mut renderer = Renderer::new(&gpu, &volume, None).unwrap();
+    let camera = Camera {
+        azimuth: 35.0,
+        elevation: 25.0,
+        zoom: 1.4,
+        ..Camera::default()
+    };
+    let mut visited = Vec::new();
+    for mode in [Mode::Average, Mode::Mip] {
+        let mut scene = common::scene(mode, TransferFunction::gray(0.0, 1.0), 0.5, 0.0, false);
+        scene.brick = Brick::Cubic(4);
+        scene.skip = true;
+        let (_, stats) = renderer.render(&scene, &camera, 40, 40).unwrap();
+        visited.push(stats.bricks_visited as f64);
+    }
+    assert!(
+        visited[1] > 1.5 * visited[0],
+        "MIP walked {} brick steps, the mean {}: one pass",
+        visited[1],
+        visited[0]
+    );
+    drop(renderer);
+    drop(gpu);
+    common::assert_clean(&log);
+}
+
 /// The sparse table answers every range like a scan would.
 #[test]
 fn range_max_matches_a_scan() {

@@ -25,14 +25,15 @@ void brick_walk_begin(vec3 origin, vec3 dir) {
 // marcher's brick_distance, given its running value r; 0 when it can change
 // the result) and the return value the first sample past the bricks it
 // vouches for: the brick itself when useful, else the whole cube of bricks
-// within distance − 1 of it, all empty. Branch-free: a cube of radius 0 is
-// the brick.
-uint brick_span(float t0, float dt, uint k, uint n, float r, out uint distance) {
+// within distance − 1 of it, all empty (`brick`: the brick's index).
+// Branch-free: a cube of radius 0 is the brick.
+uint brick_span(float t0, float dt, uint k, uint n, float r, out uint distance, out uint brick) {
     vec3 edge = P.brick_edge.xyz;
     ivec3 grid = ivec3(P.grid.xyz);
     vec3 p = g_o_vox + (t0 + (float(k) + g_phase) * dt) * g_d_vox;
     ivec3 b = clamp(ivec3(floor((p - 0.5) / edge)), ivec3(0), grid - 1);
-    distance = brick_distance(uint((b.z * grid.y + b.y) * grid.x + b.x), r);
+    brick = uint((b.z * grid.y + b.y) * grid.x + b.x);
+    distance = brick_distance(brick, r);
     float radius = float(max(distance, 1u) - 1u);
     vec3 cube_exit = vec3(b) + g_exit_side * (2.0 * radius + 1.0) - radius;
     vec3 t_planes = (cube_exit * edge + 0.5 - g_o_vox) * g_inv_d_vox;
@@ -49,7 +50,8 @@ uint next_useful_span(float t0, float dt, uint k, uint n, float r, out uint end)
     end = k;
     while (k < n) {
         uint distance;
-        end = brick_span(t0, dt, k, n, r, distance);
+        uint brick;
+        end = brick_span(t0, dt, k, n, r, distance, brick);
         if (distance == 0u) {
             break;
         }

@@ -227,7 +227,8 @@ vec4 march_composite(vec3 origin, vec3 dir, vec2 span, float t0, float dt, uint 
             uint spans = 0u;
             while (walked < n) {
                 uint distance;
-                uint e = brick_span(t0, dt, walked, n, 0.0, distance);
+                uint brick;
+                uint e = brick_span(t0, dt, walked, n, 0.0, distance, brick);
                 if (distance != 0u) {
                     g_bricks_skipped += 1u;
                 } else if (spans > 0u && span_end[spans - 1u] == walked) {
