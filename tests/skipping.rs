@@ -145,40 +145,53 @@ fn world_cubic_bricks_are_exact_and_tighter_on_anisotropic_grids() {
 
 /// Skipping MIP and MinIP take a ray's bricks by bound, highest (lowest)
 /// first, and stop once none left can change the running value. Along a
-/// ramp rising with z, seen along z, the last of 8 bricks holds the maximum:
-/// taken first, it leaves every other brick out, so a MIP ray takes about
-/// 1/8 of its samples (measured 0.117; front to back it would take them all:
-/// each brick raises the maximum). MinIP finds its minimum in the first
-/// brick either way (0.133).
+/// ramp rising with z, seen from −z (values rising away from the eye), the
+/// last of 8 bricks holds the maximum: taken first, it leaves every other
+/// brick out, so a MIP ray takes about 1/8 of its samples (measured 0.117;
+/// front to back it would take them all: each brick raises the maximum).
+/// MinIP, seen from +z, finds its minimum in the farthest brick the same way
+/// (0.133). Either way 7 bricks of 8 are left out.
 #[test]
 fn mip_takes_the_brick_with_the_highest_bound_first() {
+    use voxray::render::ViewAxis;
     let n = 64u32;
     let data: Vec<f32> = (0..n * n * n).map(|i| (i / (n * n)) as f32).collect();
     let volume = Volume::new([n; 3], [1.0; 3], voxray::volume::DType::F32, data).unwrap();
     let (gpu, log) = common::gpu();
     let mut renderer = Renderer::new(&gpu, &volume, None).unwrap();
-    for mode in [Mode::Mip, Mode::Minip] {
+    for (mode, view) in [(Mode::Mip, ViewAxis::NegZ), (Mode::Minip, ViewAxis::Z)] {
+        let camera = Camera {
+            view: Some(view),
+            ..Camera::default()
+        };
         let mut scene = common::scene(mode, TransferFunction::gray(0.0, 63.0), 0.5, 0.0, false);
         scene.skip = false;
-        let (off, off_stats) = renderer.render(&scene, &common::view_z(), n, n).unwrap();
+        let (off, off_stats) = renderer.render(&scene, &camera, n, n).unwrap();
         scene.skip = true;
-        let (on, on_stats) = renderer.render(&scene, &common::view_z(), n, n).unwrap();
+        let (on, on_stats) = renderer.render(&scene, &camera, n, n).unwrap();
         assert!(common::max_frame_diff(&off, &on) <= 1e-6, "{mode:?}");
         let share = on_stats.samples as f64 / off_stats.samples as f64;
         assert!(share < 0.2, "{mode:?}: {share} of the samples taken");
+        assert_eq!(
+            on_stats.bricks_skipped,
+            7 * (n * n) as u64,
+            "{mode:?}: 7 of 8 left out"
+        );
     }
     drop(renderer);
     drop(gpu);
     common::assert_clean(&log);
 }
 
-/// On noise no sample reaches its brick's maximum, so a MIP ray keeps more
-/// bricks than one pass holds (8) and walks again from where the last pass
-/// stopped: more brick steps than the mean's single walk (measured 2.25×), and
-/// the same image as without skipping.
+/// On noise no sample reaches its brick's maximum, so every brick a MIP ray
+/// crosses stays a candidate: more than the two passes by bound hold (8
+/// each), so a third walk takes the rest in walk order: more brick steps than
+/// two walks of the mean's and fewer than three (measured 2.71×; passes by
+/// bound alone would walk once per 8 candidates), and the same image as
+/// without skipping.
 #[test]
 fn mip_on_noise_walks_in_passes_and_stays_exact() {
-    let n = 40u32;
+    let n = 64u32;
     let data: Vec<f32> = (0..n * n * n)
         .map(|i| (i.wrapping_mul(2654435761) >> 8) as f32 / 16777216.0)
         .collect();
@@ -200,9 +213,10 @@ fn mip_on_noise_walks_in_passes_and_stays_exact() {
         let (_, stats) = renderer.render(&scene, &camera, 40, 40).unwrap();
         visited.push(stats.bricks_visited as f64);
     }
+    // At most two whole walks and one resumed: under 3 of the mean's.
     assert!(
-        visited[1] > 1.5 * visited[0],
-        "MIP walked {} brick steps, the mean {}: one pass",
+        visited[1] > 2.0 * visited[0] && visited[1] < 3.0 * visited[0],
+        "MIP walked {} brick steps, the mean {}: not two passes by bound and one in walk order",
         visited[1],
         visited[0]
     );
@@ -317,7 +331,7 @@ fn gradients_are_computed_only_where_useful_bricks_are() {
 }
 
 /// A ray through more runs of useful bricks than the march gathers at once
-/// (MAX_SPANS = 16) takes them in batches, never sampling the empty bricks
+/// (MAX_RUNS = 8, shaders/include/runs.glsl) takes them in batches, never sampling the empty bricks
 /// between them: their gradient blocks are never computed (zero), and zero
 /// is opaque under this TF, so a sample there would show. Seen along x, 20
 /// slabs of value 0.5 (faint), 8 voxels thick, 16 voxels of 1.0 (clear)

@@ -2,8 +2,7 @@
 // (post, pre, pre-integrated, 2D TF), gradient opacity, lighting, shadows,
 // and the front-to-back and back-to-front loops.
 
-// Runs of useful bricks composite remembers per ray (more merge into the last).
-const uint MAX_SPANS = 16u;
+#include "runs.glsl"
 
 // The stored value and, when the scene needs it, the gradient at p: one
 // RGBA16F fetch with normals or gradient opacity, else one R32F fetch.
@@ -216,41 +215,42 @@ vec4 march_composite(vec3 origin, vec3 dir, vec2 span, float t0, float dt, uint 
         // sample loop with no walk code in it runs through those ranges.
         // Interleaving the two made every lane pay the walk, under the lane
         // mask, whenever any of its 8 neighbours crossed a brick. A ray with
-        // more runs than MAX_SPANS takes them in batches: samples are only
+        // more runs than MAX_RUNS takes them in batches: samples are only
         // ever taken inside useful bricks (the gradient texture holds
         // nothing else: passes/gradient.rs).
-        uint span_start[MAX_SPANS];
-        uint span_end[MAX_SPANS];
         // The end of the last batch's last run (n: none yet).
         uint last_end = n;
         for (uint walked = 0u; walked < n;) {
-            uint spans = 0u;
+            Runs runs = NO_RUNS;
+            uint count = 0u;
+            uint tail = n; // the end of this batch's last run
             while (walked < n) {
                 uint distance;
                 uint brick;
                 uint e = brick_span(t0, dt, walked, n, 0.0, distance, brick);
                 if (distance != 0u) {
                     g_bricks_skipped += 1u;
-                } else if (spans > 0u && span_end[spans - 1u] == walked) {
-                    span_end[spans - 1u] = e; // continues the last run
-                } else if (spans < MAX_SPANS) {
-                    span_start[spans] = walked;
-                    span_end[spans] = e;
-                    spans += 1u;
+                } else if (count > 0u && tail == walked) {
+                    set_run(runs, count - 1u, false, 0u, e); // continues the last run
+                    tail = e;
+                } else if (count < MAX_RUNS) {
+                    set_run(runs, count, true, walked, e);
+                    count += 1u;
+                    tail = e;
                 } else {
                     break; // out of room: this run opens the next batch
                 }
                 walked = e;
             }
-            if (spans == 0u) {
+            if (count == 0u) {
                 break;
             }
             uint s = 0u;
-            uint k = span_start[0];
-            uint end = span_end[0];
+            uint k = runs.start_lo.x;
+            uint end = runs.end_lo.x;
             // Pre-integration starts afresh unless this run continues the last.
             fresh = k != last_end;
-            while (s < spans) {
+            while (s < count) {
                 if (CLASSIFY == CLASSIFY_PREINT && fresh && k > 0u) {
                     // The sample before a run, for the next segment's
                     // curvature shift (as if nothing were skipped).
@@ -268,13 +268,13 @@ vec4 march_composite(vec3 origin, vec3 dir, vec2 span, float t0, float dt, uint 
                 }
                 if (k >= end) {
                     s += 1u;
-                    uint next = min(s, MAX_SPANS - 1u);
-                    fresh = span_start[next] != k;
-                    k = span_start[next];
-                    end = span_end[next];
+                    uint next = min(s, MAX_RUNS - 1u);
+                    fresh = run_start(runs, next) != k;
+                    k = run_start(runs, next);
+                    end = run_end(runs, next);
                 }
             }
-            last_end = span_end[spans - 1u];
+            last_end = tail;
         }
         return acc + (1.0 - acc.a) * last_piece;
     }

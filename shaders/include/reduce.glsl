@@ -47,37 +47,73 @@ void keep(inout Kept kept, float b, uint s, uint e) {
     kept.end_lo = mix(kept.end_lo, mix(uvec4(e), uvec4(0u, kept.end_lo.xyz), moved_lo), above_lo);
 }
 
+// Puts brick (b, samples [s, e)) in place i of `kept` (walk order).
+void put(inout Kept kept, uint i, float b, uint s, uint e) {
+    bvec4 lo = equal(uvec4(0u, 1u, 2u, 3u), uvec4(i));
+    bvec4 hi = equal(uvec4(4u, 5u, 6u, 7u), uvec4(i));
+    kept.bound_lo = mix(kept.bound_lo, vec4(b), lo);
+    kept.bound_hi = mix(kept.bound_hi, vec4(b), hi);
+    kept.start_lo = mix(kept.start_lo, uvec4(s), lo);
+    kept.start_hi = mix(kept.start_hi, uvec4(s), hi);
+    kept.end_lo = mix(kept.end_lo, uvec4(e), lo);
+    kept.end_hi = mix(kept.end_hi, uvec4(e), hi);
+}
+
+// Passes that take bricks by bound; later ones take the rest in walk order.
+const uint SORTED_PASSES = 2u;
+
 // MIP or MinIP with SKIP, from the running value r. A pass walks the ray's
 // bricks alone (no fetch but the brick map, so the 8 lanes walk in step)
-// and keeps the KEPT_BRICKS whose bound beats r, by bound (then front to
-// back), among those after the last pass's last; then takes their samples,
-// brick by brick, until a brick's bound no longer beats r (then none after
-// it can: done) or all are taken (the next pass starts after the last).
-// Every sample left out is bounded by r, so the result is the unskipped one.
+// and keeps KEPT_BRICKS of those whose bound beats r, then takes their
+// samples brick by brick. The first SORTED_PASSES keep the highest bounds
+// (then front to back) after the last pass's last, and stop the ray when a
+// brick's bound no longer beats r (none after it can). Then, so that noise
+// (no sample reaching its brick's bound: every brick a candidate) costs at
+// most one more walk, passes keep the remaining candidates in walk order,
+// each resuming the walk where the last one filled up, and leave out those
+// whose bound r has reached by then. The walk cuts [0, n) into the same
+// spans every pass (MIP's brick distances are 0 or 1: one brick a step), so
+// a span's start names its brick. Every sample left out is bounded by r:
+// the result is the unskipped one.
 float march_extremum(vec3 tc, vec3 dtc, float t0, float dt, uint n, float r, inout uint taken) {
     float cursor_bound = 3.0e38;
     uint cursor_start = 0u;
+    uint resume = 0u;
+    uint bricks = 0u;
+    uint sampled = 0u;
     bool done = n == 0u;
-    while (!done) {
+    for (uint pass = 0u; !done; ++pass) {
+        bool sorted = pass < SORTED_PASSES;
         Kept kept = Kept(vec4(-3.0e38), vec4(-3.0e38), uvec4(0u), uvec4(0u), uvec4(0u), uvec4(0u));
         uint count = 0u;
-        for (uint walked = 0u; walked < n;) {
+        uint walked = resume;
+        while (walked < n) {
             uint distance;
             uint brick;
             uint e = brick_span(t0, dt, walked, n, r, distance, brick);
             float b = brick_bound(brick);
             if (distance == 0u && after(b, walked, cursor_bound, cursor_start)) {
-                keep(kept, b, walked, e);
+                if (sorted) {
+                    keep(kept, b, walked, e);
+                } else if (count == KEPT_BRICKS) {
+                    break; // the next pass resumes here
+                } else {
+                    put(kept, count, b, walked, e);
+                }
                 count += 1u;
-            } else if (distance != 0u) {
-                g_bricks_skipped += 1u;
             }
+            bricks += pass == 0u ? 1u : 0u;
             walked = e;
         }
         uint listed = min(count, KEPT_BRICKS);
-        done = count <= KEPT_BRICKS;
-        cursor_bound = kept.bound_hi.w;
-        cursor_start = kept.start_hi.w;
+        if (sorted) {
+            done = count <= KEPT_BRICKS;
+            cursor_bound = kept.bound_hi.w;
+            cursor_start = kept.start_hi.w;
+        } else {
+            done = walked >= n;
+            resume = walked;
+        }
         // One sample an iteration; the next brick when one ends.
         uint i = 0u;
         uint k = 0u;
@@ -86,20 +122,30 @@ float march_extremum(vec3 tc, vec3 dtc, float t0, float dt, uint n, float r, ino
             if (k >= end) {
                 bool lo = i < 4u;
                 uint j = i & 3u;
-                if ((lo ? kept.bound_lo[j] : kept.bound_hi[j]) <= raised(r)) {
-                    done = true;
-                    break;
-                }
-                k = lo ? kept.start_lo[j] : kept.start_hi[j];
-                end = lo ? kept.end_lo[j] : kept.end_hi[j];
+                float bound = lo ? kept.bound_lo[j] : kept.bound_hi[j];
+                uint from = lo ? kept.start_lo[j] : kept.start_hi[j];
+                uint to = lo ? kept.end_lo[j] : kept.end_hi[j];
                 i += 1u;
+                if (bound <= raised(r)) {
+                    if (sorted) {
+                        done = true;
+                        break;
+                    }
+                    continue;
+                }
+                k = from;
+                end = to;
+                sampled += 1u;
             }
             float s = textureLod(u_value, tc + float(k) * dtc, 0.0).r;
             r = MODE == MODE_MIP ? max(r, s) : min(r, s);
             taken += 1u;
             k += 1u;
         }
+        // No candidate left can beat r.
+        done = done || (sorted && cursor_bound <= raised(r));
     }
+    g_bricks_skipped += bricks - sampled;
     return r;
 }
 

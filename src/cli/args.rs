@@ -117,7 +117,7 @@ pub enum Fit {
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Skip {
-    /// On where it pays on lavapipe (composite, iso, distance, average).
+    /// On where it pays on lavapipe: composite, iso, distance; MIP and MinIP from 2^20 voxels.
     Auto,
     On,
     Off,
