@@ -76,6 +76,7 @@ uint brick_distance(uint brick, float r) {
 }
 
 #include "bricks.glsl"
+#include "runs.glsl"
 #include "field.glsl"
 #include "composite.glsl"
 #include "reduce.glsl"

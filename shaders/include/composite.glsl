@@ -2,8 +2,6 @@
 // (post, pre, pre-integrated, 2D TF), gradient opacity, lighting, shadows,
 // and the front-to-back and back-to-front loops.
 
-#include "runs.glsl"
-
 // The stored value and, when the scene needs it, the gradient at p: one
 // RGBA16F fetch with normals or gradient opacity, else one R32F fetch.
 vec4 gradient_value(vec3 p) {
@@ -221,27 +219,9 @@ vec4 march_composite(vec3 origin, vec3 dir, vec2 span, float t0, float dt, uint 
         // The end of the last batch's last run (n: none yet).
         uint last_end = n;
         for (uint walked = 0u; walked < n;) {
-            Runs runs = NO_RUNS;
-            uint count = 0u;
-            uint tail = n; // the end of this batch's last run
-            while (walked < n) {
-                uint distance;
-                uint brick;
-                uint e = brick_span(t0, dt, walked, n, 0.0, distance, brick);
-                if (distance != 0u) {
-                    g_bricks_skipped += 1u;
-                } else if (count > 0u && tail == walked) {
-                    set_run(runs, count - 1u, false, 0u, e); // continues the last run
-                    tail = e;
-                } else if (count < MAX_RUNS) {
-                    set_run(runs, count, true, walked, e);
-                    count += 1u;
-                    tail = e;
-                } else {
-                    break; // out of room: this run opens the next batch
-                }
-                walked = e;
-            }
+            Runs runs;
+            uint tail;
+            uint count = gather_runs(t0, dt, n, walked, runs, tail);
             if (count == 0u) {
                 break;
             }

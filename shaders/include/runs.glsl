@@ -33,3 +33,35 @@ void set_run(inout Runs r, uint i, bool both, uint start, uint end) {
         r.start_hi = mix(r.start_hi, uvec4(start), hi);
     }
 }
+
+// Walks from sample `walked` (advancing it) gathering up to MAX_RUNS runs of
+// useful bricks (the scene's static map): the walk alone, no fetch but the
+// brick map, so the 8 lanes walk in step. Returns how many; `tail` becomes
+// the last one's end. A run that finds no room is left for the next batch.
+// (Iso and distance keep their interleaved walk: a surface is usually hit
+// in the first run, and a run through a body under a skin isovalue spans
+// it all: walking it first cost 1.5x.)
+uint gather_runs(float t0, float dt, uint n, inout uint walked, out Runs runs, out uint tail) {
+    runs = NO_RUNS;
+    tail = n;
+    uint count = 0u;
+    while (walked < n) {
+        uint distance;
+        uint brick;
+        uint e = brick_span(t0, dt, walked, n, 0.0, distance, brick);
+        if (distance != 0u) {
+            g_bricks_skipped += 1u;
+        } else if (count > 0u && tail == walked) {
+            set_run(runs, count - 1u, false, 0u, e); // continues the last run
+            tail = e;
+        } else if (count < MAX_RUNS) {
+            set_run(runs, count, true, walked, e);
+            count += 1u;
+            tail = e;
+        } else {
+            break; // out of room: this run opens the next batch
+        }
+        walked = e;
+    }
+    return count;
+}
