@@ -213,7 +213,9 @@ fn mip_on_noise_walks_in_passes_and_stays_exact() {
         let (_, stats) = renderer.render(&scene, &camera, 40, 40).unwrap();
         visited.push(stats.bricks_visited as f64);
     }
-    // At most two whole walks and one resumed: under 3 of the mean's.
+    // Two walks by bound and one in walk order in pieces (a step repeated at
+    // each resume): over the image, under 3 of the mean's (long rays alone
+    // reach ~3.1).
     assert!(
         visited[1] > 2.0 * visited[0] && visited[1] < 3.0 * visited[0],
         "MIP walked {} brick steps, the mean {}: not two passes by bound and one in walk order",

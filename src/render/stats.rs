@@ -107,7 +107,8 @@ pub struct FrameStats {
     /// Bricks in the map (0 without skipping).
     pub bricks: u64,
     /// Steps of the rays' brick walks (a useful brick, or a cube of empty
-    /// ones jumped at once), and how many of those were jumps.
+    /// ones jumped at once), and how many of those were jumps; for MIP and
+    /// MinIP, which walk in passes, the bricks each ray left out.
     pub bricks_visited: u64,
     pub bricks_skipped: u64,
     /// The fraction of the volume's gradient blocks (4³ voxels) the
