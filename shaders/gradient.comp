@@ -3,13 +3,13 @@
 // Gradient pass: central differences of the value texture, spacing-aware and
 // one-sided at the borders, written with the value as RGBA16F (g, s), over a
 // list of GRADIENT_BLOCK³ blocks of voxels (those the scene's useful bricks
-// touch: passes/gradient.rs). C.spacing is relative to the finest axis
-// (gradient.rs: relative_spacing): g is per finest voxel, the same for a
+// touch: passes/gradient/blocks.rs). C.spacing is relative to the finest axis
+// (passes/gradient: relative_spacing): g is per finest voxel, the same for a
 // file in metres or micrometres.
 // variant gradient_f32: GRADIENT_F32
 #include "shared.glsl"
 
-// One workgroup a block: the local size is GRADIENT_BLOCK³ (gradient.rs asserts it).
+// One workgroup a block: the local size is GRADIENT_BLOCK³ (passes/gradient asserts it).
 layout(local_size_x = 4, local_size_y = 4, local_size_z = 4) in;
 
 // Whether the dispatch covers a list of blocks (else all of them, as a grid).

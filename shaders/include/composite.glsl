@@ -146,7 +146,7 @@ void partial_segments(vec2 span, float t0, float dt, uint n, vec3 to_eye, out ve
     vec3 tc_last = g_origin_tc + (t0 + (float(n) - 1.0 + g_phase) * dt) * g_dir_tc;
     vec3 tc_exit = g_origin_tc + span.y * g_dir_tc;
     // Values from the value texture: the gradient texture holds nothing
-    // outside the useful bricks' blocks (passes/gradient.rs), where these may lie.
+    // outside the useful bricks' blocks (passes/gradient), where these may lie.
     float entry = value_at(span.x);
     vec4 at_first = vec4(gradient_value(tc_first).rgb, textureLod(u_value, tc_first, 0.0).r);
     vec4 at_exit = vec4(gradient_value(tc_exit).rgb, textureLod(u_value, tc_exit, 0.0).r);
@@ -215,7 +215,7 @@ vec4 march_composite(vec3 origin, vec3 dir, vec2 span, float t0, float dt, uint 
         // mask, whenever any of its 8 neighbours crossed a brick. A ray with
         // more runs than MAX_RUNS takes them in batches: samples are only
         // ever taken inside useful bricks (the gradient texture holds
-        // nothing else: passes/gradient.rs).
+        // nothing else: passes/gradient).
         // The end of the last batch's last run (n: none yet).
         uint last_end = n;
         for (uint walked = 0u; walked < n;) {
