@@ -2,7 +2,6 @@
 
 use std::path::PathBuf;
 
-use crate::render::bricks::MAX_BRICK_EDGE;
 use crate::render::{
     Brick, Classification, Compositing, Gradients, Integration, Mode, Sampling, Shadows,
     TableSizes, TexelFormat, ViewAxis,
@@ -11,6 +10,11 @@ use crate::volume::{Component, DType, NanPolicy, Phantom};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 
 use super::named::Named;
+use super::parse::{
+    finite_f32, finite_f64, parse_brick, parse_component, parse_crop, parse_dtype, parse_f64x2,
+    parse_f64x3, parse_level, parse_light, parse_nan, parse_size, parse_u32x3, parse_window,
+    tolerance, Light,
+};
 use super::sweep::Method;
 
 #[derive(Parser, Debug)]
@@ -414,156 +418,4 @@ pub struct SceneArgs {
     pub format: Option<TexelFormat>,
     #[command(flatten)]
     pub read: ReadArgs,
-}
-
-/// `--light`: the headlight, or a direction toward a directional light.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Light {
-    Headlight,
-    Toward([f64; 3]),
-}
-
-fn parse_light(s: &str) -> Result<Light, String> {
-    if s == "headlight" {
-        return Ok(Light::Headlight);
-    }
-    numbers::<3>(s, ',')
-        .map(Light::Toward)
-        .map_err(|_| format!("--light '{s}' must be headlight or X,Y,Z"))
-}
-
-fn finite_f64(s: &str) -> Result<f64, String> {
-    numbers::<1>(s, ',').map(|[v]| v)
-}
-
-fn tolerance(s: &str) -> Result<f64, String> {
-    let e = finite_f64(s)?;
-    super::tolerance::check(e).map_err(|why| why.to_string())?;
-    Ok(e)
-}
-
-fn finite_f32(s: &str) -> Result<f32, String> {
-    finite_f64(s).and_then(|v| {
-        let v = v as f32;
-        v.is_finite()
-            .then_some(v)
-            .ok_or_else(|| format!("'{s}' is not a finite number"))
-    })
-}
-
-fn parse_dtype(s: &str) -> Result<DType, String> {
-    DType::parse(s).ok_or_else(|| format!("unknown --dtype '{s}' (u8 i8 u16 i16 u32 i32 f32 f64)"))
-}
-
-fn parse_component(s: &str) -> Result<Component, String> {
-    Component::parse(s).ok_or_else(|| format!("--component '{s}': expected a number or magnitude"))
-}
-
-fn parse_nan(s: &str) -> Result<NanPolicy, String> {
-    NanPolicy::parse(s)
-        .ok_or_else(|| format!("--nan '{s}': expected reject, zero, min or a finite number"))
-}
-
-fn numbers<const N: usize>(s: &str, sep: char) -> Result<[f64; N], String> {
-    let parts: Vec<&str> = s.split(sep).collect();
-    if parts.len() != N {
-        return Err(format!(
-            "expected {N} values separated by '{sep}', got '{s}'"
-        ));
-    }
-    let mut out = [0.0; N];
-    for (o, p) in out.iter_mut().zip(parts) {
-        *o = p
-            .trim()
-            .parse::<f64>()
-            .map_err(|_| format!("'{p}' is not a number"))?;
-        if !o.is_finite() {
-            return Err(format!("'{p}' is not finite"));
-        }
-    }
-    Ok(out)
-}
-
-fn parse_f64x3(s: &str) -> Result<[f64; 3], String> {
-    numbers::<3>(s, ',')
-}
-
-/// `--window LO,HI` with HI > LO.
-fn parse_window(s: &str) -> Result<[f64; 2], String> {
-    let [lo, hi] = parse_f64x2(s)?;
-    if hi <= lo {
-        return Err(format!("--window {lo},{hi}: HI must exceed LO"));
-    }
-    Ok([lo, hi])
-}
-
-/// X0,X1,Y0,Y1,Z0,Z1 to the box [lo, hi].
-fn parse_crop(s: &str) -> Result<[[f64; 3]; 2], String> {
-    let v = numbers::<6>(s, ',')?;
-    if (0..3).any(|a| v[2 * a] >= v[2 * a + 1]) {
-        return Err(format!(
-            "--crop {s}: each axis needs LO < HI (X0,X1,Y0,Y1,Z0,Z1)"
-        ));
-    }
-    Ok([[v[0], v[2], v[4]], [v[1], v[3], v[5]]])
-}
-
-/// CENTRE,WIDTH to LO,HI.
-fn parse_level(s: &str) -> Result<[f64; 2], String> {
-    let [centre, width] = parse_f64x2(s)?;
-    if width <= 0.0 {
-        return Err(format!("--level {centre},{width}: WIDTH must be positive"));
-    }
-    Ok([centre - width / 2.0, centre + width / 2.0])
-}
-
-fn parse_f64x2(s: &str) -> Result<[f64; 2], String> {
-    numbers::<2>(s, ',')
-}
-
-fn parse_u32x3(s: &str) -> Result<[u32; 3], String> {
-    let v = numbers::<3>(s, ',')?;
-    if v.iter()
-        .any(|x| *x < 0.0 || x.fract() != 0.0 || *x > u32::MAX as f64)
-    {
-        return Err(format!("dims '{s}' must be whole non-negative numbers"));
-    }
-    Ok(v.map(|x| x as u32))
-}
-
-fn parse_brick(s: &str) -> Result<Brick, String> {
-    let brick = if s.contains(',') {
-        Brick::Voxels(parse_u32x3(s).map_err(|_| format!("brick '{s}' must be X,Y,Z voxels"))?)
-    } else {
-        Brick::Cubic(
-            s.trim()
-                .parse()
-                .map_err(|_| format!("brick '{s}' must be 4, 8, 16 or X,Y,Z"))?,
-        )
-    };
-    if !brick.is_valid() {
-        return Err(format!(
-            "brick '{s}': 4, 8 or 16 along the finest axis, or X,Y,Z edges of 1 to {MAX_BRICK_EDGE}"
-        ));
-    }
-    Ok(brick)
-}
-
-fn parse_size(s: &str) -> Result<(Option<u32>, Option<u32>), String> {
-    let bad = || format!("size '{s}' must be WxH, Wx or xH with whole positive numbers");
-    let lower = s.to_lowercase();
-    let (w, h) = lower.split_once('x').ok_or_else(bad)?;
-    let side = |t: &str| match t.trim() {
-        "" => Ok(None),
-        t => t
-            .parse::<u32>()
-            .ok()
-            .filter(|&n| n >= 1)
-            .map(Some)
-            .ok_or_else(bad),
-    };
-    match (side(w)?, side(h)?) {
-        (None, None) => Err(bad()),
-        size => Ok(size),
-    }
 }

@@ -13,6 +13,7 @@ macro_rules! out {
 
 mod args;
 mod named;
+mod parse;
 
 use std::path::{Path, PathBuf};
 
@@ -36,8 +37,7 @@ mod unused;
 
 use crate::render::{Gpu, OutputKind, Renderer};
 pub use args::{
-    BenchArgs, Cli, Command, Light, OnOff, ReadArgs, Reference, RenderArgs, SceneArgs, Skip,
-    SweepArgs,
+    BenchArgs, Cli, Command, OnOff, ReadArgs, Reference, RenderArgs, SceneArgs, Skip, SweepArgs,
 };
 use defaults::resolve_tf;
 pub use defaults::Over;

@@ -14,9 +14,10 @@ use anyhow::{bail, Context, Result};
 
 use super::args::Fit;
 use super::defaults::{defaults, Defaults, Over};
+use super::parse::Light;
 pub(super) use super::record::camera_json;
 use super::record::resolved;
-use super::{Light, OnOff, ReadArgs, SceneArgs, Skip};
+use super::{OnOff, ReadArgs, SceneArgs, Skip};
 
 pub(super) fn read_options(read: &ReadArgs) -> Result<ReadOptions> {
     let layout = match (read.dims, read.dtype) {
