@@ -657,24 +657,27 @@ fn sweep_sources_separates_tables_and_gradients() {
 }
 
 /// `--skip auto` walks the brick map for MIP and MinIP from 2^20 voxels on
-/// (below, a ray crosses too few bricks to repay the walk), never for the
-/// mean (a DRR's air is its minimum), always for composite: 101³ voxels lie
-/// just below the threshold, 102³ just above.
+/// (below, a ray crosses too few bricks to repay the walk), for the mean
+/// there too where a quarter of the voxels or more lie at the minimum (the
+/// head's air; the Marschner–Lobb field has none), always for composite:
+/// 101³ voxels lie just below the threshold, 102³ just above.
 #[test]
-fn skip_auto_follows_the_mode_and_the_volume_size() {
+fn skip_auto_follows_the_mode_and_the_volume() {
     let out = scratch("skip_auto.png");
-    for (mode, side, skips) in [
-        ("mip", "101", false),
-        ("mip", "102", true),
-        ("minip", "101", false),
-        ("minip", "102", true),
-        ("average", "102", false),
-        ("composite", "8", true),
+    for (mode, phantom, side, skips) in [
+        ("mip", "blob", "101", false),
+        ("mip", "blob", "102", true),
+        ("minip", "blob", "101", false),
+        ("minip", "blob", "102", true),
+        ("average", "head", "101", false),
+        ("average", "head", "102", true),
+        ("average", "marschner-lobb", "102", false),
+        ("composite", "blob", "8", true),
     ] {
         let o = voxray(&[
             "render",
             "--phantom",
-            "blob",
+            phantom,
             "--phantom-size",
             side,
             "--mode",
@@ -688,6 +691,6 @@ fn skip_auto_follows_the_mode_and_the_volume_size() {
         ]);
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         let stats: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-        assert_eq!(stats["skip"], skips, "{mode} at {side}³");
+        assert_eq!(stats["skip"], skips, "{mode} of the {phantom} at {side}³");
     }
 }

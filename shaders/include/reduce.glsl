@@ -149,37 +149,60 @@ float march_extremum(vec3 tc, vec3 dtc, float t0, float dt, uint n, float r, ino
     return r;
 }
 
+// The sum of the samples with SKIP: the walk first, a batch of runs of
+// useful bricks at a time (runs.glsl), then their samples; the bricks left
+// out hold only zeros, whose samples add exactly nothing.
+float sum_of_runs(vec3 tc, vec3 dtc, float t0, float dt, uint n, inout uint taken) {
+    float r = 0.0;
+    for (uint walked = 0u; walked < n;) {
+        Runs runs;
+        uint tail;
+        uint count = gather_runs(t0, dt, n, walked, runs, tail);
+        if (count == 0u) {
+            break;
+        }
+        uint s = 0u;
+        uint k = runs.start_lo.x;
+        uint end = runs.end_lo.x;
+        while (s < count) {
+            r += textureLod(u_value, tc + float(k) * dtc, 0.0).r;
+            taken += 1u;
+            k += 1u;
+            if (k >= end) {
+                s += 1u;
+                uint next = min(s, MAX_RUNS - 1u);
+                k = run_start(runs, next);
+                end = run_end(runs, next);
+            }
+        }
+    }
+    return r;
+}
+
 // Max, min or mean of the samples; the table maps the result once. With
 // SKIP, MIP and MinIP leave out bricks that cannot raise the running
-// maximum (lower the minimum): march_extremum; the mean jumps bricks
-// holding only zeros.
+// maximum (lower the minimum): march_extremum; the mean leaves out bricks
+// holding only zeros: sum_of_runs.
 vec4 march_reduce(vec3 origin, vec3 dir, float t0, float dt, uint n, out uint taken) {
     vec3 tc = g_origin_tc + (t0 + g_phase * dt) * g_dir_tc;
     vec3 dtc = dt * g_dir_tc;
     float r = MODE == MODE_MIP ? -1.0 : (MODE == MODE_MINIP ? 2.0 : 0.0);
     taken = 0u;
-    if (SKIP && MODE != MODE_AVERAGE) {
-        r = march_extremum(tc, dtc, t0, dt, n, r, taken);
+    if (SKIP) {
+        r = MODE == MODE_AVERAGE ? sum_of_runs(tc, dtc, t0, dt, n, taken) / float(n)
+                                 : march_extremum(tc, dtc, t0, dt, n, r, taken);
         return vec4(tf_exact(r).rgb, 1.0);
     }
-    uint k = 0u;
-    uint end = SKIP ? 0u : n;
-    while (k < n) {
-        if (SKIP && k >= end) {
-            k = next_useful_span(t0, dt, k, n, r, end);
+    for (uint k = 0u; k < n; ++k) {
+        float s = textureLod(u_value, tc + float(k) * dtc, 0.0).r;
+        if (MODE == MODE_MIP) {
+            r = max(r, s);
+        } else if (MODE == MODE_MINIP) {
+            r = min(r, s);
+        } else {
+            r += s;
         }
-        if (k < n) {
-            float s = textureLod(u_value, tc + float(k) * dtc, 0.0).r;
-            if (MODE == MODE_MIP) {
-                r = max(r, s);
-            } else if (MODE == MODE_MINIP) {
-                r = min(r, s);
-            } else {
-                r += s;
-            }
-            taken += 1u;
-            k += 1u;
-        }
+        taken += 1u;
     }
     if (MODE == MODE_AVERAGE) {
         r /= float(n);

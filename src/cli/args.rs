@@ -121,7 +121,8 @@ pub enum Fit {
 
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Skip {
-    /// On where it pays on lavapipe: composite, iso, distance; MIP and MinIP from 2^20 voxels.
+    /// On where it pays on lavapipe: composite, iso, distance; MIP and MinIP from 2^20 voxels;
+    /// the mean there too where a quarter of the voxels sit at the minimum.
     Auto,
     On,
     Off,

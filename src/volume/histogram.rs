@@ -55,6 +55,15 @@ impl Histogram {
         self.hi
     }
 
+    /// The share of the voxels in the lowest bin (within 1/4096 of the
+    /// range above the minimum): a background at the data minimum.
+    pub fn lowest_share(&self) -> f64 {
+        if self.total == 0 {
+            return 0.0;
+        }
+        self.counts[0] as f64 / self.total as f64
+    }
+
     /// Otsu's threshold: the value that best splits the voxels into two
     /// classes (largest between-class variance), e.g. air from tissue.
     pub fn otsu(&self) -> f64 {
