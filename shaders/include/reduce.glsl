@@ -151,7 +151,7 @@ float march_extremum(vec3 tc, vec3 dtc, float t0, float dt, uint n, float r, ino
 
 // The sum of the samples with SKIP: the walk first, a batch of runs of
 // useful bricks at a time (runs.glsl), then their samples; the bricks left
-// out hold only zeros, whose samples add exactly nothing.
+// out hold only stored zeros (the occupancy's rule for the mean).
 float sum_of_runs(vec3 tc, vec3 dtc, float t0, float dt, uint n, inout uint taken) {
     float r = 0.0;
     for (uint walked = 0u; walked < n;) {

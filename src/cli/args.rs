@@ -122,7 +122,7 @@ pub enum Fit {
 #[derive(ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Skip {
     /// On where it pays on lavapipe: composite, iso, distance; MIP and MinIP from 2^20 voxels;
-    /// the mean there too where a quarter of the voxels sit at the minimum.
+    /// the mean there too where a quarter of the voxels sit at the minimum (sampled only).
     Auto,
     On,
     Off,

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use crate::render::texels::gradient_texels;
 use crate::render::tf2d::TransferFunction2D;
-use crate::render::{Camera, Gpu, Lighting, Mode, Scene, TableSizes, TexelFormat};
+use crate::render::{Camera, Gpu, Integration, Lighting, Mode, Scene, TableSizes, TexelFormat};
 use crate::vk::Limits;
 use crate::volume::histogram::Histogram;
 use crate::volume::{Phantom, RawLayout, ReadOptions, SizeLimit, Volume};
@@ -285,11 +285,13 @@ const EXTREMUM_SKIP_VOXELS: u64 = 1 << 20;
 const MEAN_SKIP_BACKGROUND: f64 = 0.25;
 
 /// Whether `--skip auto` skips: composite, iso and distance always (their
-/// empty bricks are static, their rays stop early); MIP and MinIP on volumes
-/// of EXTREMUM_SKIP_VOXELS or more; the mean there too where a quarter of
-/// the voxels or more sit at the minimum (`background`: their share).
-fn skips_by_default(mode: Mode, voxels: u64, background: f64) -> bool {
-    let large = voxels >= EXTREMUM_SKIP_VOXELS;
+/// empty bricks are static, their rays stop early); sampled MIP and MinIP on
+/// volumes of EXTREMUM_SKIP_VOXELS or more; the sampled mean there too where
+/// a quarter of the voxels or more lie in the histogram's lowest bin
+/// (`background`: their share). Exact integration's skipping walk loads
+/// whole cells and was not measured: MIP, MinIP and the mean keep it off.
+fn skips_by_default(mode: Mode, integration: Integration, voxels: u64, background: f64) -> bool {
+    let large = voxels >= EXTREMUM_SKIP_VOXELS && integration == Integration::Sampled;
     match mode {
         Mode::Mip | Mode::Minip => large,
         Mode::Average => large && background >= MEAN_SKIP_BACKGROUND,
@@ -304,7 +306,12 @@ fn scene(args: &SceneArgs, d: &Defaults, over: &Over) -> Result<Scene> {
     let skip = match args.skip {
         Skip::On => true,
         Skip::Off => false,
-        Skip::Auto => skips_by_default(args.mode, volume.voxels(), over.histogram.lowest_share()),
+        Skip::Auto => skips_by_default(
+            args.mode,
+            args.integration,
+            volume.voxels(),
+            over.histogram.lowest_share(),
+        ),
     };
     let light = match args.light {
         Light::Headlight => None,
@@ -393,4 +400,31 @@ pub fn resolve(args: &SceneArgs, given: &super::Given, over: &Over) -> Result<Re
         resolved,
         chosen,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The thresholds themselves: 2^20 voxels, a quarter in the lowest bin,
+    /// sampled integration only.
+    #[test]
+    fn skip_auto_thresholds() {
+        let big = EXTREMUM_SKIP_VOXELS;
+        let sampled = Integration::Sampled;
+        assert!(skips_by_default(Mode::Mip, sampled, big, 0.0));
+        assert!(!skips_by_default(Mode::Mip, sampled, big - 1, 1.0));
+        assert!(!skips_by_default(Mode::Minip, Integration::Exact, big, 1.0));
+        assert!(skips_by_default(Mode::Average, sampled, big, 0.25));
+        assert!(!skips_by_default(Mode::Average, sampled, big, 0.2499));
+        assert!(!skips_by_default(Mode::Average, sampled, big - 1, 1.0));
+        assert!(!skips_by_default(
+            Mode::Average,
+            Integration::Exact,
+            big,
+            1.0
+        ));
+        assert!(skips_by_default(Mode::Composite, sampled, 1, 0.0));
+        assert!(skips_by_default(Mode::Iso, Integration::Exact, 1, 0.0));
+    }
 }

@@ -120,4 +120,22 @@ mod tests {
         let t = Histogram::of(&volume(data)).otsu();
         assert!(t > 9.0 && t < 100.0, "{t}");
     }
+
+    /// 300 of 1000 voxels at the minimum, 1 just inside the lowest bin
+    /// (within 1/4096 of the range), the rest above it: 0.301; a constant
+    /// volume is all background.
+    #[test]
+    fn lowest_share_counts_the_lowest_bin() {
+        let mut data = vec![0.0f32; 300];
+        data.push(4096.0f32.recip() * 0.5 * 1000.0);
+        data.extend((0..699).map(|i| 1.0 + i as f32));
+        let h = Histogram::of(&volume(data));
+        assert_eq!(h.hi, 699.0);
+        assert!(
+            (h.lowest_share() - 0.301).abs() < 1e-12,
+            "{}",
+            h.lowest_share()
+        );
+        assert_eq!(Histogram::of(&volume(vec![5.0; 10])).lowest_share(), 1.0);
+    }
 }
