@@ -247,11 +247,9 @@ vec4 march_composite(vec3 origin, vec3 dir, vec2 span, float t0, float dt, uint 
                     return acc;
                 }
                 if (k >= end) {
-                    s += 1u;
-                    uint next = min(s, MAX_RUNS - 1u);
-                    fresh = run_start(runs, next) != k;
-                    k = run_start(runs, next);
-                    end = run_end(runs, next);
+                    uint ended = k;
+                    next_run(runs, s, k, end);
+                    fresh = k != ended;
                 }
             }
             last_end = tail;

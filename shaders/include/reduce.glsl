@@ -169,10 +169,7 @@ float sum_of_runs(vec3 tc, vec3 dtc, float t0, float dt, uint n, inout uint take
             taken += 1u;
             k += 1u;
             if (k >= end) {
-                s += 1u;
-                uint next = min(s, MAX_RUNS - 1u);
-                k = run_start(runs, next);
-                end = run_end(runs, next);
+                next_run(runs, s, k, end);
             }
         }
     }

@@ -22,6 +22,15 @@ uint run_end(Runs r, uint i) {
     return i < 4u ? r.end_lo[i & 3u] : r.end_hi[i & 3u];
 }
 
+// When a run ends: the next one (s + 1) to sample, its first sample k and
+// its end; past the last run, any (its loop stops on s).
+void next_run(Runs runs, inout uint s, out uint k, out uint end) {
+    s += 1u;
+    uint next = min(s, MAX_RUNS - 1u);
+    k = run_start(runs, next);
+    end = run_end(runs, next);
+}
+
 // Sets run i's end (and, with `both`, its start): branch-free selects.
 void set_run(inout Runs r, uint i, bool both, uint start, uint end) {
     bvec4 lo = equal(uvec4(0u, 1u, 2u, 3u), uvec4(i));
