@@ -496,3 +496,25 @@ fn a_ramp_from_the_minimum_still_skips_the_background() {
     drop(gpu);
     common::assert_clean(&log);
 }
+
+/// `--skip auto` walks the brick map for MIP and MinIP from 2^20 voxels on
+/// (below, a ray crosses too few bricks to repay the walk), for the mean
+/// there too where a quarter of the voxels or more lie at the minimum (the
+/// head's air; the Marschner–Lobb field almost none), always for composite:
+/// 101³ voxels lie just below the threshold, 102³ just above.
+#[test]
+fn skip_auto_follows_the_mode_and_the_volume() {
+    for (mode, phantom, side, skips) in [
+        ("mip", "blob", "101", false),
+        ("mip", "blob", "102", true),
+        ("minip", "blob", "101", false),
+        ("minip", "blob", "102", true),
+        ("average", "head", "101", false),
+        ("average", "head", "102", true),
+        ("average", "marschner-lobb", "102", false),
+        ("composite", "blob", "8", true),
+    ] {
+        let stats = common::phantom_stats("skip_auto", phantom, side, &["--mode", mode]);
+        assert_eq!(stats["skip"], skips, "{mode} of the {phantom} at {side}³");
+    }
+}

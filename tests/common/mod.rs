@@ -129,8 +129,13 @@ pub fn voxray(args: &[&str]) -> std::process::Output {
 /// The small blob phantom (8³, a 4×4 image, quiet) rendered with `extra`
 /// and `--stats`: the JSON it prints, after asserting success.
 pub fn render_stats(group: &str, extra: &[&str]) -> serde_json::Value {
+    phantom_stats(group, "blob", "8", extra)
+}
+
+/// [`render_stats`] of `phantom` at `side`³ voxels.
+pub fn phantom_stats(group: &str, phantom: &str, side: &str, extra: &[&str]) -> serde_json::Value {
     let out = scratch_in(group, "stats.png");
-    let mut args = vec!["render", "--phantom", "blob", "--phantom-size", "8"];
+    let mut args = vec!["render", "--phantom", phantom, "--phantom-size", side];
     args.extend([
         "--size",
         "4x4",
