@@ -11,7 +11,8 @@ one after another in this one run (never beside another job: 2 cores):
 1. the per-frame overhead of Python: `Renderer.render` against `voxray
    bench`'s own frame wall time, same scene and camera (medians);
 2. 36 DRRs: one `voxray render --orbit 36` call, one Python process with
-   one Renderer (`render_many`), both also with `--integration exact`,
+   one Renderer (`render_many`), both also with `--integration exact` and
+   `--integration voxels` (plastimatch's own model: nearest voxels, Siddon),
    36 `voxray render` calls, and
    `plastimatch drr -a 36 -N 10` (exact and uniform) when it is installed;
 3. N DRRs (`--calls`, 100): one Python Renderer against N CLI calls.
@@ -49,11 +50,11 @@ def python(code):
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def bench_rows(args, repeat):
+def bench_rows(args, repeat, steps=("--steps", "0.5")):
     with tempfile.TemporaryDirectory() as tmp:
         report = Path(tmp) / "bench.json"
         subprocess.run(
-            [VOXRAY, "bench", *args, "--steps", "0.5", "--repeat", str(repeat), "--json", report],
+            [VOXRAY, "bench", *args, *steps, "--repeat", str(repeat), "--json", report],
             check=True,
             stdout=subprocess.DEVNULL,
         )
@@ -91,9 +92,11 @@ def overhead(repeat):
     row = next(r for r in rows if not r["skip"])
     ours = python_frame_ms(f"voxray.load({str(CT)!r})", 'mode="average", size=(256, 256)', repeat)
     on = next(r for r in rows if r["skip"])
+    boxes = bench_rows([CT, *SCENE, "--integration", "voxels"], repeat, steps=())
     return {
         "bench_wall_ms": row["median_wall_ms"],
         "bench_wall_ms_with_skip": on["median_wall_ms"],
+        "bench_wall_ms_voxels": next(r for r in boxes if not r["skip"])["median_wall_ms"],
         "python_ms": ours,
     }
 
@@ -166,6 +169,9 @@ def main():
                                              "--integration", "exact", "-o", frames / "%03d.png"])
             r["python_orbit36"] = orbit_python(36)
             r["python_orbit36_exact"] = orbit_python(36, "exact")
+            r["cli_orbit36_voxels_s"] = wall([VOXRAY, "render", CT, *SCENE, "--orbit", "36",
+                                              "--integration", "voxels", "-o", frames / "%03d.png"])
+            r["python_orbit36_voxels"] = orbit_python(36, "voxels")
             r["cli_calls36_s"] = cli_calls(36, tmp)
         if wanted("plastimatch"):
             r["plastimatch_exact36_s"] = plastimatch("exact", tmp)
@@ -188,6 +194,8 @@ def table(r, calls):
         "overhead": lambda o=r.get("overhead"): [
             ("warm DRR frame, `voxray bench` (render wall)", f"{o['bench_wall_ms']:.1f} ms", ""),
             ("warm DRR frame, `voxray bench --skip on`", f"{o['bench_wall_ms_with_skip']:.1f} ms", ""),
+            ("warm DRR frame over voxel boxes, `voxray bench --integration voxels`",
+             f"{o['bench_wall_ms_voxels']:.1f} ms", ""),
             ("warm DRR frame, Python `Renderer.render`", f"{o['python_ms']:.1f} ms",
              f"overhead {o['python_ms'] - o['bench_wall_ms']:+.1f} ms"),
         ],
@@ -209,6 +217,13 @@ def table(r, calls):
             ("36 DRRs integrated exactly: one Python Renderer",
              f"{r['python_orbit36_exact']['process_s']:.2f} s ({r['python_orbit36_exact']['frames_s']:.2f} s of frames)",
              vs_pm(r["python_orbit36_exact"]["process_s"])),
+        ],
+        "cli_orbit36_voxels_s": lambda: [
+            ("36 DRRs over voxel boxes: one `voxray render --orbit 36 --integration voxels`",
+             f"{r['cli_orbit36_voxels_s']:.2f} s", vs_pm(r["cli_orbit36_voxels_s"])),
+            ("36 DRRs over voxel boxes: one Python Renderer",
+             f"{r['python_orbit36_voxels']['process_s']:.2f} s ({r['python_orbit36_voxels']['frames_s']:.2f} s of frames)",
+             vs_pm(r["python_orbit36_voxels"]["process_s"])),
         ],
         "plastimatch_exact36_s": lambda: [
             ("36 DRRs: `plastimatch drr -i exact`", f"{pm:.2f} s" if pm else "not installed", ""),

@@ -29,6 +29,9 @@ layout(constant_id = 9) const bool EXACT = false;
 // EXACT: bits per texel in `voxel_words` (32: R32F; 16: R16, two a word,
 // the lower first), or 0 to read corners from the value texture instead.
 layout(constant_id = 10) const uint VOXEL_WORDS = 0u;
+// EXACT over the nearest-neighbour field (--integration voxels): each voxel
+// a box of constant value, one load per box crossed (Siddon's DRR).
+layout(constant_id = 11) const bool VOXELS = false;
 
 layout(set = 0, binding = 0) uniform sampler3D u_value;
 // RGBA16F (gradient, value) when the scene needs normals; otherwise the value

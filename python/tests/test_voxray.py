@@ -24,14 +24,15 @@ def axis_view(renderer, integration, **options):
     δ = 1, the samples sit on the voxel centres (tests/exact.rs derives
     this); integrated exactly, the column's field is piecewise linear
     between the centres and constant in the half-voxel borders, so its max
-    is the largest voxel and its integral Σ vᵢ·1: the mean is numpy's too."""
+    is the largest voxel and its integral Σ vᵢ·1: the mean is numpy's too.
+    Over voxel boxes (`voxels`) the ray spends exactly 1 in each box."""
     lo, hi = renderer.volume.value_range
     nz, ny, nx = FIELD.shape
-    how = dict(step=1) if integration == "sampled" else dict(integration="exact")
+    how = dict(step=1) if integration == "sampled" else dict(integration=integration)
     return renderer.render(view="z", size=(nx, ny), tf="gray", window=(lo, hi), **how, **options), lo, hi
 
 
-@pytest.mark.parametrize("integration", ["sampled", "exact"])
+@pytest.mark.parametrize("integration", ["sampled", "exact", "voxels"])
 def test_mip_along_z_is_the_column_maximum(field, integration):
     image, lo, hi = axis_view(field, integration, mode="mip")
     # Row 0 is the top of the image: +y.
@@ -40,7 +41,7 @@ def test_mip_along_z_is_the_column_maximum(field, integration):
     assert np.all(image[..., 3] == 1.0)
 
 
-@pytest.mark.parametrize("integration", ["sampled", "exact"])
+@pytest.mark.parametrize("integration", ["sampled", "exact", "voxels"])
 def test_average_along_z_is_the_column_mean(field, integration):
     image, lo, hi = axis_view(field, integration, mode="average")
     expected = (FIELD.astype(np.float64).mean(axis=0)[::-1] - lo) / (hi - lo)

@@ -19,17 +19,29 @@ vec3 g_face;        // 1 where the ray moves toward +axis, else 0
 ivec3 g_cell;       // the cell the walk is in
 ivec3 g_brick = ivec3(-1); // the brick last looked up (SKIP)
 
-float voxel(ivec3 c) {
-    ivec3 v = clamp(c, ivec3(0), g_dims - 1);
-    if (VOXEL_WORDS == 0u) {
-        return texelFetch(u_value, v, 0).r;
-    }
-    uvec3 u = uvec3(v);
-    uint i = (u.z * uint(g_dims.y) + u.y) * uint(g_dims.x) + u.x;
+// The texel index of voxel c, clamped to the edge as the sampler clamps.
+uint voxel_index(ivec3 c) {
+    uvec3 u = uvec3(clamp(c, ivec3(0), g_dims - 1));
+    return (u.z * uint(g_dims.y) + u.y) * uint(g_dims.x) + u.x;
+}
+
+// Texel i's stored value.
+float voxel_at(uint i) {
     if (VOXEL_WORDS == 32u) {
         return uintBitsToFloat(voxel_words[i]);
+    } else if (VOXEL_WORDS == 16u) {
+        return float((voxel_words[i >> 1u] >> ((i & 1u) * 16u)) & 0xffffu) / 65535.0;
     }
-    return float((voxel_words[i >> 1u] >> ((i & 1u) * 16u)) & 0xffffu) / 65535.0;
+    uint row = i / uint(g_dims.x);
+    ivec3 v = ivec3(i % uint(g_dims.x), row % uint(g_dims.y), row / uint(g_dims.y));
+    return texelFetch(u_value, v, 0).r;
+}
+
+float voxel(ivec3 c) {
+    if (VOXEL_WORDS == 0u) {
+        return texelFetch(u_value, clamp(c, ivec3(0), g_dims - 1), 0).r;
+    }
+    return voxel_at(voxel_index(c));
 }
 
 // s of the first cell face ahead of the walk, per axis.
@@ -43,7 +55,8 @@ void cell_walk_at(float s) {
 
 void cell_walk_begin(vec3 dir, float entry) {
     g_dims = textureSize(u_value, 0);
-    g_v_entry = (g_origin_tc + entry * g_dir_tc) * vec3(g_dims) - 0.5;
+    // VOXELS walks the voxels' boxes: v + ½ puts box i on [i, i + 1].
+    g_v_entry = (g_origin_tc + entry * g_dir_tc) * vec3(g_dims) - (VOXELS ? 0.0 : 0.5);
     g_dv = dir * P.voxel.xyz;
     vec3 safe = mix(g_dv, vec3(1e-30), equal(g_dv, vec3(0.0)));
     g_inv_dv = 1.0 / safe;
@@ -218,6 +231,72 @@ bool reduce_cell(vec4 k, float len, inout float r) {
     return false;
 }
 
+// VOXELS: the length of the walk's box up to `len`, whose walk then steps
+// into the next box (past `len`: lengths 0, the index clamped in range).
+float box_step(inout float s, float len) {
+    vec3 exits = cell_exits();
+    float s_exit = min(min(min(exits.x, exits.y), exits.z), len);
+    float box_len = max(s_exit - s, 0.0);
+    cell_step_all(exits, s_exit);
+    s = s_exit;
+    return box_len;
+}
+
+// VOXELS: the ray's voxel boxes from its entry over a span of `len`, each
+// weighted by the length inside it (a box only touched, length 0, holds no
+// part of the ray): ∫, max or min (average, MIP, MinIP: the result), or
+// the entry s of the first box reaching σ (distance, iso: `hit_s`, else −1).
+// Four boxes a batch: their indices and lengths first, then the four loads
+// together (lavapipe, the chest CT's DRR: as fast as a box a step without
+// skipping, 160 → 100–118 ms with it, the brick lookup paid once a batch).
+// With SKIP, a batch may jump from its first box only: never skipping a
+// box is always exact.
+float walk_voxels(float len, out uint taken, out float hit_s) {
+    bool surface = MODE == MODE_DISTANCE || MODE == MODE_ISO;
+    float r = MODE == MODE_MIP ? -1.0 : (MODE == MODE_MINIP ? 2.0 : 0.0);
+    float s = 0.0;
+    taken = 0u;
+    hit_s = -1.0;
+    uvec3 grid = P.grid.xyz;
+    uint steps = uint(g_dims.x + g_dims.y + g_dims.z) + 4u
+               + (SKIP ? 8u * (grid.x + grid.y + grid.z + 3u) : 0u);
+    for (uint i = 0u; i < steps && s < len; i += 4u) {
+        if (SKIP) {
+            float next = skip_cells(s, surface ? 0.0 : r);
+            if (next != s) {
+                s = next;
+                continue;
+            }
+        }
+        vec4 start;
+        uvec4 at;
+        vec4 l;
+        start.x = s; at.x = voxel_index(g_cell); l.x = box_step(s, len);
+        start.y = s; at.y = voxel_index(g_cell); l.y = box_step(s, len);
+        start.z = s; at.z = voxel_index(g_cell); l.z = box_step(s, len);
+        start.w = s; at.w = voxel_index(g_cell); l.w = box_step(s, len);
+        vec4 v = vec4(voxel_at(at.x), voxel_at(at.y), voxel_at(at.z), voxel_at(at.w));
+        bvec4 crossed = greaterThan(l, vec4(0.0));
+        taken += uint(dot(vec4(crossed), vec4(1.0)));
+        if (MODE == MODE_AVERAGE) {
+            // In box order, one at a time: a batch's grouping would depend on
+            // where skipping made it start, and zeros would not add exactly.
+            r = (((r + v.x * l.x) + v.y * l.y) + v.z * l.z) + v.w * l.w;
+        } else if (MODE == MODE_MIP) {
+            r = max(r, max4(mix(vec4(-1.0), v, crossed)));
+        } else if (MODE == MODE_MINIP) {
+            r = min(r, min4(mix(vec4(2.0), v, crossed)));
+        } else {
+            bvec4 hit = bvec4(uvec4(crossed) & uvec4(greaterThanEqual(v, vec4(P.surface.x))));
+            if (any(hit)) {
+                hit_s = hit.x ? start.x : (hit.y ? start.y : (hit.z ? start.z : start.w));
+                break;
+            }
+        }
+    }
+    return MODE == MODE_AVERAGE ? r / len : r;
+}
+
 // The ray's cells from its entry over a span of `len`, reduced by the mode:
 // max, min or ∫ (MIP, MinIP, average: r), or the first cell reaching σ
 // (distance, iso: `hit` its cubic and [s, L]). `taken` counts cells. With
@@ -256,8 +335,8 @@ float walk_cells(float len, out uint taken, out vec4 hit_cubic, out vec2 hit_spa
         vec3 exits = cell_exits();
         float s_exit = min(min(min(exits.x, exits.y), exits.z), len);
         float cell_len = max(s_exit - s, 0.0);
-        vec4 k = cell_cubic(g_v_entry + s * g_dv - vec3(g_cell));
         taken += 1u;
+        vec4 k = cell_cubic(g_v_entry + s * g_dv - vec3(g_cell));
         if (reduce_cell(k, cell_len, r)) {
             hit_cubic = k;
             hit_span = vec2(s, cell_len);
@@ -281,15 +360,20 @@ vec4 march_cells(vec3 dir, vec2 span, out uint taken) {
         return vec4(0.0);
     }
     cell_walk_begin(dir, span.x);
-    vec4 k;
+    vec4 k = vec4(0.0);
     vec2 hit;
-    float r = walk_cells(len, taken, k, hit);
+    float r;
+    if (VOXELS) {
+        r = walk_voxels(len, taken, hit.x);
+    } else {
+        r = walk_cells(len, taken, k, hit);
+    }
     if (MODE != MODE_DISTANCE && MODE != MODE_ISO) {
         return vec4(tf_exact(r).rgb, 1.0);
     }
     if (hit.x < 0.0) {
         return vec4(0.0);
     }
-    float t = span.x + hit.x + cubic_first_root(k, hit.y, P.surface.x);
+    float t = span.x + hit.x + (VOXELS ? 0.0 : cubic_first_root(k, hit.y, P.surface.x));
     return surface_pixel(t, span.x, dir);
 }

@@ -5,7 +5,7 @@ use anyhow::{bail, Context, Result};
 use serde::Serialize;
 
 use super::{open_gpu, prepare, BenchArgs};
-use crate::render::{Gpu, Integration, Renderer, Scene};
+use crate::render::{Gpu, Renderer, Scene};
 
 #[derive(Debug, Serialize)]
 struct Row {
@@ -65,9 +65,12 @@ pub fn run(args: &BenchArgs, given: &super::Given) -> Result<()> {
     {
         p.scene = choice.scene;
     }
-    let steps: Vec<Option<f64>> = if p.scene.integration == Integration::Exact {
+    let steps: Vec<Option<f64>> = if p.scene.integration.closed_form() {
         if given.has("steps") {
-            bail!("--steps has no effect here: --integration exact has no step");
+            bail!(
+                "--steps has no effect here: --integration {} has no step",
+                p.scene.integration.name()
+            );
         }
         vec![None]
     } else if args.scene.tolerance.is_some() {

@@ -426,5 +426,12 @@ mod tests {
         ));
         assert!(skips_by_default(Mode::Composite, sampled, 1, 0.0));
         assert!(skips_by_default(Mode::Iso, Integration::Exact, 1, 0.0));
+        assert!(!skips_by_default(Mode::Mip, Integration::Voxels, big, 1.0));
+        assert!(skips_by_default(
+            Mode::Distance,
+            Integration::Voxels,
+            1,
+            0.0
+        ));
     }
 }

@@ -23,8 +23,7 @@ use super::sweep::reference_frame;
 use super::{sweep_chart, Reference, SweepArgs};
 use crate::render::metrics::ImageError;
 use crate::render::{
-    Classification, Frame, Gpu, Gradients, Integration, Mode, Renderer, Scene, TableSizes,
-    TexelFormat,
+    Classification, Frame, Gpu, Gradients, Mode, Renderer, Scene, TableSizes, TexelFormat,
 };
 
 /// What one source adds at one step (None: a source no step changes).
@@ -104,8 +103,11 @@ pub fn run(args: &SweepArgs, given: &super::Given) -> Result<()> {
     if args.steps.is_empty() {
         bail!("--steps must name a step");
     }
-    if args.scene.integration == Integration::Exact {
-        bail!("--sources measures what sampling costs; --integration exact takes no samples");
+    if args.scene.integration.closed_form() {
+        bail!(
+            "--sources measures what sampling costs; --integration {} takes no samples",
+            args.scene.integration.name()
+        );
     }
     let (gpu, p) = super::sweep::start(args, given, true)?;
     let log = gpu.message_log();

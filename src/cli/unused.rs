@@ -7,7 +7,7 @@ use clap::parser::ValueSource;
 use clap::ArgMatches;
 
 use super::args::SceneArgs;
-use crate::render::{Classification, Integration, Mode, Scene, Shadows};
+use crate::render::{Classification, Mode, Scene, Shadows};
 
 /// The options given on the command line (clap ids: field names).
 #[derive(Debug, Default, Clone)]
@@ -72,7 +72,7 @@ pub fn refuse_unused(given: &Given, args: &SceneArgs, scene: &Scene) -> Result<(
         ("tf", args.tf2d.is_none(), "--tf2d classifies instead".into()),
         ("tf_entries", args.tf2d.is_none(), "--tf2d classifies instead".into()),
         ("preint_entries", scene.classification == Classification::Preint, "only --classification preint uses it".into()),
-        ("step", scene.integration == Integration::Sampled, "--integration exact has no step: it integrates each cell in closed form".into()),
+        ("step", !scene.integration.closed_form(), format!("--integration {} has no step: it integrates in closed form", scene.integration.name())),
         ("phantom_size", args.volume.is_none(), "it sizes a phantom, and a VOLUME is given".into()),
     ];
     if args.tolerance.is_some() {

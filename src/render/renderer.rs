@@ -18,7 +18,7 @@ use super::passes::shadow::{self, ShadowPass};
 use super::passes::upload::{self, TableImage, ValueTexture};
 use super::passes::voxels::{self, VoxelBuffer};
 use super::passes::Tables;
-use super::scene::{Integration, Scene};
+use super::scene::Scene;
 use super::stats::{FrameStats, Measured, MemoryUse, OneOffs};
 use super::texels::{gradient_texels, Normalization, TexelFormat};
 use super::transfer::LUT_SIZE;
@@ -221,7 +221,7 @@ impl Renderer {
                     .ensure(&device, value, (self.value.spacing, used), cover, format)?;
         }
         let built_voxels =
-            scene.integration == Integration::Exact && self.voxels.ensure(&device, &self.value)?;
+            scene.integration.closed_form() && self.voxels.ensure(&device, &self.value)?;
         let buffered = self.scene_voxels(scene).is_some();
         let spec = march::specialization(scene, voxels::word_bits(self.value.format, buffered));
         self.march.ensure(&device, spec)?;
@@ -365,7 +365,7 @@ impl Renderer {
     fn scene_voxels(&self, scene: &Scene) -> Option<&crate::vk::Buffer> {
         self.voxels
             .buffer()
-            .filter(|_| scene.integration == Integration::Exact)
+            .filter(|_| scene.integration.closed_form())
     }
 
     /// The gradient texture, when this scene reads it.

@@ -6,7 +6,9 @@
 //! Gauss–Legendre (exact for a cubic), the extremes from the ends and the
 //! roots of the derivative of the cubic through four values, and the first
 //! hit from bisection in f64 on the first monotone stretch reaching σ — none
-//! of it the shader's arithmetic.
+//! of it the shader's arithmetic. `--integration voxels` cuts the same
+//! way at the voxel boxes' faces (the planes between centres) and values
+//! each piece by its nearest voxel (`boxes`).
 
 use glam::DVec3;
 
@@ -44,6 +46,30 @@ impl VoxelRay {
         s.dedup();
         s
     }
+}
+
+/// One voxel box a ray crosses (`--integration voxels`): where it enters
+/// (s), how long it stays, and the value there.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BoxPiece {
+    pub start: f64,
+    pub len: f64,
+    pub value: f64,
+}
+
+/// The pieces of a ray whose entry is in box coordinates (box i on
+/// [i, i + 1] per axis) between its breaks, each valued by `f` (the nearest
+/// voxel) at its middle: a piece lies inside one box, and touching a box
+/// at an edge or corner makes no piece.
+pub fn boxes(f: impl Fn(f64) -> f64, ray: &VoxelRay) -> Vec<BoxPiece> {
+    ray.breaks()
+        .windows(2)
+        .map(|w| BoxPiece {
+            start: w[0],
+            len: w[1] - w[0],
+            value: f(0.5 * (w[0] + w[1])),
+        })
+        .collect()
 }
 
 /// ∫ f over [0, len] / len: two Gauss points per piece.

@@ -125,6 +125,16 @@ impl ReferenceVolume {
         self.filter(tc, |i| [self.values[i]])[0]
     }
 
+    /// The nearest voxel's value at `tc`: the voxel whose box holds it,
+    /// clamped to the edge.
+    pub fn nearest(&self, tc: DVec3) -> f64 {
+        let i = [0, 1, 2].map(|a| {
+            let n = self.dims[a];
+            ((tc[a] * n as f64).floor().max(0.0) as usize).min(n - 1)
+        });
+        self.values[(i[2] * self.dims[1] + i[1]) * self.dims[0] + i[0]]
+    }
+
     /// Central differences of the interpolated field one voxel either side
     /// of `tc`, per finest voxel: what march.comp's `gradient_at` computes.
     fn gradient_at(&self, tc: DVec3) -> [f64; 3] {
@@ -194,7 +204,7 @@ pub fn render(
                 out.push([0.0; 4]);
                 continue;
             };
-            if scene.integration == Integration::Exact {
+            if scene.integration.closed_form() {
                 out.push(exact_ray(rv, scene, &p, &tf, (origin, dir), (t0, t1)));
                 continue;
             }
@@ -302,18 +312,32 @@ fn exact_ray(
 ) -> [f64; 4] {
     let (o_tc, d_tc) = (origin / p.extent, dir / p.extent);
     let at = |t: f64| o_tc + t * d_tc;
+    let boxes = scene.integration == Integration::Voxels;
+    // Trilinear cells lie between voxel centres, voxel boxes around them.
     let ray = VoxelRay {
-        entry: at(t0) * rv.size() - DVec3::splat(0.5),
+        entry: at(t0) * rv.size() - DVec3::splat(if boxes { 0.0 } else { 0.5 }),
         dir: d_tc * rv.size(),
         len: t1 - t0,
     };
     let f = |s: f64| rv.value(at(t0 + s));
-    let r = match scene.mode {
-        Mode::Mip => cells::extreme(f, &ray, true),
-        Mode::Minip => cells::extreme(f, &ray, false),
-        Mode::Average => cells::mean(f, &ray),
+    let pieces = || cells::boxes(|s| rv.nearest(at(t0 + s)), &ray);
+    let r = match (scene.mode, boxes) {
+        (Mode::Mip, false) => cells::extreme(f, &ray, true),
+        (Mode::Minip, false) => cells::extreme(f, &ray, false),
+        (Mode::Average, false) => cells::mean(f, &ray),
+        (Mode::Mip, true) => pieces().iter().map(|b| b.value).fold(f64::MIN, f64::max),
+        (Mode::Minip, true) => pieces().iter().map(|b| b.value).fold(f64::MAX, f64::min),
+        (Mode::Average, true) => pieces().iter().map(|b| b.value * b.len).sum::<f64>() / ray.len,
         _ => {
-            let Some(s) = cells::first_hit(f, &ray, p.surface[0]) else {
+            let hit = if boxes {
+                pieces()
+                    .iter()
+                    .find(|b| b.value >= p.surface[0])
+                    .map(|b| b.start)
+            } else {
+                cells::first_hit(f, &ray, p.surface[0])
+            };
+            let Some(s) = hit else {
                 return [0.0; 4];
             };
             let distance = scene.mode == Mode::Distance;

@@ -22,7 +22,7 @@ use crate::vk::{
 /// The specialisation constants of `scene`'s pipeline (also its cache key);
 /// `voxel_words`: how exact integration reads texels (voxels::word_bits).
 pub fn specialization(scene: &Scene, voxel_words: u32) -> march::Spec {
-    let exact = scene.integration == Integration::Exact;
+    let exact = scene.integration.closed_form();
     march::Spec {
         mode: scene.mode.shader_id(),
         shading: scene.shaded().into(),
@@ -36,6 +36,7 @@ pub fn specialization(scene: &Scene, voxel_words: u32) -> march::Spec {
         needs_gradient: scene.needs_gradients().into(),
         exact: exact.into(),
         voxel_words: if exact { voxel_words } else { 0 },
+        voxels: (scene.integration == Integration::Voxels).into(),
     }
 }
 

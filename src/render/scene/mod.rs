@@ -271,7 +271,7 @@ impl Scene {
                 self.sampling.name()
             )));
         }
-        if self.integration == Integration::Exact {
+        if self.integration.closed_form() {
             self.validate_exact()?;
         }
         if self.refine.is_some_and(|n| n > 64) {
@@ -308,7 +308,8 @@ impl Scene {
     fn validate_exact(&self) -> Result<()> {
         let refuse = |what: &str| {
             Err(Error::Scene(format!(
-                "--integration exact {what}; it has no samples to place"
+                "--integration {} {what}; it has no samples to place",
+                self.integration.name()
             )))
         };
         if self.mode == Mode::Composite {

@@ -140,5 +140,16 @@ named_enum! {
         /// cubic inside each cell, so the mean, max, min and first hit are
         /// exact to float rounding, whatever the step (march.comp's EXACT).
         Exact = 1 => "exact": "closed form per trilinear cell: no step, exact to float rounding",
+        /// Closed form over the nearest-neighbour field: each voxel a box of
+        /// constant value, weighted by the length the ray spends in it
+        /// (Siddon's DRR, plastimatch's `-i exact`). One load per voxel crossed.
+        Voxels = 2 => "voxels": "closed form over voxel boxes (nearest neighbour, Siddon): one load a voxel",
+    }
+}
+
+impl Integration {
+    /// Whether rays are integrated in closed form (no samples, no step).
+    pub fn closed_form(self) -> bool {
+        self != Integration::Sampled
     }
 }
