@@ -134,7 +134,9 @@ const SILHOUETTE: f64 = 2e-4;
 /// terms, values < 1: 1e-5) but at the silhouette (`SILHOUETTE`), and MIP,
 /// MinIP and the hits exactly, but on a ray passing within f32 rounding of
 /// a box edge, where one of the two takes a sliver of a box the other does
-/// not. Rays off by more than 1e-5: at most 1%.
+/// not. Rays off by more than 1e-5 (shaded iso: 5e-5, its normal from f32
+/// central differences as in tests/integration.rs): at most 0.1%
+/// (measured: 0 of 2308–3207 rays per case, 1 of 2308 shaded).
 #[test]
 fn oblique_rays_match_the_f64_boxes() {
     let (gpu, log) = common::gpu();
@@ -154,8 +156,16 @@ fn oblique_rays_match_the_f64_boxes() {
             } else {
                 TransferFunction::gray(0.0, 1.0)
             };
-            for skip in [false, true] {
-                let scene = voxels_scene(mode, tf.clone(), 0.85, skip);
+            let lit_too = if mode == Mode::Iso {
+                &[(true, true)][..]
+            } else {
+                &[]
+            };
+            for &(skip, shading) in [(false, false), (true, false)].iter().chain(lit_too) {
+                let scene = Scene {
+                    shading,
+                    ..voxels_scene(mode, tf.clone(), 0.85, skip)
+                };
                 let (mut off, mut lit) = (0, 0);
                 for camera in cameras() {
                     let frame = common::render(&gpu, &v, format, &scene, &camera, size);
@@ -171,13 +181,15 @@ fn oblique_rays_match_the_f64_boxes() {
                                 "{format:?} skip={skip}: mean off by {d:.2e}"
                             );
                         }
-                        off += usize::from(d > 1e-5);
+                        off += usize::from(d > if shading { 5e-5 } else { 1e-5 });
                     }
                 }
-                eprintln!("{mode:?} {format:?} skip={skip}: {off} of {lit} rays differ");
+                eprintln!(
+                    "{mode:?} {format:?} skip={skip} shading={shading}: {off} of {lit} rays differ"
+                );
                 assert!(lit > 1500, "{mode:?}: only {lit} rays saw the volume");
                 assert!(
-                    off * 100 <= lit,
+                    off * 1000 <= lit,
                     "{mode:?} {format:?} skip={skip}: {off} of {lit} rays differ"
                 );
             }
@@ -188,34 +200,136 @@ fn oblique_rays_match_the_f64_boxes() {
 }
 
 /// Skipping jumps whole bricks that cannot change the result (zeros for
-/// the mean, bricks under the running max for MIP, short of σ for iso):
-/// the same boxes at the same lengths, so the same bits. And a box model is
-/// not the trilinear one: their mean differs (by up to half a voxel's jump).
+/// the mean, bricks under the running max for MIP, over the running min
+/// for MinIP, short of σ for distance and iso): the same boxes at the same
+/// lengths, added in the same order, so the same bits, R32F and R16. And a
+/// box model is not the trilinear one: their images differ (a box edge is
+/// a step where the trilinear field ramps).
 #[test]
 fn skipping_changes_no_bit_and_boxes_are_not_cells() {
     let (gpu, log) = common::gpu();
     let head = Phantom::Head.generate(64).unwrap();
     let camera = cameras()[0];
-    let mut renderer = Renderer::new(&gpu, &head, Some(TexelFormat::R32F)).unwrap();
-    for mode in [Mode::Mip, Mode::Average, Mode::Iso] {
-        let mut scene = voxels_scene(mode, TransferFunction::gray(-1000.0, 1500.0), 300.0, true);
-        let (skipped, stats) = renderer.render(&scene, &camera, 48, 40).unwrap();
-        assert!(stats.bricks_skipped > 0, "{mode:?}: nothing skipped");
-        scene.skip = false;
-        let (walked, _) = renderer.render(&scene, &camera, 48, 40).unwrap();
-        assert_eq!(
-            skipped.pixels, walked.pixels,
-            "{mode:?}: skipping changed the image"
-        );
-        scene.integration = Integration::Exact;
-        let (cells, _) = renderer.render(&scene, &camera, 48, 40).unwrap();
-        let apart = common::max_frame_diff(&cells, &walked);
-        assert!(
-            apart > 1e-3,
-            "{mode:?}: boxes and cells agree to {apart:.1e}"
-        );
+    for format in [TexelFormat::R32F, TexelFormat::R16] {
+        let mut renderer = Renderer::new(&gpu, &head, Some(format)).unwrap();
+        for mode in [
+            Mode::Mip,
+            Mode::Minip,
+            Mode::Average,
+            Mode::Distance,
+            Mode::Iso,
+        ] {
+            let tf = if mode == Mode::Distance {
+                TransferFunction::gray(0.0, 300.0)
+            } else {
+                TransferFunction::gray(-1000.0, 1500.0)
+            };
+            let mut scene = voxels_scene(mode, tf, 300.0, true);
+            if mode == Mode::Minip {
+                // Inside the skull, where the minimum is not the air's.
+                let e = head.extent();
+                scene.crop = Some([e.map(|x| 0.35 * x), e.map(|x| 0.65 * x)]);
+            }
+            let (skipped, stats) = renderer.render(&scene, &camera, 48, 40).unwrap();
+            assert!(
+                stats.bricks_skipped > 0,
+                "{mode:?} {format:?}: nothing skipped"
+            );
+            scene.skip = false;
+            let (walked, _) = renderer.render(&scene, &camera, 48, 40).unwrap();
+            assert_eq!(
+                skipped.pixels, walked.pixels,
+                "{mode:?} {format:?}: skipping changed the image"
+            );
+            let shown = walked
+                .pixels
+                .iter()
+                .filter(|p| p[3] > 0.0 && p[0] > 0.02)
+                .count();
+            assert!(shown > 100, "{mode:?} {format:?}: {shown} pixels show");
+            scene.integration = Integration::Exact;
+            let (cells, _) = renderer.render(&scene, &camera, 48, 40).unwrap();
+            let apart = common::max_frame_diff(&cells, &walked);
+            assert!(
+                apart > 1e-3,
+                "{mode:?}: boxes and cells agree to {apart:.1e}"
+            );
+        }
     }
-    drop(renderer);
     drop(gpu);
     common::assert_clean(&log);
+}
+
+/// What has samples is refused in one line, naming the integration.
+#[test]
+fn voxels_refuse_what_has_samples() {
+    let refusals: [(&[&str], &str); 4] = [
+        (
+            &[],
+            "--integration voxels is for mip, minip, average, distance and iso, not composite",
+        ),
+        (
+            &["--mode", "mip", "--jitter", "1"],
+            "--integration voxels takes no --jitter",
+        ),
+        (
+            &["--mode", "mip", "--step", "0.5"],
+            "--step has no effect here: --integration voxels has no step",
+        ),
+        (
+            &["--mode", "iso", "--iso", "300", "--refine", "4"],
+            "--integration voxels finds hits in closed form",
+        ),
+    ];
+    let png = &common::scratch_in("voxels", "refused.png")
+        .display()
+        .to_string();
+    let base = [
+        "render",
+        "--phantom",
+        "head",
+        "--phantom-size",
+        "16",
+        "--size",
+        "8x8",
+        "--integration",
+        "voxels",
+    ];
+    for (extra, message) in refusals {
+        let out = common::voxray(&[&base[..], extra, &["-o", png]].concat());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{extra:?} was accepted");
+        assert!(err.contains(message), "{extra:?}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{extra:?}: {err}");
+    }
+    let out = common::voxray(&[
+        "bench",
+        "--phantom",
+        "head",
+        "--phantom-size",
+        "16",
+        "--mode",
+        "mip",
+        "--integration",
+        "voxels",
+        "--steps",
+        "0.5",
+    ]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--integration voxels has no step"));
+    let out = common::voxray(&[
+        "sweep",
+        "--phantom",
+        "head",
+        "--phantom-size",
+        "16",
+        "--mode",
+        "mip",
+        "--integration",
+        "voxels",
+        "-o",
+        &common::scratch_in("voxels", "sweep.csv")
+            .display()
+            .to_string(),
+    ]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("integrates another field"));
 }

@@ -19,29 +19,17 @@ vec3 g_face;        // 1 where the ray moves toward +axis, else 0
 ivec3 g_cell;       // the cell the walk is in
 ivec3 g_brick = ivec3(-1); // the brick last looked up (SKIP)
 
-// The texel index of voxel c, clamped to the edge as the sampler clamps.
-uint voxel_index(ivec3 c) {
-    uvec3 u = uvec3(clamp(c, ivec3(0), g_dims - 1));
-    return (u.z * uint(g_dims.y) + u.y) * uint(g_dims.x) + u.x;
-}
-
-// Texel i's stored value.
-float voxel_at(uint i) {
+float voxel(ivec3 c) {
+    ivec3 v = clamp(c, ivec3(0), g_dims - 1);
+    if (VOXEL_WORDS == 0u) {
+        return texelFetch(u_value, v, 0).r;
+    }
+    uvec3 u = uvec3(v);
+    uint i = (u.z * uint(g_dims.y) + u.y) * uint(g_dims.x) + u.x;
     if (VOXEL_WORDS == 32u) {
         return uintBitsToFloat(voxel_words[i]);
-    } else if (VOXEL_WORDS == 16u) {
-        return float((voxel_words[i >> 1u] >> ((i & 1u) * 16u)) & 0xffffu) / 65535.0;
     }
-    uint row = i / uint(g_dims.x);
-    ivec3 v = ivec3(i % uint(g_dims.x), row % uint(g_dims.y), row / uint(g_dims.y));
-    return texelFetch(u_value, v, 0).r;
-}
-
-float voxel(ivec3 c) {
-    if (VOXEL_WORDS == 0u) {
-        return texelFetch(u_value, clamp(c, ivec3(0), g_dims - 1), 0).r;
-    }
-    return voxel_at(voxel_index(c));
+    return float((voxel_words[i >> 1u] >> ((i & 1u) * 16u)) & 0xffffu) / 65535.0;
 }
 
 // s of the first cell face ahead of the walk, per axis.
@@ -269,13 +257,20 @@ float walk_voxels(float len, out uint taken, out float hit_s) {
             }
         }
         vec4 start;
-        uvec4 at;
         vec4 l;
-        start.x = s; at.x = voxel_index(g_cell); l.x = box_step(s, len);
-        start.y = s; at.y = voxel_index(g_cell); l.y = box_step(s, len);
-        start.z = s; at.z = voxel_index(g_cell); l.z = box_step(s, len);
-        start.w = s; at.w = voxel_index(g_cell); l.w = box_step(s, len);
-        vec4 v = vec4(voxel_at(at.x), voxel_at(at.y), voxel_at(at.z), voxel_at(at.w));
+        ivec3 c0 = g_cell;
+        start.x = s;
+        l.x = box_step(s, len);
+        ivec3 c1 = g_cell;
+        start.y = s;
+        l.y = box_step(s, len);
+        ivec3 c2 = g_cell;
+        start.z = s;
+        l.z = box_step(s, len);
+        ivec3 c3 = g_cell;
+        start.w = s;
+        l.w = box_step(s, len);
+        vec4 v = vec4(voxel(c0), voxel(c1), voxel(c2), voxel(c3));
         bvec4 crossed = greaterThan(l, vec4(0.0));
         taken += uint(dot(vec4(crossed), vec4(1.0)));
         if (MODE == MODE_AVERAGE) {

@@ -365,8 +365,9 @@ pub struct SceneArgs {
     /// (view-slices), or on the volume's axis planes (object-slices, 2D-texture slicing).
     #[arg(help_heading = "Quality", long, default_value = "ray", value_parser = Named::<Sampling>::new())]
     pub sampling: Sampling,
-    /// MIP, MinIP, average, distance, iso: sample every step (sampled), or integrate each
-    /// trilinear cell the ray crosses in closed form (exact: no step, no sampling error).
+    /// MIP, MinIP, average, distance, iso: sample every step (sampled), integrate each
+    /// trilinear cell the ray crosses in closed form (exact: no step, no sampling error),
+    /// or each voxel box, the nearest-neighbour field (voxels: Siddon's DRR).
     #[arg(help_heading = "Quality", long, default_value = "sampled", value_parser = Named::<Integration>::new())]
     pub integration: Integration,
     /// Entries of the baked TF table (more follow its knots more closely; at most 65536).

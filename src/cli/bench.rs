@@ -12,7 +12,7 @@ struct Row {
     device: String,
     mode: &'static str,
     image: [u32; 2],
-    /// None under `--integration exact`, which has no step.
+    /// None under `--integration exact` or `voxels`, which have no step.
     step: Option<f64>,
     skip: bool,
     brick: [u32; 3],

@@ -119,6 +119,12 @@ pub(super) fn start(
     given: &super::Given,
     exact: bool,
 ) -> Result<(Gpu, super::prepare::Prepared)> {
+    if args.scene.integration == Integration::Voxels {
+        bail!(
+            "sweep measures the trilinear field's methods against its reference; \
+             --integration voxels integrates another field (nearest-neighbour boxes)"
+        );
+    }
     let outputs: Vec<&Path> = std::iter::once(args.output.as_path())
         .chain(args.chart.as_deref())
         .collect();
