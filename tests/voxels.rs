@@ -333,3 +333,38 @@ fn voxels_refuse_what_has_samples() {
     ]);
     assert!(String::from_utf8_lossy(&out.stderr).contains("integrates another field"));
 }
+
+/// `--stats` `samples` counts the boxes a ray used: on a `view z`, every box
+/// of the column for MIP, and for distance the boxes down to the first that
+/// reaches σ (the walk's batch of four may step past it; those are not
+/// counted). A ray may add one sliver of a box at a face of the volume,
+/// where its f32 span ends a rounding past the plane (measured: MIP 99 for
+/// 99 rays).
+#[test]
+fn samples_count_the_boxes_used() {
+    let (gpu, log) = common::gpu();
+    let v = boxes_field();
+    let [nx, ny, nz] = v.dims;
+    let sigma = 0.9;
+    let used = columns(&v, |c| {
+        let k = c.iter().rev().position(|&x| x >= sigma);
+        k.map_or(c.len(), |k| k + 1) as f64
+    });
+    let mut renderer = Renderer::new(&gpu, &v, Some(TexelFormat::R32F)).unwrap();
+    for (mode, expected) in [
+        (Mode::Mip, u64::from(nx * ny * nz)),
+        (Mode::Distance, used.iter().sum::<f64>() as u64),
+    ] {
+        let scene = voxels_scene(mode, TransferFunction::gray(0.0, 1.0), sigma, false);
+        let (_, stats) = renderer.render(&scene, &common::view_z(), nx, ny).unwrap();
+        let rays = u64::from(nx * ny);
+        assert!(
+            (expected..=expected + rays).contains(&stats.samples),
+            "{mode:?}: {} boxes, {expected} in the columns",
+            stats.samples
+        );
+    }
+    drop(renderer);
+    drop(gpu);
+    common::assert_clean(&log);
+}

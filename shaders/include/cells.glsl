@@ -272,7 +272,7 @@ float walk_voxels(float len, out uint taken, out float hit_s) {
         l.w = box_step(s, len);
         vec4 v = vec4(voxel(c0), voxel(c1), voxel(c2), voxel(c3));
         bvec4 crossed = greaterThan(l, vec4(0.0));
-        taken += uint(dot(vec4(crossed), vec4(1.0)));
+        vec4 counted = vec4(crossed);
         if (MODE == MODE_AVERAGE) {
             // In box order, one at a time: a batch's grouping would depend on
             // where skipping made it start, and zeros would not add exactly.
@@ -284,10 +284,14 @@ float walk_voxels(float len, out uint taken, out float hit_s) {
         } else {
             bvec4 hit = bvec4(uvec4(crossed) & uvec4(greaterThanEqual(v, vec4(P.surface.x))));
             if (any(hit)) {
+                float j = hit.x ? 0.0 : (hit.y ? 1.0 : (hit.z ? 2.0 : 3.0));
                 hit_s = hit.x ? start.x : (hit.y ? start.y : (hit.z ? start.z : start.w));
+                // Boxes j + 1 … 3 were walked past the hit, not used.
+                taken += uint(dot(counted, step(vec4(0.0, 1.0, 2.0, 3.0), vec4(j))));
                 break;
             }
         }
+        taken += uint(dot(counted, vec4(1.0)));
     }
     return MODE == MODE_AVERAGE ? r / len : r;
 }
