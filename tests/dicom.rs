@@ -382,6 +382,26 @@ fn frames_without_positions_sit_a_thickness_apart() {
     assert_eq!(v.origin, [5.0, 6.0, 7.0]);
 }
 
+/// A file with no Image Position Patient at all: its frames start at the
+/// frame's origin (0, 0, 0), one Slice Thickness apart along the normal —
+/// a single frame too (whose position is then the origin, never the
+/// thickness).
+#[test]
+fn frames_without_any_position_start_at_the_origin() {
+    for frames in [1usize, 2] {
+        let mut file = Dicom::slice(0.0, "1.2.3")
+            .remove(tags::IMAGE_POSITION_PATIENT)
+            .set(tags::NUMBER_OF_FRAMES, VR::IS, &frames.to_string())
+            .set(tags::SLICE_THICKNESS, VR::DS, "3");
+        file.pixels = file.pixels.repeat(frames);
+        let dir = folder(&format!("no-position-{frames}"), &[("m.dcm", file)]);
+        let v = read(&dir.join("m.dcm")).unwrap();
+        assert_eq!(v.dims[2] as usize, frames);
+        assert_eq!(v.spacing[2], 3.0);
+        assert_eq!(v.origin, [0.0, 0.0, 0.0], "{frames} frames");
+    }
+}
+
 /// Two slices are a stack: their gap (2 mm) is the spacing, not the Slice
 /// Thickness (3 mm) that a single slice falls back on.
 #[test]
