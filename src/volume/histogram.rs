@@ -113,6 +113,26 @@ mod tests {
         assert_eq!(h.percentile(1.0), 999.0);
     }
 
+    /// 100 voxels at 0 and 100 at 1: the 25th percentile lies halfway
+    /// through bin 0 (50 of its 100), 0.5/4096 of the range; the 75th
+    /// halfway through the last bin, 1 − 0.5/4096.
+    #[test]
+    fn percentiles_interpolate_within_a_bin() {
+        let data: Vec<f32> = [0.0f32; 100].into_iter().chain([1.0; 100]).collect();
+        let h = Histogram::of(&volume(data));
+        let half_bin = 0.5 / BINS as f64;
+        assert!(
+            (h.percentile(0.25) - half_bin).abs() < 1e-12,
+            "{}",
+            h.percentile(0.25)
+        );
+        assert!(
+            (h.percentile(0.75) - (1.0 - half_bin)).abs() < 1e-12,
+            "{}",
+            h.percentile(0.75)
+        );
+    }
+
     /// Two clusters, 0–9 and 100–109: Otsu splits between them.
     #[test]
     fn otsu_splits_two_clusters() {
