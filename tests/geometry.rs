@@ -220,29 +220,33 @@ fn nifti_qform_with_qfac_flips_k() {
     // Quaternion (0, 0, 1) is 180° about z: i → −x (Left), j → −y
     // (Posterior) in RAS, and qfac = −1 sends k → −z (Inferior). In LPS
     // only k is reversed: file voxel (i, j, k) is LPS voxel (i, j, 1 − k).
-    let header = Nifti {
-        version: 1,
-        dim5: 1,
-        sform: None,
-        qform: Some(([0.0, 0.0, 1.0], -1.0)),
-        pixdim: [1.0, 1.0, 1.0],
-        single_file: true,
-    };
-    let mut stored = Vec::new();
-    for k in 0..2 {
-        for j in 0..3 {
-            for i in 0..4 {
-                stored.push(lps_value(i, j, 1 - k));
+    // NIfTI-1 and NIfTI-2 (whose quaternion is f64 at byte 352).
+    for version in [1u8, 2] {
+        let header = Nifti {
+            version,
+            dim5: 1,
+            sform: None,
+            qform: Some(([0.0, 0.0, 1.0], -1.0)),
+            pixdim: [1.0, 1.0, 1.0],
+            single_file: true,
+        };
+        let mut stored = Vec::new();
+        for k in 0..2 {
+            for j in 0..3 {
+                for i in 0..4 {
+                    stored.push(lps_value(i, j, 1 - k));
+                }
             }
         }
+        let path = scratch(&format!("qform{version}.nii"));
+        let mut file = header.header();
+        file.extend(f32_bytes(&stored));
+        std::fs::write(&path, file).unwrap();
+        let v = Volume::read(&path, &ReadOptions::default()).unwrap();
+        let code = v.orientation.map(|o| o.code());
+        assert_eq!(code.as_deref(), Some("LPI"), "NIfTI-{version}");
+        expect_reference(&v, "qform");
     }
-    let path = scratch("qform.nii");
-    let mut file = header.header();
-    file.extend(f32_bytes(&stored));
-    std::fs::write(&path, file).unwrap();
-    let v = Volume::read(&path, &ReadOptions::default()).unwrap();
-    assert_eq!(v.orientation.map(|o| o.code()).as_deref(), Some("LPI"));
-    expect_reference(&v, "qform");
 }
 
 #[test]

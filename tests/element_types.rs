@@ -1,0 +1,115 @@
+//! Every element type MetaImage and NIfTI-1 name, read back value for value
+//! (signed types hold negative values, so a sign lost shows), and the byte
+//! count a short MetaImage needs, from its element size.
+
+use std::path::PathBuf;
+
+use voxray::volume::{ReadOptions, Volume};
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("voxray-element-types-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    dir.join(name)
+}
+
+/// 4×3×2 values: −12 … 11 for signed types, 0 … 23 otherwise, each encoded
+/// little-endian as `kind` ('u', 'i' or 'f') of `bytes` bytes.
+fn values(kind: char, bytes: usize) -> (Vec<f64>, Vec<u8>) {
+    let shift = if kind == 'i' { -12.0 } else { 0.0 };
+    let v: Vec<f64> = (0..24).map(|i| f64::from(i) + shift).collect();
+    let encoded = v
+        .iter()
+        .flat_map(|&x| match (kind, bytes) {
+            ('u', 1) => vec![x as u8],
+            ('i', 1) => (x as i8).to_le_bytes().to_vec(),
+            ('u', 2) => (x as u16).to_le_bytes().to_vec(),
+            ('i', 2) => (x as i16).to_le_bytes().to_vec(),
+            ('u', 4) => (x as u32).to_le_bytes().to_vec(),
+            ('i', 4) => (x as i32).to_le_bytes().to_vec(),
+            ('f', 4) => (x as f32).to_le_bytes().to_vec(),
+            ('f', 8) => x.to_le_bytes().to_vec(),
+            _ => unreachable!("{kind}{bytes}"),
+        })
+        .collect();
+    (v, encoded)
+}
+
+/// The voxels read, sorted (the readers may reorder axes into LPS).
+fn sorted(v: &Volume) -> Vec<f64> {
+    let mut out: Vec<f64> = v.data.iter().map(|&x| f64::from(x)).collect();
+    out.sort_by(f64::total_cmp);
+    out
+}
+
+const TYPES: [(&str, i16, char, usize); 8] = [
+    ("MET_UCHAR", 2, 'u', 1),
+    ("MET_CHAR", 256, 'i', 1),
+    ("MET_USHORT", 512, 'u', 2),
+    ("MET_SHORT", 4, 'i', 2),
+    ("MET_UINT", 768, 'u', 4),
+    ("MET_INT", 8, 'i', 4),
+    ("MET_FLOAT", 16, 'f', 4),
+    ("MET_DOUBLE", 64, 'f', 8),
+];
+
+#[test]
+fn metaimage_reads_every_element_type() {
+    for (name, _, kind, bytes) in TYPES {
+        let (expected, encoded) = values(kind, bytes);
+        let mut file = format!(
+            "ObjectType = Image\nNDims = 3\nDimSize = 4 3 2\nElementType = {name}\nElementDataFile = LOCAL\n"
+        )
+        .into_bytes();
+        file.extend(encoded);
+        let path = scratch(&format!("{name}.mha"));
+        std::fs::write(&path, file).unwrap();
+        let v =
+            Volume::read(&path, &ReadOptions::default()).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(sorted(&v), expected, "{name}");
+    }
+}
+
+/// NIfTI-1 single file: sizeof_hdr 348, dim at 40, datatype 70, bitpix 72,
+/// pixdim 76, vox_offset 108 (352), magic "n+1" at 344; no scaling.
+#[test]
+fn nifti_reads_every_scalar_datatype() {
+    for (name, code, kind, bytes) in TYPES {
+        let (expected, encoded) = values(kind, bytes);
+        let mut h = vec![0u8; 352];
+        h[0..4].copy_from_slice(&348i32.to_le_bytes());
+        for (i, d) in [3i16, 4, 3, 2, 1, 1, 1, 1].into_iter().enumerate() {
+            h[40 + 2 * i..42 + 2 * i].copy_from_slice(&d.to_le_bytes());
+        }
+        h[70..72].copy_from_slice(&code.to_le_bytes());
+        h[72..74].copy_from_slice(&(8 * bytes as i16).to_le_bytes());
+        for i in 0..4 {
+            h[76 + 4 * i..80 + 4 * i].copy_from_slice(&1.0f32.to_le_bytes());
+        }
+        h[108..112].copy_from_slice(&352.0f32.to_le_bytes());
+        h[344..348].copy_from_slice(b"n+1\0");
+        h.extend(encoded);
+        let path = scratch(&format!("{code}.nii"));
+        std::fs::write(&path, h).unwrap();
+        let v = Volume::read(&path, &ReadOptions::default())
+            .unwrap_or_else(|e| panic!("datatype {code} ({name}): {e}"));
+        assert_eq!(sorted(&v), expected, "datatype {code} ({name})");
+    }
+}
+
+/// 4×3×2 MET_INT needs 24 × 4 = 96 bytes; 10 are there.
+#[test]
+fn a_short_metaimage_names_the_bytes_it_needs() {
+    let mut file = "ObjectType = Image\nNDims = 3\nDimSize = 4 3 2\nElementType = MET_INT\nElementDataFile = LOCAL\n"
+        .as_bytes()
+        .to_vec();
+    file.extend([0u8; 10]);
+    let path = scratch("short_int.mha");
+    std::fs::write(&path, file).unwrap();
+    let err = Volume::read(&path, &ReadOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("data ends early: 10 bytes") && err.contains("needs 96"),
+        "{err}"
+    );
+}
