@@ -1,6 +1,7 @@
 //! Every element type MetaImage and NIfTI-1 name, read back value for value
-//! (signed types hold negative values, so a sign lost shows), and the byte
-//! count a short MetaImage needs, from its element size.
+//! (signed types hold negative values, so a sign lost shows), the byte
+//! count a short MetaImage needs, from its element size, and the NIfTI
+//! dimensions beyond a volume refused.
 
 use std::path::PathBuf;
 
@@ -69,30 +70,57 @@ fn metaimage_reads_every_element_type() {
     }
 }
 
-/// NIfTI-1 single file: sizeof_hdr 348, dim at 40, datatype 70, bitpix 72,
-/// pixdim 76, vox_offset 108 (352), magic "n+1" at 344; no scaling.
+/// A NIfTI-1 single file: sizeof_hdr 348, `dim` at 40, datatype 70,
+/// bitpix 72, pixdim 76 (all 1), vox_offset 108 (352), magic "n+1" at 344;
+/// no scaling.
+fn nifti1(dim: [i16; 8], code: i16, bytes: usize, data: &[u8]) -> Vec<u8> {
+    let mut h = vec![0u8; 352];
+    h[0..4].copy_from_slice(&348i32.to_le_bytes());
+    for (i, d) in dim.into_iter().enumerate() {
+        h[40 + 2 * i..42 + 2 * i].copy_from_slice(&d.to_le_bytes());
+    }
+    h[70..72].copy_from_slice(&code.to_le_bytes());
+    h[72..74].copy_from_slice(&(8 * bytes as i16).to_le_bytes());
+    for i in 0..4 {
+        h[76 + 4 * i..80 + 4 * i].copy_from_slice(&1.0f32.to_le_bytes());
+    }
+    h[108..112].copy_from_slice(&352.0f32.to_le_bytes());
+    h[344..348].copy_from_slice(b"n+1\0");
+    h.extend(data);
+    h
+}
+
 #[test]
 fn nifti_reads_every_scalar_datatype() {
     for (name, code, kind, bytes) in TYPES {
         let (expected, encoded) = values(kind, bytes);
-        let mut h = vec![0u8; 352];
-        h[0..4].copy_from_slice(&348i32.to_le_bytes());
-        for (i, d) in [3i16, 4, 3, 2, 1, 1, 1, 1].into_iter().enumerate() {
-            h[40 + 2 * i..42 + 2 * i].copy_from_slice(&d.to_le_bytes());
-        }
-        h[70..72].copy_from_slice(&code.to_le_bytes());
-        h[72..74].copy_from_slice(&(8 * bytes as i16).to_le_bytes());
-        for i in 0..4 {
-            h[76 + 4 * i..80 + 4 * i].copy_from_slice(&1.0f32.to_le_bytes());
-        }
-        h[108..112].copy_from_slice(&352.0f32.to_le_bytes());
-        h[344..348].copy_from_slice(b"n+1\0");
-        h.extend(encoded);
         let path = scratch(&format!("{code}.nii"));
-        std::fs::write(&path, h).unwrap();
+        std::fs::write(
+            &path,
+            nifti1([3, 4, 3, 2, 1, 1, 1, 1], code, bytes, &encoded),
+        )
+        .unwrap();
         let v = Volume::read(&path, &ReadOptions::default())
             .unwrap_or_else(|e| panic!("datatype {code} ({name}): {e}"));
         assert_eq!(sorted(&v), expected, "datatype {code} ({name})");
+    }
+}
+
+/// Time (dim 4) and dims 6 and 7 are refused; dim 5 holds vector components.
+#[test]
+fn nifti_time_and_higher_dims_are_refused() {
+    for axis in [4usize, 6, 7] {
+        let mut dim = [axis as i16, 4, 3, 2, 1, 1, 1, 1];
+        dim[axis] = 2;
+        let path = scratch(&format!("dim{axis}.nii"));
+        std::fs::write(&path, nifti1(dim, 2, 1, &[0u8; 48])).unwrap();
+        let err = Volume::read(&path, &ReadOptions::default())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains(&format!("{axis}D NIfTI")) && err.contains("voxray reads 3D volumes"),
+            "dim {axis}: {err}"
+        );
     }
 }
 
