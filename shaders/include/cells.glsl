@@ -334,8 +334,8 @@ float walk_cells(float len, out uint taken, out vec4 hit_cubic, out vec2 hit_spa
         vec3 exits = cell_exits();
         float s_exit = min(min(min(exits.x, exits.y), exits.z), len);
         float cell_len = max(s_exit - s, 0.0);
-        taken += 1u;
         vec4 k = cell_cubic(g_v_entry + s * g_dv - vec3(g_cell));
+        taken += 1u;
         if (reduce_cell(k, cell_len, r)) {
             hit_cubic = k;
             hit_span = vec2(s, cell_len);
