@@ -141,3 +141,25 @@ fn a_short_metaimage_names_the_bytes_it_needs() {
         "{err}"
     );
 }
+
+/// A NIfTI may hold bytes after its voxels (read, ignored); one a byte
+/// short is refused with what it needs: 24 u8 voxels after vox_offset 352.
+#[test]
+fn nifti_data_is_checked_against_the_file_size() {
+    let (expected, encoded) = values('u', 1);
+    let dim = [3, 4, 3, 2, 1, 1, 1, 1];
+    let longer = [&encoded[..], &[7u8; 10]].concat();
+    let path = scratch("longer.nii");
+    std::fs::write(&path, nifti1(dim, 2, 1, &longer)).unwrap();
+    let v = Volume::read(&path, &ReadOptions::default()).unwrap();
+    assert_eq!(sorted(&v), expected);
+    let path = scratch("shorter.nii");
+    std::fs::write(&path, nifti1(dim, 2, 1, &encoded[1..])).unwrap();
+    let err = Volume::read(&path, &ReadOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("375 bytes") && err.contains("need 24 after vox_offset 352"),
+        "{err}"
+    );
+}
