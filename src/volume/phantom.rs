@@ -288,6 +288,27 @@ mod tests {
         }
     }
 
+    /// Marschner–Lobb's voxel centres lie on the lattice −1, −0.95, …, 1
+    /// (41 points: voxel i at i/20 − 1), and the blob is a Gaussian of
+    /// σ = n/6 about the centre: 1 there, e^(−½) one σ out, e^(−2) two.
+    #[test]
+    fn phantoms_match_their_closed_forms() {
+        let v = Phantom::MarschnerLobb.generate(41).unwrap();
+        let lattice = |i: usize| i as f64 / 20.0 - 1.0;
+        for (i, j, k) in [(0, 0, 0), (20, 20, 20), (40, 13, 7), (5, 33, 40)] {
+            let want = marschner_lobb([lattice(i), lattice(j), lattice(k)]);
+            assert!(
+                (v.at(i, j, k) as f64 - want).abs() < 1e-6,
+                "({i}, {j}, {k})"
+            );
+        }
+        let blob = |p: [f64; 3]| Phantom::Blob.value(24, p);
+        for (d, want) in [(0.0, 1.0), (4.0, (-0.5f64).exp()), (8.0, (-2.0f64).exp())] {
+            let got = blob([12.0 + d, 12.0, 12.0]);
+            assert!((got - want).abs() < 1e-12, "{d} from the centre: {got}");
+        }
+    }
+
     /// The voxels are the field at their centres, and trilinear
     /// interpolation between them errs by at most 30 HU along a line
     /// through the scalp and skull: h²·max|f''|/8 with f'' of the two outer
