@@ -290,7 +290,9 @@ mod tests {
 
     /// Marschner–Lobb's voxel centres lie on the lattice −1, −0.95, …, 1
     /// (41 points: voxel i at i/20 − 1), and the blob is a Gaussian of
-    /// σ = n/6 about the centre: 1 there, e^(−½) one σ out, e^(−2) two.
+    /// σ = n/6 about the centre: 1 there, e^(−½) one σ out, e^(−2) two;
+    /// the sphere is the signed distance to radius 3n/8 (9 at n = 24),
+    /// the slab 1 on x ∈ [n/4, 3n/4) and 0 elsewhere.
     #[test]
     fn phantoms_match_their_closed_forms() {
         let v = Phantom::MarschnerLobb.generate(41).unwrap();
@@ -307,6 +309,17 @@ mod tests {
             let got = blob([12.0 + d, 12.0, 12.0]);
             assert!((got - want).abs() < 1e-12, "{d} from the centre: {got}");
         }
+        let sphere = |d: f64| Phantom::Sphere.value(24, [12.0, 12.0 - d, 12.0]);
+        for (d, want) in [(0.0, 9.0), (9.0, 0.0), (12.0, -3.0)] {
+            assert!(
+                (sphere(d) - want).abs() < 1e-12,
+                "sphere at {d}: {}",
+                sphere(d)
+            );
+        }
+        let slab = |x: f64| Phantom::Slab.value(24, [x, 3.0, 20.0]);
+        let inside = [5.99, 6.0, 17.99, 18.0].map(slab);
+        assert_eq!(inside, [0.0, 1.0, 1.0, 0.0]);
     }
 
     /// The voxels are the field at their centres, and trilinear
