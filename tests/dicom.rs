@@ -305,6 +305,19 @@ fn a_frame_count_past_the_file_is_refused_from_the_header() {
     );
 }
 
+/// The header check counts every byte the frames need: 100 frames of 4×3
+/// u16 need 2400 bytes, more than the file (a few hundred) holds.
+#[test]
+fn a_frame_count_needs_rows_columns_and_bytes() {
+    let slice = Dicom::slice(0.0, "1.2.3").set(tags::NUMBER_OF_FRAMES, VR::IS, "100");
+    let dir = folder("hundred-frames", &[("s.dcm", slice)]);
+    let err = refused(&dir.join("s.dcm"), &ReadOptions::default());
+    assert!(
+        err.contains("Number of Frames 100 of 4×3 needs 2400 bytes"),
+        "{err}"
+    );
+}
+
 /// A DICOM file that is not an image (no Rows: a DICOMDIR, a report) is
 /// skipped like a README; a missing slice is refused, not stretched over.
 #[test]

@@ -322,6 +322,37 @@ mod tests {
         assert_eq!(inside, [0.0, 1.0, 1.0, 0.0]);
     }
 
+    /// Marschner–Lobb by hand: at the origin r = 0, ρ(0) = cos(12π) = 1, so
+    /// (1 − 0 + ¼·2)/(2·1.25) = 0.6; at (1, 0, 1) r = 1, cos(π/2) = 0, ρ = 1
+    /// and sin(π/2) = 1: (1 − 1 + ½)/2.5 = 0.2.
+    #[test]
+    fn marschner_lobb_at_known_points() {
+        assert!((marschner_lobb([0.0, 0.0, 0.0]) - 0.6).abs() < 1e-12);
+        assert!((marschner_lobb([1.0, 0.0, 1.0]) - 0.2).abs() < 1e-12);
+    }
+
+    /// Every voxel of a 32³ head is the field at its centre (the
+    /// rasteriser's bounding boxes clip nothing the field holds), and the
+    /// three small Shepp–Logan ellipsoids (+60 HU) sit at y = −0.605, below
+    /// the centre: 60 HU above their mirror image at y = +0.605.
+    #[test]
+    fn the_head_is_its_field_everywhere() {
+        let n = 32;
+        let v = Phantom::Head.generate(n).unwrap();
+        let n = n as usize;
+        for (i, &got) in v.data.iter().enumerate() {
+            let c = [i % n, (i / n) % n, i / (n * n)].map(|x| x as f64 + 0.5);
+            let want = Phantom::Head.value(n as u32, c);
+            assert!(
+                (f64::from(got) - want).abs() < 1e-2,
+                "voxel {i}: {got} vs {want}"
+            );
+        }
+        let at = |q: [f64; 3]| Phantom::Head.value(256, q.map(|x| (x + 1.0) / 2.0 * 256.0));
+        let above = at([-0.08, -0.605, 0.0]) - at([-0.08, 0.605, 0.0]);
+        assert!(above > 40.0, "{above} HU");
+    }
+
     /// The voxels are the field at their centres, and trilinear
     /// interpolation between them errs by at most 30 HU along a line
     /// through the scalp and skull: h²·max|f''|/8 with f'' of the two outer
