@@ -305,6 +305,30 @@ fn a_frame_count_past_the_file_is_refused_from_the_header() {
     );
 }
 
+/// Row and column must be orthogonal to better than 1e-3: a cosine of
+/// exactly 0.001 between them is refused, 0.0009 read.
+#[test]
+fn orientation_orthogonality_has_a_strict_tolerance() {
+    for (cosine, read_ok) in [("0.001", false), ("0.0009", true)] {
+        let slice = Dicom::slice(0.0, "1.2.3").set(
+            tags::IMAGE_ORIENTATION_PATIENT,
+            VR::DS,
+            &format!("1\\0\\0\\{cosine}\\1\\0"),
+        );
+        let dir = folder(&format!("cosine-{cosine}"), &[("s.dcm", slice)]);
+        let got = read(&dir.join("s.dcm"));
+        assert_eq!(
+            got.is_ok(),
+            read_ok,
+            "cosine {cosine}: {:?}",
+            got.err().map(|e| e.to_string())
+        );
+        if let Err(e) = got {
+            assert!(e.to_string().contains("Image Orientation Patient"), "{e}");
+        }
+    }
+}
+
 /// The header check counts every byte the frames need: 100 frames of 4×3
 /// u16 need 2400 bytes, more than the file (a few hundred) holds.
 #[test]
