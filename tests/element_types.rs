@@ -124,22 +124,29 @@ fn nifti_time_and_higher_dims_are_refused() {
     }
 }
 
-/// 4×3×2 MET_INT needs 24 × 4 = 96 bytes; 10 are there.
+/// 4×3×2 MET_INT needs 24 × 4 = 96 bytes, and 3 channels of MET_SHORT
+/// 24 × 3 × 2 = 144; 10 are there.
 #[test]
 fn a_short_metaimage_names_the_bytes_it_needs() {
-    let mut file = "ObjectType = Image\nNDims = 3\nDimSize = 4 3 2\nElementType = MET_INT\nElementDataFile = LOCAL\n"
-        .as_bytes()
-        .to_vec();
-    file.extend([0u8; 10]);
-    let path = scratch("short_int.mha");
-    std::fs::write(&path, file).unwrap();
-    let err = Volume::read(&path, &ReadOptions::default())
-        .unwrap_err()
-        .to_string();
-    assert!(
-        err.contains("data ends early: 10 bytes") && err.contains("needs 96"),
-        "{err}"
-    );
+    for (fields, need) in [
+        ("ElementType = MET_INT", 96),
+        ("ElementNumberOfChannels = 3\nElementType = MET_SHORT", 144),
+    ] {
+        let mut file = format!(
+            "ObjectType = Image\nNDims = 3\nDimSize = 4 3 2\n{fields}\nElementDataFile = LOCAL\n"
+        )
+        .into_bytes();
+        file.extend([0u8; 10]);
+        let path = scratch(&format!("short_{need}.mha"));
+        std::fs::write(&path, file).unwrap();
+        let err = Volume::read(&path, &ReadOptions::default())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("data ends early: 10 bytes") && err.contains(&format!("needs {need}")),
+            "{err}"
+        );
+    }
 }
 
 /// A NIfTI may hold bytes after its voxels (read, ignored); one a byte
