@@ -1,5 +1,6 @@
 //! Every element type MetaImage and NIfTI-1 name, read back value for value
-//! (signed types hold negative values, so a sign lost shows), the byte
+//! (signed types hold negative values, unsigned ones values past the signed
+//! range, so a sign lost or invented shows), the byte
 //! count a short MetaImage needs, from its element size, and the NIfTI
 //! dimensions beyond a volume refused.
 
@@ -13,10 +14,17 @@ fn scratch(name: &str) -> PathBuf {
     dir.join(name)
 }
 
-/// 4×3×2 values: −12 … 11 for signed types, 0 … 23 otherwise, each encoded
-/// little-endian as `kind` ('u', 'i' or 'f') of `bytes` bytes.
+/// 4×3×2 values, each encoded little-endian as `kind` ('u', 'i' or 'f') of
+/// `bytes` bytes: −12 … 11 for signed types (a sign lost shows), past the
+/// signed range for u8 and u16 (200 …, 40000 …: read as signed, they would
+/// turn negative), 0 … 23 otherwise (u32 past 2³¹ would not be exact in f32).
 fn values(kind: char, bytes: usize) -> (Vec<f64>, Vec<u8>) {
-    let shift = if kind == 'i' { -12.0 } else { 0.0 };
+    let shift = match (kind, bytes) {
+        ('i', _) => -12.0,
+        ('u', 1) => 200.0,
+        ('u', 2) => 40000.0,
+        _ => 0.0,
+    };
     let v: Vec<f64> = (0..24).map(|i| f64::from(i) + shift).collect();
     let encoded = v
         .iter()
