@@ -27,6 +27,24 @@ fn boxes_field() -> Volume {
     Volume::new(dims, [1.0, 1.0, 1.3], DType::F32, data).unwrap()
 }
 
+/// Every mode voxels integrates.
+const MODES: [Mode; 5] = [
+    Mode::Mip,
+    Mode::Minip,
+    Mode::Average,
+    Mode::Distance,
+    Mode::Iso,
+];
+
+/// Distances in world units over [0, `depth`]; values over [`lo`, `hi`].
+fn gray_for(mode: Mode, (lo, hi): (f64, f64), depth: f64) -> TransferFunction {
+    if mode == Mode::Distance {
+        TransferFunction::gray(0.0, depth)
+    } else {
+        TransferFunction::gray(lo, hi)
+    }
+}
+
 fn voxels_scene(mode: Mode, tf: TransferFunction, iso: f64, skip: bool) -> Scene {
     Scene {
         integration: Integration::Voxels,
@@ -78,11 +96,7 @@ fn axis_views_are_column_reductions() {
         "σ {sigma} splits the columns: {hits} of 99 hit"
     );
     for (mode, expected, tolerance) in cases {
-        let tf = if mode == Mode::Distance {
-            TransferFunction::gray(0.0, depth)
-        } else {
-            TransferFunction::gray(0.0, 1.0)
-        };
+        let tf = gray_for(mode, (0.0, 1.0), depth);
         for skip in [false, true] {
             let scene = voxels_scene(mode, tf.clone(), sigma, skip);
             let frame = common::render(
@@ -144,18 +158,8 @@ fn oblique_rays_match_the_f64_boxes() {
     let size = (48u32, 40u32);
     for format in [TexelFormat::R32F, TexelFormat::R16] {
         let rv = ReferenceVolume::new(&v, format);
-        for mode in [
-            Mode::Mip,
-            Mode::Minip,
-            Mode::Average,
-            Mode::Distance,
-            Mode::Iso,
-        ] {
-            let tf = if mode == Mode::Distance {
-                TransferFunction::gray(0.0, 20.0)
-            } else {
-                TransferFunction::gray(0.0, 1.0)
-            };
+        for mode in MODES {
+            let tf = gray_for(mode, (0.0, 1.0), 20.0);
             let lit_too = if mode == Mode::Iso {
                 &[(true, true)][..]
             } else {
@@ -212,18 +216,8 @@ fn skipping_changes_no_bit_and_boxes_are_not_cells() {
     let camera = cameras()[0];
     for format in [TexelFormat::R32F, TexelFormat::R16] {
         let mut renderer = Renderer::new(&gpu, &head, Some(format)).unwrap();
-        for mode in [
-            Mode::Mip,
-            Mode::Minip,
-            Mode::Average,
-            Mode::Distance,
-            Mode::Iso,
-        ] {
-            let tf = if mode == Mode::Distance {
-                TransferFunction::gray(0.0, 300.0)
-            } else {
-                TransferFunction::gray(-1000.0, 1500.0)
-            };
+        for mode in MODES {
+            let tf = gray_for(mode, (-1000.0, 1500.0), 300.0);
             let mut scene = voxels_scene(mode, tf, 300.0, true);
             if mode == Mode::Minip {
                 // Inside the skull, where the minimum is not the air's.

@@ -230,6 +230,15 @@ float box_step(inout float s, float len) {
     return box_len;
 }
 
+// VOXELS: the walk's box (returned), where the ray enters it and how long
+// it stays; the walk moves on to the next box.
+ivec3 next_box(inout float s, float len, out float start, out float box_len) {
+    ivec3 cell = g_cell;
+    start = s;
+    box_len = box_step(s, len);
+    return cell;
+}
+
 // VOXELS: the ray's voxel boxes from its entry over a span of `len`, each
 // weighted by the length inside it (a box only touched, length 0, holds no
 // part of the ray): ∫, max or min (average, MIP, MinIP: the result), or
@@ -258,18 +267,10 @@ float walk_voxels(float len, out uint taken, out float hit_s) {
         }
         vec4 start;
         vec4 l;
-        ivec3 c0 = g_cell;
-        start.x = s;
-        l.x = box_step(s, len);
-        ivec3 c1 = g_cell;
-        start.y = s;
-        l.y = box_step(s, len);
-        ivec3 c2 = g_cell;
-        start.z = s;
-        l.z = box_step(s, len);
-        ivec3 c3 = g_cell;
-        start.w = s;
-        l.w = box_step(s, len);
+        ivec3 c0 = next_box(s, len, start.x, l.x);
+        ivec3 c1 = next_box(s, len, start.y, l.y);
+        ivec3 c2 = next_box(s, len, start.z, l.z);
+        ivec3 c3 = next_box(s, len, start.w, l.w);
         vec4 v = vec4(voxel(c0), voxel(c1), voxel(c2), voxel(c3));
         bvec4 crossed = greaterThan(l, vec4(0.0));
         vec4 counted = vec4(crossed);
