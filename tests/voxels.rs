@@ -296,8 +296,8 @@ fn voxels_refuse_what_has_samples() {
         assert!(err.contains(message), "{extra:?}: {err}");
         assert_eq!(err.trim().lines().count(), 1, "{extra:?}: {err}");
     }
-    let out = common::voxray(&[
-        "bench",
+    // bench and sweep on the same MIP scene: neither has a step to take.
+    let mip = [
         "--phantom",
         "head",
         "--phantom-size",
@@ -306,25 +306,13 @@ fn voxels_refuse_what_has_samples() {
         "mip",
         "--integration",
         "voxels",
-        "--steps",
-        "0.5",
-    ]);
+    ];
+    let out = common::voxray(&[&["bench"][..], &mip, &["--steps", "0.5"]].concat());
     assert!(String::from_utf8_lossy(&out.stderr).contains("--integration voxels has no step"));
-    let out = common::voxray(&[
-        "sweep",
-        "--phantom",
-        "head",
-        "--phantom-size",
-        "16",
-        "--mode",
-        "mip",
-        "--integration",
-        "voxels",
-        "-o",
-        &common::scratch_in("voxels", "sweep.csv")
-            .display()
-            .to_string(),
-    ]);
+    let csv = common::scratch_in("voxels", "sweep.csv")
+        .display()
+        .to_string();
+    let out = common::voxray(&[&["sweep"][..], &mip, &["-o", &csv]].concat());
     assert!(String::from_utf8_lossy(&out.stderr).contains("integrates another field"));
 }
 
