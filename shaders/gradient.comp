@@ -43,9 +43,13 @@ void main() {
     if (LISTED) {
         p = ivec3(blocks[C.first.x + gl_WorkGroupID.z].xyz + gl_LocalInvocationID);
     }
-    if (any(greaterThanEqual(p, C.dims.xyz))) {
+    if (any(greaterThanEqual(p, imageSize(u_gradient)))) {
         return;
     }
+    // A texel past the data (a bricked volume's piece, padded to a power of
+    // two: render::bricked) repeats the last one, as the sampler's clamp would.
+    ivec3 texel = p;
+    p = min(p, C.dims.xyz - 1);
     ivec3 last = C.dims.xyz - 1;
     ivec3 lo = max(p - 1, ivec3(0));
     ivec3 hi = min(p + 1, last);
@@ -55,5 +59,5 @@ void main() {
                      value_at(ivec3(p.x, hi.y, p.z)) - value_at(ivec3(p.x, lo.y, p.z)),
                      value_at(ivec3(p.x, p.y, hi.z)) - value_at(ivec3(p.x, p.y, lo.z)));
     vec3 g = mix(vec3(0.0), diff / max(span, vec3(1e-30)), greaterThan(span, vec3(0.0)));
-    imageStore(u_gradient, p, vec4(g, value_at(p)));
+    imageStore(u_gradient, texel, vec4(g, value_at(p)));
 }

@@ -32,6 +32,11 @@ layout(constant_id = 10) const uint VOXEL_WORDS = 0u;
 // EXACT over the nearest-neighbour field (--integration voxels): each voxel
 // a box of constant value, one load per box crossed (Siddon's DRR).
 layout(constant_id = 11) const bool VOXELS = false;
+// One brick of a volume rendered in pieces (render::bricked): the textures
+// hold the piece and its apron, rays march the whole volume's lattice over
+// the brick map's bricks this piece owns (its occupancy), and each pixel's
+// state so far arrives in and leaves by u_carry.
+layout(constant_id = 12) const bool BRICKED = false;
 
 layout(set = 0, binding = 0) uniform sampler3D u_value;
 // RGBA16F (gradient, value) when the scene needs normals; otherwise the value
@@ -56,8 +61,35 @@ layout(set = 0, binding = 10) readonly buffer Voxels { uint voxel_words[]; };
 // back-weighted share); TF2D: the 2D TF table, columns x rows, one layer;
 // else a 1 x 1 stand-in, never read.
 layout(set = 0, binding = 11) uniform sampler2DArray u_table;
+// BRICKED: each pixel's state after the pieces before this one (composite:
+// the colour so far; MIP, MinIP, mean: the running max, min or sum;
+// distance, iso: the pixel, alpha 1 once hit); else u_out again, never read.
+layout(set = 0, binding = 12, rgba32f) uniform image2D u_carry;
 
 #include "params.glsl"
+
+// Texture coordinate p of the whole volume in this piece's textures. Per
+// split axis: the voxel coordinate the sampler forms (p times the whole
+// volume's voxels, `precise`: no fused multiply-add), less the piece's first
+// texel, over its power-of-two size, so that the sampler forms again exactly
+// that coordinate less an integer and filters the same texels with the same
+// weights; the axes a piece spans whole pass through.
+vec3 in_piece(vec3 p) {
+    if (!BRICKED) {
+        return p;
+    }
+    precise vec3 voxel = p * P.piece_scale.xyz;
+    precise vec3 local = (voxel - P.piece_offset.xyz) * P.piece_inverse.xyz;
+    return mix(p, local, notEqual(P.piece_inverse.xyz, vec3(0.0)));
+}
+
+vec4 value_texture(vec3 p) {
+    return textureLod(u_value, in_piece(p), 0.0);
+}
+
+vec4 gradient_texture(vec3 p) {
+    return textureLod(u_gradient, in_piece(p), 0.0);
+}
 
 // Where samples sit in each step: t_k = t0 + (k + phase)·dt; ½ unless jittered.
 float g_phase = 0.5;
@@ -153,22 +185,38 @@ void main() {
         n = abs(c) < 1e-6 ? 0u : sample_count(vec2(start, span.y), dt, 0.5);
     }
 
+    // BRICKED: the pixel's state after the pieces before this one.
+    bool carry = BRICKED && P.piece_offset.w != 0.0;
+    vec4 carried = carry ? imageLoad(u_carry, ivec2(px)) : vec4(0.0);
     vec4 result = vec4(0.0);
+    vec4 state = carried;
     uint taken = 0u;
     // A span shorter than its first sample's offset has no sample: blank,
     // whatever the classification (pre-integration's end pieces included).
     if (n > 0u) {
         if (MODE == MODE_COMPOSITE) {
-            result = march_composite(origin, dir, span, start, dt, n, taken);
+            result = march_composite(origin, dir, span, start, dt, n, carried, taken);
+            state = result;
         } else if (MODE == MODE_MIP || MODE == MODE_MINIP || MODE == MODE_AVERAGE) {
-            result = march_reduce(origin, dir, start, dt, n, taken);
-        } else {
+            float r = MODE == MODE_MIP ? -1.0 : (MODE == MODE_MINIP ? 2.0 : 0.0);
+            r = march_reduce(start, dt, n, carry ? carried.x : r, taken);
+            // The table maps the result once: the mean's sum over every sample.
+            result = vec4(tf_exact(MODE == MODE_AVERAGE ? r / float(n) : r).rgb, 1.0);
+            state = vec4(r);
+        } else if (!BRICKED || carried.a == 0.0) {
+            // (A piece before this one holds the hit: it stays.)
             float t = first_hit(origin, dir, start, dt, n, P.surface.x, taken);
             if (t >= 0.0) {
                 result = surface_pixel(t, span.x, dir);
             }
+            state = result;
+        } else {
+            result = carried;
         }
     }
     imageStore(u_out, ivec2(px), result);
+    if (BRICKED) {
+        imageStore(u_carry, ivec2(px), state);
+    }
     count(px.y, taken);
 }

@@ -6,11 +6,11 @@
 // RGBA16F fetch with normals or gradient opacity, else one R32F fetch.
 vec4 gradient_value(vec3 p) {
     if (NEEDS_GRADIENT && GRADIENTS_ON_THE_FLY) {
-        return vec4(gradient_at(p), textureLod(u_value, p, 0.0).r);
+        return vec4(gradient_at(p), value_texture(p).r);
     } else if (NEEDS_GRADIENT) {
-        return textureLod(u_gradient, p, 0.0);
+        return gradient_texture(p);
     }
-    return vec4(0.0, 0.0, 0.0, textureLod(u_value, p, 0.0).r);
+    return vec4(0.0, 0.0, 0.0, value_texture(p).r);
 }
 
 #include "segment.glsl"
@@ -25,7 +25,7 @@ float shadow_ray(vec3 p) {
     vec3 step_tc = dt * P.light.xyz / P.box.xyz;
     float t = 1.0;
     for (uint k = 1u; k <= n; ++k) {
-        t *= 1.0 - tf_sample(textureLod(u_value, p + float(k) * step_tc, 0.0).r).a;
+        t *= 1.0 - tf_sample(value_texture(p + float(k) * step_tc).r).a;
         if (t < 1e-3) {
             break;
         }
@@ -148,12 +148,12 @@ void partial_segments(vec2 span, float t0, float dt, uint n, vec3 to_eye, out ve
     // Values from the value texture: the gradient texture holds nothing
     // outside the useful bricks' blocks (passes/gradient), where these may lie.
     float entry = value_at(span.x);
-    vec4 at_first = vec4(gradient_value(tc_first).rgb, textureLod(u_value, tc_first, 0.0).r);
-    vec4 at_exit = vec4(gradient_value(tc_exit).rgb, textureLod(u_value, tc_exit, 0.0).r);
+    vec4 at_first = vec4(gradient_value(tc_first).rgb, value_texture(tc_first).r);
+    vec4 at_exit = vec4(gradient_value(tc_exit).rgb, value_texture(tc_exit).r);
     float before = clamp((t0 + g_phase * dt - span.x) / dt, 0.0, 1.0);
     float after = clamp((span.y - (t0 + (float(n) - 1.0 + g_phase) * dt)) / dt, 0.0, 1.0);
     first = partial_segment(entry, at_first.a, before, at_first.rgb, to_eye, tc_first);
-    last = partial_segment(textureLod(u_value, tc_last, 0.0).r, at_exit.a, after, at_exit.rgb, to_eye, tc_exit);
+    last = partial_segment(value_texture(tc_last).r, at_exit.a, after, at_exit.rgb, to_eye, tc_exit);
 }
 
 // Front-to-back emission-absorption with the "under" operator. The table
@@ -162,8 +162,9 @@ void partial_segments(vec2 span, float t0, float dt, uint n, vec3 to_eye, out ve
 // PREINT composites the segments between consecutive samples and the two
 // partial ones at the ends: the first sample of the ray only starts a
 // segment, as does the first after a jump (the one it would end lies in a
-// brick whose neighbourhood the TF leaves empty).
-vec4 march_composite(vec3 origin, vec3 dir, vec2 span, float t0, float dt, uint n, out uint taken) {
+// brick whose neighbourhood the TF leaves empty). BRICKED: from the colour
+// `carried` of the pieces in front (front to back only; no end pieces).
+vec4 march_composite(vec3 origin, vec3 dir, vec2 span, float t0, float dt, uint n, vec4 carried, out uint taken) {
     vec4 acc = vec4(0.0);
     float stop = P.surface.y;
     vec3 tc = g_origin_tc + (t0 + g_phase * dt) * g_dir_tc;
@@ -206,7 +207,10 @@ vec4 march_composite(vec3 origin, vec3 dir, vec2 span, float t0, float dt, uint 
     }
     vec4 front = vec4(0.0);
     bool fresh = true;
-    acc = first_piece;
+    acc = BRICKED ? carried : first_piece;
+    if (BRICKED && acc.a >= stop) {
+        return acc; // the ray stopped in a piece in front
+    }
     if (SKIP) {
         // Two phases. First the brick walk alone (no fetch but the brick
         // flags) gathers the runs of useful bricks as sample ranges; then a
@@ -234,7 +238,7 @@ vec4 march_composite(vec3 origin, vec3 dir, vec2 span, float t0, float dt, uint 
                 if (CLASSIFY == CLASSIFY_PREINT && fresh && k > 0u) {
                     // The sample before a run, for the next segment's
                     // curvature shift (as if nothing were skipped).
-                    front.a = textureLod(u_value, tc + float(k - 1u) * dtc, 0.0).r;
+                    front.a = value_texture(tc + float(k - 1u) * dtc).r;
                 }
                 vec4 c = classify(tc + float(k) * dtc, to_eye, front);
                 c = CLASSIFY == CLASSIFY_PREINT && fresh ? vec4(0.0) : c;

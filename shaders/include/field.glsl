@@ -6,7 +6,7 @@ vec3 g_origin_tc;
 vec3 g_dir_tc;
 
 float value_at(float t) {
-    return textureLod(u_value, g_origin_tc + t * g_dir_tc, 0.0).r;
+    return value_texture(g_origin_tc + t * g_dir_tc).r;
 }
 
 // Central differences one voxel either side of texture coordinate tc (six
@@ -19,7 +19,7 @@ vec3 gradient_at(vec3 tc) {
     for (int a = 0; a < 3; ++a) {
         vec3 step = vec3(0.0);
         step[a] = texel[a];
-        g[a] = (textureLod(u_value, tc + step, 0.0).r - textureLod(u_value, tc - step, 0.0).r)
+        g[a] = (value_texture(tc + step).r - value_texture(tc - step).r)
                           * (0.5 * P.voxel[a] * P.voxel.w);
     }
     return g;

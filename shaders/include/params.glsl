@@ -13,7 +13,7 @@ layout(std140, set = 0, binding = 5) uniform Params {
     vec4 tf_map;     // exact table coordinate u = q*x + y; sampler coordinate = q*z + w
     vec4 surface;    // x: iso value (normalised); y: early-exit opacity
     uvec4 image;     // width, height, bisection steps, table size
-        vec4 voxel;      // xyz: voxels per world unit (1/spacing); w: the finest spacing (gradient unit)
+    vec4 voxel;      // xyz: voxels per world unit (1/spacing); w: the finest spacing (gradient unit)
     uvec4 grid;      // xyz: bricks per axis
     vec4 brick_edge; // xyz: brick edge per axis, in voxels
     uvec4 jitter;    // x: seed; y: 1 when sample phases are jittered
@@ -26,4 +26,10 @@ layout(std140, set = 0, binding = 5) uniform Params {
     vec4 crop_hi;      // xyz: its high corner
     vec4 slab;         // xyz: unit normal of a slab (the view direction); w: half thickness, 0: none
     vec4 slab_centre;  // xyz: the slab's middle (the point the camera looks at)
+    // BRICKED (march.comp's in_piece), per axis: the whole volume's voxels,
+    // the piece's first texel (w: 1 when u_carry holds the pieces before
+    // this one), 1 / its texels where the axis is split (else 0).
+    vec4 piece_scale;
+    vec4 piece_offset;
+    vec4 piece_inverse;
 } P;

@@ -137,7 +137,7 @@ float march_extremum(vec3 tc, vec3 dtc, float t0, float dt, uint n, float r, ino
                 end = to;
                 sampled += 1u;
             }
-            float s = textureLod(u_value, tc + float(k) * dtc, 0.0).r;
+            float s = value_texture(tc + float(k) * dtc).r;
             r = MODE == MODE_MIP ? max(r, s) : min(r, s);
             taken += 1u;
             k += 1u;
@@ -151,9 +151,9 @@ float march_extremum(vec3 tc, vec3 dtc, float t0, float dt, uint n, float r, ino
 
 // The sum of the samples with SKIP: the walk first, a batch of runs of
 // useful bricks at a time (runs.glsl), then their samples; the bricks left
-// out hold only stored zeros (the occupancy's rule for the mean).
-float sum_of_runs(vec3 tc, vec3 dtc, float t0, float dt, uint n, inout uint taken) {
-    float r = 0.0;
+// out hold only stored zeros (the occupancy's rule for the mean). From the
+// sum r so far.
+float sum_of_runs(vec3 tc, vec3 dtc, float t0, float dt, uint n, float r, inout uint taken) {
     for (uint walked = 0u; walked < n;) {
         Runs runs;
         uint tail;
@@ -165,7 +165,7 @@ float sum_of_runs(vec3 tc, vec3 dtc, float t0, float dt, uint n, inout uint take
         uint k = runs.start_lo.x;
         uint end = runs.end_lo.x;
         while (s < count) {
-            r += textureLod(u_value, tc + float(k) * dtc, 0.0).r;
+            r += value_texture(tc + float(k) * dtc).r;
             taken += 1u;
             k += 1u;
             if (k >= end) {
@@ -176,22 +176,20 @@ float sum_of_runs(vec3 tc, vec3 dtc, float t0, float dt, uint n, inout uint take
     return r;
 }
 
-// Max, min or mean of the samples; the table maps the result once. With
-// SKIP, MIP and MinIP leave out bricks that cannot raise the running
-// maximum (lower the minimum): march_extremum; the mean leaves out bricks
-// holding only zeros: sum_of_runs.
-vec4 march_reduce(vec3 origin, vec3 dir, float t0, float dt, uint n, out uint taken) {
+// Max, min or sum of the samples, from the running value r. With SKIP,
+// MIP and MinIP leave out bricks that cannot raise the running maximum
+// (lower the minimum): march_extremum; the mean leaves out bricks holding
+// only zeros: sum_of_runs.
+float march_reduce(float t0, float dt, uint n, float r, out uint taken) {
     vec3 tc = g_origin_tc + (t0 + g_phase * dt) * g_dir_tc;
     vec3 dtc = dt * g_dir_tc;
-    float r = MODE == MODE_MIP ? -1.0 : (MODE == MODE_MINIP ? 2.0 : 0.0);
     taken = 0u;
     if (SKIP) {
-        r = MODE == MODE_AVERAGE ? sum_of_runs(tc, dtc, t0, dt, n, taken) / float(n)
-                                 : march_extremum(tc, dtc, t0, dt, n, r, taken);
-        return vec4(tf_exact(r).rgb, 1.0);
+        return MODE == MODE_AVERAGE ? sum_of_runs(tc, dtc, t0, dt, n, r, taken)
+                                    : march_extremum(tc, dtc, t0, dt, n, r, taken);
     }
     for (uint k = 0u; k < n; ++k) {
-        float s = textureLod(u_value, tc + float(k) * dtc, 0.0).r;
+        float s = value_texture(tc + float(k) * dtc).r;
         if (MODE == MODE_MIP) {
             r = max(r, s);
         } else if (MODE == MODE_MINIP) {
@@ -201,8 +199,5 @@ vec4 march_reduce(vec3 origin, vec3 dir, float t0, float dt, uint n, out uint ta
         }
         taken += 1u;
     }
-    if (MODE == MODE_AVERAGE) {
-        r /= float(n);
-    }
-    return vec4(tf_exact(r).rgb, 1.0);
+    return r;
 }

@@ -151,6 +151,11 @@ pub struct RenderArgs {
     /// Print timing and memory as JSON, or write it to FILE.
     #[arg(long, num_args = 0..=1)]
     pub stats: Option<Option<PathBuf>>,
+    /// Render in pieces whose textures each fit SIZE bytes of device memory
+    /// (e.g. 256MiB, 2G; plain: bytes), one after another on one device,
+    /// composited to the image of the whole volume.
+    #[arg(help_heading = "Performance", long, value_name = "SIZE", value_parser = super::parse::parse_bytes, conflicts_with_all = ["orbit", "cameras", "more", "tolerance"])]
+    pub device_memory: Option<u64>,
 }
 
 #[derive(Args, Debug)]

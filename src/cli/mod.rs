@@ -173,22 +173,43 @@ fn render(args: &RenderArgs, given: &Given) -> Result<()> {
     check_outputs(&outputs, &inputs(&args.scene))?;
     let gpu = open_gpu(&args.scene)?;
     time.mark("device");
-    let mut p = prepare(&args.scene, &gpu, given)?;
+    let mut p = match args.device_memory {
+        // Pieces fit the device; the whole volume only the host.
+        Some(_) => prepare::prepare_in_pieces(&args.scene, given)?,
+        None => prepare(&args.scene, &gpu, given)?,
+    };
     check_outputs(&outputs, &p.volume.files)?;
     time.mark("scene");
     time.split_last("read", p.read_ms);
     let log = gpu.message_log();
-    let mut renderer = Renderer::new(&gpu, &p.volume, p.format).context(p.label.clone())?;
-    time.mark("upload");
-    let choice = tolerance::apply(&args.scene, &mut renderer, &p, (&p.camera, p.size))?;
-    if let Some(choice) = &choice {
-        choice.patch(&mut p.resolved);
-        p.scene = choice.scene.clone();
-        time.mark("tolerance");
-    }
-    let (frame, stats) = renderer.render(&p.scene, &p.camera, p.size.0, p.size.1)?;
+    let mut choice = None;
+    let mut pieces = 1;
+    let (frame, stats) = match args.device_memory {
+        Some(budget) => {
+            let (frame, done) = crate::render::bricked::render(
+                &gpu,
+                (&p.volume, p.format),
+                budget,
+                (&p.scene, &p.camera),
+                p.size,
+            )
+            .context(p.label.clone())?;
+            pieces = done.pieces;
+            (frame, done.stats)
+        }
+        None => {
+            let mut renderer = Renderer::new(&gpu, &p.volume, p.format).context(p.label.clone())?;
+            time.mark("upload");
+            choice = tolerance::apply(&args.scene, &mut renderer, &p, (&p.camera, p.size))?;
+            if let Some(choice) = &choice {
+                choice.patch(&mut p.resolved);
+                p.scene = choice.scene.clone();
+                time.mark("tolerance");
+            }
+            renderer.render(&p.scene, &p.camera, p.size.0, p.size.1)?
+        }
+    };
     time.mark("frame");
-    drop(renderer);
     drop(gpu);
     // Teardown reports (leaks) count too: nothing is written before this.
     Gpu::check_validation(&log)?;
@@ -207,8 +228,12 @@ fn render(args: &RenderArgs, given: &Given) -> Result<()> {
     // Said once everything succeeded: a failure is one line.
     p.tell();
     if !args.scene.quiet {
+        let cut = match pieces {
+            1 => String::new(),
+            n => format!(" in {n} pieces"),
+        };
         eprintln!(
-            "voxray: wrote {} ({}×{}, {}, {:.0} ms of rendering)",
+            "voxray: wrote {} ({}×{}, {}, {:.0} ms of rendering{cut})",
             args.output.display(),
             p.size.0,
             p.size.1,

@@ -156,3 +156,29 @@ pub(super) fn parse_size(s: &str) -> Result<(Option<u32>, Option<u32>), String> 
         size => Ok(size),
     }
 }
+
+/// A byte count: digits with an optional unit, K/M/G/T (powers of 1024,
+/// with or without "iB" or "B"): 256MiB, 2G, 65536.
+pub(super) fn parse_bytes(s: &str) -> Result<u64, String> {
+    let t = s.trim();
+    let digits = t.find(|c: char| !c.is_ascii_digit()).unwrap_or(t.len());
+    let (number, unit) = t.split_at(digits);
+    let shift = match unit.trim().to_ascii_lowercase().as_str() {
+        "" | "b" => 0,
+        "k" | "kb" | "kib" => 10,
+        "m" | "mb" | "mib" => 20,
+        "g" | "gb" | "gib" => 30,
+        "t" | "tb" | "tib" => 40,
+        _ => {
+            return Err(format!(
+                "{s:?}: a size is digits and K, M, G or T (e.g. 256MiB)"
+            ))
+        }
+    };
+    let n: u64 = number
+        .parse()
+        .map_err(|_| format!("{s:?}: a size is digits and K, M, G or T (e.g. 256MiB)"))?;
+    n.checked_mul(1 << shift)
+        .filter(|&b| b > 0)
+        .ok_or_else(|| format!("{s:?}: a size must be 1 byte to 16 EiB"))
+}

@@ -70,13 +70,17 @@ fn size_limit(args: &SceneArgs, device: &Limits) -> SizeLimit {
     let gradient_bytes = gradient_texels(args.gradients)
         .filter(|_| sampled)
         .map_or(0, |(_, bytes)| bytes);
+    crate::render::texels::size_limit(device, args.format, gradient_bytes).within(host_limit(args))
+}
+
+/// What the host can hold while reading, and the downsampling asked for.
+fn host_limit(args: &SceneArgs) -> SizeLimit {
     let host_voxels = crate::input::available_memory().map_or(u64::MAX, |bytes| {
         bytes / crate::volume::HOST_BYTES_PER_VOXEL
     });
     SizeLimit {
-        downsample: args.downsample,
         host_voxels,
-        ..crate::render::texels::size_limit(device, args.format, gradient_bytes)
+        ..SizeLimit::downsample(args.downsample)
     }
 }
 
@@ -217,6 +221,12 @@ pub fn open_gpu(args: &SceneArgs) -> Result<Gpu> {
 /// and resolves the scene.
 pub fn prepare(args: &SceneArgs, gpu: &Gpu, given: &super::Given) -> Result<Prepared> {
     prepare_within(args, given, size_limit(args, &gpu.limits()))
+}
+
+/// `prepare` for a render in pieces (`--device-memory`): only the host
+/// limits the volume, each piece is fitted to the device (render::bricked).
+pub fn prepare_in_pieces(args: &SceneArgs, given: &super::Given) -> Result<Prepared> {
+    prepare_within(args, given, host_limit(args))
 }
 
 /// `prepare` for `sweep --sources`, whose renders hold the volume as R32F

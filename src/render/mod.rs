@@ -3,6 +3,7 @@
 //! the tests hold the GPU to (`oracles`).
 #![forbid(unsafe_code)]
 
+pub mod bricked;
 mod frame;
 mod gpu;
 pub mod oracles;

@@ -6,6 +6,7 @@
 use std::sync::Arc;
 use std::time::Instant;
 
+use super::bricked::Piece;
 use super::camera::Camera;
 use super::frame::Frame;
 use super::gpu::Gpu;
@@ -68,6 +69,9 @@ pub struct Renderer {
     sampler: Sampler,
     /// A 1 × 1 layer bound where no scene reads a 2D table (`u_table`).
     table_stand_in: Image,
+    /// The piece of a volume rendered in pieces that the textures hold
+    /// (render::bricked); None: the whole volume.
+    piece: Option<Piece>,
 }
 
 impl Renderer {
@@ -75,8 +79,38 @@ impl Renderer {
     /// most exact format that leaves room for a gradient texture in half the
     /// device-local heap.
     pub fn new(gpu: &Gpu, volume: &Volume, format: Option<TexelFormat>) -> Result<Renderer> {
+        let value = ValueTexture::upload(&gpu.device, volume, format, Normalization::of(volume))?;
+        Renderer::holding(gpu, value, None)
+    }
+
+    /// A renderer for `piece` of a volume rendered in pieces: `texels` its
+    /// voxels (render::bricked), normalised as the whole volume (`norm`).
+    pub(crate) fn for_piece(
+        gpu: &Gpu,
+        (piece, texels): (Piece, &Volume),
+        format: TexelFormat,
+        norm: Normalization,
+    ) -> Result<Renderer> {
+        let value = ValueTexture::upload(&gpu.device, texels, Some(format), norm)?;
+        Renderer::holding(gpu, value, Some(piece))
+    }
+
+    /// Replaces the piece the textures hold (the same format and
+    /// normalisation); what was built from the last one goes, the pipelines stay.
+    pub(crate) fn load_piece(&mut self, (piece, texels): (Piece, &Volume)) -> Result<()> {
+        let (format, norm) = (self.value.format, self.value.norm);
+        self.gradient.forget_texture();
+        self.bricks.forget_map();
+        self.voxels = VoxelBuffer::default();
+        self.classify.forget();
+        self.shadow.forget();
+        self.value = ValueTexture::upload(&self.device, texels, Some(format), norm)?;
+        self.piece = Some(piece);
+        Ok(())
+    }
+
+    fn holding(gpu: &Gpu, value: ValueTexture, piece: Option<Piece>) -> Result<Renderer> {
         let device = Arc::clone(&gpu.device);
-        let value = ValueTexture::upload(&device, volume, format)?;
         let frame = FrameResources {
             table: TableImage::new(&device, LUT_SIZE)?,
             params: Buffer::host(
@@ -101,6 +135,7 @@ impl Renderer {
             march: MarchPass::default(),
             voxels: VoxelBuffer::default(),
             frame,
+            piece,
         })
     }
 
@@ -117,8 +152,13 @@ impl Renderer {
         self.gradient.texture().is_some()
     }
 
+    /// The whole volume's voxels (a piece's textures hold part of them).
+    fn dims(&self) -> [u32; 3] {
+        self.piece.map_or(self.value.dims(), |p| p.whole)
+    }
+
     fn extent(&self) -> [f64; 3] {
-        [0, 1, 2].map(|a| self.value.dims()[a] as f64 * self.value.spacing[a])
+        [0, 1, 2].map(|a| self.dims()[a] as f64 * self.value.spacing[a])
     }
 
     /// Renders `scene` seen by `camera` into a `width` × `height` frame.
@@ -129,16 +169,29 @@ impl Renderer {
         width: u32,
         height: u32,
     ) -> Result<(Frame, FrameStats)> {
+        self.render_carried(scene, camera, (width, height), false)
+    }
+
+    /// `render`; for a piece, `carried`: whether the pieces before it left
+    /// each pixel's state in the carry image (render::bricked).
+    pub(crate) fn render_carried(
+        &mut self,
+        scene: &Scene,
+        camera: &Camera,
+        (width, height): (u32, u32),
+        carried: bool,
+    ) -> Result<(Frame, FrameStats)> {
         let wall = Instant::now();
         scene.validate()?;
         check_size(width, height)?;
-        let params = MarchParams::new(
+        let mut params = MarchParams::new(
             scene,
             camera.frame(self.extent(), width, height),
-            (self.value.dims(), self.value.spacing),
+            (self.dims(), self.value.spacing),
             &self.value.norm,
             (width, height),
         );
+        params.piece = self.piece.map(|p| (p, carried));
         let tables = Tables::bake(scene);
         let plan = self.prepare(scene, &params, &tables);
         let ran = plan.and_then(|plan| {
@@ -171,7 +224,7 @@ impl Renderer {
         };
         let stats = FrameStats::collect(
             self.device.name(),
-            (self.value.dims(), self.value.spacing, self.value.format),
+            (self.dims(), self.value.spacing, self.value.format),
             scene,
             params.brick,
             [width, height],
@@ -206,7 +259,9 @@ impl Renderer {
         let value = (&self.value.image, &self.sampler);
         let mut built_bricks = false;
         if scene.skips() {
-            built_bricks = self.bricks.ensure(&device, value, params.brick)?;
+            built_bricks = self
+                .bricks
+                .ensure(&device, value, params.brick, self.piece)?;
             self.bricks
                 .prepare_occupancy(&device, scene, params, tables)?;
         }
@@ -214,16 +269,29 @@ impl Renderer {
         if let Some((format, _)) =
             gradient_texels(scene.gradients).filter(|_| scene.needs_gradients())
         {
-            let cover = Cover::of(&self.bricks, scene);
+            // A piece's texels are not the brick map's: it takes them all.
+            let cover = match self.piece {
+                Some(_) => Cover::All,
+                None => Cover::of(&self.bricks, scene),
+            };
             let used = self.value.image.allocated_bytes;
-            built_gradient =
-                self.gradient
-                    .ensure(&device, value, (self.value.spacing, used), cover, format)?;
+            let data = self.piece.map_or(self.value.dims(), |p| p.data());
+            built_gradient = self.gradient.ensure(
+                &device,
+                value,
+                (self.value.spacing, data, used),
+                cover,
+                format,
+            )?;
         }
         let built_voxels =
             scene.integration.closed_form() && self.voxels.ensure(&device, &self.value)?;
         let buffered = self.scene_voxels(scene).is_some();
-        let spec = march::specialization(scene, voxels::word_bits(self.value.format, buffered));
+        let spec = march::specialization(
+            scene,
+            voxels::word_bits(self.value.format, buffered),
+            self.piece.is_some(),
+        );
         self.march.ensure(&device, spec)?;
 
         let heap = device.limits.device_local_heap_bytes;
@@ -254,7 +322,8 @@ impl Renderer {
             .is_none_or(|t| t.size() != (params.width, params.height))
         {
             f.targets = None;
-            f.targets = Some(Targets::new(&device, (params.width, params.height))?);
+            let size = (params.width, params.height);
+            f.targets = Some(Targets::new(&device, size, self.piece.is_some())?);
         }
         if f.table.len() != tables.table.len() {
             f.table = TableImage::new(&device, tables.table.len())?;
@@ -283,7 +352,7 @@ impl Renderer {
         rec.reset_queries(&f.queries);
         rec.timestamp(&f.queries, 0)?;
         f.table.record(&mut rec)?;
-        targets.record_clear(&mut rec);
+        targets.record_clear(&mut rec, params.piece.is_some_and(|(_, carried)| carried));
         rec.memory_barrier(
             (PipelineStageFlags::TRANSFER, AccessFlags::TRANSFER_WRITE),
             (

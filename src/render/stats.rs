@@ -183,3 +183,50 @@ impl FrameStats {
         }
     }
 }
+
+impl FrameStats {
+    /// Adds the next piece of a frame rendered in pieces (render::bricked):
+    /// times, samples and walks add up; memory is the most any piece held.
+    pub(crate) fn add_piece(&mut self, piece: &FrameStats) {
+        let (g, p) = (&mut self.gpu, &piece.gpu);
+        for (total, part) in [
+            (&mut g.upload_ms, p.upload_ms),
+            (&mut g.gradient_ms, p.gradient_ms),
+            (&mut g.brick_map_ms, p.brick_map_ms),
+            (&mut g.voxel_copy_ms, p.voxel_copy_ms),
+            (&mut g.tf_upload_ms, p.tf_upload_ms),
+            (&mut g.classification_ms, p.classification_ms),
+            (&mut g.shadow_ms, p.shadow_ms),
+            (&mut g.march_ms, p.march_ms),
+            (&mut g.readback_ms, p.readback_ms),
+            (&mut self.wall_ms, piece.wall_ms),
+        ] {
+            *total += part;
+        }
+        self.pipelines.extend(piece.pipelines.iter().cloned());
+        self.samples += piece.samples;
+        self.bricks_visited += piece.bricks_visited;
+        self.bricks_skipped += piece.bricks_skipped;
+        self.samples_per_second = if self.gpu.march_ms > 0.0 {
+            self.samples as f64 / (self.gpu.march_ms / 1e3)
+        } else {
+            0.0
+        };
+        let (m, q) = (&mut self.memory, &piece.memory);
+        for (most, part) in [
+            (&mut m.value_texture, q.value_texture),
+            (&mut m.upload_staging, q.upload_staging),
+            (&mut m.gradient_texture, q.gradient_texture),
+            (&mut m.transfer_function, q.transfer_function),
+            (&mut m.classification, q.classification),
+            (&mut m.shadow_volume, q.shadow_volume),
+            (&mut m.voxel_buffer, q.voxel_buffer),
+            (&mut m.output_image, q.output_image),
+            (&mut m.readback_buffer, q.readback_buffer),
+        ] {
+            *most = (*most).max(part);
+        }
+        let voxels: u64 = self.dims.iter().map(|&d| d as u64).product();
+        self.bytes_per_voxel = self.memory.texture_bytes() as f64 / voxels as f64;
+    }
+}

@@ -34,6 +34,15 @@ impl SizeLimit {
         }
     }
 
+    /// This device limit with `host`'s downsampling and host memory.
+    pub fn within(self, host: SizeLimit) -> SizeLimit {
+        SizeLimit {
+            downsample: host.downsample,
+            host_voxels: host.host_voxels,
+            ..self
+        }
+    }
+
     fn fits_device(&self, dims: [u32; 3], n: u32) -> bool {
         let d = dims.map(|d| d.div_ceil(n) as u64);
         d.iter().all(|&s| s <= self.device_side as u64)

@@ -20,8 +20,9 @@ use crate::vk::{
 };
 
 /// The specialisation constants of `scene`'s pipeline (also its cache key);
-/// `voxel_words`: how exact integration reads texels (voxels::word_bits).
-pub fn specialization(scene: &Scene, voxel_words: u32) -> march::Spec {
+/// `voxel_words`: how exact integration reads texels (voxels::word_bits);
+/// `bricked`: whether the textures hold a piece of the volume (render::bricked).
+pub fn specialization(scene: &Scene, voxel_words: u32, bricked: bool) -> march::Spec {
     let exact = scene.integration.closed_form();
     march::Spec {
         mode: scene.mode.shader_id(),
@@ -37,6 +38,7 @@ pub fn specialization(scene: &Scene, voxel_words: u32) -> march::Spec {
         exact: exact.into(),
         voxel_words: if exact { voxel_words } else { 0 },
         voxels: (scene.integration == Integration::Voxels).into(),
+        bricked: bricked.into(),
     }
 }
 
@@ -129,6 +131,9 @@ pub struct MarchParams {
     /// A slab across the view: (unit normal, centre, half thickness).
     pub slab: Option<(DVec3, DVec3, f64)>,
     pub tables: crate::render::scene::TableSizes,
+    /// The piece of a volume rendered in pieces that the textures hold, and
+    /// whether the pieces before it left their state in the carry image.
+    pub piece: Option<(crate::render::bricked::Piece, bool)>,
 }
 
 impl MarchParams {
@@ -194,6 +199,7 @@ impl MarchParams {
                 }),
             slab: scene.slab.map(|w| (frame.forward(), frame.focus, w / 2.0)),
             tables: scene.tables,
+            piece: None,
             slices: match scene.sampling {
                 Sampling::Ray => None,
                 Sampling::ViewSlices => Some((frame.forward(), frame.eye, scene.step * unit)),
@@ -266,27 +272,56 @@ impl MarchParams {
                 self.slab.map_or(0.0, |s| s.2),
             ),
             slab_centre: v4(self.slab.map_or(DVec3::ZERO, |s| s.1), 0.0),
+            piece_scale: self
+                .piece
+                .map_or([0.0; 4], |(p, _)| super::vec4(p.whole.map(f64::from), 0.0)),
+            piece_offset: self.piece.map_or([0.0; 4], |(p, carried)| {
+                super::vec4(p.origin.map(f64::from), f64::from(u8::from(carried)))
+            }),
+            piece_inverse: self.piece.map_or([0.0; 4], |(p, _)| {
+                let inverse = |a: usize| {
+                    if p.spans(a) {
+                        0.0
+                    } else {
+                        1.0 / f64::from(p.texels[a])
+                    }
+                };
+                super::vec4([0, 1, 2].map(inverse), 0.0)
+            }),
         }
     }
 }
 
 /// What a frame of one size writes: the RGBA32F image, its readback
-/// buffer and the per-row counters; kept while the size stays.
+/// buffer and the per-row counters, and for a volume rendered in pieces
+/// the image that carries each pixel's state from piece to piece; kept
+/// while the size stays.
 pub struct Targets {
     pub output: Image,
     pub readback: Buffer,
     pub counters: Buffer,
+    pub carry: Option<Image>,
 }
 
 impl Targets {
-    pub fn new(device: &Arc<Device>, (width, height): (u32, u32)) -> Result<Targets> {
+    pub fn new(device: &Arc<Device>, (width, height): (u32, u32), carry: bool) -> Result<Targets> {
         let desc = ImageDesc::plane(
             width,
             height,
             Format::R32G32B32A32_SFLOAT,
             ImageUsageFlags::STORAGE | ImageUsageFlags::TRANSFER_SRC,
         );
+        let carry_desc = ImageDesc::plane(
+            width,
+            height,
+            Format::R32G32B32A32_SFLOAT,
+            ImageUsageFlags::STORAGE,
+        );
         Ok(Targets {
+            carry: match carry {
+                true => Some(Image::new(device, carry_desc, "carry image")?),
+                false => None,
+            },
             output: Image::new(device, desc, "output image")?,
             readback: Buffer::host(
                 device,
@@ -309,10 +344,20 @@ impl Targets {
         (w, h)
     }
 
-    /// Zeroes the counters and readies the output for the shader's writes.
-    pub fn record_clear<'a>(&'a self, rec: &mut Recorder<'a>) {
+    /// Zeroes the counters and readies the output for the shader's writes;
+    /// the carry image too, keeping what the last piece left when `carried`.
+    pub fn record_clear<'a>(&'a self, rec: &mut Recorder<'a>, carried: bool) {
         rec.fill_buffer(&self.counters, 0);
         rec.transition(&self.output, Transition::TO_STORAGE_WRITE);
+        match &self.carry {
+            Some(_) if carried => {
+                let compute = PipelineStageFlags::COMPUTE_SHADER;
+                let access = AccessFlags::SHADER_READ | AccessFlags::SHADER_WRITE;
+                rec.memory_barrier((compute, AccessFlags::SHADER_WRITE), (compute, access));
+            }
+            Some(carry) => rec.transition(carry, Transition::TO_STORAGE_WRITE),
+            None => {}
+        }
     }
 
     /// Copies the finished image to the readback buffer, visible to the host.
@@ -418,6 +463,7 @@ impl MarchPass {
             shadow: i.shadow,
             voxels: i.voxels,
             table: i.table,
+            carry: i.targets.carry.as_ref().unwrap_or(&i.targets.output),
         };
         let set = rec.bind(pool, pipeline, bindings)?;
         let (w, h) = i.targets.size();

@@ -222,14 +222,16 @@ impl ValueTexture {
         self.image.desc.extent
     }
 
-    /// The value texture of `volume`, uploaded and ready for shader reads.
+    /// The value texture of `volume`, normalised by `norm` (the volume's
+    /// own, or a whole volume's for one of its pieces), uploaded and ready
+    /// for shader reads.
     pub fn upload(
         device: &Arc<Device>,
         volume: &Volume,
         format: Option<TexelFormat>,
+        norm: Normalization,
     ) -> Result<ValueTexture> {
         let format = texels::choose_format(device, volume, format)?;
-        let norm = Normalization::of(volume);
         // TRANSFER_SRC: exact integration copies the texels into a buffer (voxels.rs).
         let usage = ImageUsageFlags::SAMPLED | ImageUsageFlags::TRANSFER_SRC;
         let desc = ImageDesc::volume(volume.dims, format.vk(), usage);

@@ -12,6 +12,7 @@ use super::march::MarchParams;
 use super::shaders::{bricks, Bricks};
 use super::OneOff;
 use crate::error::Result;
+use crate::render::bricked::Piece;
 use crate::render::scene::Scene;
 use crate::vk::{Buffer, BufferUsageFlags, ComputePipeline, Device, Image, Sampled, Sampler};
 
@@ -72,6 +73,10 @@ pub struct BrickMap {
     pub build_ms: f64,
     /// The ranges as the host read them back once, for occupancy.
     host_ranges: Vec<[f32; 2]>,
+    /// The piece of a volume rendered in pieces whose bricks alone this map
+    /// ranges (others: [+big, −big], below any MIP's and above any MinIP's
+    /// running value) and the occupancy finds useful; None: every brick.
+    piece: Option<Piece>,
     /// The last scene's occupancy: the key it was built for, the buffer,
     /// and which bricks are useful.
     occupancy: Option<(u64, Buffer, Vec<bool>)>,
@@ -91,20 +96,27 @@ impl BrickPass {
     }
 
     /// Builds the map for `edges` unless the last one has them; returns
-    /// whether it ran now.
+    /// whether it ran now. `piece`: the part of a volume rendered in pieces
+    /// that `value` holds (its own bricks alone are ranged).
     pub fn ensure(
         &mut self,
         device: &Arc<Device>,
         value: (&Image, &Sampler),
         edges: [u32; 3],
+        piece: Option<Piece>,
     ) -> Result<bool> {
         if self.map.as_ref().is_some_and(|m| m.edges == edges) {
             return Ok(false);
         }
         let pipeline = super::built(&mut self.pipeline, || ComputePipeline::new(device, &()))?;
         self.map = None;
-        self.map = Some(BrickMap::build(device, pipeline, value, edges)?);
+        self.map = Some(BrickMap::build(device, pipeline, value, edges, piece)?);
         Ok(true)
+    }
+
+    /// Drops the map (another volume's piece comes); the pipeline stays.
+    pub fn forget_map(&mut self) {
+        self.map = None;
     }
 
     /// This scene's occupancy on the map (see [`BrickMap::prepare_occupancy`]).
@@ -135,22 +147,31 @@ impl BrickMap {
         self.grid.iter().map(|&g| g as usize).product()
     }
 
-    /// Runs the brick pass over `value` (dims voxels).
+    /// Runs the brick pass over `value`: the whole volume, or `piece` of it.
     fn build(
         device: &Arc<Device>,
         pipeline: &ComputePipeline<Bricks>,
         (value, sampler): (&Image, &Sampler),
         edges: [u32; 3],
+        piece: Option<Piece>,
     ) -> Result<BrickMap> {
-        let dims = value.desc.extent;
+        let dims = piece.map_or(value.desc.extent, |p| p.whole);
         let grid = brick_grid(dims, edges);
         let count: u64 = grid.iter().map(|&g| g as u64).product();
-        let ranges = Buffer::host(
+        let mut ranges = Buffer::host(
             device,
             count * 8,
             BufferUsageFlags::STORAGE_BUFFER,
             "brick map",
         )?;
+        let (first, last, origin) = match piece {
+            Some(p) => (p.bricks.map(|b| b[0]), p.bricks.map(|b| b[1]), p.origin),
+            None => ([0; 3], grid, [0; 3]),
+        };
+        if piece.is_some() {
+            let others: Vec<[f32; 2]> = vec![[f32::MAX, -f32::MAX]; count as usize];
+            ranges.write(bytemuck::cast_slice(&others));
+        }
         let one = OneOff::new(device)?;
         let mut rec = one.begin()?;
         let set = rec.bind(
@@ -165,8 +186,12 @@ impl BrickMap {
             dims: super::ivec4(dims, 0),
             edges: super::ivec4(edges, 0),
             grid: super::ivec4(grid, 0),
+            first: super::ivec4(first, 0),
+            last: super::ivec4(last, 0),
+            origin: super::ivec4(origin, 0),
         };
-        one.dispatch(&mut rec, (pipeline, set), &push, grid)?;
+        let owned = [0, 1, 2].map(|a| last[a] - first[a]);
+        one.dispatch(&mut rec, (pipeline, set), &push, owned)?;
         super::after_compute_writes(&mut rec, true);
         let build_ms = one.finish(rec)?;
         let host_ranges = bytemuck::pod_collect_to_vec::<u8, [f32; 2]>(ranges.read());
@@ -176,6 +201,7 @@ impl BrickMap {
             ranges,
             build_ms,
             host_ranges,
+            piece,
             occupancy: None,
         })
     }

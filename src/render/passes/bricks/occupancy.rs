@@ -37,6 +37,14 @@ impl BrickMap {
             ),
             None => self.occupancy(scene, params, table),
         };
+        let mut useful = useful;
+        if let Some(piece) = self.piece {
+            let g = self.grid;
+            for (i, u) in useful.iter_mut().enumerate() {
+                let i = i as u32;
+                *u &= piece.owns([i % g[0], i / g[0] % g[1], i / (g[0] * g[1])]);
+            }
+        }
         let distance = empty_distance(&useful, self.grid);
         let bytes: Vec<u8> = distance.iter().flat_map(|d| d.to_le_bytes()).collect();
         let mut buffer = Buffer::host(

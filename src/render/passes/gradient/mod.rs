@@ -68,6 +68,12 @@ impl GradientPass {
         self.texture.as_ref()
     }
 
+    /// Drops the texture (another volume's piece comes); the pipelines stay.
+    pub fn forget_texture(&mut self) {
+        self.texture = None;
+        self.done.clear();
+    }
+
     /// The fraction of the volume's GRADIENT_BLOCK³ blocks whose gradients
     /// the texture holds (0 before it exists).
     pub fn coverage(&self) -> f64 {
@@ -76,13 +82,16 @@ impl GradientPass {
     }
 
     /// Fills the blocks `cover` reads that the texture lacks (making the
-    /// texture in `format` first, or again in another); `heap_used` is what
-    /// the device-local heap already holds. Returns whether the pass ran now.
+    /// texture in `format` first, or again in another); `data`: the voxels
+    /// the value texture holds (its extent, or less where a piece of a
+    /// bricked volume is padded: texels past them repeat the last);
+    /// `heap_used` is what the device-local heap already holds. Returns
+    /// whether the pass ran now.
     pub fn ensure(
         &mut self,
         device: &Arc<Device>,
         value: (&Image, &Sampler),
-        (spacing, heap_used): ([f64; 3], u64),
+        (spacing, data, heap_used): ([f64; 3], [u32; 3], u64),
         cover: Cover,
         format: Format,
     ) -> Result<bool> {
@@ -130,6 +139,7 @@ impl GradientPass {
             laid_out: self.laid_out,
             value,
             spacing,
+            data,
         };
         let blocks = self.done.len();
         self.ms = match format {
@@ -148,12 +158,14 @@ impl GradientPass {
 }
 
 /// Where the pass writes and what it reads: the texture (`laid_out`: in
-/// GENERAL layout already), the value texture, the spacing.
+/// GENERAL layout already), the value texture, the spacing, the voxels
+/// the value texture holds.
 struct Target<'a> {
     texture: &'a Image,
     laid_out: bool,
     value: (&'a Image, &'a Sampler),
     spacing: [f64; 3],
+    data: [u32; 3],
 }
 
 /// Dispatches variant `S` over `origins` (each block's first voxel; all
@@ -177,6 +189,7 @@ where
         laid_out,
         value: (value, sampler),
         spacing,
+        data,
     } = target;
     // Every block: the grid, without the list's indirection (about 10%
     // a voxel on lavapipe); the list binding then holds one block.
@@ -212,7 +225,7 @@ where
     )?;
     let dims = value.desc.extent;
     let push = |first: usize| gradient::Push {
-        dims: super::ivec4(dims, 0),
+        dims: super::ivec4(data, 0),
         spacing: super::vec4(relative_spacing(spacing), 0.0),
         first: [first as u32, 0, 0, 0],
     };

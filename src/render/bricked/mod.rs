@@ -1,0 +1,158 @@
+//! Volumes bigger than a device budget (`--device-memory`), rendered in
+//! pieces on one device: sort-last, in one process.
+//!
+//! The volume is cut into pieces of whole brick-map bricks with an apron
+//! ([`plan`]). Each piece is uploaded in turn and marched over the whole
+//! volume's sample lattice, taking only the samples in its own bricks (the
+//! skipping walk with an occupancy that marks every other brick empty, so
+//! no sample moves and each belongs to one piece). Pieces go front to back
+//! for every ray at once; each pixel's state (composite's colour, the
+//! running max, min or sum, the first hit) passes from piece to piece in a
+//! carry image, so each ray adds its samples in the single-volume order and
+//! stops where it would: the image is the single-volume render's.
+
+mod plan;
+
+pub use plan::{front_to_back, pieces, Fit, Piece};
+
+use super::camera::Camera;
+use super::frame::Frame;
+use super::gpu::Gpu;
+use super::renderer::Renderer;
+use super::scene::{Classification, Compositing, Integration, Sampling, Scene, Shadows};
+use super::stats::FrameStats;
+use super::texels::{gradient_texels, Normalization, TexelFormat};
+use crate::error::{Error, Result};
+use crate::volume::Volume;
+
+/// What a frame in pieces did beside its image: the frame's statistics
+/// (summed over the pieces) and the pieces' count.
+#[derive(Debug, Clone)]
+pub struct InPieces {
+    pub stats: FrameStats,
+    pub pieces: usize,
+}
+
+/// Renders `scene` of `volume` seen by `camera` into a `width` × `height`
+/// frame in pieces whose textures each fit `budget` bytes.
+pub fn render(
+    gpu: &Gpu,
+    (volume, format): (&Volume, Option<TexelFormat>),
+    budget: u64,
+    (scene, camera): (&Scene, &Camera),
+    (width, height): (u32, u32),
+) -> Result<(Frame, InPieces)> {
+    check(scene)?;
+    // The walk that keeps each piece to its bricks is the skipping walk.
+    let scene = Scene {
+        skip: true,
+        ..scene.clone()
+    };
+    let format = format.unwrap_or(TexelFormat::R32F);
+    let gradient = gradient_texels(scene.gradients)
+        .filter(|_| scene.needs_gradient_texture())
+        .map_or(0, |(_, bytes)| bytes);
+    let edges = scene.brick.edges(volume.spacing);
+    let grid = super::bricks::brick_grid(volume.dims, edges);
+    // At most the budget, and what the device holds of one texture.
+    let device = super::texels::size_limit(&gpu.limits(), Some(format), gradient);
+    let texel_bytes = format.bytes() + gradient;
+    let fit = Fit {
+        texel_bytes,
+        bytes: budget.min(device.device_voxels.saturating_mul(texel_bytes)),
+        side: device.device_side,
+    };
+    let pieces = pieces(volume.dims, (edges, grid), apron(&scene), fit)?;
+    let extent = [0, 1, 2].map(|a| volume.dims[a] as f64 * volume.spacing[a]);
+    let frame = camera.frame(extent, width, height);
+    let bounds = [0, 1, 2].map(|a| {
+        let mut starts: Vec<u32> = pieces.iter().map(|p| p.bricks[a][0]).collect();
+        starts.sort_unstable();
+        starts.dedup();
+        // Brick b starts at voxel coordinate b·E + ½ (passes/bricks).
+        let world = |b: u32| (f64::from(b * edges[a]) + 0.5) * volume.spacing[a];
+        starts.into_iter().skip(1).map(world).collect::<Vec<f64>>()
+    });
+    let norm = Normalization::of(volume);
+    let mut renderer: Option<Renderer> = None;
+    let mut out: Option<(Frame, FrameStats)> = None;
+    for (n, &i) in front_to_back(&pieces, &frame, bounds).iter().enumerate() {
+        let texels = piece_texels(volume, &pieces[i])?;
+        let r = match renderer.as_mut() {
+            Some(r) => {
+                r.load_piece((pieces[i], &texels))?;
+                r
+            }
+            None => renderer.insert(Renderer::for_piece(
+                gpu,
+                (pieces[i], &texels),
+                format,
+                norm,
+            )?),
+        };
+        let (image, stats) = r.render_carried(&scene, camera, (width, height), n > 0)?;
+        out = Some(match out {
+            Some((_, mut total)) => {
+                total.add_piece(&stats);
+                (image, total)
+            }
+            None => (image, stats),
+        });
+    }
+    let (image, stats) =
+        out.ok_or_else(|| Error::Internal("a volume cut into no pieces".into()))?;
+    Ok((
+        image,
+        InPieces {
+            stats,
+            pieces: pieces.len(),
+        },
+    ))
+}
+
+/// Voxels of the whole around a piece's bricks that its samples may read:
+/// a step back (a first hit's bisection), the trilinear footprint, and one
+/// voxel either side for central differences, with one to spare.
+fn apron(scene: &Scene) -> u32 {
+    scene.step.ceil() as u32 + 3
+}
+
+/// Refuses what a piece cannot render as the whole volume would.
+fn check(scene: &Scene) -> Result<()> {
+    let refused =
+        if scene.mode == super::scene::Mode::Composite && scene.compositing == Compositing::Over {
+            Some("--compositing over (back to front)")
+        } else if scene.classification != Classification::Post {
+            Some("--classification pre or preint")
+        } else if scene.shadows != Shadows::Off {
+            Some("--shadows")
+        } else if scene.integration != Integration::Sampled {
+            Some("--integration exact or voxels")
+        } else if scene.sampling != Sampling::Ray {
+            Some("--sampling planes")
+        } else {
+            None
+        };
+    match refused {
+        Some(what) => Err(Error::Scene(format!(
+            "rendering in pieces (--device-memory) does not take {what} yet"
+        ))),
+        None => Ok(()),
+    }
+}
+
+/// The texels of `piece`: the whole's voxels from its origin, the last one
+/// repeated past the whole's end (the sampler's clamp, on a power-of-two side).
+fn piece_texels(volume: &Volume, piece: &Piece) -> Result<Volume> {
+    let [tx, ty, tz] = piece.texels.map(|t| t as usize);
+    let at = |a: usize, i: usize| (piece.origin[a] as usize + i).min(volume.dims[a] as usize - 1);
+    let (wx, wy) = (volume.dims[0] as usize, volume.dims[1] as usize);
+    let mut data = Vec::with_capacity(tx * ty * tz);
+    for z in 0..tz {
+        for y in 0..ty {
+            let row = (at(2, z) * wy + at(1, y)) * wx;
+            data.extend((0..tx).map(|x| volume.data[row + at(0, x)]));
+        }
+    }
+    Volume::new(piece.texels, volume.spacing, volume.dtype, data)
+}

@@ -1,0 +1,312 @@
+//! How a volume too big for a device budget is cut into pieces: whole
+//! brick-map bricks each, with an apron, in textures whose split sides are
+//! powers of two (so that march.comp's `in_piece` lands every sample on the
+//! same texels with the same weights as the whole volume's texture), and in
+//! which order a frame takes them.
+
+use glam::DVec3;
+
+use crate::error::{Error, Result};
+use crate::render::camera::RayFrame;
+
+/// One piece of a volume rendered in pieces: where its textures sit in the whole.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Piece {
+    /// The whole volume's voxels per axis.
+    pub whole: [u32; 3],
+    /// The voxel of the whole at the piece's texel 0.
+    pub origin: [u32; 3],
+    /// The piece's texels per axis: the whole's along an axis it spans,
+    /// else a power of two below it.
+    pub texels: [u32; 3],
+    /// The brick-map bricks it owns per axis, [lo, hi).
+    pub bricks: [[u32; 2]; 3],
+    /// Its place in the grid of pieces.
+    pub index: [u32; 3],
+}
+
+impl Piece {
+    /// Whether the piece spans axis `a` whole (its coordinates pass through).
+    pub fn spans(&self, a: usize) -> bool {
+        self.texels[a] == self.whole[a]
+    }
+
+    /// Texels holding voxels of the whole; past them a piece repeats the last.
+    pub fn data(&self) -> [u32; 3] {
+        [0, 1, 2].map(|a| self.texels[a].min(self.whole[a] - self.origin[a]))
+    }
+
+    /// Texels in all.
+    pub fn voxels(&self) -> u64 {
+        self.texels.iter().map(|&t| t as u64).product()
+    }
+
+    /// Whether brick `b` (x, y, z on the map's grid) is this piece's.
+    pub fn owns(&self, b: [u32; 3]) -> bool {
+        (0..3).all(|a| (self.bricks[a][0]..self.bricks[a][1]).contains(&b[a]))
+    }
+}
+
+/// How big a piece may be: `texel_bytes` a texel in at most `bytes`, and
+/// no side over `side` (the device's maxImageDimension3D).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Fit {
+    pub texel_bytes: u64,
+    pub bytes: u64,
+    pub side: u32,
+}
+
+/// The pieces of a `whole`-voxel volume on a brick map of `edges` and
+/// `grid` that each `fit`, with `apron` voxels of the whole around each
+/// piece's bricks. Axes are split longest texture side first (one past the
+/// device's side before any), halving its side.
+pub fn pieces(
+    whole: [u32; 3],
+    (edges, grid): ([u32; 3], [u32; 3]),
+    apron: u32,
+    fit: Fit,
+) -> Result<Vec<Piece>> {
+    let mut sides = whole;
+    let bytes = |s: &[u32; 3]| s.iter().map(|&v| v as u64).product::<u64>() * fit.texel_bytes;
+    let fits = |s: &[u32; 3]| bytes(s) <= fit.bytes && s.iter().all(|&v| v <= fit.side);
+    // Bricks a piece of side t owns: its apron both sides and the far centre.
+    let owned = |a: usize, t: u32| t.saturating_sub(2 * apron + 1) / edges[a];
+    while !fits(&sides) {
+        let next = |a: usize| {
+            let t = if sides[a] == whole[a] {
+                prev_power_of_two(whole[a])
+            } else {
+                sides[a] / 2
+            };
+            (owned(a, t) >= 1).then_some(t)
+        };
+        let axis = (0..3)
+            .filter(|&a| next(a).is_some())
+            .max_by_key(|&a| (sides[a] > fit.side, sides[a], std::cmp::Reverse(a)));
+        let Some(a) = axis else {
+            return Err(Error::Unsupported(format!(
+                "a {}x{}x{} volume does not fit {} bytes of device memory even in \
+                 pieces of one brick and a {apron}-voxel apron",
+                whole[0], whole[1], whole[2], fit.bytes
+            )));
+        };
+        sides[a] = next(a).unwrap_or(sides[a]);
+    }
+    let per_axis: [Vec<(u32, [u32; 2])>; 3] = [0, 1, 2].map(|a| {
+        if sides[a] == whole[a] {
+            return vec![(0, [0, grid[a]])];
+        }
+        let q = owned(a, sides[a]);
+        (0..grid[a].div_ceil(q))
+            .map(|j| {
+                let lo = j * q;
+                (
+                    (lo * edges[a]).saturating_sub(apron),
+                    [lo, (lo + q).min(grid[a])],
+                )
+            })
+            .collect()
+    });
+    let mut out = Vec::new();
+    for (z, &(oz, bz)) in per_axis[2].iter().enumerate() {
+        for (y, &(oy, by)) in per_axis[1].iter().enumerate() {
+            for (x, &(ox, bx)) in per_axis[0].iter().enumerate() {
+                out.push(Piece {
+                    whole,
+                    origin: [ox, oy, oz],
+                    texels: sides,
+                    bricks: [bx, by, bz],
+                    index: [x, y, z].map(|i| i as u32),
+                });
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// The largest power of two below `n` (1 for n ≤ 2).
+fn prev_power_of_two(n: u32) -> u32 {
+    if n <= 2 {
+        1
+    } else {
+        1 << (31 - (n - 1).leading_zeros())
+    }
+}
+
+/// The order a frame takes `pieces` in, front to back for every ray of
+/// `frame`: along any ray, a piece's distance in pieces from where rays
+/// start (the eye; orthographic rays, the side they come from) never falls
+/// and grows at every crossing, so sorting by it orders every ray at once.
+/// `bounds[a]`: the world coordinates where pieces meet along axis a.
+pub fn front_to_back(pieces: &[Piece], frame: &RayFrame, bounds: [Vec<f64>; 3]) -> Vec<usize> {
+    let perspective = frame.origin_dx == DVec3::ZERO && frame.origin_dy == DVec3::ZERO;
+    let eye = frame.eye.to_array();
+    let dir = frame.dir.to_array();
+    let count = |a: usize| bounds[a].len() as i64 + 1;
+    let key = |p: &Piece| -> i64 {
+        (0..3)
+            .map(|a| {
+                let i = p.index[a] as i64;
+                if perspective {
+                    let slab = bounds[a].iter().filter(|&&b| b <= eye[a]).count() as i64;
+                    (i - slab).abs()
+                } else if dir[a] >= 0.0 {
+                    i
+                } else {
+                    count(a) - 1 - i
+                }
+            })
+            .sum()
+    };
+    let mut order: Vec<usize> = (0..pieces.len()).collect();
+    order.sort_by_key(|&i| key(&pieces[i]));
+    order
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every brick is owned by one piece; every piece's textures fit; a
+    /// split side is a power of two and holds its bricks' voxels and apron.
+    #[test]
+    fn pieces_tile_the_bricks_and_fit() {
+        for (whole, edges, budget) in [
+            ([100, 80, 60], [8, 8, 8], 100_000u64),
+            ([256, 256, 54], [8, 8, 1], 1 << 20),
+            ([33, 7, 129], [4, 4, 4], 20_000),
+        ] {
+            let grid = crate::render::bricks::brick_grid(whole, edges);
+            let apron = 3;
+            let fit = Fit {
+                texel_bytes: 4,
+                bytes: budget,
+                side: 64,
+            };
+            let pieces = pieces(whole, (edges, grid), apron, fit).unwrap();
+            assert!(pieces.len() > 1, "{whole:?}");
+            let mut owners = vec![0; grid.iter().product::<u32>() as usize];
+            for p in &pieces {
+                assert!(p.voxels() * 4 <= budget, "{p:?}");
+                assert!(p.texels.iter().all(|&t| t <= 64), "{p:?}");
+                for a in 0..3 {
+                    if p.spans(a) {
+                        assert_eq!((p.origin[a], p.bricks[a]), (0, [0, grid[a]]));
+                        continue;
+                    }
+                    assert!(p.texels[a].is_power_of_two(), "{p:?}");
+                    let [lo, hi] = p.bricks[a];
+                    let first = (lo * edges[a]).saturating_sub(apron);
+                    let last = (hi * edges[a] + apron).min(whole[a] - 1);
+                    assert!(
+                        p.origin[a] <= first && last < p.origin[a] + p.texels[a],
+                        "{p:?}"
+                    );
+                }
+                for z in p.bricks[2][0]..p.bricks[2][1] {
+                    for y in p.bricks[1][0]..p.bricks[1][1] {
+                        for x in p.bricks[0][0]..p.bricks[0][1] {
+                            owners[((z * grid[1] + y) * grid[0] + x) as usize] += 1;
+                        }
+                    }
+                }
+            }
+            assert!(owners.iter().all(|&o| o == 1), "{whole:?}");
+        }
+    }
+
+    #[test]
+    fn a_volume_that_fits_is_one_piece_and_one_that_cannot_is_refused() {
+        let grid = [4, 4, 4];
+        let fit = |bytes| Fit {
+            texel_bytes: 4,
+            bytes,
+            side: 4096,
+        };
+        let one = pieces([32; 3], ([8; 3], grid), 3, fit(1 << 20)).unwrap();
+        assert_eq!(one.len(), 1);
+        assert_eq!((one[0].texels, one[0].origin), ([32; 3], [0; 3]));
+        // A side over the device's is split however much memory there is.
+        let long = pieces(
+            [40, 8, 8],
+            ([8; 3], [5, 1, 1]),
+            3,
+            Fit {
+                side: 32,
+                ..fit(1 << 20)
+            },
+        );
+        assert_eq!(long.unwrap().len(), 2);
+        // A piece of one 8-voxel brick and a 3-voxel apron needs 16³ texels.
+        assert!(pieces([32; 3], ([8; 3], grid), 3, fit(16 * 16 * 16 * 4 - 1)).is_err());
+        assert_eq!(prev_power_of_two(129), 128);
+        assert_eq!(prev_power_of_two(128), 64);
+    }
+
+    /// Along rays from eyes inside and outside a 3 × 3 × 3 grid of pieces,
+    /// perspective and orthographic, every ray meets the pieces in the
+    /// order `front_to_back` gives.
+    #[test]
+    fn every_ray_meets_the_pieces_in_order() {
+        let grid = [3u32; 3];
+        let fit = Fit {
+            texel_bytes: 1,
+            bytes: 32 * 32 * 32,
+            side: 4096,
+        };
+        // Sides of 32 own (32 − 2·5 − 1) / 4 = 5 bricks: pieces meet at
+        // voxel coordinates 5·4 + ½ and 10·4 + ½.
+        let pieces = pieces([48; 3], ([4; 3], [12; 3]), 5, fit).unwrap();
+        assert_eq!(pieces.len(), 27);
+        let bounds = [0, 1, 2].map(|_| vec![20.5, 40.5]);
+        let slab = |x: f64| bounds[0].iter().filter(|&&b| b <= x).count() as u32;
+        let mut state = 12345u64;
+        let mut random = move || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for case in 0..200 {
+            let eye = DVec3::new(random(), random(), random()) * 90.0 - 21.0;
+            let dir = DVec3::new(random(), random(), random()) - 0.5;
+            let perspective = case % 2 == 0;
+            let frame = RayFrame {
+                eye,
+                origin_dx: if perspective { DVec3::ZERO } else { DVec3::X },
+                origin_dy: DVec3::ZERO,
+                dir,
+                dir_dx: if perspective { DVec3::Y } else { DVec3::ZERO },
+                dir_dy: DVec3::ZERO,
+                focus: eye + dir,
+            };
+            let order = front_to_back(&pieces, &frame, bounds.clone());
+            let rank = |i: [u32; 3]| {
+                let at = ((i[2] * grid[1] + i[1]) * grid[0] + i[0]) as usize;
+                order.iter().position(|&o| o == at).unwrap()
+            };
+            // Rays of this frame: from the eye (perspective) or beside it.
+            for ray in 0..8 {
+                let offset = (ray as f64 - 3.5) * 0.2;
+                let (origin, d) = if perspective {
+                    (eye, (dir + offset * DVec3::Y).normalize())
+                } else {
+                    (eye + offset * 7.0 * DVec3::X, dir.normalize())
+                };
+                let mut last = None;
+                for k in 0..20000 {
+                    let p = origin + (k as f64 * 0.01) * d;
+                    if p.min_element() < 0.0 || p.max_element() >= 48.0 {
+                        continue;
+                    }
+                    let r = rank([slab(p.x), slab(p.y), slab(p.z)]);
+                    assert!(
+                        last.is_none_or(|l| l <= r),
+                        "case {case}: piece ranks {last:?} then {r}"
+                    );
+                    last = Some(r);
+                }
+            }
+        }
+    }
+}

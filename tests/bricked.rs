@@ -1,0 +1,357 @@
+//! A volume rendered in pieces (`--device-memory`, render::bricked) is the
+//! single-volume render, bit for bit: every mode, shaded too, for 2 to 27
+//! pieces, outside and inside the volume, with the options pieces take, on
+//! phantoms and a shared CT. The claim is exact equality, not a tolerance:
+//! every sample lands on the same texels with the same weights (march.comp's
+//! `in_piece`), and each ray adds its samples in the same order.
+
+mod common;
+
+use std::path::Path;
+
+use voxray::render::{
+    bricked, Brick, Camera, Classification, Compositing, Frame, Gradients, Integration, Mode,
+    Renderer, Sampling, Scene, Shadows, TexelFormat, TransferFunction,
+};
+use voxray::volume::{Phantom, ReadOptions, Volume};
+
+fn tf_for(mode: Mode, volume: &Volume) -> TransferFunction {
+    let (lo, hi) = volume.value_range();
+    match mode {
+        // Transparent stretches (empty bricks) and opacity enough to stop rays early.
+        Mode::Composite => TransferFunction::from_json(&format!(
+            r#"{{"points": [{{"value": {lo}, "rgba": [0, 0, 0, 0]}},
+                           {{"value": {}, "rgba": [0.2, 0.4, 0.8, 0]}},
+                           {{"value": {}, "rgba": [0.9, 0.7, 0.3, 0.3]}},
+                           {{"value": {hi}, "rgba": [1, 1, 1, 0.9]}}]}}"#,
+            lo + 0.4 * (hi - lo),
+            lo + 0.7 * (hi - lo)
+        ))
+        .unwrap(),
+        Mode::Distance => {
+            let e = volume.extent();
+            TransferFunction::gray(0.0, (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt())
+        }
+        _ => TransferFunction::gray(lo, hi),
+    }
+}
+
+fn scene_for(mode: Mode, volume: &Volume) -> Scene {
+    let (lo, hi) = volume.value_range();
+    let mut scene = common::scene(mode, tf_for(mode, volume), 0.5, lo + 0.6 * (hi - lo), true);
+    scene.brick = Brick::Cubic(4);
+    scene
+}
+
+fn orbit() -> Camera {
+    Camera {
+        azimuth: 35.0,
+        elevation: 25.0,
+        zoom: 1.4,
+        ..Camera::default()
+    }
+}
+
+/// Texels of `sides` (x, y, z) at the bytes `scene` keeps per texel: R32F
+/// values, and RGBA16F gradients when it reads a gradient texture.
+fn budget(scene: &Scene, sides: [u64; 3]) -> u64 {
+    let texel = if scene.needs_gradient_texture() {
+        12
+    } else {
+        4
+    };
+    sides.iter().product::<u64>() * texel
+}
+
+/// The first pixel and channel where two frames differ in any bit.
+fn first_difference(a: &Frame, b: &Frame) -> Option<(usize, f32, f32)> {
+    a.pixels
+        .iter()
+        .zip(&b.pixels)
+        .enumerate()
+        .find_map(|(i, (p, q))| {
+            (0..4)
+                .find(|&c| p[c].to_bits() != q[c].to_bits())
+                .map(|c| (i, p[c], q[c]))
+        })
+}
+
+struct Compared {
+    pieces: usize,
+    /// Samples whole and in pieces.
+    samples: [u64; 2],
+}
+
+/// Renders `scene` whole and in pieces of `budget` bytes and asserts the
+/// two images equal bit for bit.
+fn compare(volume: &Volume, scene: &Scene, camera: &Camera, budget: u64, what: &str) -> Compared {
+    let (gpu, log) = common::gpu();
+    let size = (48, 40);
+    let (whole, stats) = Renderer::new(&gpu, volume, None)
+        .unwrap()
+        .render(scene, camera, size.0, size.1)
+        .unwrap();
+    let (pieces, done) =
+        bricked::render(&gpu, (volume, None), budget, (scene, camera), size).unwrap();
+    common::assert_clean(&log);
+    assert!(
+        whole.pixels.iter().any(|p| p[0] > 0.0),
+        "{what}: a blank image proves nothing"
+    );
+    if let Some((i, a, b)) = first_difference(&whole, &pieces) {
+        panic!(
+            "{what}, {} pieces: pixel {i} is {a} whole, {b} in pieces (worst {})",
+            done.pieces,
+            common::max_frame_diff(&whole, &pieces)
+        );
+    }
+    Compared {
+        pieces: done.pieces,
+        samples: [stats.samples, done.stats.samples],
+    }
+}
+
+#[test]
+fn pieces_render_the_whole_volume_in_every_mode() {
+    let volume = Phantom::Head.generate(40).unwrap();
+    for mode in Mode::ALL {
+        let scene = scene_for(mode, &volume);
+        let c = compare(
+            &volume,
+            &scene,
+            &orbit(),
+            budget(&scene, [32; 3]),
+            mode.name(),
+        );
+        assert_eq!(c.pieces, 8, "{mode:?}");
+        // Each sample belongs to one piece. (MIP and MinIP take bricks
+        // highest bound first within each piece, not over the whole ray:
+        // the same extremum from more samples.)
+        if !matches!(mode, Mode::Mip | Mode::Minip) {
+            assert_eq!(c.samples[0], c.samples[1], "{mode:?}");
+        }
+    }
+}
+
+/// 40³ splits into 2, 4 and 8 pieces of 32-texel sides; 48³ into 3, 9 and
+/// 27. Orthographic, perspective from outside, and from inside the volume
+/// (rays start in the middle piece: the order follows each ray both ways).
+#[test]
+fn two_to_twenty_seven_pieces_from_any_eye() {
+    let inside = Camera {
+        position: Some([21.0, 17.0, 23.0]),
+        focal: Some([40.0, 48.0, 0.0]),
+        ..Camera::default()
+    };
+    let ortho = Camera {
+        orthographic: true,
+        ..orbit()
+    };
+    let mut counts = Vec::new();
+    for n in [40, 48] {
+        let volume = Phantom::Head.generate(n).unwrap();
+        for (mode, camera) in [
+            (Mode::Composite, &orbit()),
+            (Mode::Iso, &ortho),
+            (Mode::Average, &inside),
+            (Mode::Composite, &inside),
+        ] {
+            let scene = scene_for(mode, &volume);
+            let n = n as u64;
+            for sides in [[32, n, n], [32, 32, n], [32, 32, 32]] {
+                let what = format!("{mode:?} {sides:?}");
+                counts.push(compare(&volume, &scene, camera, budget(&scene, sides), &what).pieces);
+            }
+        }
+    }
+    for expected in [2, 3, 4, 8, 9, 27] {
+        assert!(
+            counts.contains(&expected),
+            "{expected} pieces untested: {counts:?}"
+        );
+    }
+}
+
+/// What pieces take beside the defaults: skipping asked off (pieces walk
+/// anyway: the same image), jitter, a crop, a slab, gradient opacity,
+/// gradients on the fly or in RGBA32F, R16 texels, early termination, an
+/// anisotropic grid with explicit bricks.
+#[test]
+fn pieces_take_the_options_that_change_samples() {
+    let volume = Phantom::Head.generate(40).unwrap();
+    let base = scene_for(Mode::Composite, &volume);
+    let variants: Vec<(&str, Scene)> = vec![
+        (
+            "skip off",
+            Scene {
+                skip: false,
+                ..base.clone()
+            },
+        ),
+        (
+            "jitter",
+            Scene {
+                jitter: Some(7),
+                ..base.clone()
+            },
+        ),
+        (
+            "crop",
+            Scene {
+                crop: Some([[5.0, 3.0, 8.0], [33.0, 30.0, 36.0]]),
+                ..base.clone()
+            },
+        ),
+        (
+            "slab",
+            Scene {
+                slab: Some(12.0),
+                ..scene_for(Mode::Mip, &volume)
+            },
+        ),
+        (
+            "gradient opacity",
+            Scene {
+                gradient_opacity: Some([0.0, 0.05]),
+                ..base.clone()
+            },
+        ),
+        (
+            "on the fly",
+            Scene {
+                gradients: Gradients::OnTheFly,
+                ..base.clone()
+            },
+        ),
+        (
+            "RGBA32F gradients",
+            Scene {
+                gradients: Gradients::TextureF32,
+                ..base.clone()
+            },
+        ),
+        (
+            "early exit",
+            Scene {
+                early_exit: 0.5,
+                ..base.clone()
+            },
+        ),
+        (
+            "bricks 3x5x2",
+            Scene {
+                brick: Brick::Voxels([3, 5, 2]),
+                ..base.clone()
+            },
+        ),
+        (
+            "iso step 1",
+            Scene {
+                step: 1.0,
+                ..scene_for(Mode::Iso, &volume)
+            },
+        ),
+    ];
+    for (what, scene) in &variants {
+        let sides = if scene.gradients == Gradients::TextureF32 {
+            [16, 32, 40]
+        } else {
+            [32, 32, 40]
+        };
+        assert!(
+            compare(&volume, scene, &orbit(), budget(scene, sides), what).pieces > 1,
+            "{what}"
+        );
+    }
+    // R16 texels: the format is the renderer's choice both ways.
+    let (gpu, _log) = common::gpu();
+    let scene = scene_for(Mode::Mip, &volume);
+    let (whole, _) = Renderer::new(&gpu, &volume, Some(TexelFormat::R16))
+        .unwrap()
+        .render(&scene, &orbit(), 48, 40)
+        .unwrap();
+    let (pieces, _) = bricked::render(
+        &gpu,
+        (&volume, Some(TexelFormat::R16)),
+        32 * 32 * 40 * 2,
+        (&scene, &orbit()),
+        (48, 40),
+    )
+    .unwrap();
+    assert_eq!(first_difference(&whole, &pieces), None, "R16");
+}
+
+/// The chest CT (512 × 512 × 133, 5 mm slices: bricks of 8 × 8 × 1) in
+/// pieces of at most 16 MiB: shaded composite, the mean (a DRR), and MIP.
+#[test]
+fn a_shared_ct_in_pieces() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data/ct_lung1_pyradiomics/lung1_image.nrrd");
+    if !path.is_file() {
+        eprintln!("skipping: {} is absent", path.display());
+        return;
+    }
+    let volume = Volume::read(&path, &ReadOptions::default()).unwrap();
+    for mode in [Mode::Composite, Mode::Average, Mode::Mip] {
+        let mut scene = scene_for(mode, &volume);
+        scene.brick = Brick::Cubic(8);
+        let c = compare(&volume, &scene, &orbit(), 16 << 20, mode.name());
+        assert!(c.pieces >= 4, "{mode:?}: {} pieces", c.pieces);
+    }
+}
+
+#[test]
+fn pieces_refuse_what_they_cannot_render_as_the_whole() {
+    let volume = Phantom::Head.generate(24).unwrap();
+    let base = scene_for(Mode::Composite, &volume);
+    let (gpu, _log) = common::gpu();
+    for (flag, scene) in [
+        (
+            "--compositing over",
+            Scene {
+                compositing: Compositing::Over,
+                ..base.clone()
+            },
+        ),
+        (
+            "--classification pre",
+            Scene {
+                classification: Classification::Pre,
+                ..base.clone()
+            },
+        ),
+        (
+            "--shadows",
+            Scene {
+                shadows: Shadows::Ray,
+                ..base.clone()
+            },
+        ),
+        (
+            "--integration exact",
+            Scene {
+                integration: Integration::Exact,
+                ..scene_for(Mode::Mip, &volume)
+            },
+        ),
+        (
+            "--sampling planes",
+            Scene {
+                sampling: Sampling::ViewSlices,
+                ..base.clone()
+            },
+        ),
+    ] {
+        let e = bricked::render(&gpu, (&volume, None), 1 << 20, (&scene, &orbit()), (8, 8))
+            .err()
+            .unwrap_or_else(|| panic!("{flag} rendered in pieces"));
+        let text = e.to_string();
+        assert!(
+            text.contains("does not take") && text.contains(flag.split(' ').next().unwrap()),
+            "{flag}: {text}"
+        );
+    }
+    // A budget below one brick and its apron is refused, not looped over.
+    let e = bricked::render(&gpu, (&volume, None), 4096, (&base, &orbit()), (8, 8)).unwrap_err();
+    assert!(e.to_string().contains("does not fit 4096 bytes"), "{e}");
+}
