@@ -107,7 +107,8 @@ uint brick_distance(uint brick, float r) {
     } else if (MODE == MODE_MINIP) {
         return brick_range[brick].x < r ? 0u : 1u;
     }
-    return brick_empty_distance[brick];
+    // (A piece's occupancy flags the whole volume's useful bricks: bricks.glsl.)
+    return BRICKED ? brick_empty_distance[brick] & (OCCUPANCY_USEFUL - 1u) : brick_empty_distance[brick];
 }
 
 #include "bricks.glsl"

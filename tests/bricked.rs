@@ -231,6 +231,22 @@ fn pieces_take_the_options_that_change_samples() {
             },
         ),
         (
+            "pre-integrated",
+            Scene {
+                classification: Classification::Preint,
+                ..base.clone()
+            },
+        ),
+        (
+            "pre-integrated, on the fly, step 1",
+            Scene {
+                classification: Classification::Preint,
+                gradients: Gradients::OnTheFly,
+                step: 1.0,
+                ..base.clone()
+            },
+        ),
+        (
             "early exit",
             Scene {
                 early_exit: 0.5,
@@ -282,7 +298,8 @@ fn pieces_take_the_options_that_change_samples() {
 }
 
 /// The chest CT (512 × 512 × 133, 5 mm slices: bricks of 8 × 8 × 1) in
-/// pieces of at most 16 MiB: shaded composite, the mean (a DRR), and MIP.
+/// pieces of at most 16 MiB: shaded composite, post- and pre-integrated,
+/// the mean (a DRR), and MIP.
 #[test]
 fn a_shared_ct_in_pieces() {
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -292,11 +309,18 @@ fn a_shared_ct_in_pieces() {
         return;
     }
     let volume = Volume::read(&path, &ReadOptions::default()).unwrap();
-    for mode in [Mode::Composite, Mode::Average, Mode::Mip] {
+    for (mode, classification) in [
+        (Mode::Composite, Classification::Post),
+        (Mode::Composite, Classification::Preint),
+        (Mode::Average, Classification::Post),
+        (Mode::Mip, Classification::Post),
+    ] {
         let mut scene = scene_for(mode, &volume);
         scene.brick = Brick::Cubic(8);
-        let c = compare(&volume, &scene, &orbit(), 16 << 20, mode.name());
-        assert!(c.pieces >= 4, "{mode:?}: {} pieces", c.pieces);
+        scene.classification = classification;
+        let what = format!("{mode:?} {classification:?}");
+        let c = compare(&volume, &scene, &orbit(), 16 << 20, &what);
+        assert!(c.pieces >= 4, "{what}: {} pieces", c.pieces);
     }
 }
 
@@ -354,4 +378,61 @@ fn pieces_refuse_what_they_cannot_render_as_the_whole() {
     // A budget below one brick and its apron is refused, not looped over.
     let e = bricked::render(&gpu, (&volume, None), 4096, (&base, &orbit()), (8, 8)).unwrap_err();
     assert!(e.to_string().contains("does not fit 4096 bytes"), "{e}");
+}
+
+/// `voxray render --device-memory`: the same EXR, byte for byte, as the
+/// whole-volume render; `--stats` says how many pieces; a size that is not
+/// one, and options that pieces cannot take, are refused before any work.
+#[test]
+fn the_cli_renders_in_pieces_to_the_same_file() {
+    let whole = common::scratch_in("bricked", "whole.exr");
+    let cut = common::scratch_in("bricked", "pieces.exr");
+    let scene = [
+        "--phantom",
+        "head",
+        "--phantom-size",
+        "48",
+        "--size",
+        "40x32",
+        "-q",
+    ];
+    let run = |out: &Path, extra: &[&str]| {
+        let mut args = vec!["render"];
+        args.extend_from_slice(&scene);
+        args.extend_from_slice(&["-o", out.to_str().unwrap()]);
+        args.extend_from_slice(extra);
+        common::voxray(&args)
+    };
+    assert!(run(&whole, &[]).status.success());
+    // 48³ texels of R32F and RGBA16F gradients are 1.3 MiB; 1 MiB holds
+    // 32 × 48 × 48, whose 32-texel sides own (32 − 2·4 − 1) / 8 = 2 of the
+    // 6 bricks across: 3 pieces. (The head is pre-integrated: its preset.)
+    let out = run(&cut, &["--device-memory", "1MiB", "--stats"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    let stats: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let said = (stats["pieces"].as_u64(), stats["classification"].as_str());
+    assert_eq!(said, (Some(3), Some("preint")), "{stats}");
+    let value_bytes = stats["memory"]["value_texture"].as_u64();
+    assert_eq!(value_bytes, Some(32 * 48 * 48 * 4), "{stats}");
+    assert_eq!(std::fs::read(&whole).unwrap(), std::fs::read(&cut).unwrap());
+    for (extra, says) in [
+        (&["--device-memory", "12XB"][..], "a size is digits"),
+        (&["--device-memory", "0"], "1 byte"),
+        (
+            &["--device-memory", "1MiB", "--shadows", "ray"],
+            "does not take --shadows",
+        ),
+        (
+            &["--device-memory", "1MiB", "--orbit", "4"],
+            "cannot be used with",
+        ),
+    ] {
+        let out = run(&cut, extra);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !out.status.success() && err.contains(says),
+            "{extra:?}: {err}"
+        );
+    }
 }

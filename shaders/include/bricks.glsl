@@ -27,12 +27,21 @@ void brick_walk_begin(vec3 origin, vec3 dir) {
 // vouches for: the brick itself when useful, else the whole cube of bricks
 // within distance − 1 of it, all empty (`brick`: the brick's index).
 // Branch-free: a cube of radius 0 is the brick.
+// The brick holding sample k (per axis: bricks on the grid of voxel centres).
+ivec3 brick_of(float t0, float dt, uint k) {
+    vec3 p = g_o_vox + (t0 + (float(k) + g_phase) * dt) * g_d_vox;
+    return clamp(ivec3(floor((p - 0.5) / P.brick_edge.xyz)), ivec3(0), ivec3(P.grid.xyz) - 1);
+}
+
+uint brick_index(ivec3 b) {
+    ivec3 grid = ivec3(P.grid.xyz);
+    return uint((b.z * grid.y + b.y) * grid.x + b.x);
+}
+
 uint brick_span(float t0, float dt, uint k, uint n, float r, out uint distance, out uint brick) {
     vec3 edge = P.brick_edge.xyz;
-    ivec3 grid = ivec3(P.grid.xyz);
-    vec3 p = g_o_vox + (t0 + (float(k) + g_phase) * dt) * g_d_vox;
-    ivec3 b = clamp(ivec3(floor((p - 0.5) / edge)), ivec3(0), grid - 1);
-    brick = uint((b.z * grid.y + b.y) * grid.x + b.x);
+    ivec3 b = brick_of(t0, dt, k);
+    brick = brick_index(b);
     distance = brick_distance(brick, r);
     float radius = float(max(distance, 1u) - 1u);
     vec3 cube_exit = vec3(b) + g_exit_side * (2.0 * radius + 1.0) - radius;
@@ -59,4 +68,16 @@ uint next_useful_span(float t0, float dt, uint k, uint n, float r, out uint end)
         k = end;
     }
     return k;
+}
+
+// BRICKED: whether this piece owns sample k's brick.
+bool piece_owns(float t0, float dt, uint k) {
+    uvec3 b = uvec3(brick_of(t0, dt, k));
+    return all(greaterThanEqual(b, P.piece_lo.xyz)) && all(lessThan(b, P.piece_hi.xyz));
+}
+
+// BRICKED: whether the whole volume's walk takes sample k (its brick is
+// useful to the scene, whichever piece owns it).
+bool whole_takes(float t0, float dt, uint k) {
+    return (brick_empty_distance[brick_index(brick_of(t0, dt, k))] & OCCUPANCY_USEFUL) != 0u;
 }

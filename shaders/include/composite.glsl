@@ -156,6 +156,20 @@ void partial_segments(vec2 span, float t0, float dt, uint n, vec3 to_eye, out ve
     last = partial_segment(value_texture(tc_last).r, at_exit.a, after, at_exit.rgb, to_eye, tc_exit);
 }
 
+// BRICKED, PREINT: a run that goes on from another piece's (the whole
+// volume's walk took sample k − 1 there) takes up the state the segment
+// from k − 1 needs as that walk left it: the sample k − 1 as `front`, and
+// the one before it as classify kept it (from the gradient texture when the
+// walk took it, else the value texture: the start of a run).
+void resume_segment(vec3 tc, vec3 dtc, uint k, float t0, float dt, inout vec4 front) {
+    front = gradient_value(tc + float(k - 1u) * dtc);
+    g_before_ok = k > 1u;
+    if (k > 1u) {
+        vec3 p = tc + float(k - 2u) * dtc;
+        g_before = whole_takes(t0, dt, k - 2u) ? gradient_value(p).a : value_texture(p).r;
+    }
+}
+
 // Front-to-back emission-absorption with the "under" operator. The table
 // holds opacity already corrected for the step, so no pow per sample.
 // With SKIP only the runs of useful bricks are sampled (see below).
@@ -207,9 +221,14 @@ vec4 march_composite(vec3 origin, vec3 dir, vec2 span, float t0, float dt, uint 
     }
     vec4 front = vec4(0.0);
     bool fresh = true;
-    acc = BRICKED ? carried : first_piece;
-    if (BRICKED && acc.a >= stop) {
-        return acc; // the ray stopped in a piece in front
+    acc = first_piece;
+    if (BRICKED) {
+        // The piece of the first sample adds the piece before it.
+        bool first = CLASSIFY == CLASSIFY_PREINT && piece_owns(t0, dt, 0u);
+        acc = first ? first_piece : carried;
+        if (acc.a >= stop) {
+            return acc; // the ray stopped in a piece in front
+        }
     }
     if (SKIP) {
         // Two phases. First the brick walk alone (no fetch but the brick
@@ -236,9 +255,15 @@ vec4 march_composite(vec3 origin, vec3 dir, vec2 span, float t0, float dt, uint 
             fresh = k != last_end;
             while (s < count) {
                 if (CLASSIFY == CLASSIFY_PREINT && fresh && k > 0u) {
-                    // The sample before a run, for the next segment's
-                    // curvature shift (as if nothing were skipped).
-                    front.a = value_texture(tc + float(k - 1u) * dtc).r;
+                    if (BRICKED && whole_takes(t0, dt, k - 1u)) {
+                        // The run goes on from another piece's.
+                        resume_segment(tc, dtc, k, t0, dt, front);
+                        fresh = false;
+                    } else {
+                        // The sample before a run, for the next segment's
+                        // curvature shift (as if nothing were skipped).
+                        front.a = value_texture(tc + float(k - 1u) * dtc).r;
+                    }
                 }
                 vec4 c = classify(tc + float(k) * dtc, to_eye, front);
                 c = CLASSIFY == CLASSIFY_PREINT && fresh ? vec4(0.0) : c;
@@ -257,6 +282,9 @@ vec4 march_composite(vec3 origin, vec3 dir, vec2 span, float t0, float dt, uint 
                 }
             }
             last_end = tail;
+        }
+        if (BRICKED && CLASSIFY == CLASSIFY_PREINT && !piece_owns(t0, dt, n - 1u)) {
+            return acc; // the piece of the last sample adds the piece after it
         }
         return acc + (1.0 - acc.a) * last_piece;
     }

@@ -32,4 +32,6 @@ layout(std140, set = 0, binding = 5) uniform Params {
     vec4 piece_scale;
     vec4 piece_offset;
     vec4 piece_inverse;
+    uvec4 piece_lo;    // xyz: the piece's first brick-map brick
+    uvec4 piece_hi;    // xyz: one past its last
 } P;

@@ -223,7 +223,7 @@ fn render(args: &RenderArgs, given: &Given) -> Result<()> {
     };
     time.mark("encode");
     write_outputs(args, &image, time, |time| {
-        stats_json(&stats, &p, time, choice.as_ref())
+        stats_json(&stats, &p, time, (choice.as_ref(), pieces))
     })?;
     // Said once everything succeeded: a failure is one line.
     p.tell();
@@ -274,10 +274,13 @@ fn stats_json(
     stats: &crate::render::FrameStats,
     p: &prepare::Prepared,
     time: &timeline::Timeline,
-    choice: Option<&tolerance::Choice>,
+    (choice, pieces): (Option<&tolerance::Choice>, usize),
 ) -> Result<String> {
     let mut value = serde_json::to_value(stats)?;
     value["read_ms"] = json!(p.read_ms);
+    // Rendered in pieces (--device-memory): times and samples are their
+    // sums, memory the most one piece held.
+    value["pieces"] = json!(pieces);
     value["resolved"] = p.resolved.clone();
     value["process"] = time.to_json();
     if let Some(choice) = choice {

@@ -102,7 +102,7 @@ impl Renderer {
         self.gradient.forget_texture();
         self.bricks.forget_map();
         self.voxels = VoxelBuffer::default();
-        self.classify.forget();
+        // (The pre-integration table is the scene's, not the volume's: kept.)
         self.shadow.forget();
         self.value = ValueTexture::upload(&self.device, texels, Some(format), norm)?;
         self.piece = Some(piece);

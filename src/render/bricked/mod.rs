@@ -111,10 +111,12 @@ pub fn render(
 }
 
 /// Voxels of the whole around a piece's bricks that its samples may read:
-/// a step back (a first hit's bisection), the trilinear footprint, and one
-/// voxel either side for central differences, with one to spare.
+/// two steps back (the segment into a piece's first sample and its
+/// curvature shift; a first hit's bisection needs one), the trilinear
+/// footprint, and one voxel either side for central differences, with one
+/// to spare.
 fn apron(scene: &Scene) -> u32 {
-    scene.step.ceil() as u32 + 3
+    (2.0 * scene.step).ceil() as u32 + 3
 }
 
 /// Refuses what a piece cannot render as the whole volume would.
@@ -122,8 +124,8 @@ fn check(scene: &Scene) -> Result<()> {
     let refused =
         if scene.mode == super::scene::Mode::Composite && scene.compositing == Compositing::Over {
             Some("--compositing over (back to front)")
-        } else if scene.classification != Classification::Post {
-            Some("--classification pre or preint")
+        } else if scene.classification == Classification::Pre {
+            Some("--classification pre")
         } else if scene.shadows != Shadows::Off {
             Some("--shadows")
         } else if scene.integration != Integration::Sampled {

@@ -288,6 +288,12 @@ impl MarchParams {
                 };
                 super::vec4([0, 1, 2].map(inverse), 0.0)
             }),
+            piece_lo: self.piece.map_or([0; 4], |(p, _)| {
+                [p.bricks[0][0], p.bricks[1][0], p.bricks[2][0], 0]
+            }),
+            piece_hi: self.piece.map_or([0; 4], |(p, _)| {
+                [p.bricks[0][1], p.bricks[1][1], p.bricks[2][1], 0]
+            }),
         }
     }
 }

@@ -7,6 +7,7 @@ use super::BrickMap;
 use crate::error::Result;
 use crate::render::passes::brick_distance::empty_distance;
 use crate::render::passes::march::MarchParams;
+use crate::render::passes::shared::OCCUPANCY_USEFUL;
 use crate::render::scene::{Classification, Mode, Scene};
 use crate::vk::{Buffer, BufferUsageFlags, Device};
 
@@ -37,15 +38,26 @@ impl BrickMap {
             ),
             None => self.occupancy(scene, params, table),
         };
-        let mut useful = useful;
-        if let Some(piece) = self.piece {
-            let g = self.grid;
-            for (i, u) in useful.iter_mut().enumerate() {
-                let i = i as u32;
-                *u &= piece.owns([i % g[0], i / g[0] % g[1], i / (g[0] * g[1])]);
+        let distance = match self.piece {
+            None => empty_distance(&useful, self.grid),
+            Some(piece) => {
+                // The piece walks its own useful bricks; the flag tells it
+                // which of the others the whole volume's walk takes.
+                let g = self.grid;
+                let own: Vec<bool> = (0..useful.len() as u32)
+                    .map(|i| piece.owns([i % g[0], i / g[0] % g[1], i / (g[0] * g[1])]))
+                    .zip(&useful)
+                    .map(|(o, &u)| o && u)
+                    .collect();
+                let flag = |u: bool| if u { OCCUPANCY_USEFUL } else { 0 };
+                let distance = empty_distance(&own, self.grid);
+                distance
+                    .iter()
+                    .zip(&useful)
+                    .map(|(d, &u)| d | flag(u))
+                    .collect()
             }
-        }
-        let distance = empty_distance(&useful, self.grid);
+        };
         let bytes: Vec<u8> = distance.iter().flat_map(|d| d.to_le_bytes()).collect();
         let mut buffer = Buffer::host(
             device,
