@@ -436,3 +436,50 @@ fn the_cli_renders_in_pieces_to_the_same_file() {
         );
     }
 }
+
+/// A field opaque up to its faces, on sides no power of two divides: the
+/// last piece along each axis repeats the last voxel to its power-of-two
+/// side, and rays sampling within half a voxel of a face read those texels
+/// (with weights the whole volume's clamp gives the last voxel), shaded
+/// from the gradient texture too. Along x the last piece's data (40 − 16
+/// texels) ends at a 4³ gradient block's edge, so its first repeated texel
+/// is a block of its own, which the gradient pass must cover.
+#[test]
+fn a_field_dense_to_its_faces() {
+    let dims = [40u32, 29, 41];
+    let mut data = Vec::new();
+    for z in 0..dims[2] {
+        for y in 0..dims[1] {
+            for x in 0..dims[0] {
+                let [x, y, z] = [x, y, z].map(|v| v as f32);
+                data.push((0.3 * x).sin() + (0.2 * y).cos() + 0.05 * z);
+            }
+        }
+    }
+    let volume = Volume::new(dims, [1.0, 1.2, 0.9], voxray::volume::DType::F32, data).unwrap();
+    let (lo, hi) = volume.value_range();
+    let tf = TransferFunction::from_json(&format!(
+        r#"{{"points": [{{"value": {lo}, "rgba": [0.1, 0.3, 0.9, 0.05]}},
+                       {{"value": {hi}, "rgba": [1, 0.6, 0.2, 0.3]}}]}}"#
+    ))
+    .unwrap();
+    let mut scene = common::scene(Mode::Composite, tf, 0.5, 0.0, true);
+    scene.brick = Brick::Cubic(4);
+    for camera in [
+        orbit(),
+        Camera {
+            azimuth: 200.0,
+            elevation: -35.0,
+            ..orbit()
+        },
+    ] {
+        let c = compare(
+            &volume,
+            &scene,
+            &camera,
+            budget(&scene, [32, 16, 32]),
+            "dense",
+        );
+        assert!(c.pieces >= 8, "{} pieces", c.pieces);
+    }
+}

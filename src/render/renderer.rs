@@ -269,11 +269,7 @@ impl Renderer {
         if let Some((format, _)) =
             gradient_texels(scene.gradients).filter(|_| scene.needs_gradients())
         {
-            // A piece's texels are not the brick map's: it takes them all.
-            let cover = match self.piece {
-                Some(_) => Cover::All,
-                None => Cover::of(&self.bricks, scene),
-            };
+            let cover = Cover::of(&self.bricks, scene);
             let used = self.value.image.allocated_bytes;
             let data = self.piece.map_or(self.value.dims(), |p| p.data());
             built_gradient = self.gradient.ensure(

@@ -67,6 +67,8 @@ impl Brick {
 /// faces would need an apron on both sides (E + 2): on a 5 mm CT with
 /// one-slice bricks that is three slices against two.
 pub struct BrickMap {
+    /// The whole volume's voxels.
+    pub dims: [u32; 3],
     pub edges: [u32; 3],
     pub grid: [u32; 3],
     pub ranges: Buffer,
@@ -196,6 +198,7 @@ impl BrickMap {
         let build_ms = one.finish(rec)?;
         let host_ranges = bytemuck::pod_collect_to_vec::<u8, [f32; 2]>(ranges.read());
         Ok(BrickMap {
+            dims,
             edges,
             grid,
             ranges,
@@ -204,6 +207,11 @@ impl BrickMap {
             piece,
             occupancy: None,
         })
+    }
+
+    /// The piece of a bricked volume this map ranges, if any.
+    pub fn piece(&self) -> Option<Piece> {
+        self.piece
     }
 
     /// The brick ranges, as the host reads them back.

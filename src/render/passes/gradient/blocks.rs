@@ -9,11 +9,17 @@ pub enum Cover<'a> {
     /// Every voxel (no skipping: every sample may be taken).
     All,
     /// The voxels of the useful bricks: brick b spans voxels b·E … (b + 1)·E
-    /// per axis, as the brick map's ranges do.
+    /// per axis, as the brick map's ranges do. A piece of a bricked volume
+    /// (render::bricked) holds voxel v of a `whole`-voxel volume at texel
+    /// v − `origin` (the whole volume itself: 0, its own dims), and its
+    /// texels past the whole's last voxel repeat it, so a brick at the end
+    /// covers them too.
     Bricks {
         useful: &'a [bool],
         grid: [u32; 3],
         edges: [u32; 3],
+        origin: [u32; 3],
+        whole: [u32; 3],
     },
 }
 
@@ -29,6 +35,8 @@ impl<'a> Cover<'a> {
                 useful,
                 grid: map.grid,
                 edges: map.edges,
+                origin: map.piece().map_or([0; 3], |p| p.origin),
+                whole: map.dims,
             }),
             None => Cover::All,
         }
@@ -58,6 +66,8 @@ pub fn blocks_wanted(cover: Cover, dims: [u32; 3]) -> Vec<bool> {
         useful,
         grid,
         edges,
+        origin,
+        whole,
     } = cover
     else {
         return vec![true; count];
@@ -65,11 +75,21 @@ pub fn blocks_wanted(cover: Cover, dims: [u32; 3]) -> Vec<bool> {
     let mut wanted = vec![false; count];
     for (i, _) in useful.iter().enumerate().filter(|(_, &u)| u) {
         let b = cell(i, grid);
-        let span = [0, 1, 2].map(|a| {
-            let lo = b[a] as u32 * edges[a];
-            let hi = ((b[a] as u32 + 1) * edges[a]).min(dims[a] - 1);
-            (lo / GRADIENT_BLOCK) as usize..=(hi / GRADIENT_BLOCK) as usize
-        });
+        // The brick's voxels in texels, if the texture holds any.
+        let texels = |a: usize| {
+            let (lo, hi) = (b[a] as u32 * edges[a], (b[a] as u32 + 1) * edges[a]);
+            let hi = if hi >= whole[a] - 1 {
+                dims[a] - 1
+            } else {
+                hi.checked_sub(origin[a])?
+            };
+            let lo = lo.saturating_sub(origin[a]);
+            (lo < dims[a]).then(|| lo / GRADIENT_BLOCK..=hi.min(dims[a] - 1) / GRADIENT_BLOCK)
+        };
+        let (Some(x), Some(y), Some(z)) = (texels(0), texels(1), texels(2)) else {
+            continue;
+        };
+        let span = [x, y, z].map(|r| *r.start() as usize..=*r.end() as usize);
         for z in span[2].clone() {
             for y in span[1].clone() {
                 for x in span[0].clone() {
@@ -118,6 +138,8 @@ mod tests {
                 useful: &useful,
                 grid,
                 edges,
+                origin: [0; 3],
+                whole: dims,
             };
             assert_eq!(blocks_wanted(cover, dims), expected, "edges {edges:?}");
         }
