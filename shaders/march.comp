@@ -61,9 +61,10 @@ layout(set = 0, binding = 10) readonly buffer Voxels { uint voxel_words[]; };
 // back-weighted share); TF2D: the 2D TF table, columns x rows, one layer;
 // else a 1 x 1 stand-in, never read.
 layout(set = 0, binding = 11) uniform sampler2DArray u_table;
-// BRICKED: each pixel's state after the pieces before this one (composite:
-// the colour so far; MIP, MinIP, mean: the running max, min or sum;
-// distance, iso: the pixel, alpha 1 once hit); else u_out again, never read.
+// BRICKED: each pixel's state after the pieces before this one, zeros
+// before any (composite: the colour so far; MIP, MinIP, mean: the running
+// max, min or sum, and 1; distance, iso: the pixel, alpha 1 once hit);
+// else u_out again, never read.
 layout(set = 0, binding = 12, rgba32f) uniform image2D u_carry;
 
 #include "params.glsl"
@@ -143,7 +144,7 @@ void count(uint y, uint taken) {
 }
 
 void main() {
-    uvec2 px = gl_GlobalInvocationID.xy;
+    uvec2 px = gl_GlobalInvocationID.xy + (BRICKED ? P.piece_pixels.xy : uvec2(0u));
     if (px.x >= P.image.x || px.y >= P.image.y) {
         return;
     }
@@ -200,10 +201,11 @@ void main() {
             state = result;
         } else if (MODE == MODE_MIP || MODE == MODE_MINIP || MODE == MODE_AVERAGE) {
             float r = MODE == MODE_MIP ? -1.0 : (MODE == MODE_MINIP ? 2.0 : 0.0);
-            r = march_reduce(start, dt, n, carry ? carried.x : r, taken);
+            // (The carry is cleared to zeros: y = 1 marks a running value.)
+            r = march_reduce(start, dt, n, carry && carried.y != 0.0 ? carried.x : r, taken);
             // The table maps the result once: the mean's sum over every sample.
             result = vec4(tf_exact(MODE == MODE_AVERAGE ? r / float(n) : r).rgb, 1.0);
-            state = vec4(r);
+            state = vec4(r, 1.0, 0.0, 0.0);
         } else if (!BRICKED || carried.a == 0.0) {
             // (A piece before this one holds the hit: it stays.)
             float t = first_hit(origin, dir, start, dt, n, P.surface.x, taken);

@@ -40,6 +40,17 @@ fn nifti_spacing_must_be_real() {
     assert_eq!(spacing, [0.5, 2.0, 3.0]);
 }
 
+/// An axis of one voxel has no spacing to be wrong: a 4×4×1 NIfTI with
+/// pixdim[3] = 0 reads, its z spacing 1 (what no sample ever uses).
+#[test]
+fn a_single_slice_needs_no_slice_spacing() {
+    let path = scratch("slice.nii");
+    let file = common::nifti1([4, 4, 1], (2, 8), [0.5, 0.5, 0.0], 352.0, &[7; 16]);
+    std::fs::write(&path, file).unwrap();
+    let v = Volume::read(&path, &ReadOptions::default()).unwrap();
+    assert_eq!((v.dims, v.spacing), ([4, 4, 1], [0.5, 0.5, 1.0]));
+}
+
 #[test]
 fn component_counts_and_header_sizes_are_checked() {
     let path = scratch("v.raw");
@@ -186,6 +197,19 @@ fn sidecar_fields_are_named() {
     assert_eq!(v.spacing, [1.0, 0.5, 1.0]);
     assert!(
         v.warnings[0].contains("spacing_xyz[0], spacing_xyz[2] null (unknown); assuming 1"),
+        "{:?}",
+        v.warnings
+    );
+    // No spacing_xyz at all: 1 mm by the sidecar's definition, nothing to warn of.
+    std::fs::write(
+        &json,
+        r#"{"raw_file": "side.raw", "dims_xyz": [2, 2, 2], "dtype": "uint8"}"#,
+    )
+    .unwrap();
+    let v = Volume::read(&json, &ReadOptions::default()).unwrap();
+    assert_eq!(
+        (v.spacing, v.warnings.len()),
+        ([1.0; 3], 0),
         "{:?}",
         v.warnings
     );

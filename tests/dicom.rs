@@ -188,7 +188,40 @@ fn frames_the_pixels_do_not_hold_are_refused() {
     let slice = Dicom::slice(0.0, "1.2.3").set(tags::NUMBER_OF_FRAMES, VR::IS, "10");
     let dir = folder("frames", &[("s.dcm", slice)]);
     let err = refused(&dir.join("s.dcm"), &ReadOptions::default());
-    assert!(err.contains("Pixel Data"), "{err}");
+    // The length fits the file: what is short is the frames' need.
+    let need = 10 * ROWS * COLUMNS * 2;
+    let said = format!(
+        "holds {} bytes, the header's frames need {need}",
+        ROWS * COLUMNS * 2
+    );
+    assert!(err.contains(&said), "{err}");
+}
+
+/// Slices 6 and 4 mm apart, 5 on average: one gap 20% off the mean is
+/// within the tolerance (more is a slice missing), and the spacing is the mean.
+#[test]
+fn slice_gaps_may_be_a_fifth_off_the_mean() {
+    let dir = folder(
+        "gaps",
+        &[
+            ("a.dcm", Dicom::slice(0.0, "1.2.3")),
+            ("b.dcm", Dicom::slice(6.0, "1.2.3")),
+            ("c.dcm", Dicom::slice(10.0, "1.2.3")),
+        ],
+    );
+    let v = read(&dir).unwrap();
+    assert_eq!((v.dims[2], v.spacing[2]), (3, 5.0));
+}
+
+/// 8-bit unsigned pixels (Bits Allocated 8, Pixel Representation 0) read
+/// as stored, 200 as 200.
+#[test]
+fn eight_bit_unsigned_pixels_read_past_127() {
+    let mut slice = Dicom::slice(0.0, "1.2.3").set(tags::BITS_ALLOCATED, VR::US, "8");
+    slice.pixels = (0..ROWS * COLUMNS).map(|p| (200 + p % 50) as u8).collect();
+    let dir = folder("u8", &[("s.dcm", slice)]);
+    let v = read(&dir.join("s.dcm")).unwrap();
+    assert_eq!((v.at(0, 0, 0), v.at(1, 0, 0)), (200.0, 201.0));
 }
 
 /// A slice turned another way, or without a position, is not stacked in.

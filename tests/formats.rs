@@ -350,6 +350,28 @@ fn metaimage_header(extra: &str) -> String {
     )
 }
 
+/// A MetaImage header may hold 200 fields before ElementDataFile; one
+/// more and it is refused as a header that never names its data.
+#[test]
+fn metaimage_headers_hold_at_most_200_fields() {
+    let path = scratch("fields.mha");
+    for (fillers, reads) in [(195, true), (196, false)] {
+        // Five fields of metaimage_header and `fillers` more.
+        let extra: String = (0..fillers).map(|i| format!("Comment{i} = x\n")).collect();
+        let mut file = metaimage_header(&(extra + "ElementDataFile = LOCAL\n")).into_bytes();
+        file.extend(bytes(&ramp(), false));
+        std::fs::write(&path, file).unwrap();
+        let read = Volume::read(&path, &ReadOptions::default());
+        match read {
+            Ok(v) => assert!(reads, "{} fields read: {:?}", fillers + 5, v.dims),
+            Err(e) => assert!(
+                !reads && e.to_string().contains("no ElementDataFile"),
+                "{e}"
+            ),
+        }
+    }
+}
+
 #[test]
 fn metaimage_local_detached_compressed_and_big_endian() {
     // .mha with the data after the header.

@@ -528,6 +528,86 @@ fn an_oblique_qform_equals_its_sform() {
     );
 }
 
+/// A qform of 90° about x (b = sin 45°): i runs Right, j Superior, k
+/// Posterior, as the sform with those columns says; and the qform's
+/// offset (x, y and z) places the first voxel.
+#[test]
+fn a_quarter_turn_qform_equals_its_sform_and_keeps_its_offset() {
+    let b = std::f64::consts::FRAC_1_SQRT_2;
+    let read = |name: &str, nifti: Nifti, qoffset: Option<[f32; 3]>| {
+        let path = scratch(name);
+        let mut file = nifti.header();
+        if let Some(q) = qoffset {
+            for (n, v) in q.iter().enumerate() {
+                file[268 + 4 * n..272 + 4 * n].copy_from_slice(&v.to_le_bytes());
+            }
+        }
+        file.extend(f32_bytes(&(0..24).map(|v| v as f32).collect::<Vec<_>>()));
+        std::fs::write(&path, file).unwrap();
+        Volume::read(&path, &ReadOptions::default()).unwrap()
+    };
+    let base = Nifti {
+        version: 1,
+        dim5: 1,
+        sform: None,
+        qform: None,
+        pixdim: [1.0; 3],
+        single_file: true,
+    };
+    let sform = [
+        [1.0, 0.0, 0.0, 0.0],
+        [0.0, 0.0, -1.0, 0.0],
+        [0.0, 1.0, 0.0, 0.0],
+    ];
+    let q = read(
+        "quarter_q.nii",
+        Nifti {
+            qform: Some(([b, 0.0, 0.0], 1.0)),
+            ..base
+        },
+        None,
+    );
+    let s = read(
+        "quarter_s.nii",
+        Nifti {
+            sform: Some(sform),
+            ..base
+        },
+        None,
+    );
+    assert_eq!(q.data, s.data);
+    assert_eq!(
+        q.orientation.map(|o| o.code()),
+        s.orientation.map(|o| o.code())
+    );
+    let identity = Nifti {
+        qform: Some(([0.0; 3], 1.0)),
+        ..base
+    };
+    let moved = read("offset_q.nii", identity, Some([10.0, 20.0, 30.0]));
+    // LPS of the turned grid's first voxel: RAS (10 + 3, 20 + 2, 30), x and y negated.
+    assert_eq!(moved.origin, [-13.0, -22.0, 30.0]);
+}
+
+/// A NIfTI vector of 64 components reads, each voxel's components kept.
+#[test]
+fn nifti_vectors_of_64_components_read() {
+    let path = scratch("v64.nii");
+    let mut file = Nifti {
+        version: 1,
+        dim5: 64,
+        sform: None,
+        qform: None,
+        pixdim: [1.0; 3],
+        single_file: true,
+    }
+    .header();
+    file.extend(vec![0u8; 24 * 64 * 4]);
+    std::fs::write(&path, file).unwrap();
+    let v = Volume::read(&path, &ReadOptions::default()).unwrap();
+    assert_eq!((v.dims, v.components), ([4, 3, 2], 64));
+}
+
 /// A NIfTI vector of 65 components is refused (at most 64).
 #[test]
 fn nifti_vectors_past_64_components_are_refused() {

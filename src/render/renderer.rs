@@ -6,7 +6,7 @@
 use std::sync::Arc;
 use std::time::Instant;
 
-use super::bricked::Piece;
+use super::bricked::{Piece, PiecePass};
 use super::camera::Camera;
 use super::frame::Frame;
 use super::gpu::Gpu;
@@ -169,17 +169,18 @@ impl Renderer {
         width: u32,
         height: u32,
     ) -> Result<(Frame, FrameStats)> {
-        self.render_carried(scene, camera, (width, height), false)
+        self.render_carried(scene, camera, (width, height), None)
     }
 
-    /// `render`; for a piece, `carried`: whether the pieces before it left
-    /// each pixel's state in the carry image (render::bricked).
+    /// `render`; for a piece, `pass`: whether the pieces before it left
+    /// each pixel's state in the carry image, and which pixels to march
+    /// (render::bricked).
     pub(crate) fn render_carried(
         &mut self,
         scene: &Scene,
         camera: &Camera,
         (width, height): (u32, u32),
-        carried: bool,
+        pass: Option<(bool, [u32; 4])>,
     ) -> Result<(Frame, FrameStats)> {
         let wall = Instant::now();
         scene.validate()?;
@@ -191,7 +192,14 @@ impl Renderer {
             &self.value.norm,
             (width, height),
         );
-        params.piece = self.piece.map(|p| (p, carried));
+        params.piece = self
+            .piece
+            .zip(pass)
+            .map(|(piece, (carried, pixels))| PiecePass {
+                piece,
+                carried,
+                pixels,
+            });
         let tables = Tables::bake(scene);
         let plan = self.prepare(scene, &params, &tables);
         let ran = plan.and_then(|plan| {
@@ -348,7 +356,7 @@ impl Renderer {
         rec.reset_queries(&f.queries);
         rec.timestamp(&f.queries, 0)?;
         f.table.record(&mut rec)?;
-        targets.record_clear(&mut rec, params.piece.is_some_and(|(_, carried)| carried));
+        targets.record_clear(&mut rec, params.piece.is_some_and(|q| q.carried));
         rec.memory_barrier(
             (PipelineStageFlags::TRANSFER, AccessFlags::TRANSFER_WRITE),
             (
@@ -371,7 +379,7 @@ impl Renderer {
             .shadow
             .record(&mut rec, &f.descriptors, plan.shadow, inputs)?;
         rec.timestamp(&f.queries, 3)?;
-        let inputs = self.march_inputs(scene, targets);
+        let inputs = self.march_inputs(scene, targets, params);
         self.march
             .record(&mut rec, &f.descriptors, plan.spec, inputs)?;
         rec.timestamp(&f.queries, 4)?;
@@ -384,7 +392,12 @@ impl Renderer {
     /// The march's bindings. What a scene does not read is bound to a
     /// stand-in of the right kind its pipeline never touches: the value
     /// texture for images, the row counters for buffers.
-    fn march_inputs<'a>(&'a self, scene: &Scene, targets: &'a Targets) -> march::Inputs<'a> {
+    fn march_inputs<'a>(
+        &'a self,
+        scene: &Scene,
+        targets: &'a Targets,
+        params: &MarchParams,
+    ) -> march::Inputs<'a> {
         let value = &self.value.image;
         let sampler = &self.sampler;
         let stand_in = Sampled::read_only(value, sampler);
@@ -423,6 +436,9 @@ impl Renderer {
             shadow,
             voxels: self.scene_voxels(scene).unwrap_or(&targets.counters),
             table,
+            pixels: params.piece.map_or([params.width, params.height], |q| {
+                [q.pixels[2], q.pixels[3]]
+            }),
         }
     }
 

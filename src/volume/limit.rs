@@ -116,3 +116,42 @@ pub(crate) fn admit(dims: [u32; 3], options: &ReadOptions, path: &Path) -> Resul
     }
     Ok(voxels)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The refusal names the volume as read, and as downsampled when it is.
+    #[test]
+    fn a_refusal_names_the_volume_and_its_downsampling() {
+        let limit = SizeLimit {
+            device_voxels: 10,
+            device_bytes_per_voxel: 4,
+            ..SizeLimit::downsample(1)
+        };
+        let said = |l: SizeLimit| {
+            l.check([4, 4, 4])
+                .err()
+                .map(|e| e.to_string())
+                .unwrap_or_default()
+        };
+        let plain = said(limit);
+        assert!(
+            plain.contains("volume [4, 4, 4]:") || plain.starts_with("volume [4, 4, 4] "),
+            "{plain}"
+        );
+        assert!(
+            !plain.contains("downsampled") && plain.contains("--downsample 2 would fit"),
+            "{plain}"
+        );
+        let halved = said(SizeLimit {
+            downsample: 2,
+            device_voxels: 7,
+            ..limit
+        });
+        assert!(
+            halved.contains("volume [4, 4, 4] downsampled by 2 to [2, 2, 2]"),
+            "{halved}"
+        );
+    }
+}

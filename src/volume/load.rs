@@ -350,6 +350,21 @@ fn map_non_finite(data: &mut [f32], policy: NanPolicy) -> Result<u64> {
 mod tests {
     use super::*;
 
+    /// A header named without a folder (`vol.nhdr`) is in the working
+    /// folder, and so, confined, is a data file beside it (the tests run in
+    /// the crate's root: Cargo.toml beside Cargo.lock).
+    #[test]
+    fn a_header_without_a_folder_confines_to_the_working_one() {
+        let options = ReadOptions {
+            confine_data: true,
+            ..ReadOptions::default()
+        };
+        let file = detached(Path::new("Cargo.toml"), "Cargo.lock", &options);
+        let want = Path::new("Cargo.lock").canonicalize().ok();
+        assert_eq!(file.ok(), want);
+        assert!(detached(Path::new("Cargo.toml"), "../x", &options).is_err());
+    }
+
     #[test]
     fn nan_policies() {
         let raw = [1.0, f32::NAN, 3.0, f32::INFINITY, f32::NEG_INFINITY];

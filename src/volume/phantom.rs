@@ -329,6 +329,41 @@ mod tests {
     fn marschner_lobb_at_known_points() {
         assert!((marschner_lobb([0.0, 0.0, 0.0]) - 0.6).abs() < 1e-12);
         assert!((marschner_lobb([1.0, 0.0, 1.0]) - 0.2).abs() < 1e-12);
+        // At r = (2/π)·acos(1/24), cos(πr/2) = 1/24, so ρ_r = cos(2π·6/24)
+        // = 0 and ρ = (1 − sin 0 + α) / (2(1 + α)) = ½ at z = 0.
+        let r = 2.0 * (1.0f64 / 24.0).acos() / PI;
+        let (x, y) = (r * 0.6, r * 0.8);
+        assert!((marschner_lobb([x, y, 0.0]) - 0.5).abs() < 1e-12);
+    }
+
+    /// On an axis of an unturned ellipsoid the signed distance to its
+    /// surface is exact (a − |z|): from 5σ inside it is whole, from 5σ
+    /// outside nothing, without the erfc approximation's 10⁻⁷.
+    #[test]
+    fn coverage_is_exact_beyond_five_sigma() {
+        let ball = e([0.0; 3], [0.5; 3], 0.0, 1.0);
+        let sigma = 0.01;
+        let at = |z: f64| ball.coverage((0.0, 1.0), [0.0, 0.0, z], sigma);
+        assert_eq!(at(0.5 - 6.0 * sigma), 1.0);
+        assert_eq!(at(0.5 + 6.0 * sigma), 0.0);
+        let half = at(0.5);
+        assert!((half - 0.5).abs() < 2e-7, "{half}");
+    }
+
+    /// Where the table puts the brain and the central lesion, from its
+    /// numbers: the brain (centre y = −0.0184, semi-axis 0.874) ends at
+    /// y = 0.8556, so (0, 0.88, 0), 2σ past it and 3.4σ inside the skull
+    /// (0.92), is bone (1000 HU less the brain's blurred 2%); its mirror,
+    /// inside the brain, is not. The lesion at (0, −0.606, 0) (+60 HU,
+    /// semi-axes 0.023, 2σ) lies below the centre, not above.
+    #[test]
+    fn the_head_table_places_brain_and_lesions() {
+        let at = |q: [f64; 3]| Phantom::Head.value(256, q.map(|x| (x + 1.0) / 2.0 * 256.0));
+        let bone = at([0.0, 0.88, 0.0]);
+        assert!(bone > 950.0, "{bone} HU");
+        assert!(at([0.0, -0.88, 0.0]) < 500.0);
+        let lesion = at([0.0, -0.606, 0.0]) - at([0.0, 0.606, 0.0]);
+        assert!(lesion > 40.0, "{lesion} HU");
     }
 
     /// Every voxel of a 32³ head is the field at its centre (the

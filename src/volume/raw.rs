@@ -357,6 +357,23 @@ mod tests {
                 DType::U32,
                 &["u32", "uint32", "uint", "unsigned int", "uint32_t"],
             ),
+            (DType::I8, &["i8", "int8", "signed char", "int8_t", "char"]),
+            (
+                DType::I16,
+                &[
+                    "i16",
+                    "int16",
+                    "short",
+                    "short int",
+                    "signed short",
+                    "int16_t",
+                ],
+            ),
+            (
+                DType::I32,
+                &["i32", "int32", "int", "signed int", "int32_t"],
+            ),
+            (DType::F32, &["f32", "float32", "float"]),
             (DType::F64, &["f64", "float64", "double"]),
         ];
         for (dtype, names) in cases {

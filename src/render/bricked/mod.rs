@@ -13,7 +13,9 @@
 
 mod plan;
 
-pub use plan::{front_to_back, pieces, Fit, Piece};
+pub use plan::{front_to_back, pieces, pixels_meeting, Fit, Piece, PiecePass};
+
+use glam::DVec3;
 
 use super::camera::Camera;
 use super::frame::Frame;
@@ -90,7 +92,10 @@ pub fn render(
                 norm,
             )?),
         };
-        let (image, stats) = r.render_carried(&scene, camera, (width, height), n > 0)?;
+        let near = world_box(volume, &scene, (edges, grid), &pieces[i]);
+        let pixels = pixels_meeting(&frame, near, (width, height));
+        let pass = Some((n > 0, pixels));
+        let (image, stats) = r.render_carried(&scene, camera, (width, height), pass)?;
         out = Some(match out {
             Some((_, mut total)) => {
                 total.add_piece(&stats);
@@ -117,6 +122,30 @@ pub fn render(
 /// to spare.
 fn apron(scene: &Scene) -> u32 {
     (2.0 * scene.step).ceil() as u32 + 3
+}
+
+/// The world box around a piece's bricks where its samples and the reads
+/// around them lie: its bricks' voxel coordinates (the first and last
+/// reaching the volume's faces), two steps and two voxels wider.
+fn world_box(
+    volume: &Volume,
+    scene: &Scene,
+    (edges, grid): ([u32; 3], [u32; 3]),
+    piece: &Piece,
+) -> [DVec3; 2] {
+    let margin = 2.0 * scene.step + 2.0;
+    let side = |a: usize, b: u32, end: f64| match b {
+        0 => 0.0,
+        b if b == grid[a] => end,
+        b => f64::from(b * edges[a]) + 0.5,
+    };
+    let corner = |k: usize, out: f64| {
+        DVec3::from_array([0, 1, 2].map(|a| {
+            let d = f64::from(volume.dims[a]);
+            (side(a, piece.bricks[a][k], d) + out) * volume.spacing[a]
+        }))
+    };
+    [corner(0, -margin), corner(1, margin)]
 }
 
 /// Refuses what a piece cannot render as the whole volume would.

@@ -47,6 +47,70 @@ impl Piece {
     }
 }
 
+/// A piece as one frame marches it: whether the pieces before it left
+/// each pixel's state in the carry image, and the pixels whose rays can
+/// meet it (x, y, width, height).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PiecePass {
+    pub piece: Piece,
+    pub carried: bool,
+    pub pixels: [u32; 4],
+}
+
+/// The pixels of a `width` × `height` image whose rays (`frame`) can meet
+/// the world box [lo, hi], as (x, y, width, height) with a pixel to
+/// spare: its corners projected (a perspective eye inside it, or behind
+/// the image plane of one, sees it everywhere).
+pub fn pixels_meeting(
+    frame: &RayFrame,
+    [lo, hi]: [DVec3; 2],
+    (width, height): (u32, u32),
+) -> [u32; 4] {
+    let all = [0, 0, width, height];
+    let perspective = frame.origin_dx == DVec3::ZERO && frame.origin_dy == DVec3::ZERO;
+    // A corner p = eye + a·X + b·Y + s·dir: perspective rays through ndc
+    // (a/s, b/s) with X, Y the direction's change per ndc unit; orthographic
+    // ones start at (a, b) with X, Y the origin's.
+    let (x, y) = match perspective {
+        true => (frame.dir_dx, frame.dir_dy),
+        false => (frame.origin_dx, frame.origin_dy),
+    };
+    let to_frame = glam::DMat3::from_cols(x, y, frame.dir);
+    if to_frame.determinant().abs() < 1e-300 {
+        return all;
+    }
+    let inverse = to_frame.inverse();
+    let (mut min, mut max) = (glam::DVec2::splat(f64::MAX), glam::DVec2::splat(f64::MIN));
+    for c in 0..8 {
+        let corner = DVec3::new(
+            if c & 1 == 0 { lo.x } else { hi.x },
+            if c & 2 == 0 { lo.y } else { hi.y },
+            if c & 4 == 0 { lo.z } else { hi.z },
+        );
+        let q = inverse * (corner - frame.eye);
+        let ndc = match perspective {
+            true if q.z <= 1e-9 => return all,
+            true => glam::DVec2::new(q.x / q.z, q.y / q.z),
+            false => glam::DVec2::new(q.x, q.y),
+        };
+        // ndc x = 2(px + ½)/W − 1, y = 1 − 2(py + ½)/H.
+        let px = glam::DVec2::new(
+            (ndc.x + 1.0) * f64::from(width) / 2.0 - 0.5,
+            (1.0 - ndc.y) * f64::from(height) / 2.0 - 0.5,
+        );
+        min = min.min(px);
+        max = max.max(px);
+    }
+    let span = |lo: f64, hi: f64, n: u32| {
+        let first = (lo.floor() - 1.0).clamp(0.0, f64::from(n)) as u32;
+        let last = (hi.ceil() + 2.0).clamp(0.0, f64::from(n)) as u32;
+        (first, last.saturating_sub(first))
+    };
+    let (x0, w) = span(min.x, max.x, width);
+    let (y0, h) = span(min.y, max.y, height);
+    [x0, y0, w, h]
+}
+
 /// How big a piece may be: `texel_bytes` a texel in at most `bytes`, and
 /// no side over `side` (the device's maxImageDimension3D).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -308,5 +372,36 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// An orthographic view down +z, 10 world units across: a box over
+    /// x ∈ [0, 5] is the image's right half (ndc x 0…1, pixels 49.5…99.5 of
+    /// 100) with a pixel or two to spare; a perspective eye inside the box
+    /// sees it everywhere.
+    #[test]
+    fn a_box_meets_the_pixels_it_projects_to() {
+        let ortho = RayFrame {
+            eye: DVec3::new(0.0, 0.0, -10.0),
+            origin_dx: DVec3::new(5.0, 0.0, 0.0),
+            origin_dy: DVec3::new(0.0, 5.0, 0.0),
+            dir: DVec3::Z,
+            dir_dx: DVec3::ZERO,
+            dir_dy: DVec3::ZERO,
+            focus: DVec3::ZERO,
+        };
+        let right = [DVec3::new(0.0, -5.0, 0.0), DVec3::new(5.0, 5.0, 1.0)];
+        assert_eq!(pixels_meeting(&ortho, right, (100, 80)), [48, 0, 52, 80]);
+        let top = [DVec3::new(-5.0, 2.5, 0.0), DVec3::new(5.0, 5.0, 1.0)];
+        // y ∈ [2.5, 5]: ndc y 0.5…1, rows −0.5…19.5 of 80.
+        assert_eq!(pixels_meeting(&ortho, top, (100, 80)), [0, 0, 100, 22]);
+        let inside = RayFrame {
+            origin_dx: DVec3::ZERO,
+            origin_dy: DVec3::ZERO,
+            dir_dx: DVec3::X * 0.3,
+            dir_dy: DVec3::Y * 0.3,
+            eye: DVec3::new(1.0, 0.0, 0.5),
+            ..ortho
+        };
+        assert_eq!(pixels_meeting(&inside, right, (100, 80)), [0, 0, 100, 80]);
     }
 }

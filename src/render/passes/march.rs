@@ -131,9 +131,9 @@ pub struct MarchParams {
     /// A slab across the view: (unit normal, centre, half thickness).
     pub slab: Option<(DVec3, DVec3, f64)>,
     pub tables: crate::render::scene::TableSizes,
-    /// The piece of a volume rendered in pieces that the textures hold, and
-    /// whether the pieces before it left their state in the carry image.
-    pub piece: Option<(crate::render::bricked::Piece, bool)>,
+    /// The piece of a volume rendered in pieces that the textures hold, as
+    /// this frame marches it.
+    pub piece: Option<crate::render::bricked::PiecePass>,
 }
 
 impl MarchParams {
@@ -238,6 +238,10 @@ impl MarchParams {
         let f4 = |v: [f64; 4]| v.map(|x| x as f32);
         let n = f64::from(self.tables.preint);
         let (axis, anchor, h) = self.slices.unwrap_or((DVec3::Z, DVec3::ZERO, 1.0));
+        let (piece, carried) = (
+            self.piece.map(|q| q.piece),
+            self.piece.is_some_and(|q| q.carried),
+        );
         march::Params {
             eye: v4(f.eye, 0.0),
             origin_dx: v4(f.origin_dx, 0.0),
@@ -272,13 +276,11 @@ impl MarchParams {
                 self.slab.map_or(0.0, |s| s.2),
             ),
             slab_centre: v4(self.slab.map_or(DVec3::ZERO, |s| s.1), 0.0),
-            piece_scale: self
-                .piece
-                .map_or([0.0; 4], |(p, _)| super::vec4(p.whole.map(f64::from), 0.0)),
-            piece_offset: self.piece.map_or([0.0; 4], |(p, carried)| {
+            piece_scale: piece.map_or([0.0; 4], |p| super::vec4(p.whole.map(f64::from), 0.0)),
+            piece_offset: piece.map_or([0.0; 4], |p| {
                 super::vec4(p.origin.map(f64::from), f64::from(u8::from(carried)))
             }),
-            piece_inverse: self.piece.map_or([0.0; 4], |(p, _)| {
+            piece_inverse: piece.map_or([0.0; 4], |p| {
                 let inverse = |a: usize| {
                     if p.spans(a) {
                         0.0
@@ -288,12 +290,13 @@ impl MarchParams {
                 };
                 super::vec4([0, 1, 2].map(inverse), 0.0)
             }),
-            piece_lo: self.piece.map_or([0; 4], |(p, _)| {
+            piece_lo: piece.map_or([0; 4], |p| {
                 [p.bricks[0][0], p.bricks[1][0], p.bricks[2][0], 0]
             }),
-            piece_hi: self.piece.map_or([0; 4], |(p, _)| {
+            piece_hi: piece.map_or([0; 4], |p| {
                 [p.bricks[0][1], p.bricks[1][1], p.bricks[2][1], 0]
             }),
+            piece_pixels: self.piece.map_or([0; 4], |q| q.pixels),
         }
     }
 }
@@ -311,17 +314,22 @@ pub struct Targets {
 
 impl Targets {
     pub fn new(device: &Arc<Device>, (width, height): (u32, u32), carry: bool) -> Result<Targets> {
+        // In pieces both images are cleared first (record_clear).
+        let cleared = match carry {
+            true => ImageUsageFlags::TRANSFER_DST,
+            false => ImageUsageFlags::empty(),
+        };
         let desc = ImageDesc::plane(
             width,
             height,
             Format::R32G32B32A32_SFLOAT,
-            ImageUsageFlags::STORAGE | ImageUsageFlags::TRANSFER_SRC,
+            ImageUsageFlags::STORAGE | ImageUsageFlags::TRANSFER_SRC | cleared,
         );
         let carry_desc = ImageDesc::plane(
             width,
             height,
             Format::R32G32B32A32_SFLOAT,
-            ImageUsageFlags::STORAGE,
+            ImageUsageFlags::STORAGE | ImageUsageFlags::TRANSFER_DST,
         );
         Ok(Targets {
             carry: match carry {
@@ -350,19 +358,39 @@ impl Targets {
         (w, h)
     }
 
-    /// Zeroes the counters and readies the output for the shader's writes;
-    /// the carry image too, keeping what the last piece left when `carried`.
+    /// Zeroes the counters and readies the output for the shader's writes.
+    /// In pieces (a carry image) each piece marches only the pixels whose
+    /// rays can meet it, so the output and the carry keep what the pieces
+    /// before left (`carried`), or start as zeros: the state before any
+    /// sample, and the pixel of a ray with none.
     pub fn record_clear<'a>(&'a self, rec: &mut Recorder<'a>, carried: bool) {
         rec.fill_buffer(&self.counters, 0);
-        rec.transition(&self.output, Transition::TO_STORAGE_WRITE);
+        let compute = PipelineStageFlags::COMPUTE_SHADER;
+        let access = AccessFlags::SHADER_READ | AccessFlags::SHADER_WRITE;
         match &self.carry {
+            None => rec.transition(&self.output, Transition::TO_STORAGE_WRITE),
             Some(_) if carried => {
-                let compute = PipelineStageFlags::COMPUTE_SHADER;
-                let access = AccessFlags::SHADER_READ | AccessFlags::SHADER_WRITE;
+                rec.transition(
+                    &self.output,
+                    Transition {
+                        old: ImageLayout::TRANSFER_SRC_OPTIMAL,
+                        new: ImageLayout::GENERAL,
+                        src_stage: PipelineStageFlags::TRANSFER,
+                        src_access: AccessFlags::TRANSFER_READ,
+                        dst_stage: compute,
+                        dst_access: access,
+                    },
+                );
                 rec.memory_barrier((compute, AccessFlags::SHADER_WRITE), (compute, access));
             }
-            Some(carry) => rec.transition(carry, Transition::TO_STORAGE_WRITE),
-            None => {}
+            Some(carry) => {
+                for image in [&self.output, carry] {
+                    rec.transition(image, Transition::TO_CLEAR);
+                    rec.clear_to_zero(image);
+                }
+                let cleared = (PipelineStageFlags::TRANSFER, AccessFlags::TRANSFER_WRITE);
+                rec.memory_barrier(cleared, (compute, access));
+            }
         }
     }
 
@@ -428,6 +456,8 @@ pub struct Inputs<'a> {
     pub shadow: Sampled<'a>,
     pub voxels: &'a Buffer,
     pub table: Sampled<'a>,
+    /// Pixels the dispatch covers: the image, or a piece's rectangle of it.
+    pub pixels: [u32; 2],
 }
 
 /// The march pipelines, one per specialisation, built as scenes ask.
@@ -472,7 +502,6 @@ impl MarchPass {
             carry: i.targets.carry.as_ref().unwrap_or(&i.targets.output),
         };
         let set = rec.bind(pool, pipeline, bindings)?;
-        let (w, h) = i.targets.size();
-        rec.dispatch(pipeline, set, &(), [w, h, 1])
+        rec.dispatch(pipeline, set, &(), [i.pixels[0], i.pixels[1], 1])
     }
 }
