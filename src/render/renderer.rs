@@ -6,6 +6,9 @@
 use std::sync::Arc;
 use std::time::Instant;
 
+mod inputs;
+mod pieces;
+
 use super::bricked::{Piece, PiecePass};
 use super::camera::Camera;
 use super::frame::Frame;
@@ -26,7 +29,7 @@ use super::transfer::LUT_SIZE;
 use crate::error::{Error, Result};
 use crate::vk::{
     AccessFlags, Buffer, BufferUsageFlags, DescriptorPool, Device, Format, Image, ImageDesc,
-    ImageUsageFlags, PipelineStageFlags, QueryPool, Recorder, Sampled, Sampler,
+    ImageUsageFlags, PipelineStageFlags, QueryPool, Recorder, Sampler,
 };
 use crate::volume::Volume;
 
@@ -81,32 +84,6 @@ impl Renderer {
     pub fn new(gpu: &Gpu, volume: &Volume, format: Option<TexelFormat>) -> Result<Renderer> {
         let value = ValueTexture::upload(&gpu.device, volume, format, Normalization::of(volume))?;
         Renderer::holding(gpu, value, None)
-    }
-
-    /// A renderer for `piece` of a volume rendered in pieces: `texels` its
-    /// voxels (render::bricked), normalised as the whole volume (`norm`).
-    pub(crate) fn for_piece(
-        gpu: &Gpu,
-        (piece, texels): (Piece, &Volume),
-        format: TexelFormat,
-        norm: Normalization,
-    ) -> Result<Renderer> {
-        let value = ValueTexture::upload(&gpu.device, texels, Some(format), norm)?;
-        Renderer::holding(gpu, value, Some(piece))
-    }
-
-    /// Replaces the piece the textures hold (the same format and
-    /// normalisation); what was built from the last one goes, the pipelines stay.
-    pub(crate) fn load_piece(&mut self, (piece, texels): (Piece, &Volume)) -> Result<()> {
-        let (format, norm) = (self.value.format, self.value.norm);
-        self.gradient.forget_texture();
-        self.bricks.forget_map();
-        self.voxels = VoxelBuffer::default();
-        // (The pre-integration table is the scene's, not the volume's: kept.)
-        self.shadow.forget();
-        self.value = ValueTexture::upload(&self.device, texels, Some(format), norm)?;
-        self.piece = Some(piece);
-        Ok(())
     }
 
     fn holding(gpu: &Gpu, value: ValueTexture, piece: Option<Piece>) -> Result<Renderer> {
@@ -192,14 +169,14 @@ impl Renderer {
             &self.value.norm,
             (width, height),
         );
-        params.piece = self
-            .piece
-            .zip(pass)
-            .map(|(piece, (carried, pixels))| PiecePass {
+        params.piece = self.piece.map(|piece| {
+            let (carried, pixels) = pass.unwrap_or((false, [0, 0, width, height]));
+            PiecePass {
                 piece,
                 carried,
                 pixels,
-            });
+            }
+        });
         let tables = Tables::bake(scene);
         let plan = self.prepare(scene, &params, &tables);
         let ran = plan.and_then(|plan| {
@@ -387,73 +364,6 @@ impl Renderer {
         rec.timestamp(&f.queries, 5)?;
         rec.submit()?;
         Ok((classified, shadowed))
-    }
-
-    /// The march's bindings. What a scene does not read is bound to a
-    /// stand-in of the right kind its pipeline never touches: the value
-    /// texture for images, the row counters for buffers.
-    fn march_inputs<'a>(
-        &'a self,
-        scene: &Scene,
-        targets: &'a Targets,
-        params: &MarchParams,
-    ) -> march::Inputs<'a> {
-        let value = &self.value.image;
-        let sampler = &self.sampler;
-        let stand_in = Sampled::read_only(value, sampler);
-        let gradient = self
-            .scene_gradient(scene)
-            .map_or(stand_in, |g| Sampled::general(g, sampler));
-        let output = self.classify.output().map(|(image, layout)| Sampled {
-            image,
-            sampler,
-            layout,
-        });
-        // Pre-classified voxels are a volume; a segment or 2D TF table, layers.
-        let table_stand_in = Sampled::read_only(&self.table_stand_in, sampler);
-        let (classified, table) = match output {
-            Some(o) if o.image.desc.arrayed => (stand_in, o),
-            Some(o) => (o, table_stand_in),
-            None => (stand_in, table_stand_in),
-        };
-        let shadow = self
-            .shadow
-            .volume()
-            .map_or(stand_in, |v| Sampled::general(v, sampler));
-        let bricks = self.bricks.map().filter(|_| scene.skips());
-        march::Inputs {
-            value,
-            sampler,
-            gradient,
-            lut: &self.frame.table.image,
-            targets,
-            params: &self.frame.params,
-            ranges: bricks.map_or(&targets.counters, |b| &b.ranges),
-            occupancy: bricks
-                .and_then(|b| b.occupancy_buffer())
-                .unwrap_or(&targets.counters),
-            classified,
-            shadow,
-            voxels: self.scene_voxels(scene).unwrap_or(&targets.counters),
-            table,
-            pixels: params.piece.map_or([params.width, params.height], |q| {
-                [q.pixels[2], q.pixels[3]]
-            }),
-        }
-    }
-
-    /// The voxel buffer, when this scene reads it (exact integration).
-    fn scene_voxels(&self, scene: &Scene) -> Option<&crate::vk::Buffer> {
-        self.voxels
-            .buffer()
-            .filter(|_| scene.integration.closed_form())
-    }
-
-    /// The gradient texture, when this scene reads it.
-    fn scene_gradient(&self, scene: &Scene) -> Option<&crate::vk::Image> {
-        self.gradient
-            .texture()
-            .filter(|_| scene.needs_gradient_texture())
     }
 
     fn targets(&self) -> Result<&Targets> {
