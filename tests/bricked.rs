@@ -15,30 +15,15 @@ use voxray::render::{
 };
 use voxray::volume::{Phantom, ReadOptions, Volume};
 
-fn tf_for(mode: Mode, volume: &Volume) -> TransferFunction {
-    let (lo, hi) = volume.value_range();
-    match mode {
-        // Transparent stretches (empty bricks) and opacity enough to stop rays early.
-        Mode::Composite => TransferFunction::from_json(&format!(
-            r#"{{"points": [{{"value": {lo}, "rgba": [0, 0, 0, 0]}},
-                           {{"value": {}, "rgba": [0.2, 0.4, 0.8, 0]}},
-                           {{"value": {}, "rgba": [0.9, 0.7, 0.3, 0.3]}},
-                           {{"value": {hi}, "rgba": [1, 1, 1, 0.9]}}]}}"#,
-            lo + 0.4 * (hi - lo),
-            lo + 0.7 * (hi - lo)
-        ))
-        .unwrap(),
-        Mode::Distance => {
-            let e = volume.extent();
-            TransferFunction::gray(0.0, (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt())
-        }
-        _ => TransferFunction::gray(lo, hi),
-    }
-}
-
 fn scene_for(mode: Mode, volume: &Volume) -> Scene {
     let (lo, hi) = volume.value_range();
-    let mut scene = common::scene(mode, tf_for(mode, volume), 0.5, lo + 0.6 * (hi - lo), true);
+    let mut scene = common::scene(
+        mode,
+        common::tf_for(mode, volume, 0.9),
+        0.5,
+        lo + 0.6 * (hi - lo),
+        true,
+    );
     scene.brick = Brick::Cubic(4);
     scene
 }

@@ -465,6 +465,29 @@ fn planar_components_across_chunk_boundaries() {
     }));
 }
 
+/// A single-file NIfTI-1 of float32 4×3×2 voxels, no sform or qform.
+const PLAIN: Nifti = Nifti {
+    version: 1,
+    dim5: 1,
+    sform: None,
+    qform: None,
+    pixdim: [1.0; 3],
+    single_file: true,
+};
+
+/// `nifti` (version 1) holding 0…23, with `qoffset` written into its
+/// header, read.
+fn read_counting(name: &str, nifti: Nifti, qoffset: Option<[f32; 3]>) -> Volume {
+    let path = scratch(name);
+    let mut file = nifti.header();
+    for (n, v) in qoffset.iter().flatten().enumerate() {
+        file[268 + 4 * n..272 + 4 * n].copy_from_slice(&v.to_le_bytes());
+    }
+    file.extend(f32_bytes(&(0..24).map(|v| v as f32).collect::<Vec<_>>()));
+    std::fs::write(&path, file).unwrap();
+    Volume::read(&path, &ReadOptions::default()).unwrap()
+}
+
 /// A qform quaternion about an oblique axis (b, c, d all non-zero) and the
 /// sform holding the same rotation — computed here as q v q* by Hamilton
 /// products, not from the qform matrix formula — give the same grid and the
@@ -487,35 +510,10 @@ fn an_oblique_qform_equals_its_sform() {
     };
     let columns = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]].map(rotate);
     let sform = std::array::from_fn(|row| [columns[0][row], columns[1][row], columns[2][row], 0.0]);
-    let read = |name: &str, nifti: Nifti| {
-        let path = scratch(name);
-        let mut file = nifti.header();
-        file.extend(f32_bytes(&(0..24).map(|v| v as f32).collect::<Vec<_>>()));
-        std::fs::write(&path, file).unwrap();
-        Volume::read(&path, &ReadOptions::default()).unwrap()
-    };
-    let base = Nifti {
-        version: 1,
-        dim5: 1,
-        sform: None,
-        qform: None,
-        pixdim: [1.0; 3],
-        single_file: true,
-    };
-    let q = read(
-        "oblique_q.nii",
-        Nifti {
-            qform: Some(([b, c, d], 1.0)),
-            ..base
-        },
-    );
-    let s = read(
-        "oblique_s.nii",
-        Nifti {
-            sform: Some(sform),
-            ..base
-        },
-    );
+    let qform = Some(([b, c, d], 1.0));
+    let q = read_counting("oblique_q.nii", Nifti { qform, ..PLAIN }, None);
+    let sform = Some(sform);
+    let s = read_counting("oblique_s.nii", Nifti { sform, ..PLAIN }, None);
     assert_eq!(q.data, s.data);
     let (oq, os) = (q.orientation.unwrap(), s.orientation.unwrap());
     assert_eq!(oq.code(), os.code());
@@ -534,98 +532,54 @@ fn an_oblique_qform_equals_its_sform() {
 #[test]
 fn a_quarter_turn_qform_equals_its_sform_and_keeps_its_offset() {
     let b = std::f64::consts::FRAC_1_SQRT_2;
-    let read = |name: &str, nifti: Nifti, qoffset: Option<[f32; 3]>| {
-        let path = scratch(name);
-        let mut file = nifti.header();
-        if let Some(q) = qoffset {
-            for (n, v) in q.iter().enumerate() {
-                file[268 + 4 * n..272 + 4 * n].copy_from_slice(&v.to_le_bytes());
-            }
-        }
-        file.extend(f32_bytes(&(0..24).map(|v| v as f32).collect::<Vec<_>>()));
-        std::fs::write(&path, file).unwrap();
-        Volume::read(&path, &ReadOptions::default()).unwrap()
-    };
-    let base = Nifti {
-        version: 1,
-        dim5: 1,
-        sform: None,
-        qform: None,
-        pixdim: [1.0; 3],
-        single_file: true,
-    };
     let sform = [
         [1.0, 0.0, 0.0, 0.0],
         [0.0, 0.0, -1.0, 0.0],
         [0.0, 1.0, 0.0, 0.0],
     ];
-    let q = read(
-        "quarter_q.nii",
-        Nifti {
-            qform: Some(([b, 0.0, 0.0], 1.0)),
-            ..base
-        },
-        None,
-    );
-    let s = read(
+    let qform = Some(([b, 0.0, 0.0], 1.0));
+    let q = read_counting("quarter_q.nii", Nifti { qform, ..PLAIN }, None);
+    let s = read_counting(
         "quarter_s.nii",
         Nifti {
             sform: Some(sform),
-            ..base
+            ..PLAIN
         },
         None,
     );
     assert_eq!(q.data, s.data);
-    assert_eq!(
-        q.orientation.map(|o| o.code()),
-        s.orientation.map(|o| o.code())
-    );
+    let code = |v: &Volume| v.orientation.map(|o| o.code());
+    assert_eq!(code(&q), code(&s));
     let identity = Nifti {
         qform: Some(([0.0; 3], 1.0)),
-        ..base
+        ..PLAIN
     };
-    let moved = read("offset_q.nii", identity, Some([10.0, 20.0, 30.0]));
+    let moved = read_counting("offset_q.nii", identity, Some([10.0, 20.0, 30.0]));
     // LPS of the turned grid's first voxel: RAS (10 + 3, 20 + 2, 30), x and y negated.
     assert_eq!(moved.origin, [-13.0, -22.0, 30.0]);
 }
 
-/// A NIfTI vector of 64 components reads, each voxel's components kept.
-#[test]
-fn nifti_vectors_of_64_components_read() {
-    let path = scratch("v64.nii");
+/// A single-file NIfTI-1 of 4×3×2 voxels, each a vector of `components`
+/// zeros.
+fn nifti_vector(components: i64) -> voxray::Result<Volume> {
+    let path = scratch(&format!("v{components}.nii"));
     let mut file = Nifti {
-        version: 1,
-        dim5: 64,
-        sform: None,
-        qform: None,
-        pixdim: [1.0; 3],
-        single_file: true,
+        dim5: components,
+        ..PLAIN
     }
     .header();
-    file.extend(vec![0u8; 24 * 64 * 4]);
+    file.extend(vec![0u8; 24 * components as usize * 4]);
     std::fs::write(&path, file).unwrap();
-    let v = Volume::read(&path, &ReadOptions::default()).unwrap();
-    assert_eq!((v.dims, v.components), ([4, 3, 2], 64));
+    Volume::read(&path, &ReadOptions::default())
 }
 
-/// A NIfTI vector of 65 components is refused (at most 64).
+/// A NIfTI vector of 64 components reads, each voxel's components kept;
+/// one of 65 is refused (at most 64).
 #[test]
-fn nifti_vectors_past_64_components_are_refused() {
-    let path = scratch("v65.nii");
-    let mut file = Nifti {
-        version: 1,
-        dim5: 65,
-        sform: None,
-        qform: None,
-        pixdim: [1.0; 3],
-        single_file: true,
-    }
-    .header();
-    file.extend(vec![0u8; 24 * 65 * 4]);
-    std::fs::write(&path, file).unwrap();
-    let err = Volume::read(&path, &ReadOptions::default())
-        .unwrap_err()
-        .to_string();
+fn nifti_vectors_hold_at_most_64_components() {
+    let v = nifti_vector(64).unwrap();
+    assert_eq!((v.dims, v.components), ([4, 3, 2], 64));
+    let err = nifti_vector(65).unwrap_err().to_string();
     assert!(err.contains("65 components (at most 64)"), "{err}");
 }
 

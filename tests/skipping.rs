@@ -10,27 +10,6 @@ use voxray::render::bricks::RangeMax;
 use voxray::render::{Brick, Camera, Mode, Renderer, TransferFunction};
 use voxray::volume::{Phantom, ReadOptions, Volume};
 
-fn tf_for(mode: Mode, volume: &Volume) -> TransferFunction {
-    let (lo, hi) = volume.value_range();
-    match mode {
-        // A TF with transparent stretches, so that bricks really are empty.
-        Mode::Composite => TransferFunction::from_json(&format!(
-            r#"{{"points": [{{"value": {lo}, "rgba": [0, 0, 0, 0]}},
-                           {{"value": {}, "rgba": [0.2, 0.4, 0.8, 0]}},
-                           {{"value": {}, "rgba": [0.9, 0.7, 0.3, 0.3]}},
-                           {{"value": {hi}, "rgba": [1, 1, 1, 0.6]}}]}}"#,
-            lo + 0.4 * (hi - lo),
-            lo + 0.7 * (hi - lo)
-        ))
-        .unwrap(),
-        Mode::Distance => {
-            let e = volume.extent();
-            TransferFunction::gray(0.0, (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt())
-        }
-        _ => TransferFunction::gray(lo, hi),
-    }
-}
-
 /// Renders every mode with skipping on and off; returns (samples on, samples off) summed.
 fn compare(volume: &Volume, brick: Brick, size: u32) -> (u64, u64) {
     let (gpu, log) = common::gpu();
@@ -44,7 +23,13 @@ fn compare(volume: &Volume, brick: Brick, size: u32) -> (u64, u64) {
     };
     let mut totals = (0, 0);
     for mode in Mode::ALL {
-        let mut scene = common::scene(mode, tf_for(mode, volume), 0.5, lo + 0.6 * (hi - lo), true);
+        let mut scene = common::scene(
+            mode,
+            common::tf_for(mode, volume, 0.6),
+            0.5,
+            lo + 0.6 * (hi - lo),
+            true,
+        );
         scene.brick = brick;
         scene.skip = false;
         let (off, off_stats) = renderer.render(&scene, &camera, size, size).unwrap();
@@ -260,7 +245,7 @@ fn empty_space_is_jumped_a_cube_at_a_time() {
     let mut renderer = Renderer::new(&gpu, &volume, None).unwrap();
     let mut scene = common::scene(
         Mode::Composite,
-        tf_for(Mode::Composite, &volume),
+        common::tf_for(Mode::Composite, &volume, 0.6),
         0.5,
         0.5,
         false,
@@ -409,7 +394,7 @@ fn an_empty_scene_then_a_visible_one() {
     assert!(empty.pixels.iter().all(|p| p[3] == 0.0));
     let mut scene = common::scene(
         Mode::Composite,
-        tf_for(Mode::Composite, &volume),
+        common::tf_for(Mode::Composite, &volume, 0.6),
         0.5,
         0.0,
         true,

@@ -178,3 +178,26 @@ pub fn nifti1(
     h.extend(data);
     h
 }
+
+/// A TF for `mode` on `volume`: composite's with transparent stretches (so
+/// that bricks really are empty) rising to `top` opacity at the maximum;
+/// distance's grey over the box's diagonal; the others' grey over the range.
+pub fn tf_for(mode: Mode, volume: &Volume, top: f64) -> TransferFunction {
+    let (lo, hi) = volume.value_range();
+    match mode {
+        Mode::Composite => TransferFunction::from_json(&format!(
+            r#"{{"points": [{{"value": {lo}, "rgba": [0, 0, 0, 0]}},
+                           {{"value": {}, "rgba": [0.2, 0.4, 0.8, 0]}},
+                           {{"value": {}, "rgba": [0.9, 0.7, 0.3, 0.3]}},
+                           {{"value": {hi}, "rgba": [1, 1, 1, {top}]}}]}}"#,
+            lo + 0.4 * (hi - lo),
+            lo + 0.7 * (hi - lo)
+        ))
+        .unwrap(),
+        Mode::Distance => {
+            let e = volume.extent();
+            TransferFunction::gray(0.0, (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]).sqrt())
+        }
+        _ => TransferFunction::gray(lo, hi),
+    }
+}
