@@ -282,7 +282,7 @@ fn pieces_take_the_options_that_change_samples() {
     assert_eq!(first_difference(&whole, &pieces), None, "R16");
 }
 
-/// The chest CT (512 × 512 × 133, 5 mm slices: bricks of 8 × 8 × 1) in
+/// The chest CT (512 × 512 × 48, 5 mm slices: bricks of 8 × 8 × 1) in
 /// pieces of at most 16 MiB: shaded composite, post- and pre-integrated,
 /// the mean (a DRR), and MIP.
 #[test]
@@ -466,5 +466,60 @@ fn a_field_dense_to_its_faces() {
             "dense",
         );
         assert!(c.pieces >= 8, "{} pieces", c.pieces);
+    }
+}
+
+/// A sharp slab two voxels thick (x = 18, 19) a brick from a piece's edge,
+/// pre-integrated: the occupancy widens each brick by its neighbours'
+/// ranges, and a neighbour in another piece counts as it does in the whole
+/// volume (pieces take the whole volume's ranges, gathered first). Seen
+/// from −x and at an angle; 4 pieces of 16-texel sides along x.
+#[test]
+fn a_sharp_edge_beside_a_piece_boundary() {
+    let dims = [64u32, 16, 16];
+    let data: Vec<f32> = (0..dims.iter().product::<u32>())
+        .map(|i| {
+            if (18..20).contains(&(i % 64)) {
+                1.0
+            } else {
+                0.1
+            }
+        })
+        .collect();
+    let volume = Volume::new(dims, [1.0; 3], voxray::volume::DType::F32, data).unwrap();
+    let tf = TransferFunction::from_json(
+        r#"{"points": [{"value": 0.1, "rgba": [0, 0, 0, 0]}, {"value": 0.12, "rgba": [0, 0, 0, 0]},
+                       {"value": 0.2, "rgba": [1, 0.5, 0.2, 0.1]}, {"value": 1, "rgba": [1, 1, 1, 0.1]}]}"#,
+    )
+    .unwrap();
+    for shading in [false, true] {
+        let mut scene = common::scene(Mode::Composite, tf.clone(), 0.5, 0.0, shading);
+        scene.classification = Classification::Preint;
+        scene.brick = Brick::Cubic(4);
+        for camera in [
+            Camera {
+                view: Some(voxray::render::ViewAxis::NegX),
+                ..Camera::default()
+            },
+            Camera {
+                view: Some(voxray::render::ViewAxis::X),
+                ..Camera::default()
+            },
+            Camera {
+                azimuth: -60.0,
+                ..orbit()
+            },
+        ] {
+            let what = format!("shading {shading}, {camera:?}");
+            let c = compare(
+                &volume,
+                &scene,
+                &camera,
+                budget(&scene, [16, 16, 16]),
+                &what,
+            );
+            assert!(c.pieces >= 4, "{what}: {} pieces", c.pieces);
+            assert_eq!(c.samples[0], c.samples[1], "{what}");
+        }
     }
 }

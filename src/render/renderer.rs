@@ -13,7 +13,7 @@ use super::bricked::{Piece, PiecePass};
 use super::camera::Camera;
 use super::frame::Frame;
 use super::gpu::Gpu;
-use super::passes::bricks::BrickPass;
+use super::passes::bricks::{BrickPass, PieceMap};
 use super::passes::classify::{self, ClassifyPass};
 use super::passes::gradient::{Cover, GradientPass};
 use super::passes::march::{self, MarchParams, MarchPass, Targets};
@@ -75,6 +75,8 @@ pub struct Renderer {
     /// The piece of a volume rendered in pieces that the textures hold
     /// (render::bricked); None: the whole volume.
     piece: Option<Piece>,
+    /// For pieces: the whole volume's brick ranges, once gathered.
+    whole_ranges: Option<Vec<[f32; 2]>>,
 }
 
 impl Renderer {
@@ -113,6 +115,7 @@ impl Renderer {
             voxels: VoxelBuffer::default(),
             frame,
             piece,
+            whole_ranges: None,
         })
     }
 
@@ -244,9 +247,9 @@ impl Renderer {
         let value = (&self.value.image, &self.sampler);
         let mut built_bricks = false;
         if scene.skips() {
-            built_bricks = self
-                .bricks
-                .ensure(&device, value, params.brick, self.piece)?;
+            let whole = self.whole_ranges.as_deref();
+            let piece = self.piece.map(|piece| PieceMap { piece, whole });
+            built_bricks = self.bricks.ensure(&device, value, params.brick, piece)?;
             self.bricks
                 .prepare_occupancy(&device, scene, params, tables)?;
         }

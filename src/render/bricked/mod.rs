@@ -13,7 +13,7 @@
 
 mod plan;
 
-pub use plan::{front_to_back, pieces, pixels_meeting, Fit, Piece, PiecePass};
+pub use plan::{brick_at, front_to_back, pieces, pixels_meeting, Fit, Piece, PiecePass};
 
 use glam::DVec3;
 
@@ -44,6 +44,7 @@ pub fn render(
     (scene, camera): (&Scene, &Camera),
     (width, height): (u32, u32),
 ) -> Result<(Frame, InPieces)> {
+    scene.validate()?;
     check(scene)?;
     // The walk that keeps each piece to its bricks is the skipping walk.
     let scene = Scene {
@@ -76,22 +77,29 @@ pub fn render(
         starts.into_iter().skip(1).map(world).collect::<Vec<f64>>()
     });
     let norm = Normalization::of(volume);
-    let mut renderer: Option<Renderer> = None;
+    let mut slot: Option<Renderer> = None;
+    let texels = (format, norm);
+    // Composite's occupancy widens each brick by its neighbours' ranges,
+    // across pieces too: the whole volume's ranges first, a brick pass a piece.
+    let mut whole = None;
+    if scene.mode == super::scene::Mode::Composite {
+        let mut all = vec![[f32::MAX, -f32::MAX]; grid.iter().product::<u32>() as usize];
+        for piece in &pieces {
+            let own = load(&mut slot, gpu, (volume, piece), texels)?.own_ranges(edges)?;
+            for (i, r) in own.into_iter().enumerate() {
+                if piece.owns(brick_at(i, grid)) {
+                    all[i] = r;
+                }
+            }
+        }
+        whole = Some(all);
+    }
     let mut out: Option<(Frame, FrameStats)> = None;
     for (n, &i) in front_to_back(&pieces, &frame, bounds).iter().enumerate() {
-        let texels = piece_texels(volume, &pieces[i])?;
-        let r = match renderer.as_mut() {
-            Some(r) => {
-                r.load_piece((pieces[i], &texels))?;
-                r
-            }
-            None => renderer.insert(Renderer::for_piece(
-                gpu,
-                (pieces[i], &texels),
-                format,
-                norm,
-            )?),
-        };
+        let r = load(&mut slot, gpu, (volume, &pieces[i]), texels)?;
+        if n == 0 {
+            r.set_whole_ranges(whole.take());
+        }
         let near = world_box(volume, &scene, (edges, grid), &pieces[i]);
         let pixels = pixels_meeting(&frame, near, (width, height));
         let pass = Some((n > 0, pixels));
@@ -113,6 +121,23 @@ pub fn render(
             pieces: pieces.len(),
         },
     ))
+}
+
+/// `piece` of `volume` in the renderer in `slot` (made for the first one).
+fn load<'a>(
+    slot: &'a mut Option<Renderer>,
+    gpu: &Gpu,
+    (volume, piece): (&Volume, &Piece),
+    (format, norm): (TexelFormat, Normalization),
+) -> Result<&'a mut Renderer> {
+    let texels = piece_texels(volume, piece)?;
+    match slot {
+        Some(r) => {
+            r.load_piece((*piece, &texels))?;
+            Ok(r)
+        }
+        None => Ok(slot.insert(Renderer::for_piece(gpu, (*piece, &texels), format, norm)?)),
+    }
 }
 
 /// Voxels of the whole around a piece's bricks that its samples may read:

@@ -47,6 +47,12 @@ impl Piece {
     }
 }
 
+/// Brick `i` of a brick map of `grid` bricks per axis (x fastest), as (x, y, z).
+pub fn brick_at(i: usize, grid: [u32; 3]) -> [u32; 3] {
+    let i = i as u32;
+    [i % grid[0], i / grid[0] % grid[1], i / (grid[0] * grid[1])]
+}
+
 /// A piece as one frame marches it: whether the pieces before it left
 /// each pixel's state in the carry image, and the pixels whose rays can
 /// meet it (x, y, width, height).
@@ -148,11 +154,14 @@ pub fn pieces(
             .filter(|&a| next(a).is_some())
             .max_by_key(|&a| (sides[a] > fit.side, sides[a], std::cmp::Reverse(a)));
         let Some(a) = axis else {
-            return Err(Error::Unsupported(format!(
-                "a {}x{}x{} volume does not fit {} bytes of device memory even in \
-                 pieces of one brick and a {apron}-voxel apron",
-                whole[0], whole[1], whole[2], fit.bytes
-            )));
+            return Err(Error::DeviceLimit {
+                what: format!("volume {whole:?} in pieces"),
+                detail: format!(
+                    "it does not fit {} bytes of device memory even in pieces of one \
+                     brick and a {apron}-voxel apron",
+                    fit.bytes
+                ),
+            });
         };
         sides[a] = next(a).unwrap_or(sides[a]);
     }

@@ -73,15 +73,27 @@ pub struct BrickMap {
     pub grid: [u32; 3],
     pub ranges: Buffer,
     pub build_ms: f64,
-    /// The ranges as the host read them back once, for occupancy.
+    /// The ranges as the host read them back once, for occupancy (of a
+    /// piece: the whole volume's once known, see [`PieceMap`]).
     host_ranges: Vec<[f32; 2]>,
-    /// The piece of a volume rendered in pieces whose bricks alone this map
-    /// ranges (others: [+big, −big], below any MIP's and above any MinIP's
-    /// running value) and the occupancy finds useful; None: every brick.
+    /// The piece of a volume rendered in pieces whose bricks alone the
+    /// march samples (see [`PieceMap`]); None: every brick.
     piece: Option<Piece>,
     /// The last scene's occupancy: the key it was built for, the buffer,
     /// and which bricks are useful.
     occupancy: Option<(u64, Buffer, Vec<bool>)>,
+}
+
+/// A brick map of one piece of a volume rendered in pieces
+/// (render::bricked). The march reads the ranges of the piece's own bricks
+/// alone (the others: [+big, −big], below any MIP's and above any MinIP's
+/// running value); the occupancy, which widens a brick by its neighbours'
+/// ranges for pre-integration, reads the whole volume's (`whole`, gathered
+/// from every piece's own first; None: while they are gathered).
+#[derive(Debug, Clone, Copy)]
+pub struct PieceMap<'a> {
+    pub piece: Piece,
+    pub whole: Option<&'a [[f32; 2]]>,
 }
 
 /// The brick pass (`bricks.comp`) and the map it made last.
@@ -99,13 +111,13 @@ impl BrickPass {
 
     /// Builds the map for `edges` unless the last one has them; returns
     /// whether it ran now. `piece`: the part of a volume rendered in pieces
-    /// that `value` holds (its own bricks alone are ranged).
+    /// that `value` holds (see [`PieceMap`]).
     pub fn ensure(
         &mut self,
         device: &Arc<Device>,
         value: (&Image, &Sampler),
         edges: [u32; 3],
-        piece: Option<Piece>,
+        piece: Option<PieceMap>,
     ) -> Result<bool> {
         if self.map.as_ref().is_some_and(|m| m.edges == edges) {
             return Ok(false);
@@ -119,6 +131,14 @@ impl BrickPass {
     /// Drops the map (another volume's piece comes); the pipeline stays.
     pub fn forget_map(&mut self) {
         self.map = None;
+    }
+
+    /// Drops the map, handing back its host ranges (none if there was none).
+    pub fn forget_ranges(&mut self) -> Result<Vec<[f32; 2]>> {
+        self.map
+            .take()
+            .map(|m| m.host_ranges)
+            .ok_or_else(|| crate::Error::Internal("brick ranges asked before a map".into()))
     }
 
     /// This scene's occupancy on the map (see [`BrickMap::prepare_occupancy`]).
@@ -149,14 +169,16 @@ impl BrickMap {
         self.grid.iter().map(|&g| g as usize).product()
     }
 
-    /// Runs the brick pass over `value`: the whole volume, or `piece` of it.
+    /// Runs the brick pass over `value`: the whole volume, or a piece of it
+    /// (none when the whole volume's ranges are known).
     fn build(
         device: &Arc<Device>,
         pipeline: &ComputePipeline<Bricks>,
         (value, sampler): (&Image, &Sampler),
         edges: [u32; 3],
-        piece: Option<Piece>,
+        piece_map: Option<PieceMap>,
     ) -> Result<BrickMap> {
+        let piece = piece_map.map(|m| m.piece);
         let dims = piece.map_or(value.desc.extent, |p| p.whole);
         let grid = brick_grid(dims, edges);
         let count: u64 = grid.iter().map(|&g| g as u64).product();
@@ -170,9 +192,28 @@ impl BrickMap {
             Some(p) => (p.bricks.map(|b| b[0]), p.bricks.map(|b| b[1]), p.origin),
             None => ([0; 3], grid, [0; 3]),
         };
-        if piece.is_some() {
-            let others: Vec<[f32; 2]> = vec![[f32::MAX, -f32::MAX]; count as usize];
-            ranges.write(bytemuck::cast_slice(&others));
+        if let Some(p) = piece {
+            let whole = piece_map.and_then(|m| m.whole);
+            let others = [f32::MAX, -f32::MAX];
+            let own: Vec<[f32; 2]> = (0..count as usize)
+                .map(|i| match whole {
+                    Some(w) if p.owns(super::super::bricked::brick_at(i, grid)) => w[i],
+                    _ => others,
+                })
+                .collect();
+            ranges.write(bytemuck::cast_slice(&own));
+            if let Some(w) = whole {
+                return Ok(BrickMap {
+                    dims,
+                    edges,
+                    grid,
+                    ranges,
+                    build_ms: 0.0,
+                    host_ranges: w.to_vec(),
+                    piece,
+                    occupancy: None,
+                });
+            }
         }
         let one = OneOff::new(device)?;
         let mut rec = one.begin()?;

@@ -43,9 +43,8 @@ impl BrickMap {
             Some(piece) => {
                 // The piece walks its own useful bricks; the flag tells it
                 // which of the others the whole volume's walk takes.
-                let g = self.grid;
-                let own: Vec<bool> = (0..useful.len() as u32)
-                    .map(|i| piece.owns([i % g[0], i / g[0] % g[1], i / (g[0] * g[1])]))
+                let own: Vec<bool> = (0..useful.len())
+                    .map(|i| piece.owns(crate::render::bricked::brick_at(i, self.grid)))
                     .zip(&useful)
                     .map(|(o, &u)| o && u)
                     .collect();
