@@ -49,8 +49,9 @@ shared! {
     GRADIENT_BLOCK = 4;
 
     /// A volume rendered in pieces (render::bricked): the occupancy bit of a
-    /// brick the scene finds useful, whichever piece owns it (the distance
-    /// in the bits below counts the piece's own useful bricks alone).
+    /// brick the scene finds useful, whichever piece owns it (composite, the
+    /// one mode that reads it, knows the whole volume's ranges); the
+    /// distance in the bits below counts the piece's own useful bricks alone.
     OCCUPANCY_USEFUL = 0x8000_0000;
 
     /// Counters march.comp adds up per image row, in this order.
