@@ -52,47 +52,29 @@ pub fn render(
         ..scene.clone()
     };
     let format = format.unwrap_or(TexelFormat::R32F);
-    let gradient = gradient_texels(scene.gradients)
-        .filter(|_| scene.needs_gradient_texture())
-        .map_or(0, |(_, bytes)| bytes);
     let edges = scene.brick.edges(volume.spacing);
     let grid = super::bricks::brick_grid(volume.dims, edges);
-    // At most the budget, and what the device holds of one texture.
-    let device = super::texels::size_limit(&gpu.limits(), Some(format), gradient);
-    let texel_bytes = format.bytes() + gradient;
-    let fit = Fit {
-        texel_bytes,
-        bytes: budget.min(device.device_voxels.saturating_mul(texel_bytes)),
-        side: device.device_side,
+    let pieces = fit_pieces(gpu, volume, &scene, format, budget, (edges, grid))?;
+    let frame = camera.frame(volume.extent(), width, height);
+    let faces = Faces {
+        volume,
+        edges,
+        grid,
     };
-    let pieces = pieces(volume.dims, (edges, grid), apron(&scene), fit)?;
-    let extent = [0, 1, 2].map(|a| volume.dims[a] as f64 * volume.spacing[a]);
-    let frame = camera.frame(extent, width, height);
-    let bounds = [0, 1, 2].map(|a| {
-        let mut starts: Vec<u32> = pieces.iter().map(|p| p.bricks[a][0]).collect();
-        starts.sort_unstable();
-        starts.dedup();
-        // Brick b starts at voxel coordinate b·E + ½ (passes/bricks).
-        let world = |b: u32| (f64::from(b * edges[a]) + 0.5) * volume.spacing[a];
-        starts.into_iter().skip(1).map(world).collect::<Vec<f64>>()
-    });
-    let norm = Normalization::of(volume);
+    let bounds = faces.between(&pieces);
     let mut slot: Option<Renderer> = None;
-    let texels = (format, norm);
+    let texels = (format, Normalization::of(volume));
     // Composite's occupancy widens each brick by its neighbours' ranges,
     // across pieces too: the whole volume's ranges first, a brick pass a piece.
     let mut whole = None;
     if scene.mode == super::scene::Mode::Composite {
-        let mut all = vec![[f32::MAX, -f32::MAX]; grid.iter().product::<u32>() as usize];
-        for piece in &pieces {
-            let own = load(&mut slot, gpu, (volume, piece), texels)?.own_ranges(edges)?;
-            for (i, r) in own.into_iter().enumerate() {
-                if piece.owns(brick_at(i, grid)) {
-                    all[i] = r;
-                }
-            }
-        }
-        whole = Some(all);
+        whole = Some(whole_ranges(
+            &mut slot,
+            gpu,
+            (volume, &pieces),
+            texels,
+            (edges, grid),
+        )?);
     }
     let mut out: Option<(Frame, FrameStats)> = None;
     for (n, &i) in front_to_back(&pieces, &frame, bounds).iter().enumerate() {
@@ -100,7 +82,8 @@ pub fn render(
         if n == 0 {
             r.set_whole_ranges(whole.take());
         }
-        let near = world_box(volume, &scene, (edges, grid), &pieces[i]);
+        // Where its samples and the reads around them lie: two steps and two voxels out.
+        let near = faces.around(&pieces[i], 2.0 * scene.step + 2.0);
         let pixels = pixels_meeting(&frame, near, (width, height));
         let pass = Some((n > 0, pixels));
         let (image, stats) = r.render_carried(&scene, camera, (width, height), pass)?;
@@ -149,28 +132,89 @@ fn apron(scene: &Scene) -> u32 {
     (2.0 * scene.step).ceil() as u32 + 3
 }
 
-/// The world box around a piece's bricks where its samples and the reads
-/// around them lie: its bricks' voxel coordinates (the first and last
-/// reaching the volume's faces), two steps and two voxels wider.
-fn world_box(
+/// The pieces of `volume` whose textures fit `budget` and the device.
+fn fit_pieces(
+    gpu: &Gpu,
     volume: &Volume,
     scene: &Scene,
+    format: TexelFormat,
+    budget: u64,
+    bricks: ([u32; 3], [u32; 3]),
+) -> Result<Vec<Piece>> {
+    let gradient = gradient_texels(scene.gradients)
+        .filter(|_| scene.needs_gradient_texture())
+        .map_or(0, |(_, bytes)| bytes);
+    // At most the budget, and what the device holds of one texture.
+    let device = super::texels::size_limit(&gpu.limits(), Some(format), gradient);
+    let texel_bytes = format.bytes() + gradient;
+    let fit = Fit {
+        texel_bytes,
+        bytes: budget.min(device.device_voxels.saturating_mul(texel_bytes)),
+        side: device.device_side,
+    };
+    pieces(volume.dims, bricks, apron(scene), fit)
+}
+
+/// The whole volume's brick ranges, each piece's own from a brick pass.
+fn whole_ranges(
+    slot: &mut Option<Renderer>,
+    gpu: &Gpu,
+    (volume, pieces): (&Volume, &[Piece]),
+    texels: (TexelFormat, Normalization),
     (edges, grid): ([u32; 3], [u32; 3]),
-    piece: &Piece,
-) -> [DVec3; 2] {
-    let margin = 2.0 * scene.step + 2.0;
-    let side = |a: usize, b: u32, end: f64| match b {
-        0 => 0.0,
-        b if b == grid[a] => end,
-        b => f64::from(b * edges[a]) + 0.5,
-    };
-    let corner = |k: usize, out: f64| {
-        DVec3::from_array([0, 1, 2].map(|a| {
-            let d = f64::from(volume.dims[a]);
-            (side(a, piece.bricks[a][k], d) + out) * volume.spacing[a]
-        }))
-    };
-    [corner(0, -margin), corner(1, margin)]
+) -> Result<Vec<[f32; 2]>> {
+    let mut all = vec![[f32::MAX, -f32::MAX]; grid.iter().product::<u32>() as usize];
+    for piece in pieces {
+        let own = load(slot, gpu, (volume, piece), texels)?.own_ranges(edges)?;
+        for (i, r) in own.into_iter().enumerate() {
+            if piece.owns(brick_at(i, grid)) {
+                all[i] = r;
+            }
+        }
+    }
+    Ok(all)
+}
+
+/// The world coordinates of the brick map's faces.
+struct Faces<'a> {
+    volume: &'a Volume,
+    edges: [u32; 3],
+    grid: [u32; 3],
+}
+
+impl Faces<'_> {
+    /// Where brick b starts along axis a (brick b spans voxel coordinates
+    /// b·E + ½ …: passes/bricks), the first at the volume's face and the
+    /// one past the last at the other.
+    fn at(&self, a: usize, b: u32) -> f64 {
+        let voxels = match b {
+            0 => 0.0,
+            b if b == self.grid[a] => f64::from(self.volume.dims[a]),
+            b => f64::from(b * self.edges[a]) + 0.5,
+        };
+        voxels * self.volume.spacing[a]
+    }
+
+    /// Where pieces meet along each axis: each piece's first brick's face,
+    /// but the volume's own.
+    fn between(&self, pieces: &[Piece]) -> [Vec<f64>; 3] {
+        [0, 1, 2].map(|a| {
+            let mut starts: Vec<u32> = pieces.iter().map(|p| p.bricks[a][0]).collect();
+            starts.sort_unstable();
+            starts.dedup();
+            starts.into_iter().skip(1).map(|b| self.at(a, b)).collect()
+        })
+    }
+
+    /// The world box around `piece`'s bricks, `margin` voxels wider on every side.
+    fn around(&self, piece: &Piece, margin: f64) -> [DVec3; 2] {
+        let corner = |k: usize, out: f64| {
+            DVec3::from_array(
+                [0, 1, 2].map(|a| self.at(a, piece.bricks[a][k]) + out * self.volume.spacing[a]),
+            )
+        };
+        [corner(0, -margin), corner(1, margin)]
+    }
 }
 
 /// Refuses what a piece cannot render as the whole volume would.

@@ -73,7 +73,7 @@ pub fn pixels_meeting(
     (width, height): (u32, u32),
 ) -> [u32; 4] {
     let all = [0, 0, width, height];
-    let perspective = frame.origin_dx == DVec3::ZERO && frame.origin_dy == DVec3::ZERO;
+    let perspective = frame.is_perspective();
     // A corner p = eye + a·X + b·Y + s·dir: perspective rays through ndc
     // (a/s, b/s) with X, Y the direction's change per ndc unit; orthographic
     // ones start at (a, b) with X, Y the origin's.
@@ -212,7 +212,7 @@ fn prev_power_of_two(n: u32) -> u32 {
 /// and grows at every crossing, so sorting by it orders every ray at once.
 /// `bounds[a]`: the world coordinates where pieces meet along axis a.
 pub fn front_to_back(pieces: &[Piece], frame: &RayFrame, bounds: [Vec<f64>; 3]) -> Vec<usize> {
-    let perspective = frame.origin_dx == DVec3::ZERO && frame.origin_dy == DVec3::ZERO;
+    let perspective = frame.is_perspective();
     let eye = frame.eye.to_array();
     let dir = frame.dir.to_array();
     let count = |a: usize| bounds[a].len() as i64 + 1;

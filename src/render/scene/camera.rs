@@ -121,6 +121,11 @@ impl RayFrame {
         (origin, dir)
     }
 
+    /// Whether rays start at the eye (perspective), not across the image plane.
+    pub fn is_perspective(&self) -> bool {
+        self.origin_dx == DVec3::ZERO && self.origin_dy == DVec3::ZERO
+    }
+
     /// The direction the camera looks (for the headlight).
     pub fn forward(&self) -> DVec3 {
         self.dir.normalize()
