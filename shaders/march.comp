@@ -164,7 +164,7 @@ void main() {
         count(px.y, cells);
         return;
     }
-    if (SKIP) {
+    if (SKIP || BRICKED) {
         brick_walk_begin(origin, dir);
     }
     float dt = P.box.w;

@@ -232,6 +232,28 @@ fn pieces_take_the_options_that_change_samples() {
             },
         ),
         (
+            "over, back to front",
+            Scene {
+                compositing: Compositing::Over,
+                ..base.clone()
+            },
+        ),
+        (
+            "over, pre-integrated",
+            Scene {
+                compositing: Compositing::Over,
+                classification: Classification::Preint,
+                ..base.clone()
+            },
+        ),
+        (
+            "pre-classified",
+            Scene {
+                classification: Classification::Pre,
+                ..base.clone()
+            },
+        ),
+        (
             "early exit",
             Scene {
                 early_exit: 0.5,
@@ -315,20 +337,6 @@ fn pieces_refuse_what_they_cannot_render_as_the_whole() {
     let base = scene_for(Mode::Composite, &volume);
     let (gpu, _log) = common::gpu();
     for (flag, scene) in [
-        (
-            "--compositing over",
-            Scene {
-                compositing: Compositing::Over,
-                ..base.clone()
-            },
-        ),
-        (
-            "--classification pre",
-            Scene {
-                classification: Classification::Pre,
-                ..base.clone()
-            },
-        ),
         (
             "--shadows",
             Scene {

@@ -115,7 +115,7 @@ vec4 classify(vec3 p, vec3 to_eye, inout vec4 front) {
         front = gv;
         return c;
     } else if (CLASSIFY == CLASSIFY_PRE) {
-        return light(textureLod(u_classified, p, 0.0), gv.rgb, to_eye, p);
+        return light(textureLod(u_classified, in_piece(p), 0.0), gv.rgb, to_eye, p);
     } else if (CLASSIFY == CLASSIFY_TF2D) {
         float u = clamp(gv.a * P.tf_map.x + P.tf_map.y, 0.0, 1.0);
         float rows = P.tf2d.w;
@@ -170,6 +170,49 @@ void resume_segment(vec3 tc, vec3 dtc, uint k, float t0, float dt, inout vec4 fr
     }
 }
 
+// BRICKED, OVER: march_composite's back-to-front loops over the samples
+// this piece owns, from the colour `carried` of the pieces behind it (the
+// pieces go back to front). A segment (k − 1, k) goes with sample k; the
+// end pieces with the pieces of the last and first samples. Each sample's
+// state is fetched afresh, not rolled along: the same texels, so the same values.
+vec4 march_over_piece(float t0, float dt, uint n, vec3 to_eye, vec4 first_piece, vec4 last_piece, vec4 carried, out uint taken) {
+    vec3 tc = g_origin_tc + (t0 + g_phase * dt) * g_dir_tc;
+    vec3 dtc = dt * g_dir_tc;
+    vec4 acc = carried;
+    taken = 0u;
+    if (CLASSIFY == CLASSIFY_PREINT) {
+        if (piece_owns(t0, dt, n - 1u)) {
+            acc = last_piece;
+        }
+        for (uint k = n - 1u; k > 0u; --k) {
+            if (!piece_owns(t0, dt, k)) {
+                continue;
+            }
+            vec4 back = gradient_value(tc + float(k) * dtc);
+            vec4 front = gradient_value(tc + float(k - 1u) * dtc);
+            g_before_ok = k > 1u;
+            g_before = k > 1u ? gradient_value(tc + float(k - 2u) * dtc).a : front.a;
+            vec4 c = preint_step(front, back, to_eye, tc + float(k) * dtc);
+            acc = c + (1.0 - c.a) * acc;
+            taken += 1u;
+        }
+        if (piece_owns(t0, dt, 0u)) {
+            acc = first_piece + (1.0 - first_piece.a) * acc;
+            taken += 1u;
+        }
+        return acc;
+    }
+    for (uint j = n; j > 0u; --j) {
+        if (piece_owns(t0, dt, j - 1u)) {
+            vec4 unused = vec4(0.0);
+            vec4 c = classify(tc + float(j - 1u) * dtc, to_eye, unused);
+            acc = c + (1.0 - c.a) * acc;
+            taken += 1u;
+        }
+    }
+    return acc;
+}
+
 // Front-to-back emission-absorption with the "under" operator. The table
 // holds opacity already corrected for the step, so no pow per sample.
 // With SKIP only the runs of useful bricks are sampled (see below).
@@ -190,6 +233,9 @@ vec4 march_composite(vec3 origin, vec3 dir, vec2 span, float t0, float dt, uint 
     if (CLASSIFY == CLASSIFY_PREINT) {
         table_edges();
         partial_segments(span, t0, dt, n, to_eye, first_piece, last_piece);
+    }
+    if (OVER && BRICKED) {
+        return march_over_piece(t0, dt, n, to_eye, first_piece, last_piece, carried, taken);
     }
     if (OVER) {
         // Back to front with the "over" operator: no early termination, no skipping.

@@ -46,7 +46,8 @@ pub fn render(
 ) -> Result<(Frame, InPieces)> {
     scene.validate()?;
     check(scene)?;
-    // The walk that keeps each piece to its bricks is the skipping walk.
+    // The walk that keeps each piece to its bricks is the skipping walk
+    // (back-to-front "over" has none: it asks each sample's brick).
     let scene = Scene {
         skip: true,
         ..scene.clone()
@@ -67,7 +68,7 @@ pub fn render(
     // Composite's occupancy widens each brick by its neighbours' ranges,
     // across pieces too: the whole volume's ranges first, a brick pass a piece.
     let mut whole = None;
-    if scene.mode == super::scene::Mode::Composite {
+    if scene.mode == super::scene::Mode::Composite && scene.skips() {
         whole = Some(whole_ranges(
             &mut slot,
             gpu,
@@ -77,7 +78,11 @@ pub fn render(
         )?);
     }
     let mut out: Option<(Frame, FrameStats)> = None;
-    for (n, &i) in front_to_back(&pieces, &frame, bounds).iter().enumerate() {
+    let mut order = front_to_back(&pieces, &frame, bounds);
+    if scene.mode == super::scene::Mode::Composite && scene.compositing == Compositing::Over {
+        order.reverse(); // "over" composites back to front
+    }
+    for (n, &i) in order.iter().enumerate() {
         let r = load(&mut slot, gpu, (volume, &pieces[i]), texels)?;
         if n == 0 {
             r.set_whole_ranges(whole.take());
@@ -146,7 +151,12 @@ fn fit_pieces(
         .map_or(0, |(_, bytes)| bytes);
     // At most the budget, and what the device holds of one texture.
     let device = super::texels::size_limit(&gpu.limits(), Some(format), gradient);
-    let texel_bytes = format.bytes() + gradient;
+    // A pre-classified piece holds its colours too.
+    let classified = match scene.classification {
+        Classification::Pre => super::passes::classify::classified_volume([1; 3]).bytes(),
+        _ => 0,
+    };
+    let texel_bytes = format.bytes() + gradient + classified;
     let fit = Fit {
         texel_bytes,
         bytes: budget.min(device.device_voxels.saturating_mul(texel_bytes)),
@@ -219,12 +229,7 @@ impl Faces<'_> {
 
 /// Refuses what a piece cannot render as the whole volume would.
 fn check(scene: &Scene) -> Result<()> {
-    let refused =
-        if scene.mode == super::scene::Mode::Composite && scene.compositing == Compositing::Over {
-            Some("--compositing over (back to front)")
-        } else if scene.classification == Classification::Pre {
-            Some("--classification pre")
-        } else if scene.shadows != Shadows::Off {
+    let refused = if scene.shadows != Shadows::Off {
             Some("--shadows")
         } else if scene.integration != Integration::Sampled {
             Some("--integration exact or voxels")

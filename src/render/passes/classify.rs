@@ -44,6 +44,11 @@ fn key_sized(which: Classification, table: &[[f64; 4]], tf_map: [f64; 2], size: 
     h.finish()
 }
 
+/// The pre-classified volume of `dims` voxels: premultiplied RGBA16F.
+pub fn classified_volume(dims: [u32; 3]) -> ImageDesc {
+    ImageDesc::volume(dims, Format::R16G16B16A16_SFLOAT, storage())
+}
+
 /// What this frame records for the pass.
 pub enum Pending {
     /// The cached output serves (or post-classification needs none).
@@ -59,6 +64,8 @@ struct Output {
     key: u64,
     image: Image,
     layout: ImageLayout,
+    /// Whether it was made from the volume (the pre-classified one).
+    of_volume: bool,
 }
 
 /// The pipelines (built the first time a scene asks) and the last output.
@@ -88,6 +95,14 @@ impl ClassifyPass {
     /// Drops the output (a frame that failed may have left it unwritten).
     pub fn forget(&mut self) {
         self.output = None;
+    }
+
+    /// Drops the output if it was made from the volume's voxels (another
+    /// piece of a volume rendered in pieces replaces them).
+    pub fn forget_volume(&mut self) {
+        if self.output.as_ref().is_some_and(|o| o.of_volume) {
+            self.output = None;
+        }
     }
 
     /// Bytes the kept output holds on the device.
@@ -124,7 +139,13 @@ impl ClassifyPass {
         if let (Some((baked, columns)), Some(t)) = (&tables.tf2d, &scene.tf2d) {
             let (image, staging) = tf2d_table(device, baked, [*columns as u32, t.rows as u32])?;
             let layout = ImageLayout::SHADER_READ_ONLY_OPTIMAL;
-            self.output = Some(Output { key, image, layout });
+            let of_volume = false;
+            self.output = Some(Output {
+                key,
+                image,
+                layout,
+                of_volume,
+            });
             return Ok(Pending::Upload(staging));
         }
         let which = scene.classification;
@@ -137,10 +158,7 @@ impl ClassifyPass {
                 ),
                 "pre-integrated table",
             ),
-            _ => (
-                ImageDesc::volume(dims, Format::R16G16B16A16_SFLOAT, storage()),
-                "pre-classified volume",
-            ),
+            _ => (classified_volume(dims), "pre-classified volume"),
         };
         // Lavapipe accepts allocations past its heap: check ourselves (and
         // `Image::new` its sides).
@@ -163,7 +181,13 @@ impl ClassifyPass {
         }
         let image = Image::new(device, desc, label)?;
         let layout = ImageLayout::GENERAL;
-        self.output = Some(Output { key, image, layout });
+        let of_volume = which == Classification::Pre;
+        self.output = Some(Output {
+            key,
+            image,
+            layout,
+            of_volume,
+        });
         Ok(Pending::Dispatch(which))
     }
 

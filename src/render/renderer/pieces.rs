@@ -30,6 +30,7 @@ impl Renderer {
         self.bricks.forget_map();
         self.voxels = VoxelBuffer::default();
         // (The pre-integration table is the scene's, not the volume's: kept.)
+        self.classify.forget_volume();
         self.shadow.forget();
         // A one-voxel stand-in first, so that two pieces never share the device.
         let none = Volume::new([1; 3], texels.spacing, texels.dtype, vec![0.0])?;
