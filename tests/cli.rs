@@ -267,7 +267,9 @@ fn bad_inputs_fail_cleanly_without_output() {
         &out,
         "does not apply to --sampling",
     );
-    // A volume over the device's maxImageDimension3D (lavapipe: 4096) is refused before allocation.
+    // A volume over the device's maxImageDimension3D (lavapipe: 4096) is
+    // refused before allocation when its scene cannot go in pieces
+    // (shadows; tests/past_the_device.rs renders it in pieces otherwise).
     let long = scratch("long.raw");
     std::fs::write(&long, vec![0u8; 5000]).unwrap();
     assert_fails(
@@ -280,6 +282,8 @@ fn bad_inputs_fail_cleanly_without_output() {
             "5000,1,1",
             "--dtype",
             "u8",
+            "--shadows",
+            "ray",
         ],
         &out,
         "maxImageDimension3D",

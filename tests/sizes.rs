@@ -133,7 +133,8 @@ fn device_limits_are_checked_from_the_header() {
 }
 
 /// The binary checks lavapipe's own limits (2 GiB heap: a shaded 1024^3
-/// needs 10 bytes a voxel) before reading or building anything.
+/// needs 10 bytes a voxel) before reading or building anything, when the
+/// scene cannot go in pieces instead (shadows: tests/past_the_device.rs).
 #[test]
 fn the_binary_refuses_before_loading() {
     let raw = scratch("huge.raw");
@@ -149,7 +150,7 @@ fn the_binary_refuses_before_loading() {
     let phantom_args = ["--phantom-size", "1024"];
     for args in [&raw_args[..], &phantom_args[..]] {
         let started = Instant::now();
-        let mut full = vec!["render", "-o", out.to_str().unwrap()];
+        let mut full = vec!["render", "--shadows", "volume", "-o", out.to_str().unwrap()];
         full.extend_from_slice(args);
         let run = common::voxray(&full);
         let took = started.elapsed();

@@ -173,18 +173,17 @@ fn render(args: &RenderArgs, given: &Given) -> Result<()> {
     check_outputs(&outputs, &inputs(&args.scene))?;
     let gpu = open_gpu(&args.scene)?;
     time.mark("device");
-    let mut p = match args.device_memory {
-        // Pieces fit the device; the whole volume only the host.
-        Some(_) => prepare::prepare_in_pieces(&args.scene, given)?,
-        None => prepare(&args.scene, &gpu, given)?,
-    };
+    // Pieces fit the device; the whole volume only the host.
+    let alone = args.scene.tolerance.is_none();
+    let (mut p, in_pieces) =
+        prepare::prepare_render(&args.scene, &gpu, given, (args.device_memory, alone))?;
     check_outputs(&outputs, &p.volume.files)?;
     time.mark("scene");
     time.split_last("read", p.read_ms);
     let log = gpu.message_log();
     let mut choice = None;
     let mut pieces = 1;
-    let (frame, stats) = match args.device_memory {
+    let (frame, stats) = match in_pieces {
         Some(budget) => {
             let (frame, done) = crate::render::bricked::render(
                 &gpu,

@@ -229,6 +229,44 @@ pub fn prepare_in_pieces(args: &SceneArgs, given: &super::Given) -> Result<Prepa
     prepare_within(args, given, host_limit(args))
 }
 
+/// `prepare` for `voxray render`, which renders in pieces (render::bricked)
+/// when `budget` (`--device-memory`) asks, or when the device cannot hold
+/// the volume and the scene can go in pieces (`alone`: one frame, no
+/// `--tolerance`): then with no budget but the device's. Otherwise the
+/// device's limit refuses the volume from its header, as `prepare`.
+/// Returns the budget of a render in pieces.
+pub fn prepare_render(
+    args: &SceneArgs,
+    gpu: &Gpu,
+    given: &super::Given,
+    (budget, alone): (Option<u64>, bool),
+) -> Result<(Prepared, Option<u64>)> {
+    if let Some(budget) = budget {
+        return Ok((prepare_in_pieces(args, given)?, Some(budget)));
+    }
+    let pieces = alone
+        && crate::render::bricked::refusal(args.shadows, args.integration, args.sampling).is_none();
+    if !pieces {
+        return Ok((prepare(args, gpu, given)?, None));
+    }
+    let mut p = prepare_in_pieces(args, given)?;
+    // The volume as read and downsampled against the device.
+    let device = SizeLimit {
+        downsample: 1,
+        ..size_limit(args, &gpu.limits())
+    };
+    match device.check(p.volume.dims) {
+        Ok(()) => Ok((p, None)),
+        Err(why) => {
+            if !args.quiet {
+                p.notes
+                    .push(format!("{}: {why}; rendering it in pieces", p.label));
+            }
+            Ok((p, Some(u64::MAX)))
+        }
+    }
+}
+
 /// `prepare` for `sweep --sources`, whose renders hold the volume as R32F
 /// beside an RGBA32F gradient texture: that limit, checked before the read.
 pub fn prepare_exact(args: &SceneArgs, gpu: &Gpu, given: &super::Given) -> Result<Prepared> {

@@ -229,20 +229,32 @@ impl Faces<'_> {
 
 /// Refuses what a piece cannot render as the whole volume would.
 fn check(scene: &Scene) -> Result<()> {
-    let refused = if scene.shadows != Shadows::Off {
-            Some("--shadows")
-        } else if scene.integration != Integration::Sampled {
-            Some("--integration exact or voxels")
-        } else if scene.sampling != Sampling::Ray {
-            Some("--sampling planes")
-        } else {
-            None
-        };
-    match refused {
+    match refusal(scene.shadows, scene.integration, scene.sampling) {
         Some(what) => Err(Error::Scene(format!(
-            "rendering in pieces (--device-memory) does not take {what} yet"
+            "rendering in pieces (--device-memory) does not take {what}"
         ))),
         None => Ok(()),
+    }
+}
+
+/// What of a scene's options a render in pieces cannot take (None: it
+/// takes them all). Shadows need the light's path through other pieces'
+/// voxels; closed-form integration walks cells, not the sample lattice that
+/// pieces share out by brick; sampling planes step up to δ / cos θ, further
+/// than an apron sized for δ reaches.
+pub fn refusal(
+    shadows: Shadows,
+    integration: Integration,
+    sampling: Sampling,
+) -> Option<&'static str> {
+    if shadows != Shadows::Off {
+        Some("--shadows")
+    } else if integration != Integration::Sampled {
+        Some("--integration exact or voxels")
+    } else if sampling != Sampling::Ray {
+        Some("--sampling planes")
+    } else {
+        None
     }
 }
 
