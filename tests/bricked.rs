@@ -417,7 +417,7 @@ fn the_cli_renders_in_pieces_to_the_same_file() {
             "does not take --shadows",
         ),
         (
-            &["--device-memory", "1MiB", "--orbit", "4"],
+            &["--device-memory", "1MiB", "--tolerance", "0.01"],
             "cannot be used with",
         ),
     ] {
@@ -428,6 +428,35 @@ fn the_cli_renders_in_pieces_to_the_same_file() {
             "{extra:?}: {err}"
         );
     }
+}
+
+/// Many frames in pieces (`--orbit`, numbered EXRs): each the whole
+/// volume's frame, byte for byte.
+#[test]
+fn an_orbit_in_pieces_is_the_whole_orbit() {
+    let run = |dir: &str, extra: &[&str]| {
+        let pattern = common::scratch_in("bricked-orbit", &format!("{dir}-%d.exr"));
+        let mut args = vec!["render", "--phantom-size", "40", "--size", "32x24", "-q"];
+        args.extend_from_slice(&["--orbit", "3", "-o", pattern.to_str().unwrap()]);
+        args.extend_from_slice(extra);
+        let out = common::voxray(&args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        (0..3)
+            .map(|i| {
+                let file = pattern.to_str().unwrap().replace("%d", &i.to_string());
+                std::fs::read(file).unwrap()
+            })
+            .collect::<Vec<_>>()
+    };
+    let whole = run("whole", &[]);
+    // 40³ R32F and RGBA16F gradients are 768 000 bytes: 512 KiB cuts them.
+    let cut = run("cut", &["--device-memory", "512KiB"]);
+    assert_ne!(whole[0], whole[1], "the orbit turns");
+    assert_eq!(whole, cut);
 }
 
 /// A field opaque up to its faces, on sides no power of two divides: the

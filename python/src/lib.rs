@@ -6,6 +6,7 @@
 //! messages.
 
 mod errors;
+mod held;
 mod options;
 mod renderer;
 mod volume;

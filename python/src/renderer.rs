@@ -16,6 +16,7 @@ use voxray::vk::MessageLog;
 use voxray::volume::histogram::Histogram;
 
 use crate::errors::{from_voxray, to_py};
+use crate::held::Held;
 use crate::options::{role, Role, Tokens};
 use crate::volume::Volume;
 
@@ -28,7 +29,9 @@ struct Cached {
 
 /// A volume uploaded once to a Vulkan device (`device`: an index or a name
 /// fragment, as `--device`), with `format` its texel format on the device
-/// and `validate` Vulkan's validation layers on.
+/// and `validate` Vulkan's validation layers on. With `device_memory`
+/// (bytes, or a size such as "256MiB", as `--device-memory`), or when the
+/// device cannot hold the volume, each frame renders it in pieces instead.
 ///
 /// One frame at a time: a call from a second thread while one renders
 /// raises `RuntimeError` (use a Renderer per thread).
@@ -41,7 +44,7 @@ pub struct Renderer {
 /// What frames change: the device's resources, the scene cache.
 struct State {
     // Declared before `gpu`: dropped first.
-    inner: voxray::render::Renderer,
+    inner: Held,
     gpu: Gpu,
     log: Option<MessageLog>,
     histogram: Option<Histogram>,
@@ -96,6 +99,18 @@ fn merged(base: &[String], view: &Tokens) -> Vec<String> {
         .collect()
 }
 
+/// A byte count: an int, or a size such as "256MiB" (`--device-memory`'s).
+fn bytes(value: &Bound<'_, PyAny>) -> PyResult<u64> {
+    if let Ok(n) = value.extract::<u64>() {
+        return voxray::cli::parse_bytes(&n.to_string()).map_err(PyValueError::new_err);
+    }
+    let text: String = value.extract().map_err(|_| {
+        PyTypeError::new_err("device_memory is bytes (an int) or a size such as '256MiB'")
+    })?;
+    voxray::cli::parse_bytes(&text)
+        .map_err(|e| PyValueError::new_err(format!("device_memory: {e}")))
+}
+
 /// `e` said of camera `i` of a `render_many`, of the same exception type.
 fn in_camera(py: Python<'_>, i: usize, e: PyErr) -> PyErr {
     let message = format!("camera {i}: {}", e.value(py));
@@ -122,14 +137,16 @@ fn pixels(frame: &Frame, background: Option<[f64; 3]>) -> Vec<f32> {
 #[pymethods]
 impl Renderer {
     #[new]
-    #[pyo3(signature = (volume, device=None, format=None, validate=false))]
+    #[pyo3(signature = (volume, device=None, format=None, validate=false, device_memory=None))]
     fn new(
         py: Python<'_>,
         volume: Py<Volume>,
         device: Option<&Bound<'_, PyAny>>,
         format: Option<&str>,
         validate: bool,
+        device_memory: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Renderer> {
+        let budget = device_memory.map(bytes).transpose()?;
         let device = device.map(|d| d.str().map(|s| s.to_string())).transpose()?;
         let format = format
             .map(|f| {
@@ -143,7 +160,7 @@ impl Renderer {
         let (gpu, inner) = py
             .detach(|| {
                 let gpu = Gpu::new(validate, device.as_deref())?;
-                let inner = voxray::render::Renderer::new(&gpu, &data, format)?;
+                let inner = Held::new(&gpu, &data, format, budget)?;
                 Ok((gpu, inner))
             })
             .map_err(from_voxray)?;
@@ -372,7 +389,9 @@ impl State {
         let mut plans = plans;
         if let Some((e, first)) = plans.first().and_then(|p| Some((p.tolerance?, p))) {
             // One choice for every frame, as `voxray render --orbit` makes it.
-            let inner = &mut self.inner;
+            let inner = self.inner.whole().ok_or_else(|| {
+                PyValueError::new_err("tolerance chooses for a volume held whole, not in pieces")
+            })?;
             let choice = py
                 .detach(|| {
                     tolerance::choose(inner, &first.scene, &first.camera, first.size, e, None)
@@ -388,10 +407,10 @@ impl State {
         let mut out = Vec::new();
         self.stats.clear();
         for plan in plans {
-            let inner = &mut self.inner;
-            let (w, h) = plan.size;
-            let (frame, stats) = py
-                .detach(|| inner.render(&plan.scene, &plan.camera, w, h))
+            let (inner, gpu, data) = (&mut self.inner, &self.gpu, &volume.inner);
+            let view = (&plan.scene, &plan.camera);
+            let (frame, stats, pieces) = py
+                .detach(|| inner.render(gpu, data, view, plan.size))
                 .map_err(from_voxray)?;
             if let Some(log) = &self.log {
                 Gpu::check_validation(log).map_err(from_voxray)?;
@@ -401,6 +420,7 @@ impl State {
             let mut stats = serde_json::to_value(&stats).map_err(json_error)?;
             stats["resolved"] = plan.record["resolved"].clone();
             stats["chose"] = plan.record["chose"].clone();
+            stats["pieces"] = serde_json::json!(pieces);
             if let Some(choice) = plan.record.get("tolerance") {
                 stats["tolerance"] = choice.clone();
             }

@@ -144,6 +144,26 @@ def test_many_frames_equal_single_frames(field):
     assert not np.array_equal(stack[0], stack[1]), "the cameras differ"
 
 
+def test_pieces_render_the_whole_volume():
+    """`device_memory` cuts the volume into pieces (the CLI's
+    `--device-memory`): every mode's frames equal the whole volume's, bit
+    for bit. 40 x 30 x 36 R32F and RGBA16F gradients are 518 400 bytes."""
+    field = RNG.random((36, 30, 40), dtype=np.float32)
+    whole = voxray.Renderer(voxray.Volume(field))
+    cut = voxray.Renderer(voxray.Volume(field), device_memory="128KiB")
+    options = dict(size=(32, 24), elevation=15, brick=4)
+    for mode in ["composite", "mip", "average", "iso"]:
+        stack = cut.render_many(voxray.orbit(2), mode=mode, **options)
+        assert all(s["pieces"] > 1 for s in voxray.stats(cut)), mode
+        assert np.array_equal(stack, whole.render_many(voxray.orbit(2), mode=mode, **options)), mode
+    with pytest.raises(ValueError, match="does not take --shadows"):
+        cut.render(shadows="ray", **options)
+    with pytest.raises(ValueError, match="a size is digits"):
+        voxray.Renderer(voxray.Volume(field), device_memory="12XB")
+    with pytest.raises(TypeError, match="device_memory"):
+        voxray.Renderer(voxray.Volume(field), device_memory=1.5)
+
+
 def test_a_camera_replaces_every_camera_keyword_it_names(field):
     """`ortho=False` in a camera undoes the call's `ortho=True` (a false
     switch is no token: it must still drop the call's)."""

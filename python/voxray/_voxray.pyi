@@ -44,7 +44,10 @@ class Volume:
         """The voxels as rendered, ``[z, y, x]`` float32."""
 
 class Renderer:
-    """A volume uploaded once; frames rendered from it (one at a time)."""
+    """A volume uploaded once; frames rendered from it (one at a time).
+    With ``device_memory`` (bytes, or a size such as ``"256MiB"``, as
+    ``--device-memory``), or when the device cannot hold the volume, each
+    frame renders it in pieces that fit, the image of the whole volume."""
 
     def __init__(
         self,
@@ -52,6 +55,7 @@ class Renderer:
         device: int | str | None = None,
         format: str | None = None,
         validate: bool = False,
+        device_memory: int | str | None = None,
     ) -> None: ...
     def render(self, **options: Any) -> npt.NDArray[np.float32]:
         """An ``(H, W, 4)`` float32 frame: premultiplied linear RGBA (opaque

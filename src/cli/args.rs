@@ -154,7 +154,7 @@ pub struct RenderArgs {
     /// Render in pieces whose textures each fit SIZE bytes of device memory
     /// (e.g. 256MiB, 2G; plain: bytes), one after another on one device,
     /// composited to the image of the whole volume.
-    #[arg(help_heading = "Performance", long, value_name = "SIZE", value_parser = super::parse::parse_bytes, conflicts_with_all = ["orbit", "cameras", "more", "tolerance"])]
+    #[arg(help_heading = "Performance", long, value_name = "SIZE", value_parser = super::parse::parse_bytes, conflicts_with = "tolerance")]
     pub device_memory: Option<u64>,
 }
 

@@ -11,7 +11,8 @@ use indicatif::{ProgressBar, ProgressDrawTarget};
 use serde_json::json;
 
 use super::cameras::View;
-use super::{check_outputs, host, open_gpu, prepare, Given, RenderArgs, SceneArgs};
+use super::prepare::prepare_render;
+use super::{check_outputs, host, open_gpu, Given, RenderArgs, SceneArgs};
 use crate::render::{encode_rgb_png, Frame, FrameStats, Gpu, OutputKind, Renderer};
 
 /// How long an animated PNG shows each frame.
@@ -135,29 +136,37 @@ pub fn render(args: &RenderArgs, given: &Given, views: &[View]) -> Result<()> {
     let log = gpu.message_log();
     let bar = progress((jobs.len() * views.len()) as u64, args.scene.quiet);
     for job in &jobs {
-        let mut p = prepare(&job.scene, &gpu, given)?;
+        let alone = job.scene.tolerance.is_none();
+        let (mut p, in_pieces) =
+            prepare_render(&job.scene, &gpu, given, (args.device_memory, alone))?;
         check_outputs(&job.outputs().collect::<Vec<_>>(), &p.volume.files)?;
-        let mut renderer = Renderer::new(&gpu, &p.volume, p.format).context(p.label.clone())?;
+        let mut held = match in_pieces {
+            Some(budget) => Held::Pieces(&gpu, budget),
+            None => Held::Whole(Box::new(
+                Renderer::new(&gpu, &p.volume, p.format).context(p.label.clone())?,
+            )),
+        };
         let framed = frame_all(views, job, &p, numbered(&args.output))?;
         // One choice for every frame, made for the first frame's camera.
         let first = framed.first().map(|(camera, size, _)| (camera, *size));
-        let choice = match first {
-            Some(view) => {
-                bar.suspend(|| super::tolerance::apply(&job.scene, &mut renderer, &p, view))?
+        let choice = match (first, &mut held) {
+            (Some(view), Held::Whole(renderer)) => {
+                bar.suspend(|| super::tolerance::apply(&job.scene, renderer, &p, view))?
             }
-            None => None,
+            _ => None,
         };
         if let Some(choice) = &choice {
             choice.patch(&mut p.resolved);
             p.scene = choice.scene.clone();
         }
         let mut out = Output::new(job, &p, choice.as_ref());
-        for (camera, (w, h), record) in framed {
-            let (frame, stats) = renderer.render(&p.scene, &camera, w, h)?;
+        for (camera, size, record) in framed {
+            let (frame, stats, pieces) = held.render(&p, &camera, size)?;
+            out.pieces = pieces;
             out.add(frame, stats, record)?;
             bar.inc(1);
         }
-        drop(renderer);
+        drop(held);
         Gpu::check_validation(&log)?;
         let (report, ms) = out.finish()?;
         if let Some(None) = &args.stats {
@@ -173,6 +182,42 @@ pub fn render(args: &RenderArgs, given: &Given, views: &[View]) -> Result<()> {
     // Teardown reports (leaks) count too.
     Gpu::check_validation(&log)?;
     Ok(())
+}
+
+/// What holds a volume's textures for its frames: one renderer, or a
+/// budget for pieces (each frame uploads every piece in turn: render::bricked).
+enum Held<'g> {
+    Whole(Box<Renderer>),
+    Pieces(&'g Gpu, u64),
+}
+
+impl Held<'_> {
+    /// A frame of `p`'s scene, its statistics and how many pieces made it.
+    fn render(
+        &mut self,
+        p: &super::prepare::Prepared,
+        camera: &crate::render::Camera,
+        (w, h): (u32, u32),
+    ) -> Result<(Frame, FrameStats, usize)> {
+        match self {
+            Held::Whole(renderer) => {
+                let (frame, stats) = renderer.render(&p.scene, camera, w, h)?;
+                Ok((frame, stats, 1))
+            }
+            Held::Pieces(gpu, budget) => {
+                let volume = (&p.volume, p.format);
+                let (frame, done) = crate::render::bricked::render(
+                    gpu,
+                    volume,
+                    *budget,
+                    (&p.scene, camera),
+                    (w, h),
+                )
+                .context(p.label.clone())?;
+                Ok((frame, done.stats, done.pieces))
+            }
+        }
+    }
 }
 
 /// A frame's camera, image size, and the camera as `--stats` records it.
@@ -255,6 +300,8 @@ struct Output<'a> {
     ms: f64,
     /// What `--tolerance` chose, for the report.
     tolerance: Option<serde_json::Value>,
+    /// How many pieces made each frame (1: the volume whole).
+    pieces: usize,
 }
 
 impl<'a> Output<'a> {
@@ -273,6 +320,7 @@ impl<'a> Output<'a> {
             frames: Vec::new(),
             first: None,
             ms: 0.0,
+            pieces: 1,
         }
     }
 
@@ -335,6 +383,7 @@ impl<'a> Output<'a> {
         value["read_ms"] = json!(self.p.read_ms);
         value["resolved"] = self.p.resolved.clone();
         value["frames"] = json!(self.frames);
+        value["pieces"] = json!(self.pieces);
         if let Some(choice) = &self.tolerance {
             value["tolerance"] = choice.clone();
         }

@@ -41,7 +41,7 @@ pub use args::{
 };
 use defaults::resolve_tf;
 pub use defaults::Over;
-pub use parse::Light;
+pub use parse::{parse_bytes, Light};
 pub use prepare::{open_gpu, prepare, resolve, Resolved};
 use prepare::{read_volume, warn};
 pub use unused::Given;

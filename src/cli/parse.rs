@@ -159,7 +159,7 @@ pub(super) fn parse_size(s: &str) -> Result<(Option<u32>, Option<u32>), String> 
 
 /// A byte count: digits with an optional unit, K/M/G/T (powers of 1024,
 /// with or without "iB" or "B"): 256MiB, 2G, 65536.
-pub(super) fn parse_bytes(s: &str) -> Result<u64, String> {
+pub fn parse_bytes(s: &str) -> Result<u64, String> {
     let t = s.trim();
     let digits = t.find(|c: char| !c.is_ascii_digit()).unwrap_or(t.len());
     let (number, unit) = t.split_at(digits);

@@ -1,0 +1,80 @@
+//! What a `voxray.Renderer` keeps on the device: the whole volume in one
+//! renderer, or, past a `device_memory` budget or a device limit, nothing
+//! between frames: each frame uploads the volume's pieces in turn
+//! (voxray's render::bricked), the image of the whole volume.
+
+use std::sync::Arc;
+
+use voxray::error::{Error, Result};
+use voxray::render::{bricked, Camera, Frame, FrameStats, Gpu, Renderer, Scene, TexelFormat};
+use voxray::volume::Volume;
+
+pub enum Held {
+    Whole(Box<Renderer>),
+    Pieces {
+        /// Bytes a piece's textures may take (`u64::MAX`: the device's limits).
+        budget: u64,
+        format: Option<TexelFormat>,
+    },
+}
+
+impl Held {
+    /// The volume `data` on `gpu`: in pieces of `budget` bytes when one is
+    /// given, or of what the device takes when it refuses the whole volume.
+    pub fn new(
+        gpu: &Gpu,
+        data: &Arc<Volume>,
+        format: Option<TexelFormat>,
+        budget: Option<u64>,
+    ) -> Result<Held> {
+        if let Some(budget) = budget {
+            return Ok(Held::Pieces { budget, format });
+        }
+        match Renderer::new(gpu, data, format) {
+            Ok(r) => Ok(Held::Whole(Box::new(r))),
+            Err(Error::DeviceLimit { .. }) => Ok(Held::Pieces {
+                budget: u64::MAX,
+                format,
+            }),
+            Err(e) => Err(e),
+        }
+    }
+
+    /// The texel format of the volume (or its pieces) on the device.
+    pub fn format(&self) -> TexelFormat {
+        match self {
+            Held::Whole(r) => r.format(),
+            Held::Pieces { format, .. } => format.unwrap_or(TexelFormat::R32F),
+        }
+    }
+
+    /// The renderer holding the whole volume, when it is held whole.
+    pub fn whole(&mut self) -> Option<&mut Renderer> {
+        match self {
+            Held::Whole(r) => Some(r),
+            Held::Pieces { .. } => None,
+        }
+    }
+
+    /// A frame of `scene` seen by `camera`, its statistics, and how many
+    /// pieces made it (1: the volume whole).
+    pub fn render(
+        &mut self,
+        gpu: &Gpu,
+        data: &Volume,
+        (scene, camera): (&Scene, &Camera),
+        (w, h): (u32, u32),
+    ) -> Result<(Frame, FrameStats, usize)> {
+        match self {
+            Held::Whole(r) => {
+                let (frame, stats) = r.render(scene, camera, w, h)?;
+                Ok((frame, stats, 1))
+            }
+            Held::Pieces { budget, format } => {
+                let volume = (data, *format);
+                let (frame, done) = bricked::render(gpu, volume, *budget, (scene, camera), (w, h))?;
+                Ok((frame, done.stats, done.pieces))
+            }
+        }
+    }
+}
