@@ -281,10 +281,13 @@ fn pieces_take_the_options_that_change_samples() {
         } else {
             [32, 32, 40]
         };
-        assert!(
-            compare(&volume, scene, &orbit(), budget(scene, sides), what).pieces > 1,
-            "{what}"
-        );
+        let c = compare(&volume, scene, &orbit(), budget(scene, sides), what);
+        assert!(c.pieces > 1, "{what}");
+        // Each sample is one piece's (pieces skip even when the whole does
+        // not; MIP takes bricks by bound within a piece).
+        if scene.skips() && scene.mode != Mode::Mip || scene.compositing == Compositing::Over {
+            assert_eq!(c.samples[0], c.samples[1], "{what}");
+        }
     }
     // R16 texels: the format is the renderer's choice both ways.
     let (gpu, _log) = common::gpu();

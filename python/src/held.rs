@@ -15,6 +15,8 @@ pub enum Held {
         /// Bytes a piece's textures may take (`u64::MAX`: the device's limits).
         budget: u64,
         format: Option<TexelFormat>,
+        /// Why, when no budget asked: the device's refusal of the whole volume.
+        refused: Option<(String, String)>,
     },
 }
 
@@ -28,13 +30,19 @@ impl Held {
         budget: Option<u64>,
     ) -> Result<Held> {
         if let Some(budget) = budget {
-            return Ok(Held::Pieces { budget, format });
+            let refused = None;
+            return Ok(Held::Pieces {
+                budget,
+                format,
+                refused,
+            });
         }
         match Renderer::new(gpu, data, format) {
             Ok(r) => Ok(Held::Whole(Box::new(r))),
-            Err(Error::DeviceLimit { .. }) => Ok(Held::Pieces {
+            Err(Error::DeviceLimit { what, detail }) => Ok(Held::Pieces {
                 budget: u64::MAX,
                 format,
+                refused: Some((what, detail)),
             }),
             Err(e) => Err(e),
         }
@@ -70,7 +78,19 @@ impl Held {
                 let (frame, stats) = r.render(scene, camera, w, h)?;
                 Ok((frame, stats, 1))
             }
-            Held::Pieces { budget, format } => {
+            Held::Pieces {
+                budget,
+                format,
+                refused,
+            } => {
+                // A scene pieces cannot take meets the device's refusal.
+                let cannot = bricked::refusal(scene.shadows, scene.integration, scene.sampling);
+                if let (Some((what, detail)), Some(option)) = (refused, cannot) {
+                    return Err(Error::DeviceLimit {
+                        what: what.clone(),
+                        detail: format!("{detail}; rendering in pieces does not take {option}"),
+                    });
+                }
                 let volume = (data, *format);
                 let (frame, done) = bricked::render(gpu, volume, *budget, (scene, camera), (w, h))?;
                 Ok((frame, done.stats, done.pieces))

@@ -101,12 +101,18 @@ fn merged(base: &[String], view: &Tokens) -> Vec<String> {
 
 /// A byte count: an int, or a size such as "256MiB" (`--device-memory`'s).
 fn bytes(value: &Bound<'_, PyAny>) -> PyResult<u64> {
-    if let Ok(n) = value.extract::<u64>() {
-        return voxray::cli::parse_bytes(&n.to_string()).map_err(PyValueError::new_err);
-    }
-    let text: String = value.extract().map_err(|_| {
-        PyTypeError::new_err("device_memory is bytes (an int) or a size such as '256MiB'")
-    })?;
+    let text = if value.is_instance_of::<pyo3::types::PyBool>() {
+        None
+    } else if let Ok(n) = value.extract::<i128>() {
+        Some(n.to_string())
+    } else {
+        value.extract::<String>().ok()
+    };
+    let Some(text) = text else {
+        return Err(PyTypeError::new_err(
+            "device_memory is bytes (an int) or a size such as '256MiB'",
+        ));
+    };
     voxray::cli::parse_bytes(&text)
         .map_err(|e| PyValueError::new_err(format!("device_memory: {e}")))
 }

@@ -164,6 +164,27 @@ def test_pieces_render_the_whole_volume():
         voxray.Renderer(voxray.Volume(field), device_memory=1.5)
 
 
+def test_a_volume_past_the_device_goes_to_pieces():
+    """4100 voxels along x, past lavapipe's maxImageDimension3D (4096): the
+    Renderer renders it in pieces on its own (tests/past_the_device.rs),
+    as the f64 reference does it whole; a scene pieces cannot take meets
+    the device's refusal, not a device_memory the caller never gave."""
+    x = np.arange(4100, dtype=np.float32)
+    yz = np.exp(-((np.arange(6) - 2.5) ** 2) / 8.0).astype(np.float32)
+    rod = (0.5 + 0.5 * np.sin(x / 150.0))[None, None, :] * yz[:, None, None] * yz[None, :, None]
+    renderer = voxray.Renderer(voxray.Volume(rod, spacing=(0.005, 1, 1)))
+    options = dict(mode="mip", size=(64, 24), azimuth=20, elevation=30, brick=(64, 2, 2))
+    image = renderer.render(**options)
+    assert voxray.stats(renderer)[0]["pieces"] == 2
+    assert (image[..., 3] > 0).sum() > 100, "the rod is seen"
+    assert np.abs(image - renderer.reference(**options)).max() < 1e-3
+    with pytest.raises(RuntimeError, match="maxImageDimension3D.*does not take --shadows"):
+        renderer.render(shadows="ray", **dict(options, mode="composite"))
+    for bad in [True, -5, 0]:
+        with pytest.raises((TypeError, ValueError), match="device_memory"):
+            voxray.Renderer(voxray.Volume(rod), device_memory=bad)
+
+
 def test_a_camera_replaces_every_camera_keyword_it_names(field):
     """`ortho=False` in a camera undoes the call's `ortho=True` (a false
     switch is no token: it must still drop the call's)."""

@@ -6,7 +6,9 @@ use std::path::Path;
 
 use crate::render::texels::gradient_texels;
 use crate::render::tf2d::TransferFunction2D;
-use crate::render::{Camera, Gpu, Integration, Lighting, Mode, Scene, TableSizes, TexelFormat};
+use crate::render::{
+    Camera, Classification, Gpu, Integration, Lighting, Mode, Scene, TableSizes, TexelFormat,
+};
 use crate::vk::Limits;
 use crate::volume::histogram::Histogram;
 use crate::volume::{Phantom, RawLayout, ReadOptions, SizeLimit, Volume};
@@ -70,7 +72,14 @@ fn size_limit(args: &SceneArgs, device: &Limits) -> SizeLimit {
     let gradient_bytes = gradient_texels(args.gradients)
         .filter(|_| sampled)
         .map_or(0, |(_, bytes)| bytes);
-    crate::render::texels::size_limit(device, args.format, gradient_bytes).within(host_limit(args))
+    let classified = match args.classification {
+        Some(Classification::Pre) => {
+            crate::render::passes::classify::classified_volume([1; 3]).bytes()
+        }
+        _ => 0,
+    };
+    let beside = [gradient_bytes, classified];
+    crate::render::texels::size_limit(device, args.format, beside).within(host_limit(args))
 }
 
 /// What the host can hold while reading, and the downsampling asked for.
@@ -231,10 +240,10 @@ pub fn prepare_in_pieces(args: &SceneArgs, given: &super::Given) -> Result<Prepa
 
 /// `prepare` for `voxray render`, which renders in pieces (render::bricked)
 /// when `budget` (`--device-memory`) asks, or when the device cannot hold
-/// the volume and the scene can go in pieces (`alone`: one frame, no
-/// `--tolerance`): then with no budget but the device's. Otherwise the
-/// device's limit refuses the volume from its header, as `prepare`.
-/// Returns the budget of a render in pieces.
+/// the volume and the scene can go in pieces (`alone`: no `--tolerance`,
+/// which chooses on a whole volume): then with no budget but the device's.
+/// Otherwise the device's limit refuses the volume from its header, as
+/// `prepare`. Returns the budget of a render in pieces.
 pub fn prepare_render(
     args: &SceneArgs,
     gpu: &Gpu,
@@ -250,9 +259,11 @@ pub fn prepare_render(
         return Ok((prepare(args, gpu, given)?, None));
     }
     let mut p = prepare_in_pieces(args, given)?;
-    // The volume as read and downsampled against the device.
+    // The volume as read and downsampled against the device (the host
+    // has held it: only the device decides).
     let device = SizeLimit {
         downsample: 1,
+        host_voxels: u64::MAX,
         ..size_limit(args, &gpu.limits())
     };
     match device.check(p.volume.dims) {

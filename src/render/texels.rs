@@ -124,27 +124,27 @@ pub fn choose_format(
 }
 
 /// What a device holds of a volume: values as `format` (None: R16, the
-/// smallest `choose_format` falls back to) and a gradient texture of
-/// `gradient_bytes` per voxel (0: none) beside them in the device-local heap, each
-/// within maxMemoryAllocationSize and every side within
-/// maxImageDimension3D (lavapipe would accept more). Host and downsampling
-/// are left unlimited for the caller to set.
-pub fn size_limit(limits: &Limits, format: Option<TexelFormat>, gradient_bytes: u64) -> SizeLimit {
+/// smallest `choose_format` falls back to) and textures of `beside` bytes
+/// per voxel each (a gradient, a pre-classified volume; 0: none) beside them
+/// in the device-local heap, each within maxMemoryAllocationSize and every
+/// side within maxImageDimension3D (lavapipe would accept more). Host and
+/// downsampling are left unlimited for the caller to set.
+pub fn size_limit(limits: &Limits, format: Option<TexelFormat>, beside: [u64; 2]) -> SizeLimit {
     let value = format.unwrap_or(TexelFormat::R16).bytes();
-    let gradient = gradient_bytes;
+    let per_voxel = value + beside.iter().sum::<u64>();
+    let largest = beside.into_iter().fold(value, u64::max);
     let allocation = limits
         .max_allocation_bytes
         .min(limits.device_local_heap_bytes);
     SizeLimit {
         device_side: limits.max_image_dimension_3d,
-        device_voxels: (allocation / value.max(gradient))
-            .min(limits.device_local_heap_bytes / (value + gradient)),
-        device_bytes_per_voxel: value + gradient,
+        device_voxels: (allocation / largest).min(limits.device_local_heap_bytes / per_voxel),
+        device_bytes_per_voxel: per_voxel,
         ..SizeLimit::downsample(1)
     }
 }
 
 /// Refuses a volume whose value texture alone does not fit the device.
 fn fits_device(device: &Device, dims: [u32; 3], format: TexelFormat) -> Result<()> {
-    size_limit(&device.limits, Some(format), 0).check(dims)
+    size_limit(&device.limits, Some(format), [0, 0]).check(dims)
 }

@@ -55,7 +55,13 @@ pub fn render(
     let format = format.unwrap_or(TexelFormat::R32F);
     let edges = scene.brick.edges(volume.spacing);
     let grid = super::bricks::brick_grid(volume.dims, edges);
-    let pieces = fit_pieces(gpu, volume, &scene, format, budget, (edges, grid))?;
+    let pieces = fit_pieces(
+        gpu,
+        (volume, format),
+        (&scene, (width, height)),
+        budget,
+        (edges, grid),
+    )?;
     let frame = camera.frame(volume.extent(), width, height);
     let faces = Faces {
         volume,
@@ -137,32 +143,65 @@ fn apron(scene: &Scene) -> u32 {
     (2.0 * scene.step).ceil() as u32 + 3
 }
 
-/// The pieces of `volume` whose textures fit `budget` and the device.
+/// The pieces of `volume` whose textures fit `budget` and the device, with
+/// room left in its heap for what a frame holds beside them (`frame`: the
+/// image's pixels).
 fn fit_pieces(
     gpu: &Gpu,
-    volume: &Volume,
-    scene: &Scene,
-    format: TexelFormat,
+    (volume, format): (&Volume, TexelFormat),
+    (scene, frame): (&Scene, (u32, u32)),
     budget: u64,
-    bricks: ([u32; 3], [u32; 3]),
+    (edges, grid): ([u32; 3], [u32; 3]),
 ) -> Result<Vec<Piece>> {
     let gradient = gradient_texels(scene.gradients)
         .filter(|_| scene.needs_gradient_texture())
         .map_or(0, |(_, bytes)| bytes);
-    // At most the budget, and what the device holds of one texture.
-    let device = super::texels::size_limit(&gpu.limits(), Some(format), gradient);
     // A pre-classified piece holds its colours too.
     let classified = match scene.classification {
         Classification::Pre => super::passes::classify::classified_volume([1; 3]).bytes(),
         _ => 0,
     };
-    let texel_bytes = format.bytes() + gradient + classified;
-    let fit = Fit {
-        texel_bytes,
-        bytes: budget.min(device.device_voxels.saturating_mul(texel_bytes)),
+    let reserve = beside_textures(scene, frame, grid);
+    let fit = fit_within(
+        gpu.limits(),
+        (format, [gradient, classified]),
+        reserve,
+        budget,
+    );
+    pieces(volume.dims, (edges, grid), apron(scene), fit)
+}
+
+/// A piece's room: at most `budget` bytes of textures (values as `format`,
+/// `beside` bytes a voxel more), each within the device's allocation and
+/// side limits, all within its heap less `reserve`.
+fn fit_within(
+    mut limits: crate::vk::Limits,
+    (format, beside): (TexelFormat, [u64; 2]),
+    reserve: u64,
+    budget: u64,
+) -> Fit {
+    limits.device_local_heap_bytes = limits.device_local_heap_bytes.saturating_sub(reserve);
+    let device = super::texels::size_limit(&limits, Some(format), beside);
+    Fit {
+        texel_bytes: device.device_bytes_per_voxel,
+        bytes: budget.min(
+            device
+                .device_voxels
+                .saturating_mul(device.device_bytes_per_voxel),
+        ),
         side: device.device_side,
-    };
-    pieces(volume.dims, bricks, apron(scene), fit)
+    }
+}
+
+/// Device bytes a frame in pieces holds beside a piece's textures: the
+/// output, carry and readback images (RGBA32F), the largest table (the
+/// pre-integrated one's two RGBA32F layers), the brick map's buffers over
+/// the whole grid (ranges and occupancy), and a MiB to spare.
+fn beside_textures(scene: &Scene, (w, h): (u32, u32), grid: [u32; 3]) -> u64 {
+    let images = 3 * u64::from(w) * u64::from(h) * 16;
+    let table = 2 * u64::from(scene.tables.preint).pow(2) * 16;
+    let bricks = grid.iter().map(|&g| u64::from(g)).product::<u64>() * 16;
+    images + table + bricks + (1 << 20)
 }
 
 /// The whole volume's brick ranges, each piece's own from a brick pass.
@@ -272,4 +311,42 @@ fn piece_texels(volume: &Volume, piece: &Piece) -> Result<Volume> {
         }
     }
     Volume::new(piece.texels, volume.spacing, volume.dtype, data)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 100 MiB heap less a 10 MiB reserve holds R32F values, RGBA16F
+    /// gradients and an RGBA16F pre-classified volume (20 bytes a voxel) of
+    /// ⌊90 MiB / 20⌋ voxels; an allocation limit of 32 MiB caps the largest
+    /// texture (8 bytes a voxel: 4 Mi voxels); the budget caps them all.
+    #[test]
+    fn a_piece_fits_the_heap_beside_the_frame() {
+        let mib = 1u64 << 20;
+        let limits = crate::vk::Limits {
+            max_image_dimension_1d: 4096,
+            max_image_dimension_2d: 4096,
+            max_image_dimension_3d: 2048,
+            max_allocation_bytes: 100 * mib,
+            max_storage_buffer_range: 128 * mib,
+            device_local_heap_bytes: 100 * mib,
+            max_push_constants_bytes: 128,
+            timestamp_period_ns: 1,
+            timestamps: true,
+        };
+        let beside = (TexelFormat::R32F, [8, 8]);
+        let fit = fit_within(limits, beside, 10 * mib, u64::MAX);
+        assert_eq!((fit.texel_bytes, fit.side), (20, 2048));
+        assert_eq!(fit.bytes, 90 * mib / 20 * 20);
+        let small = crate::vk::Limits {
+            max_allocation_bytes: 32 * mib,
+            ..limits
+        };
+        assert_eq!(
+            fit_within(small, beside, 10 * mib, u64::MAX).bytes,
+            4 * mib * 20
+        );
+        assert_eq!(fit_within(limits, beside, 10 * mib, 1000).bytes, 1000);
+    }
 }
