@@ -12,7 +12,7 @@ SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 # Decided after `setup`, which may have just installed it.
 PIN_LAVAPIPE = $$( [ -f $(LVP_ICD) ] && echo VK_DRIVER_FILES=$(LVP_ICD) )
 
-.PHONY: setup setup-test build run test python-test bench fuzz lint fmt clean
+.PHONY: setup setup-test setup-mpi build run test test-mpi python-test bench fuzz lint fmt clean
 
 # Install Debian packages by name if missing (sudo when not root).
 define apt_install
@@ -43,7 +43,19 @@ run: build
 
 test: setup-test
 	env $(PIN_LAVAPIPE) $(CARGO) test --release
+	$(MAKE) test-mpi
 	$(MAKE) python-test
+
+# Sort-last across MPI ranks (the `mpi` feature): Open MPI, and libclang for
+# the mpi crate's bindings; tests/mpi.rs runs `mpirun -np 2` and `-np 4` here.
+MPI_PACKAGES := openmpi-bin libopenmpi-dev libclang-dev
+setup-mpi: setup-test
+	@missing=""; \
+	for p in $(MPI_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
+	if [ -n "$$missing" ]; then $(call apt_install,$$missing); fi
+
+test-mpi: setup-mpi
+	env $(PIN_LAVAPIPE) $(CARGO) test --release --features mpi --test mpi
 
 # The Python package, installed as a user would (`pip install ./python`,
 # maturin fetched from PyPI) into a venv under target/, then its pytest
@@ -64,9 +76,10 @@ FUZZ_SECONDS ?= 60
 fuzz:
 	fuzz/run.sh $(FUZZ_SECONDS)
 
-lint:
+lint: setup-mpi
 	$(CARGO) fmt --all --check
 	$(CARGO) clippy --release --workspace --all-targets -- -D warnings
+	$(CARGO) clippy --release --features mpi --all-targets -- -D warnings
 
 fmt:
 	$(CARGO) fmt --all

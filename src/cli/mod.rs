@@ -26,6 +26,8 @@ mod defaults;
 mod frames;
 pub mod host;
 mod prepare;
+#[cfg(feature = "mpi")]
+mod ranks;
 mod record;
 mod sources;
 mod sweep;
@@ -152,6 +154,10 @@ pub fn check_outputs(outputs: &[&Path], inputs: &[PathBuf]) -> Result<()> {
 }
 
 fn render(args: &RenderArgs, given: &Given) -> Result<()> {
+    #[cfg(feature = "mpi")]
+    if ranks::launched() {
+        return ranks::render(args, given);
+    }
     let views = cameras::views(args)?;
     let stem = |p: &Path| p.to_string_lossy().contains("{stem}");
     let stats_stem = args

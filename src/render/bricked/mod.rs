@@ -12,12 +12,13 @@
 //! stops where it would: the image is the single-volume render's.
 
 mod plan;
+pub mod sort_last;
 
 pub use plan::{brick_at, front_to_back, pieces, pixels_meeting, Fit, Piece, PiecePass};
 
 use glam::DVec3;
 
-use super::camera::Camera;
+use super::camera::{Camera, RayFrame};
 use super::frame::Frame;
 use super::gpu::Gpu;
 use super::renderer::Renderer;
@@ -39,82 +40,150 @@ pub struct InPieces {
 /// frame in pieces whose textures each fit `budget` bytes.
 pub fn render(
     gpu: &Gpu,
-    (volume, format): (&Volume, Option<TexelFormat>),
+    volume: (&Volume, Option<TexelFormat>),
     budget: u64,
-    (scene, camera): (&Scene, &Camera),
-    (width, height): (u32, u32),
+    view: (&Scene, &Camera),
+    size: (u32, u32),
 ) -> Result<(Frame, InPieces)> {
-    scene.validate()?;
-    check(scene)?;
-    // The walk that keeps each piece to its bricks is the skipping walk
-    // (back-to-front "over" has none: it asks each sample's brick).
-    let scene = Scene {
-        skip: true,
-        ..scene.clone()
+    let cut = Cut::new(gpu, volume, budget, view, size)?;
+    let all: Vec<usize> = (0..cut.pieces.len()).collect();
+    let mut slot = None;
+    let whole = match cut.needs_ranges() {
+        true => Some(cut.ranges(&mut slot, gpu, &all)?),
+        false => None,
     };
-    let format = format.unwrap_or(TexelFormat::R32F);
-    let edges = scene.brick.edges(volume.spacing);
-    let grid = super::bricks::brick_grid(volume.dims, edges);
-    let pieces = fit_pieces(
-        gpu,
-        (volume, format),
-        (&scene, (width, height)),
-        budget,
-        (edges, grid),
-    )?;
-    let frame = camera.frame(volume.extent(), width, height);
-    let faces = Faces {
-        volume,
-        edges,
-        grid,
-    };
-    let bounds = faces.between(&pieces);
-    let mut slot: Option<Renderer> = None;
-    let texels = (format, Normalization::of(volume));
-    // Composite's occupancy widens each brick by its neighbours' ranges,
-    // across pieces too: the whole volume's ranges first, a brick pass a piece.
-    let mut whole = None;
-    if scene.mode == super::scene::Mode::Composite && scene.skips() {
-        whole = Some(whole_ranges(
-            &mut slot,
-            gpu,
-            (volume, &pieces),
-            texels,
-            (edges, grid),
-        )?);
+    let (image, stats) = cut.march(&mut slot, gpu, &cut.order(&all), whole)?;
+    let pieces = cut.pieces.len();
+    Ok((image, InPieces { stats, pieces }))
+}
+
+/// A frame of a volume cut into pieces: the scene as pieces march it, the
+/// pieces, and the rays. Marching any of the pieces in [`Cut::order`], from
+/// zeros, gives the state each ray leaves over their samples.
+pub struct Cut<'a> {
+    volume: &'a Volume,
+    camera: &'a Camera,
+    scene: Scene,
+    size: (u32, u32),
+    texels: (TexelFormat, Normalization),
+    faces: Faces<'a>,
+    pub pieces: Vec<Piece>,
+    pub frame: RayFrame,
+}
+
+impl<'a> Cut<'a> {
+    /// `volume` cut into pieces whose textures each fit `budget` bytes and
+    /// the device, for `scene` seen by `camera` in a `size` image.
+    pub fn new(
+        gpu: &Gpu,
+        (volume, format): (&'a Volume, Option<TexelFormat>),
+        budget: u64,
+        (scene, camera): (&Scene, &'a Camera),
+        size: (u32, u32),
+    ) -> Result<Cut<'a>> {
+        scene.validate()?;
+        check(scene)?;
+        // The walk that keeps each piece to its bricks is the skipping walk
+        // (back-to-front "over" has none: it asks each sample's brick).
+        let scene = Scene {
+            skip: true,
+            ..scene.clone()
+        };
+        let format = format.unwrap_or(TexelFormat::R32F);
+        let edges = scene.brick.edges(volume.spacing);
+        let grid = super::bricks::brick_grid(volume.dims, edges);
+        let pieces = fit_pieces(gpu, (volume, format), (&scene, size), budget, (edges, grid))?;
+        Ok(Cut {
+            volume,
+            camera,
+            frame: camera.frame(volume.extent(), size.0, size.1),
+            texels: (format, Normalization::of(volume)),
+            faces: Faces {
+                volume,
+                edges,
+                grid,
+            },
+            scene,
+            size,
+            pieces,
+        })
     }
-    let mut out: Option<(Frame, FrameStats)> = None;
-    let mut order = front_to_back(&pieces, &frame, bounds);
-    if scene.mode == super::scene::Mode::Composite && scene.compositing == Compositing::Over {
-        order.reverse(); // "over" composites back to front
+
+    /// Whether the pieces take the whole volume's brick ranges ([`Cut::ranges`]):
+    /// composite's occupancy widens each brick by its neighbours', across pieces too.
+    pub fn needs_ranges(&self) -> bool {
+        self.scene.mode == super::scene::Mode::Composite && self.scene.skips()
     }
-    for (n, &i) in order.iter().enumerate() {
-        let r = load(&mut slot, gpu, (volume, &pieces[i]), texels)?;
-        if n == 0 {
-            r.set_whole_ranges(whole.take());
-        }
-        // Where its samples and the reads around them lie: two steps and two voxels out.
-        let near = faces.around(&pieces[i], 2.0 * scene.step + 2.0);
-        let pixels = pixels_meeting(&frame, near, (width, height));
-        let pass = Some((n > 0, pixels));
-        let (image, stats) = r.render_carried(&scene, camera, (width, height), pass)?;
-        out = Some(match out {
-            Some((_, mut total)) => {
-                total.add_piece(&stats);
-                (image, total)
+
+    /// The brick ranges of the bricks the pieces `of` own (the others
+    /// [+max, −max]), a brick pass a piece; over every piece, the whole's.
+    pub fn ranges(
+        &self,
+        slot: &mut Option<Renderer>,
+        gpu: &Gpu,
+        of: &[usize],
+    ) -> Result<Vec<[f32; 2]>> {
+        let Faces { edges, grid, .. } = self.faces;
+        let mut all = vec![[f32::MAX, -f32::MAX]; grid.iter().product::<u32>() as usize];
+        for piece in of.iter().map(|&i| &self.pieces[i]) {
+            let own = load(slot, gpu, (self.volume, piece), self.texels)?.own_ranges(edges)?;
+            for (i, r) in own.into_iter().enumerate() {
+                if piece.owns(brick_at(i, grid)) {
+                    all[i] = r;
+                }
             }
-            None => (image, stats),
-        });
+        }
+        Ok(all)
     }
-    let (image, stats) =
-        out.ok_or_else(|| Error::Internal("a volume cut into no pieces".into()))?;
-    Ok((
-        image,
-        InPieces {
-            stats,
-            pieces: pieces.len(),
-        },
-    ))
+
+    /// The pieces `of` in the order every ray meets them: front to back, or
+    /// back to front for "over".
+    pub fn order(&self, of: &[usize]) -> Vec<usize> {
+        let bounds = self.faces.between(&self.pieces);
+        let mut order: Vec<usize> = front_to_back(&self.pieces, &self.frame, bounds)
+            .into_iter()
+            .filter(|i| of.contains(i))
+            .collect();
+        if self.scene.mode == super::scene::Mode::Composite
+            && self.scene.compositing == Compositing::Over
+        {
+            order.reverse();
+        }
+        order
+    }
+
+    /// Marches the pieces `order` (from [`Cut::order`]) one after another,
+    /// each pixel's state carried between them, with the whole volume's
+    /// brick ranges `whole` when [`Cut::needs_ranges`]; the frame and the
+    /// statistics summed over the pieces.
+    pub fn march(
+        &self,
+        slot: &mut Option<Renderer>,
+        gpu: &Gpu,
+        order: &[usize],
+        mut whole: Option<Vec<[f32; 2]>>,
+    ) -> Result<(Frame, FrameStats)> {
+        let (scene, size) = (&self.scene, self.size);
+        let mut out: Option<(Frame, FrameStats)> = None;
+        for (n, &i) in order.iter().enumerate() {
+            let r = load(slot, gpu, (self.volume, &self.pieces[i]), self.texels)?;
+            if n == 0 {
+                r.set_whole_ranges(whole.take());
+            }
+            // Where its samples and the reads around them lie: two steps and two voxels out.
+            let near = self.faces.around(&self.pieces[i], 2.0 * scene.step + 2.0);
+            let pass = Some((n > 0, pixels_meeting(&self.frame, near, size)));
+            let (image, stats) = r.render_carried(scene, self.camera, size, pass)?;
+            out = Some(match out {
+                Some((_, mut total)) => {
+                    total.add_piece(&stats);
+                    (image, total)
+                }
+                None => (image, stats),
+            });
+        }
+        out.ok_or_else(|| Error::Internal("a frame of no pieces".into()))
+    }
 }
 
 /// `piece` of `volume` in the renderer in `slot` (made for the first one).
@@ -202,26 +271,6 @@ fn beside_textures(scene: &Scene, (w, h): (u32, u32), grid: [u32; 3]) -> u64 {
     let table = 2 * u64::from(scene.tables.preint).pow(2) * 16;
     let bricks = grid.iter().map(|&g| u64::from(g)).product::<u64>() * 16;
     images + table + bricks + (1 << 20)
-}
-
-/// The whole volume's brick ranges, each piece's own from a brick pass.
-fn whole_ranges(
-    slot: &mut Option<Renderer>,
-    gpu: &Gpu,
-    (volume, pieces): (&Volume, &[Piece]),
-    texels: (TexelFormat, Normalization),
-    (edges, grid): ([u32; 3], [u32; 3]),
-) -> Result<Vec<[f32; 2]>> {
-    let mut all = vec![[f32::MAX, -f32::MAX]; grid.iter().product::<u32>() as usize];
-    for piece in pieces {
-        let own = load(slot, gpu, (volume, piece), texels)?.own_ranges(edges)?;
-        for (i, r) in own.into_iter().enumerate() {
-            if piece.owns(brick_at(i, grid)) {
-                all[i] = r;
-            }
-        }
-    }
-    Ok(all)
 }
 
 /// The world coordinates of the brick map's faces.

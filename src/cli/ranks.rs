@@ -1,0 +1,228 @@
+//! `mpirun -np R voxray render …` (the `mpi` feature): sort-last across
+//! ranks. Every rank reads the volume and cuts it the same way
+//! (render::bricked::Cut, more pieces than the device needs when R asks
+//! for them), marches its slab of pieces (sort_last::shares) on its own
+//! device, and the partial images meet by direct send: rank b composites
+//! band b of the image from every rank's partial (sort_last::composite),
+//! and rank 0 gathers the bands and writes the image.
+
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use mpi::collective::SystemOperation;
+use mpi::topology::SimpleCommunicator;
+use mpi::traits::*;
+use serde_json::json;
+
+use super::prepare::{prepare_in_pieces, Prepared};
+use super::{check_outputs, inputs, open_gpu, timeline, Given, RenderArgs};
+use crate::render::bricked::{sort_last, Cut};
+use crate::render::{Frame, Gpu, OutputKind};
+
+/// Whether an MPI launcher started this process beside other ranks.
+pub fn launched() -> bool {
+    ["OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_SIZE"]
+        .iter()
+        .filter_map(|v| std::env::var(v).ok())
+        .any(|n| n.parse::<u32>().is_ok_and(|n| n > 1))
+}
+
+/// Renders one frame across the ranks; rank 0 writes it. A rank that
+/// fails says so and aborts the job (the others would wait for it).
+pub fn render(args: &RenderArgs, given: &Given) -> Result<()> {
+    let Some(universe) = mpi::initialize() else {
+        bail!("MPI was started already");
+    };
+    let world = universe.world();
+    if let Err(e) = render_rank(args, given, &world) {
+        eprintln!("voxray: error: rank {}: {e:#}", world.rank());
+        world.abort(1);
+    }
+    Ok(())
+}
+
+fn render_rank(args: &RenderArgs, given: &Given, world: &SimpleCommunicator) -> Result<()> {
+    let (rank, ranks) = (world.rank() as usize, world.size() as usize);
+    if args.orbit.is_some() || args.cameras.is_some() || !args.more.is_empty() {
+        bail!("under mpirun, one frame of one volume a call (no --orbit, --cameras, more volumes) for now");
+    }
+    if args.scene.tolerance.is_some() {
+        bail!("under mpirun, --tolerance does not apply (it chooses on a whole volume)");
+    }
+    let mut time = timeline::Timeline::new();
+    let kind = OutputKind::of(&args.output)?;
+    let stats_file = args.stats.as_ref().and_then(|s| s.as_deref());
+    let outputs: Vec<&std::path::Path> = std::iter::once(args.output.as_path())
+        .chain(stats_file)
+        .collect();
+    check_outputs(&outputs, &inputs(&args.scene))?;
+    let gpu = open_gpu(&args.scene)?;
+    time.mark("device");
+    let p = prepare_in_pieces(&args.scene, given)?;
+    if let Some(what) = sort_last::refusal(&p.scene) {
+        bail!("ranks (mpirun) do not share {what} yet");
+    }
+    time.mark("scene");
+    let started = Instant::now();
+    let (cut, axis, shares) = share(&gpu, &p, args.device_memory.unwrap_or(u64::MAX), ranks)?;
+    let mine = &shares[rank];
+    let mut slot = None;
+    let whole = match cut.needs_ranges() {
+        true => Some(all_ranges(world, cut.ranges(&mut slot, &gpu, mine)?)),
+        false => None,
+    };
+    let (partial, stats) = cut.march(&mut slot, &gpu, &cut.order(mine), whole)?;
+    drop(slot);
+    let render_ms = ms(started);
+    let started = Instant::now();
+    let stop = p.scene.early_exit as f32;
+    let (image, sent) = direct_send(world, &partial, (&cut, axis, stop), p.scene.mode)?;
+    let composite_ms = ms(started);
+    time.mark("frame");
+    let log = gpu.message_log();
+    drop(cut);
+    drop(gpu);
+    Gpu::check_validation(&log)?;
+    let Some(image) = image else {
+        return Ok(()); // rank 0 writes
+    };
+    let background = args.scene.background.map(|c| c as f32);
+    let bytes = match kind {
+        OutputKind::Png => image.encode_png(background, &[("voxray", &p.resolved.to_string())])?,
+        _ => image.encode(kind, background)?,
+    };
+    time.mark("encode");
+    let report = |time: &timeline::Timeline| {
+        let mut value = serde_json::to_value(&stats)?;
+        value["read_ms"] = json!(p.read_ms);
+        value["pieces"] = json!(shares.iter().map(Vec::len).sum::<usize>());
+        value["ranks"] = json!({
+            "ranks": ranks,
+            "slab_axis": axis,
+            "pieces_per_rank": shares.iter().map(Vec::len).collect::<Vec<_>>(),
+            "render_ms_rank0": render_ms,
+            "composite_ms_rank0": composite_ms,
+            "bytes_sent_per_rank": sent,
+        });
+        value["resolved"] = p.resolved.clone();
+        value["process"] = time.to_json();
+        Ok(serde_json::to_string_pretty(&value)? + "\n")
+    };
+    super::write_outputs(args, &bytes, time, report)?;
+    tell(args, &p, ranks);
+    Ok(())
+}
+
+fn tell(args: &RenderArgs, p: &Prepared, ranks: usize) {
+    p.tell();
+    if !args.scene.quiet {
+        eprintln!(
+            "voxray: wrote {} ({}×{}, {}, across {ranks} ranks)",
+            args.output.display(),
+            p.size.0,
+            p.size.1,
+            p.scene.mode.name()
+        );
+    }
+}
+
+fn ms(since: Instant) -> f64 {
+    since.elapsed().as_secs_f64() * 1e3
+}
+
+/// The cut of `p`'s volume whose pieces give every one of `ranks` a slab:
+/// the pieces that fit `budget`, halved until an axis has a layer a rank.
+fn share<'a>(
+    gpu: &Gpu,
+    p: &'a Prepared,
+    budget: u64,
+    ranks: usize,
+) -> Result<(Cut<'a>, usize, Vec<Vec<usize>>)> {
+    let mut budget = budget.min(p.volume.voxels().saturating_mul(64));
+    loop {
+        let cut = Cut::new(
+            gpu,
+            (&p.volume, p.format),
+            budget,
+            (&p.scene, &p.camera),
+            p.size,
+        )
+        .with_context(|| format!("{}: cutting it for {ranks} ranks", p.label))?;
+        if let Some((axis, shares)) = sort_last::shares(&cut.pieces, ranks) {
+            return Ok((cut, axis, shares));
+        }
+        budget /= 2;
+    }
+}
+
+/// Every rank's brick ranges of its own bricks ([+max, −max] elsewhere)
+/// made the whole volume's: the least low and the greatest high of each.
+fn all_ranges(world: &SimpleCommunicator, own: Vec<[f32; 2]>) -> Vec<[f32; 2]> {
+    let lo: Vec<f32> = own.iter().map(|r| r[0]).collect();
+    let hi: Vec<f32> = own.iter().map(|r| r[1]).collect();
+    let (mut all_lo, mut all_hi) = (vec![0.0f32; lo.len()], vec![0.0f32; hi.len()]);
+    world.all_reduce_into(&lo[..], &mut all_lo[..], SystemOperation::min());
+    world.all_reduce_into(&hi[..], &mut all_hi[..], SystemOperation::max());
+    all_lo
+        .into_iter()
+        .zip(all_hi)
+        .map(|(l, h)| [l, h])
+        .collect()
+}
+
+/// Direct send: band b of the image (⌈H / R⌉ rows) goes from every rank to
+/// rank b, which composites it; rank 0 gathers the bands. Returns the
+/// image (rank 0) and the bytes this rank sent.
+fn direct_send(
+    world: &SimpleCommunicator,
+    partial: &Frame,
+    (cut, axis, stop): (&Cut, usize, f32),
+    mode: crate::render::Mode,
+) -> Result<(Option<Frame>, u64)> {
+    let (rank, ranks) = (world.rank() as usize, world.size() as usize);
+    let (w, h) = (partial.width as usize, partial.height as usize);
+    let band = h.div_ceil(ranks);
+    let block = band * w; // pixels a band holds, the last padded
+    let rows = |b: usize| (b * band).min(h)..((b + 1) * band).min(h);
+    let mut send = vec![[0.0f32; 4]; block * ranks];
+    for b in 0..ranks {
+        let r = rows(b);
+        let n = r.len() * w;
+        send[b * block..b * block + n]
+            .copy_from_slice(&partial.pixels[r.start * w..r.start * w + n]);
+    }
+    let mut recv = vec![[0.0f32; 4]; block * ranks];
+    let as_floats = |p: &[[f32; 4]]| bytemuck::cast_slice::<[f32; 4], f32>(p).to_vec();
+    let mut flat = vec![0.0f32; block * ranks * 4];
+    world.all_to_all_into(&as_floats(&send)[..], &mut flat[..]);
+    recv.copy_from_slice(bytemuck::cast_slice(&flat));
+    let mine = rows(rank);
+    let n = mine.len() * w;
+    let partials: Vec<&[[f32; 4]]> = (0..ranks)
+        .map(|s| &recv[s * block..s * block + n])
+        .collect();
+    let range = mine.start as u32..mine.end as u32;
+    let geometry = (&cut.frame, w as u32, h as u32);
+    let mut done = sort_last::composite(mode, &partials, geometry, (range, axis, stop))?;
+    done.resize(block, [0.0; 4]);
+    let root = world.process_at_rank(0);
+    let band_bytes = (block * 16) as u64;
+    let sent = band_bytes * (ranks as u64 - 1) + if rank == 0 { 0 } else { band_bytes };
+    if rank != 0 {
+        root.gather_into(&as_floats(&done)[..]);
+        return Ok((None, sent));
+    }
+    let mut all = vec![0.0f32; block * ranks * 4];
+    root.gather_into_root(&as_floats(&done)[..], &mut all[..]);
+    all.truncate(w * h * 4);
+    let pixels = bytemuck::cast_slice::<f32, [f32; 4]>(&all).to_vec();
+    let (width, height) = (partial.width, partial.height);
+    Ok((
+        Some(Frame {
+            width,
+            height,
+            pixels,
+        }),
+        sent,
+    ))
+}

@@ -1,0 +1,115 @@
+//! `mpirun -np R voxray render …` (the `mpi` feature; `make test-mpi`):
+//! sort-last across 2 and 4 ranks on this machine (loopback,
+//! oversubscribed) gives the one-process image to 1e-6 per channel: the
+//! ranks' partial colours meet by "under" (associative: only float
+//! rounding differs), a first hit is the nearest rank's. With early
+//! termination off (`--early-exit 1`); with it, a rank behind cannot know
+//! where the rays in front stopped, so the image may differ by up to
+//! 1 − early exit (0.01 by default), also checked.
+#![cfg(feature = "mpi")]
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn exr(path: &Path) -> Vec<[f32; 4]> {
+    let image = image::open(path).unwrap().into_rgba32f();
+    image.pixels().map(|p| p.0).collect()
+}
+
+/// Renders `args` with `ranks` processes (1: no mpirun) to an EXR.
+fn render(ranks: usize, name: &str, args: &[&str]) -> (PathBuf, String) {
+    let out = common::scratch_in("mpi", &format!("{name}-{ranks}.exr"));
+    let bin = env!("CARGO_BIN_EXE_voxray");
+    let mut command = match ranks {
+        1 => Command::new(bin),
+        n => {
+            let mut c = Command::new("mpirun");
+            c.args([
+                "--allow-run-as-root",
+                "--oversubscribe",
+                "-np",
+                &n.to_string(),
+                bin,
+            ]);
+            c
+        }
+    };
+    let run = command
+        .arg("render")
+        .args(args)
+        .args(["--size", "48x40", "-o", out.to_str().unwrap(), "--stats"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&run.stderr).into_owned();
+    assert!(run.status.success(), "{ranks} ranks, {args:?}: {err}");
+    (out, String::from_utf8_lossy(&run.stdout).into_owned())
+}
+
+fn worst(a: &[[f32; 4]], b: &[[f32; 4]]) -> f32 {
+    a.iter()
+        .zip(b)
+        .flat_map(|(p, q)| (0..4).map(move |c| (p[c] - q[c]).abs()))
+        .fold(0.0, f32::max)
+}
+
+#[test]
+fn ranks_make_the_one_process_image() {
+    // Bricks of 4: pieces small enough for a layer a rank along 48 voxels.
+    let head = ["--phantom-size", "48", "--brick", "4"];
+    let exact = [&head[..], &["--early-exit", "1"]].concat();
+    let scenes: [(&str, Vec<&str>); 4] = [
+        ("preint", exact.clone()),
+        ("post", [&exact[..], &["--classification", "post"]].concat()),
+        ("iso", [&head[..], &["--mode", "iso"]].concat()),
+        ("distance", [&head[..], &["--mode", "distance"]].concat()),
+    ];
+    for (name, args) in &scenes {
+        let (one, _) = render(1, name, args);
+        let one = exr(&one);
+        assert!(
+            one.iter().any(|p| p[3] > 0.0),
+            "{name}: a blank image proves nothing"
+        );
+        for ranks in [2, 4] {
+            let (many, stats) = render(ranks, name, args);
+            let stats: serde_json::Value = serde_json::from_str(&stats).unwrap();
+            assert_eq!(
+                stats["ranks"]["ranks"].as_u64(),
+                Some(ranks as u64),
+                "{stats}"
+            );
+            let err = worst(&one, &exr(&many));
+            assert!(err <= 1e-6, "{name}, {ranks} ranks: {err:e}");
+        }
+    }
+    // With early termination (0.99): within 1 − 0.99 of the one process.
+    let args = [
+        "--phantom-size",
+        "48",
+        "--brick",
+        "4",
+        "--classification",
+        "post",
+    ];
+    let one = exr(&render(1, "early", &args).0);
+    let err = worst(&one, &exr(&render(4, "early", &args).0));
+    assert!(err <= 0.01 + 1e-6, "early exit: {err:e}");
+}
+
+#[test]
+fn ranks_refuse_what_they_do_not_share_yet() {
+    let out = common::scratch_in("mpi", "refused.png");
+    let run = Command::new("mpirun")
+        .args(["--allow-run-as-root", "--oversubscribe", "-np", "2"])
+        .arg(env!("CARGO_BIN_EXE_voxray"))
+        .args(["render", "--phantom-size", "24", "--mode", "mip", "-o"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(!run.status.success(), "{err}");
+    assert!(err.contains("do not share MIP"), "{err}");
+    assert!(!out.exists());
+}
