@@ -63,7 +63,8 @@ layout(set = 0, binding = 10) readonly buffer Voxels { uint voxel_words[]; };
 layout(set = 0, binding = 11) uniform sampler2DArray u_table;
 // BRICKED: each pixel's state after the pieces before this one, zeros
 // before any (composite: the colour so far; MIP, MinIP, mean: the running
-// max, min or sum, and 1; distance, iso: the pixel, alpha 1 once hit);
+// max, min or sum, 1, and the ray's sample count; distance, iso: the pixel,
+// alpha 1 once hit);
 // else u_out again, never read.
 layout(set = 0, binding = 12, rgba32f) uniform image2D u_carry;
 
@@ -205,7 +206,7 @@ void main() {
             r = march_reduce(start, dt, n, carry && carried.y != 0.0 ? carried.x : r, taken);
             // The table maps the result once: the mean's sum over every sample.
             result = vec4(tf_exact(MODE == MODE_AVERAGE ? r / float(n) : r).rgb, 1.0);
-            state = vec4(r, 1.0, 0.0, 0.0);
+            state = vec4(r, 1.0, float(n), 0.0);
         } else if (!BRICKED || carried.a == 0.0) {
             // (A piece before this one holds the hit: it stays.)
             float t = first_hit(origin, dir, start, dt, n, P.surface.x, taken);
@@ -217,7 +218,8 @@ void main() {
             result = carried;
         }
     }
-    imageStore(u_out, ivec2(px), result);
+    // BRICKED: ranks meet by their states (bricked::sort_last).
+    imageStore(u_out, ivec2(px), BRICKED && P.piece_lo.w != 0u ? state : result);
     if (BRICKED) {
         imageStore(u_carry, ivec2(px), state);
     }

@@ -2,7 +2,8 @@
 //! sort-last across 2 and 4 ranks on this machine (loopback,
 //! oversubscribed) gives the one-process image to 1e-6 per channel: the
 //! ranks' partial colours meet by "under" (associative: only float
-//! rounding differs), a first hit is the nearest rank's. With early
+//! rounding differs), a first hit is the nearest rank's, MIP, MinIP and
+//! average meet by their running max, min and sum. With early
 //! termination off (`--early-exit 1`); with it, a rank behind cannot know
 //! where the rays in front stopped, so the image may differ by up to
 //! 1 − early exit (0.01 by default), also checked.
@@ -59,11 +60,15 @@ fn ranks_make_the_one_process_image() {
     // Bricks of 4: pieces small enough for a layer a rank along 48 voxels.
     let head = ["--phantom-size", "48", "--brick", "4"];
     let exact = [&head[..], &["--early-exit", "1"]].concat();
-    let scenes: [(&str, Vec<&str>); 4] = [
+    let scenes: [(&str, Vec<&str>); 8] = [
         ("preint", exact.clone()),
         ("post", [&exact[..], &["--classification", "post"]].concat()),
+        ("over", [&head[..], &["--compositing", "over"]].concat()),
         ("iso", [&head[..], &["--mode", "iso"]].concat()),
         ("distance", [&head[..], &["--mode", "distance"]].concat()),
+        ("mip", [&head[..], &["--mode", "mip"]].concat()),
+        ("minip", [&head[..], &["--mode", "minip"]].concat()),
+        ("average", [&head[..], &["--mode", "average"]].concat()),
     ];
     for (name, args) in &scenes {
         let (one, _) = render(1, name, args);
@@ -98,18 +103,20 @@ fn ranks_make_the_one_process_image() {
     assert!(err <= 0.01 + 1e-6, "early exit: {err:e}");
 }
 
+/// What ranks cannot share is refused on every rank before any work, in
+/// one line, and the job ends (no rank waits for the others).
 #[test]
 fn ranks_refuse_what_they_do_not_share_yet() {
     let out = common::scratch_in("mpi", "refused.png");
     let run = Command::new("mpirun")
         .args(["--allow-run-as-root", "--oversubscribe", "-np", "2"])
         .arg(env!("CARGO_BIN_EXE_voxray"))
-        .args(["render", "--phantom-size", "24", "--mode", "mip", "-o"])
+        .args(["render", "--phantom-size", "24", "--orbit", "3", "-o"])
         .arg(&out)
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&run.stderr);
     assert!(!run.status.success(), "{err}");
-    assert!(err.contains("do not share MIP"), "{err}");
+    assert!(err.contains("one frame of one volume a call"), "{err}");
     assert!(!out.exists());
 }

@@ -32,7 +32,7 @@ layout(std140, set = 0, binding = 5) uniform Params {
     vec4 piece_scale;
     vec4 piece_offset;
     vec4 piece_inverse;
-    uvec4 piece_lo;    // xyz: the piece's first brick-map brick
+    uvec4 piece_lo;    // xyz: the piece's first brick-map brick; w: 1 when u_out takes the state
     uvec4 piece_hi;    // xyz: one past its last
     uvec4 piece_pixels; // xy: the first pixel of the piece's dispatch (the rays that can meet it)
 } P;

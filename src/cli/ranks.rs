@@ -59,12 +59,10 @@ fn render_rank(args: &RenderArgs, given: &Given, world: &SimpleCommunicator) -> 
     let gpu = open_gpu(&args.scene)?;
     time.mark("device");
     let p = prepare_in_pieces(&args.scene, given)?;
-    if let Some(what) = sort_last::refusal(&p.scene) {
-        bail!("ranks (mpirun) do not share {what} yet");
-    }
     time.mark("scene");
     let started = Instant::now();
-    let (cut, axis, shares) = share(&gpu, &p, args.device_memory.unwrap_or(u64::MAX), ranks)?;
+    let (mut cut, axis, shares) = share(&gpu, &p, args.device_memory.unwrap_or(u64::MAX), ranks)?;
+    cut.states = true;
     let mine = &shares[rank];
     let mut slot = None;
     let whole = match cut.needs_ranges() {
@@ -75,8 +73,7 @@ fn render_rank(args: &RenderArgs, given: &Given, world: &SimpleCommunicator) -> 
     drop(slot);
     let render_ms = ms(started);
     let started = Instant::now();
-    let stop = p.scene.early_exit as f32;
-    let (image, sent) = direct_send(world, &partial, (&cut, axis, stop), p.scene.mode)?;
+    let (image, sent) = direct_send(world, &partial, (&cut, &cut.meet(axis)))?;
     let composite_ms = ms(started);
     time.mark("frame");
     let log = gpu.message_log();
@@ -176,8 +173,7 @@ fn all_ranges(world: &SimpleCommunicator, own: Vec<[f32; 2]>) -> Vec<[f32; 2]> {
 fn direct_send(
     world: &SimpleCommunicator,
     partial: &Frame,
-    (cut, axis, stop): (&Cut, usize, f32),
-    mode: crate::render::Mode,
+    (cut, meet): (&Cut, &sort_last::Meet),
 ) -> Result<(Option<Frame>, u64)> {
     let (rank, ranks) = (world.rank() as usize, world.size() as usize);
     let (w, h) = (partial.width as usize, partial.height as usize);
@@ -203,7 +199,7 @@ fn direct_send(
         .collect();
     let range = mine.start as u32..mine.end as u32;
     let geometry = (&cut.frame, w as u32, h as u32);
-    let mut done = sort_last::composite(mode, &partials, geometry, (range, axis, stop))?;
+    let mut done = sort_last::composite(meet, &partials, geometry, range)?;
     done.resize(block, [0.0; 4]);
     let root = world.process_at_rank(0);
     let band_bytes = (block * 16) as u64;

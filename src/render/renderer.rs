@@ -152,15 +152,14 @@ impl Renderer {
         self.render_carried(scene, camera, (width, height), None)
     }
 
-    /// `render`; for a piece, `pass`: whether the pieces before it left
-    /// each pixel's state in the carry image, and which pixels to march
-    /// (render::bricked).
+    /// `render`; for a piece, `pass`: how to march it (render::bricked;
+    /// None: from zeros, every pixel, the image itself).
     pub(crate) fn render_carried(
         &mut self,
         scene: &Scene,
         camera: &Camera,
         (width, height): (u32, u32),
-        pass: Option<(bool, [u32; 4])>,
+        pass: Option<PiecePass>,
     ) -> Result<(Frame, FrameStats)> {
         let wall = Instant::now();
         scene.validate()?;
@@ -173,12 +172,12 @@ impl Renderer {
             (width, height),
         );
         params.piece = self.piece.map(|piece| {
-            let (carried, pixels) = pass.unwrap_or((false, [0, 0, width, height]));
-            PiecePass {
+            pass.unwrap_or(PiecePass {
                 piece,
-                carried,
-                pixels,
-            }
+                carried: false,
+                pixels: [0, 0, width, height],
+                states: false,
+            })
         });
         let tables = Tables::bake(scene);
         let plan = self.prepare(scene, &params, &tables);

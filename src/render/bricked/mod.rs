@@ -69,6 +69,8 @@ pub struct Cut<'a> {
     faces: Faces<'a>,
     pub pieces: Vec<Piece>,
     pub frame: RayFrame,
+    /// Whether [`Cut::march`]'s image holds each pixel's state ([`PiecePass`]).
+    pub states: bool,
 }
 
 impl<'a> Cut<'a> {
@@ -106,7 +108,19 @@ impl<'a> Cut<'a> {
             scene,
             size,
             pieces,
+            states: false,
         })
+    }
+
+    /// How partial images of this cut meet across ranks whose slabs lie
+    /// along `axis` (sort_last).
+    pub fn meet(&self, axis: usize) -> sort_last::Meet {
+        sort_last::Meet {
+            mode: self.scene.mode,
+            axis,
+            stop: self.scene.early_exit as f32,
+            finish: sort_last::Finish::of(&self.scene, &self.texels.1),
+        }
     }
 
     /// Whether the pieces take the whole volume's brick ranges ([`Cut::ranges`]):
@@ -172,7 +186,12 @@ impl<'a> Cut<'a> {
             }
             // Where its samples and the reads around them lie: two steps and two voxels out.
             let near = self.faces.around(&self.pieces[i], 2.0 * scene.step + 2.0);
-            let pass = Some((n > 0, pixels_meeting(&self.frame, near, size)));
+            let pass = Some(PiecePass {
+                piece: self.pieces[i],
+                carried: n > 0,
+                pixels: pixels_meeting(&self.frame, near, size),
+                states: self.states,
+            });
             let (image, stats) = r.render_carried(scene, self.camera, size, pass)?;
             out = Some(match out {
                 Some((_, mut total)) => {

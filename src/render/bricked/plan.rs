@@ -54,13 +54,16 @@ pub fn brick_at(i: usize, grid: [u32; 3]) -> [u32; 3] {
 }
 
 /// A piece as one frame marches it: whether the pieces before it left
-/// each pixel's state in the carry image, and the pixels whose rays can
-/// meet it (x, y, width, height).
+/// each pixel's state in the carry image, the pixels whose rays can meet
+/// it (x, y, width, height), and whether the image holds each pixel's
+/// state rather than its colour (MIP, MinIP, average: the running value, 1,
+/// the ray's sample count; for ranks to meet: sort_last).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct PiecePass {
     pub piece: Piece,
     pub carried: bool,
     pub pixels: [u32; 4],
+    pub states: bool,
 }
 
 /// The pixels of a `width` × `height` image whose rays (`frame`) can meet

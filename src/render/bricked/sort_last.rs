@@ -7,11 +7,16 @@
 //! whole ray's, and the slabs lie along the ray in the order of its
 //! direction along the slab axis. So composite's premultiplied colours
 //! meet by "under" (front to back: associative, the same image to float
-//! rounding), and a first hit (distance, iso) is the nearest slab's.
+//! rounding; back-to-front "over" makes the same premultiplied colour of
+//! a slab), a first hit (distance, iso) is the nearest slab's, and MIP,
+//! MinIP and average meet by their running max, min or sum.
 
 use crate::error::{Error, Result};
 use crate::render::camera::RayFrame;
-use crate::render::scene::{Compositing, Mode, Scene};
+use crate::render::passes::march::tf_map;
+use crate::render::passes::Tables;
+use crate::render::scene::{Mode, Scene};
+use crate::render::texels::Normalization;
 
 use super::Piece;
 
@@ -34,27 +39,55 @@ pub fn shares(pieces: &[Piece], ranks: usize) -> Option<(usize, Vec<Vec<usize>>)
     Some((axis, out))
 }
 
-/// Whether ranks can share out `scene`'s frames, with the reason when not.
-pub fn refusal(scene: &Scene) -> Option<&'static str> {
-    match scene.mode {
-        Mode::Mip | Mode::Minip | Mode::Average => {
-            Some("MIP, MinIP and average (their partial maxima, minima and sums are not yet sent)")
+/// How partial images meet: the mode, the slab axis, composite's early exit
+/// (`stop`), and for MIP, MinIP and average the step from a ray's state to
+/// its pixel.
+pub struct Meet {
+    pub mode: Mode,
+    pub axis: usize,
+    pub stop: f32,
+    pub finish: Finish,
+}
+
+/// A reduce mode's pixel from its value q (the max, the min, the mean):
+/// march.comp's `tf_exact`, the baked table's colour at q, opaque, in f32
+/// as the shader computes it.
+pub struct Finish {
+    table: Vec<[f32; 4]>,
+    map: [f32; 2],
+}
+
+impl Finish {
+    pub fn of(scene: &Scene, norm: &Normalization) -> Finish {
+        let table = Tables::bake(scene).table;
+        let map = tf_map(scene, norm);
+        Finish {
+            table: table.iter().map(|c| c.map(|v| v as f32)).collect(),
+            map: [map[0] as f32, map[1] as f32],
         }
-        Mode::Composite if scene.compositing == Compositing::Over => Some("--compositing over"),
-        _ => None,
+    }
+
+    fn colour(&self, q: f32) -> [f32; 4] {
+        let last = self.table.len().max(2) - 1;
+        let x = (q * self.map[0] + self.map[1]).clamp(0.0, 1.0) * last as f32;
+        let i = (x as usize).min(last - 1);
+        let (a, b, f) = (self.table[i], self.table[i + 1], x - i as f32);
+        let c = |j: usize| a[j] * (1.0 - f) + b[j] * f;
+        [c(0), c(1), c(2), 1.0]
     }
 }
 
 /// Rows `rows` of the image composited from `partials` (rank r's rows
-/// `rows` of its partial image, slab r along `axis`, `width` pixels a
+/// `rows` of its partial image, slab r along the axis, `width` pixels a
 /// row): per pixel in the order its ray (`frame`, of a `width` × `height`
 /// image) crosses the slabs. Composite stops adding where the colour is
-/// opaque to `stop` (the scene's early exit), as a single ray would.
+/// opaque to the early exit, as a single ray would; MIP, MinIP and average
+/// meet by their states (value, 1, samples: march.comp) and then finish.
 pub fn composite(
-    mode: Mode,
+    meet: &Meet,
     partials: &[&[[f32; 4]]],
     (frame, width, height): (&RayFrame, u32, u32),
-    (rows, axis, stop): (std::ops::Range<u32>, usize, f32),
+    rows: std::ops::Range<u32>,
 ) -> Result<Vec<[f32; 4]>> {
     let pixels = (rows.end - rows.start) as usize * width as usize;
     if partials.iter().any(|p| p.len() != pixels) {
@@ -65,24 +98,41 @@ pub fn composite(
         for x in 0..width {
             let i = out.len();
             let (_, dir) = frame.ray(x, y, width, height);
-            let forward = dir[axis] >= 0.0;
-            let slab = |k: usize| partials[if forward { k } else { partials.len() - 1 - k }][i];
-            let mut acc = [0.0f32; 4];
-            for k in 0..partials.len() {
-                let c = slab(k);
-                match mode {
-                    Mode::Composite if acc[3] < stop => {
-                        let t = 1.0 - acc[3];
-                        acc = [0, 1, 2, 3].map(|j| acc[j] + t * c[j]);
-                    }
-                    Mode::Distance | Mode::Iso if acc[3] == 0.0 => acc = c,
-                    _ => {}
-                }
-            }
-            out.push(acc);
+            let forward = dir[meet.axis] >= 0.0;
+            let n = partials.len();
+            let slab = |k: usize| partials[if forward { k } else { n - 1 - k }][i];
+            out.push(meet.pixel((0..n).map(slab)));
         }
     }
     Ok(out)
+}
+
+impl Meet {
+    /// One pixel from its partials in ray order.
+    fn pixel(&self, slabs: impl Iterator<Item = [f32; 4]>) -> [f32; 4] {
+        let mut acc = [0.0f32; 4];
+        for c in slabs {
+            acc = match self.mode {
+                Mode::Composite if acc[3] < self.stop => {
+                    let t = 1.0 - acc[3];
+                    [0, 1, 2, 3].map(|j| acc[j] + t * c[j])
+                }
+                Mode::Distance | Mode::Iso if acc[3] == 0.0 => c,
+                // A state without a running value (y = 0) took no step.
+                Mode::Mip | Mode::Minip | Mode::Average if c[1] != 0.0 && acc[1] == 0.0 => c,
+                Mode::Mip if c[1] != 0.0 => [acc[0].max(c[0]), 1.0, c[2], 0.0],
+                Mode::Minip if c[1] != 0.0 => [acc[0].min(c[0]), 1.0, c[2], 0.0],
+                Mode::Average if c[1] != 0.0 => [acc[0] + c[0], 1.0, c[2], 0.0],
+                _ => acc,
+            };
+        }
+        match self.mode {
+            Mode::Mip | Mode::Minip | Mode::Average if acc[1] == 0.0 => [0.0; 4],
+            Mode::Mip | Mode::Minip => self.finish.colour(acc[0]),
+            Mode::Average => self.finish.colour(acc[0] / acc[2]),
+            _ => acc,
+        }
+    }
 }
 
 #[cfg(test)]
@@ -119,7 +169,8 @@ mod tests {
     /// Front to back by "under", in the order the ray crosses the slabs:
     /// a half-opaque red slab in front of a blue one gives red + ½ blue,
     /// and the other way round for a ray going the other way; a first hit
-    /// is the nearer slab's.
+    /// is the nearer slab's; MIP the larger running value, the mean the
+    /// sum over the ray's samples, a slab that took no step (y = 0) nothing.
     #[test]
     fn partials_meet_in_each_rays_order() {
         let frame = crate::render::Camera {
@@ -131,21 +182,40 @@ mod tests {
         let axis = (0..3)
             .max_by(|&a, &b| dir[a].abs().total_cmp(&dir[b].abs()))
             .unwrap();
+        let in_order = |a: [f32; 4], b: [f32; 4]| if dir[axis] >= 0.0 { [a, b] } else { [b, a] };
+        // A grey ramp: the colour is the value.
+        let finish = Finish {
+            table: vec![[0.0, 0.0, 0.0, 1.0], [1.0, 1.0, 1.0, 1.0]],
+            map: [1.0, 0.0],
+        };
+        let meet = |mode: Mode, stop: f32, [a, b]: [[f32; 4]; 2]| {
+            let (table, map) = (finish.table.clone(), finish.map);
+            let finish = Finish { table, map };
+            let how = Meet {
+                mode,
+                axis,
+                stop,
+                finish,
+            };
+            let parts: [&[[f32; 4]]; 2] = [&[a], &[b]];
+            composite(&how, &parts, (&frame, 1, 1), 0..1).unwrap()[0]
+        };
         let red = [0.5, 0.0, 0.0, 0.5];
         let blue = [0.0, 0.0, 1.0, 1.0];
-        let (first, second) = if dir[axis] >= 0.0 {
-            (red, blue)
-        } else {
-            (blue, red)
-        };
-        let parts: [&[[f32; 4]]; 2] = [&[first], &[second]];
-        let geometry = (&frame, 1, 1);
-        let out = composite(Mode::Composite, &parts, geometry, (0..1, axis, 1.0)).unwrap();
-        assert_eq!(out, vec![[0.5, 0.0, 0.5, 1.0]]);
-        let hit = composite(Mode::Iso, &parts, geometry, (0..1, axis, 1.0)).unwrap();
-        assert_eq!(hit, vec![red]);
+        let both = in_order(red, blue);
+        assert_eq!(meet(Mode::Composite, 1.0, both), [0.5, 0.0, 0.5, 1.0]);
+        assert_eq!(meet(Mode::Iso, 1.0, both), red);
         // Opaque to the early exit after the red slab: nothing more is added.
-        let stopped = composite(Mode::Composite, &parts, geometry, (0..1, axis, 0.5)).unwrap();
-        assert_eq!(stopped, vec![red]);
+        assert_eq!(meet(Mode::Composite, 0.5, both), red);
+        // States (value, 1, samples): 0.25 and 0.5 over 4 samples.
+        let states = in_order([0.25, 1.0, 4.0, 0.0], [0.5, 1.0, 4.0, 0.0]);
+        assert_eq!(meet(Mode::Mip, 1.0, states), [0.5, 0.5, 0.5, 1.0]);
+        assert_eq!(meet(Mode::Minip, 1.0, states), [0.25, 0.25, 0.25, 1.0]);
+        assert_eq!(
+            meet(Mode::Average, 1.0, states),
+            [0.1875, 0.1875, 0.1875, 1.0]
+        );
+        let none = in_order([0.0; 4], [0.0; 4]);
+        assert_eq!(meet(Mode::Mip, 1.0, none), [0.0; 4]);
     }
 }

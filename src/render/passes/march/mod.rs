@@ -292,7 +292,13 @@ impl MarchParams {
                 super::vec4([0, 1, 2].map(inverse), 0.0)
             }),
             piece_lo: piece.map_or([0; 4], |p| {
-                [p.bricks[0][0], p.bricks[1][0], p.bricks[2][0], 0]
+                let states = self.piece.is_some_and(|q| q.states);
+                [
+                    p.bricks[0][0],
+                    p.bricks[1][0],
+                    p.bricks[2][0],
+                    states.into(),
+                ]
             }),
             piece_hi: piece.map_or([0; 4], |p| {
                 [p.bricks[0][1], p.bricks[1][1], p.bricks[2][1], 0]
