@@ -56,7 +56,11 @@ fn render_rank(args: &RenderArgs, given: &Given, world: &SimpleCommunicator) -> 
         .chain(stats_file)
         .collect();
     check_outputs(&outputs, &inputs(&args.scene))?;
-    let gpu = open_gpu(&args.scene)?;
+    let scene = super::SceneArgs {
+        device: device_of(args),
+        ..args.scene.clone()
+    };
+    let gpu = open_gpu(&scene)?;
     time.mark("device");
     let p = prepare_in_pieces(&args.scene, given)?;
     time.mark("scene");
@@ -121,6 +125,24 @@ fn tell(args: &RenderArgs, p: &Prepared, ranks: usize) {
             p.scene.mode.name()
         );
     }
+}
+
+/// This rank's device: `--device` when given, else with several GPUs on
+/// the node, the local rank's among them, round robin (None: the default).
+fn device_of(args: &RenderArgs) -> Option<String> {
+    if args.scene.device.is_some() {
+        return args.scene.device.clone();
+    }
+    let local = ["OMPI_COMM_WORLD_LOCAL_RANK", "SLURM_LOCALID", "MPI_LOCALRANKID"]
+        .iter()
+        .find_map(|v| std::env::var(v).ok()?.parse::<usize>().ok())?;
+    let gpus: Vec<usize> = Gpu::devices()
+        .ok()?
+        .into_iter()
+        .filter(|d| d.kind.contains("GPU"))
+        .map(|d| d.index)
+        .collect();
+    (gpus.len() > 1).then(|| gpus[local % gpus.len()].to_string())
 }
 
 fn ms(since: Instant) -> f64 {
