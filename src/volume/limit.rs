@@ -144,6 +144,21 @@ mod tests {
             !plain.contains("downsampled") && plain.contains("--downsample 2 would fit"),
             "{plain}"
         );
+        // Sides within the device, the count over it: the count is named.
+        assert!(
+            plain.contains("64 voxels, the device holds at most 10 of 4 bytes")
+                && !plain.contains("maxImageDimension3D"),
+            "{plain}"
+        );
+        let narrow = said(SizeLimit {
+            device_side: 3,
+            device_voxels: 1000,
+            ..limit
+        });
+        assert!(
+            narrow.contains("its longest side, 4, is over maxImageDimension3D 3"),
+            "{narrow}"
+        );
         let halved = said(SizeLimit {
             downsample: 2,
             device_voxels: 7,
