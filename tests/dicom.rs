@@ -292,7 +292,10 @@ fn missing_spacing_is_a_warning_naming_the_value() {
 #[test]
 fn a_series_without_any_pixel_spacing_is_one_series() {
     let slice = |z: f64| Dicom::slice(z, "1.2.3").remove(tags::PIXEL_SPACING);
-    let dir = folder("nospacing-series", &[("1.dcm", slice(0.0)), ("2.dcm", slice(2.0))]);
+    let dir = folder(
+        "nospacing-series",
+        &[("1.dcm", slice(0.0)), ("2.dcm", slice(2.0))],
+    );
     let v = read(&dir).unwrap();
     assert_eq!(v.dims[2], 2);
     assert_eq!(v.spacing, [1.0, 1.0, 2.0]);

@@ -133,9 +133,13 @@ fn device_of(args: &RenderArgs) -> Option<String> {
     if args.scene.device.is_some() {
         return args.scene.device.clone();
     }
-    let local = ["OMPI_COMM_WORLD_LOCAL_RANK", "SLURM_LOCALID", "MPI_LOCALRANKID"]
-        .iter()
-        .find_map(|v| std::env::var(v).ok()?.parse::<usize>().ok())?;
+    let local = [
+        "OMPI_COMM_WORLD_LOCAL_RANK",
+        "SLURM_LOCALID",
+        "MPI_LOCALRANKID",
+    ]
+    .iter()
+    .find_map(|v| std::env::var(v).ok()?.parse::<usize>().ok())?;
     let gpus: Vec<usize> = Gpu::devices()
         .ok()?
         .into_iter()
