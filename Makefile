@@ -43,18 +43,20 @@ run: build
 
 test: setup-test
 	env $(PIN_LAVAPIPE) $(CARGO) test --release
-	$(MAKE) test-mpi
 	$(MAKE) python-test
+	$(MAKE) test-mpi
 
 # Sort-last across MPI ranks (the `mpi` feature): Open MPI, and libclang for
 # the mpi crate's bindings; tests/mpi.rs runs `mpirun -np 2` and `-np 4` here.
+# Last in `make test`: its build (the same target folder) links MPI into
+# target/release/voxray.
 MPI_PACKAGES := openmpi-bin libopenmpi-dev libclang-dev
-setup-mpi: setup-test
+setup-mpi:
 	@missing=""; \
 	for p in $(MPI_PACKAGES); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
 	if [ -n "$$missing" ]; then $(call apt_install,$$missing); fi
 
-test-mpi: setup-mpi
+test-mpi: setup-test setup-mpi
 	env $(PIN_LAVAPIPE) $(CARGO) test --release --features mpi --test mpi
 
 # The Python package, installed as a user would (`pip install ./python`,

@@ -6,7 +6,7 @@
 //! average meet by their running max, min and sum. With early
 //! termination off (`--early-exit 1`); with it, a rank behind cannot know
 //! where the rays in front stopped, so the image may differ by up to
-//! 1 − early exit (0.01 by default), also checked.
+//! 1 − early exit (0.001 by default), also checked.
 #![cfg(feature = "mpi")]
 
 mod common;
@@ -89,18 +89,52 @@ fn ranks_make_the_one_process_image() {
             assert!(err <= 1e-6, "{name}, {ranks} ranks: {err:e}");
         }
     }
-    // With early termination (0.99): within 1 − 0.99 of the one process.
+    // With early termination at 0.5 (a bound the head reaches): within
+    // 1 − 0.5 of the one process, and not equal to it (the test can fail).
+    let early = [
+        &head[..],
+        &["--classification", "post", "--early-exit", "0.5"],
+    ]
+    .concat();
+    let one = exr(&render(1, "early", &early).0);
+    let err = worst(&one, &exr(&render(4, "early", &early).0));
+    assert!(err > 1e-6 && err <= 0.5 + 1e-6, "early exit: {err:e}");
+    // Back to front has no early termination: an early exit changes nothing.
+    let over = [&head[..], &["--compositing", "over", "--early-exit", "0.3"]].concat();
+    let one = exr(&render(1, "over-early", &over).0);
+    let err = worst(&one, &exr(&render(2, "over-early", &over).0));
+    assert!(err <= 1e-6, "over: {err:e}");
+}
+
+/// An eye inside the volume looking along y with a wide view: rays cross
+/// the slabs (along x, the first of equal axes) both ways.
+#[test]
+fn rays_both_ways_across_the_slabs() {
     let args = [
         "--phantom-size",
         "48",
         "--brick",
         "4",
-        "--classification",
-        "post",
+        "--early-exit",
+        "1",
+        "--camera-position",
+        "20,4,24",
+        "--focal-point",
+        "20,44,24",
+        "--fov",
+        "90",
     ];
-    let one = exr(&render(1, "early", &args).0);
-    let err = worst(&one, &exr(&render(4, "early", &args).0));
-    assert!(err <= 0.01 + 1e-6, "early exit: {err:e}");
+    let (one, _) = render(1, "inside", &args);
+    let one = exr(&one);
+    assert!(
+        one.iter().any(|p| p[3] > 0.0),
+        "a blank image proves nothing"
+    );
+    let (many, stats) = render(2, "inside", &args);
+    let stats: serde_json::Value = serde_json::from_str(&stats).unwrap();
+    assert_eq!(stats["ranks"]["slab_axis"].as_u64(), Some(0), "{stats}");
+    let err = worst(&one, &exr(&many));
+    assert!(err <= 1e-6, "inside: {err:e}");
 }
 
 /// What ranks cannot share is refused on every rank before any work, in

@@ -155,8 +155,8 @@ pub fn check_outputs(outputs: &[&Path], inputs: &[PathBuf]) -> Result<()> {
 
 fn render(args: &RenderArgs, given: &Given) -> Result<()> {
     #[cfg(feature = "mpi")]
-    if ranks::launched() {
-        return ranks::render(args, given);
+    if ranks::hinted() && ranks::render(args, given)? {
+        return Ok(());
     }
     let views = cameras::views(args)?;
     let stem = |p: &Path| p.to_string_lossy().contains("{stem}");

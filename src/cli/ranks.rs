@@ -19,26 +19,37 @@ use super::{check_outputs, inputs, open_gpu, timeline, Given, RenderArgs};
 use crate::render::bricked::{sort_last, Cut};
 use crate::render::{Frame, Gpu, OutputKind};
 
-/// Whether an MPI launcher started this process beside other ranks.
-pub fn launched() -> bool {
-    ["OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_SIZE"]
+/// Whether an MPI launcher may have started this process (a rank's
+/// variables; `VOXRAY_MPI=0` says no, for a voxray a rank starts).
+pub fn hinted() -> bool {
+    let launcher = ["OMPI_COMM_WORLD_RANK", "PMI_RANK", "PMIX_RANK"]
         .iter()
-        .filter_map(|v| std::env::var(v).ok())
-        .any(|n| n.parse::<u32>().is_ok_and(|n| n > 1))
+        .any(|v| std::env::var_os(v).is_some());
+    launcher && std::env::var("VOXRAY_MPI").map_or(true, |v| v != "0")
 }
 
-/// Renders one frame across the ranks; rank 0 writes it. A rank that
-/// fails says so and aborts the job (the others would wait for it).
-pub fn render(args: &RenderArgs, given: &Given) -> Result<()> {
+/// Renders one frame across the ranks, rank 0 writing it; false when MPI
+/// finds this process alone (render it as one). A rank that fails or
+/// panics says so and aborts the job (the others would wait for it).
+pub fn render(args: &RenderArgs, given: &Given) -> Result<bool> {
     let Some(universe) = mpi::initialize() else {
         bail!("MPI was started already");
     };
     let world = universe.world();
-    if let Err(e) = render_rank(args, given, &world) {
-        eprintln!("voxray: error: rank {}: {e:#}", world.rank());
-        world.abort(1);
+    if world.size() < 2 {
+        return Ok(false);
     }
-    Ok(())
+    let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        render_rank(args, given, &world)
+    }));
+    match run {
+        Ok(Ok(())) => Ok(true),
+        Ok(Err(e)) => {
+            eprintln!("voxray: error: rank {}: {e:#}", world.rank());
+            world.abort(1)
+        }
+        Err(_) => world.abort(2),
+    }
 }
 
 fn render_rank(args: &RenderArgs, given: &Given, world: &SimpleCommunicator) -> Result<()> {
@@ -65,7 +76,10 @@ fn render_rank(args: &RenderArgs, given: &Given, world: &SimpleCommunicator) -> 
     let p = prepare_in_pieces(&args.scene, given)?;
     time.mark("scene");
     let started = Instant::now();
-    let (mut cut, axis, shares) = share(&gpu, &p, args.device_memory.unwrap_or(u64::MAX), ranks)?;
+    // Every rank cuts for the least device of them all: the same pieces.
+    let limits = least_limits(world, gpu.limits());
+    let budget = args.device_memory.unwrap_or(u64::MAX);
+    let (mut cut, axis, shares) = share(limits, &p, budget, ranks)?;
     cut.states = true;
     let mine = &shares[rank];
     let mut slot = None;
@@ -73,7 +87,10 @@ fn render_rank(args: &RenderArgs, given: &Given, world: &SimpleCommunicator) -> 
         true => Some(all_ranges(world, cut.ranges(&mut slot, &gpu, mine)?)),
         false => None,
     };
-    let (partial, stats) = cut.march(&mut slot, &gpu, &cut.order(mine), whole)?;
+    let (partial, mut stats) = cut.march(&mut slot, &gpu, &cut.order(mine), whole)?;
+    let mut samples = 0u64;
+    world.all_reduce_into(&stats.samples, &mut samples, SystemOperation::sum());
+    stats.samples = samples;
     drop(slot);
     let render_ms = ms(started);
     let started = Instant::now();
@@ -104,6 +121,7 @@ fn render_rank(args: &RenderArgs, given: &Given, world: &SimpleCommunicator) -> 
             "render_ms_rank0": render_ms,
             "composite_ms_rank0": composite_ms,
             "bytes_sent_per_rank": sent,
+            "note": "samples are every rank's; times, bricks and memory rank 0's",
         });
         value["resolved"] = p.resolved.clone();
         value["process"] = time.to_json();
@@ -154,28 +172,51 @@ fn ms(since: Instant) -> f64 {
 }
 
 /// The cut of `p`'s volume whose pieces give every one of `ranks` a slab:
-/// the pieces that fit `budget`, halved until an axis has a layer a rank.
+/// the pieces that fit `budget` on a device of `limits`, halved until an
+/// axis has a layer a rank.
 fn share<'a>(
-    gpu: &Gpu,
+    limits: crate::vk::Limits,
     p: &'a Prepared,
     budget: u64,
     ranks: usize,
 ) -> Result<(Cut<'a>, usize, Vec<Vec<usize>>)> {
     let mut budget = budget.min(p.volume.voxels().saturating_mul(64));
+    let mut layers = 0;
     loop {
-        let cut = Cut::new(
-            gpu,
-            (&p.volume, p.format),
-            budget,
-            (&p.scene, &p.camera),
-            p.size,
-        )
-        .with_context(|| format!("{}: cutting it for {ranks} ranks", p.label))?;
+        let view = (&p.scene, &p.camera);
+        let cut = match Cut::within(limits, (&p.volume, p.format), budget, view, p.size) {
+            Ok(cut) => cut,
+            Err(_) if layers > 0 => bail!(
+                "{}: {ranks} ranks are more than the {layers} layers of pieces its bricks make \
+                 along any axis: use fewer ranks, or smaller --brick",
+                p.label
+            ),
+            Err(e) => return Err(e).context(p.label.clone()),
+        };
         if let Some((axis, shares)) = sort_last::shares(&cut.pieces, ranks) {
             return Ok((cut, axis, shares));
         }
+        layers = (0..3)
+            .map(|a| cut.pieces.iter().map(|q| q.index[a] + 1).max().unwrap_or(0))
+            .max()
+            .unwrap_or(0);
         budget /= 2;
     }
+}
+
+/// The least of every rank's device limits that a cut depends on.
+fn least_limits(world: &SimpleCommunicator, mut limits: crate::vk::Limits) -> crate::vk::Limits {
+    let own = [
+        limits.device_local_heap_bytes,
+        limits.max_allocation_bytes,
+        u64::from(limits.max_image_dimension_3d),
+    ];
+    let mut least = [0u64; 3];
+    world.all_reduce_into(&own[..], &mut least[..], SystemOperation::min());
+    limits.device_local_heap_bytes = least[0];
+    limits.max_allocation_bytes = least[1];
+    limits.max_image_dimension_3d = u32::try_from(least[2]).unwrap_or(u32::MAX);
+    limits
 }
 
 /// Every rank's brick ranges of its own bricks ([+max, −max] elsewhere)

@@ -78,6 +78,17 @@ impl<'a> Cut<'a> {
     /// the device, for `scene` seen by `camera` in a `size` image.
     pub fn new(
         gpu: &Gpu,
+        volume: (&'a Volume, Option<TexelFormat>),
+        budget: u64,
+        view: (&Scene, &'a Camera),
+        size: (u32, u32),
+    ) -> Result<Cut<'a>> {
+        Cut::within(gpu.limits(), volume, budget, view, size)
+    }
+
+    /// [`Cut::new`] for a device of `limits` (ranks agree on the least of theirs).
+    pub fn within(
+        limits: crate::vk::Limits,
         (volume, format): (&'a Volume, Option<TexelFormat>),
         budget: u64,
         (scene, camera): (&Scene, &'a Camera),
@@ -94,7 +105,8 @@ impl<'a> Cut<'a> {
         let format = format.unwrap_or(TexelFormat::R32F);
         let edges = scene.brick.edges(volume.spacing);
         let grid = super::bricks::brick_grid(volume.dims, edges);
-        let pieces = fit_pieces(gpu, (volume, format), (&scene, size), budget, (edges, grid))?;
+        let texels = (volume, format);
+        let pieces = fit_pieces(limits, texels, (&scene, size), budget, (edges, grid))?;
         Ok(Cut {
             volume,
             camera,
@@ -118,7 +130,7 @@ impl<'a> Cut<'a> {
         sort_last::Meet {
             mode: self.scene.mode,
             axis,
-            stop: self.scene.early_exit as f32,
+            stop: self.scene.stop_opacity() as f32,
             finish: sort_last::Finish::of(&self.scene, &self.texels.1),
         }
     }
@@ -235,7 +247,7 @@ fn apron(scene: &Scene) -> u32 {
 /// room left in its heap for what a frame holds beside them (`frame`: the
 /// image's pixels).
 fn fit_pieces(
-    gpu: &Gpu,
+    limits: crate::vk::Limits,
     (volume, format): (&Volume, TexelFormat),
     (scene, frame): (&Scene, (u32, u32)),
     budget: u64,
@@ -250,12 +262,7 @@ fn fit_pieces(
         _ => 0,
     };
     let reserve = beside_textures(scene, frame, grid);
-    let fit = fit_within(
-        gpu.limits(),
-        (format, [gradient, classified]),
-        reserve,
-        budget,
-    );
+    let fit = fit_within(limits, (format, [gradient, classified]), reserve, budget);
     pieces(volume.dims, (edges, grid), apron(scene), fit)
 }
 

@@ -152,6 +152,16 @@ impl Scene {
         self.skip && !(self.mode == Mode::Composite && self.compositing == Compositing::Over)
     }
 
+    /// The opacity at which a composite ray stops: the early exit, or
+    /// never (2) at 1 and for back-to-front "over", which has no running opacity.
+    pub fn stop_opacity(&self) -> f64 {
+        if self.early_exit >= 1.0 || self.compositing == Compositing::Over {
+            2.0
+        } else {
+            self.early_exit
+        }
+    }
+
     /// Whether samples are lit (Blinn–Phong): shading on, composite or iso.
     pub fn shaded(&self) -> bool {
         self.shading && matches!(self.mode, Mode::Composite | Mode::Iso)

@@ -159,14 +159,7 @@ impl MarchParams {
                 .map_or(-frame.forward(), |d| DVec3::from_array(d).normalize()),
             material: [l.ambient, l.diffuse, l.specular, l.shininess].map(|v| v as f64),
             tf_map: tf_map(scene, norm),
-            surface: [
-                norm.to_unit(scene.iso),
-                if scene.early_exit >= 1.0 {
-                    2.0
-                } else {
-                    scene.early_exit
-                },
-            ],
+            surface: [norm.to_unit(scene.iso), scene.stop_opacity()],
             width: size.0,
             height: size.1,
             refine_iterations: scene.refine_iterations(),
