@@ -114,6 +114,10 @@ fn the_cli_goes_to_pieces_when_the_device_refuses() {
     let (shadows, out) = run("shadows.exr", &["--shadows", "ray"]);
     let err = String::from_utf8_lossy(&shadows.stderr);
     assert_eq!(shadows.status.code(), Some(1), "{err}");
-    assert!(err.contains("--downsample 2 would fit"), "{err}");
+    assert!(
+        err.contains("cannot go in pieces with --shadows")
+            && err.contains("--downsample 2 would fit"),
+        "{err}"
+    );
     assert!(!out.exists());
 }

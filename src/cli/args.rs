@@ -17,10 +17,16 @@ use super::parse::{
 };
 use super::sweep::Method;
 
+/// `--version`: the crate's, and whether mpirun can share frames out.
+#[cfg(feature = "mpi")]
+const VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), " (mpi: sort-last across ranks)");
+#[cfg(not(feature = "mpi"))]
+const VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), " (no mpi feature)");
+
 #[derive(Parser, Debug)]
 #[command(
     name = "voxray",
-    version,
+    version = VERSION,
     about = "Headless direct volume rendering in Vulkan compute"
 )]
 pub struct Cli {

@@ -153,10 +153,26 @@ pub fn check_outputs(outputs: &[&Path], inputs: &[PathBuf]) -> Result<()> {
     Ok(())
 }
 
+/// Whether an MPI launcher may have started this process (a rank's
+/// variables; `VOXRAY_MPI=0` says no, for a voxray a rank starts).
+fn mpi_hinted() -> bool {
+    let launcher = ["OMPI_COMM_WORLD_RANK", "PMI_RANK", "PMIX_RANK"]
+        .iter()
+        .any(|v| std::env::var_os(v).is_some());
+    launcher && std::env::var("VOXRAY_MPI").map_or(true, |v| v != "0")
+}
+
 fn render(args: &RenderArgs, given: &Given) -> Result<()> {
     #[cfg(feature = "mpi")]
-    if ranks::hinted() && ranks::render(args, given)? {
+    if mpi_hinted() && ranks::render(args, given)? {
         return Ok(());
+    }
+    #[cfg(not(feature = "mpi"))]
+    if mpi_hinted() {
+        eprintln!(
+            "voxray: warning: an MPI launcher started this voxray, built without the mpi \
+             feature: each rank renders the whole frame (cargo build --release --features mpi)"
+        );
     }
     let views = cameras::views(args)?;
     let stem = |p: &Path| p.to_string_lossy().contains("{stem}");

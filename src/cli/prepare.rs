@@ -253,10 +253,17 @@ pub fn prepare_render(
     if let Some(budget) = budget {
         return Ok((prepare_in_pieces(args, given)?, Some(budget)));
     }
-    let pieces = alone
-        && crate::render::bricked::refusal(args.shadows, args.integration, args.sampling).is_none();
-    if !pieces {
-        return Ok((prepare(args, gpu, given)?, None));
+    let cannot = crate::render::bricked::refusal(args.shadows, args.integration, args.sampling);
+    if !alone || cannot.is_some() {
+        // A device refusal (error.rs's DeviceLimit, said in the reader's
+        // line) says why pieces do not serve either.
+        let why = |e: anyhow::Error| match cannot {
+            Some(what) if format!("{e:#}").contains("exceeds the device limit") => {
+                e.context(format!("the volume cannot go in pieces with {what}"))
+            }
+            _ => e,
+        };
+        return Ok((prepare(args, gpu, given).map_err(why)?, None));
     }
     let mut p = prepare_in_pieces(args, given)?;
     // The volume as read and downsampled against the device (the host

@@ -17,16 +17,7 @@ use serde_json::json;
 use super::prepare::{prepare_in_pieces, Prepared};
 use super::{check_outputs, inputs, open_gpu, timeline, Given, RenderArgs};
 use crate::render::bricked::{sort_last, Cut};
-use crate::render::{Frame, Gpu, OutputKind};
-
-/// Whether an MPI launcher may have started this process (a rank's
-/// variables; `VOXRAY_MPI=0` says no, for a voxray a rank starts).
-pub fn hinted() -> bool {
-    let launcher = ["OMPI_COMM_WORLD_RANK", "PMI_RANK", "PMIX_RANK"]
-        .iter()
-        .any(|v| std::env::var_os(v).is_some());
-    launcher && std::env::var("VOXRAY_MPI").map_or(true, |v| v != "0")
-}
+use crate::render::{Frame, FrameStats, Gpu, OutputKind};
 
 /// Renders one frame across the ranks, rank 0 writing it; false when MPI
 /// finds this process alone (render it as one). A rank that fails or
@@ -53,7 +44,6 @@ pub fn render(args: &RenderArgs, given: &Given) -> Result<bool> {
 }
 
 fn render_rank(args: &RenderArgs, given: &Given, world: &SimpleCommunicator) -> Result<()> {
-    let (rank, ranks) = (world.rank() as usize, world.size() as usize);
     if args.orbit.is_some() || args.cameras.is_some() || !args.more.is_empty() {
         bail!("under mpirun, one frame of one volume a call (no --orbit, --cameras, more volumes) for now");
     }
@@ -61,7 +51,7 @@ fn render_rank(args: &RenderArgs, given: &Given, world: &SimpleCommunicator) -> 
         bail!("under mpirun, --tolerance does not apply (it chooses on a whole volume)");
     }
     let mut time = timeline::Timeline::new();
-    let kind = OutputKind::of(&args.output)?;
+    OutputKind::of(&args.output)?;
     let stats_file = args.stats.as_ref().and_then(|s| s.as_deref());
     let outputs: Vec<&std::path::Path> = std::iter::once(args.output.as_path())
         .chain(stats_file)
@@ -75,60 +65,85 @@ fn render_rank(args: &RenderArgs, given: &Given, world: &SimpleCommunicator) -> 
     time.mark("device");
     let p = prepare_in_pieces(&args.scene, given)?;
     time.mark("scene");
+    let (image, stats, ranks) = frame(world, &gpu, &p, args.device_memory)?;
+    time.mark("frame");
+    let log = gpu.message_log();
+    drop(gpu);
+    Gpu::check_validation(&log)?;
+    match image {
+        Some(image) => write(args, &p, (image, stats, ranks), time),
+        None => Ok(()), // rank 0 writes
+    }
+}
+
+/// This rank's share of the frame of `p`, marched and met with the
+/// others': the image (rank 0), the statistics (samples summed over the
+/// ranks) and what `--stats` says of the ranks.
+fn frame(
+    world: &SimpleCommunicator,
+    gpu: &Gpu,
+    p: &Prepared,
+    budget: Option<u64>,
+) -> Result<(Option<Frame>, FrameStats, serde_json::Value)> {
+    let (rank, ranks) = (world.rank() as usize, world.size() as usize);
     let started = Instant::now();
     // Every rank cuts for the least device of them all: the same pieces.
     let limits = least_limits(world, gpu.limits());
-    let budget = args.device_memory.unwrap_or(u64::MAX);
-    let (mut cut, axis, shares) = share(limits, &p, budget, ranks)?;
+    let (mut cut, axis, shares) = share(limits, p, budget.unwrap_or(u64::MAX), ranks)?;
     cut.states = true;
     let mine = &shares[rank];
     let mut slot = None;
     let whole = match cut.needs_ranges() {
-        true => Some(all_ranges(world, cut.ranges(&mut slot, &gpu, mine)?)),
+        true => Some(all_ranges(world, cut.ranges(&mut slot, gpu, mine)?)),
         false => None,
     };
-    let (partial, mut stats) = cut.march(&mut slot, &gpu, &cut.order(mine), whole)?;
+    let (partial, mut stats) = cut.march(&mut slot, gpu, &cut.order(mine), whole)?;
+    drop(slot);
     let mut samples = 0u64;
     world.all_reduce_into(&stats.samples, &mut samples, SystemOperation::sum());
     stats.samples = samples;
-    drop(slot);
     let render_ms = ms(started);
     let started = Instant::now();
     let (image, sent) = direct_send(world, &partial, (&cut, &cut.meet(axis)))?;
-    let composite_ms = ms(started);
-    time.mark("frame");
-    let log = gpu.message_log();
-    drop(cut);
-    drop(gpu);
-    Gpu::check_validation(&log)?;
-    let Some(image) = image else {
-        return Ok(()); // rank 0 writes
-    };
+    let said = json!({
+        "ranks": ranks,
+        "slab_axis": axis,
+        "pieces_per_rank": shares.iter().map(Vec::len).collect::<Vec<_>>(),
+        "render_ms_rank0": render_ms,
+        "composite_ms_rank0": ms(started),
+        "bytes_sent_per_rank": sent,
+        "note": "samples are every rank's; times, bricks and memory rank 0's",
+    });
+    Ok((image, stats, said))
+}
+
+/// Rank 0: the image and its `--stats` report written, then the notes.
+fn write(
+    args: &RenderArgs,
+    p: &Prepared,
+    (image, stats, ranks): (Frame, FrameStats, serde_json::Value),
+    mut time: timeline::Timeline,
+) -> Result<()> {
     let background = args.scene.background.map(|c| c as f32);
-    let bytes = match kind {
+    let bytes = match OutputKind::of(&args.output)? {
         OutputKind::Png => image.encode_png(background, &[("voxray", &p.resolved.to_string())])?,
-        _ => image.encode(kind, background)?,
+        kind => image.encode(kind, background)?,
     };
     time.mark("encode");
+    let count = ranks["ranks"].as_u64().unwrap_or(0);
     let report = |time: &timeline::Timeline| {
         let mut value = serde_json::to_value(&stats)?;
         value["read_ms"] = json!(p.read_ms);
-        value["pieces"] = json!(shares.iter().map(Vec::len).sum::<usize>());
-        value["ranks"] = json!({
-            "ranks": ranks,
-            "slab_axis": axis,
-            "pieces_per_rank": shares.iter().map(Vec::len).collect::<Vec<_>>(),
-            "render_ms_rank0": render_ms,
-            "composite_ms_rank0": composite_ms,
-            "bytes_sent_per_rank": sent,
-            "note": "samples are every rank's; times, bricks and memory rank 0's",
-        });
+        let per_rank = ranks["pieces_per_rank"].as_array();
+        let pieces = per_rank.map_or(0, |v| v.iter().filter_map(|n| n.as_u64()).sum::<u64>());
+        value["pieces"] = json!(pieces);
+        value["ranks"] = ranks.clone();
         value["resolved"] = p.resolved.clone();
         value["process"] = time.to_json();
         Ok(serde_json::to_string_pretty(&value)? + "\n")
     };
     super::write_outputs(args, &bytes, time, report)?;
-    tell(args, &p, ranks);
+    tell(args, p, count as usize);
     Ok(())
 }
 
