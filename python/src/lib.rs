@@ -6,7 +6,6 @@
 //! messages.
 
 mod errors;
-mod held;
 mod options;
 mod renderer;
 mod volume;

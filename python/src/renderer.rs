@@ -10,13 +10,13 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use voxray::cli::{host, tolerance};
 use voxray::cli::{Over, Resolved};
+use voxray::render::bricked::Held;
 use voxray::render::reference::{self, ReferenceVolume};
 use voxray::render::{Camera, Classification, Frame, Gpu, Sampling, Shadows, TexelFormat};
 use voxray::vk::MessageLog;
 use voxray::volume::histogram::Histogram;
 
 use crate::errors::{from_voxray, to_py};
-use crate::held::Held;
 use crate::options::{role, Role, Tokens};
 use crate::volume::Volume;
 

@@ -13,7 +13,8 @@ use serde_json::json;
 use super::cameras::View;
 use super::prepare::prepare_render;
 use super::{check_outputs, host, open_gpu, Given, RenderArgs, SceneArgs};
-use crate::render::{encode_rgb_png, Frame, FrameStats, Gpu, OutputKind, Renderer};
+use crate::render::bricked::Held;
+use crate::render::{encode_rgb_png, Frame, FrameStats, Gpu, OutputKind};
 
 /// How long an animated PNG shows each frame.
 pub const FRAME_MS: u16 = 100;
@@ -140,17 +141,13 @@ pub fn render(args: &RenderArgs, given: &Given, views: &[View]) -> Result<()> {
         let (mut p, in_pieces) =
             prepare_render(&job.scene, &gpu, given, (args.device_memory, alone))?;
         check_outputs(&job.outputs().collect::<Vec<_>>(), &p.volume.files)?;
-        let mut held = match in_pieces {
-            Some(budget) => Held::Pieces(&gpu, budget),
-            None => Held::Whole(Box::new(
-                Renderer::new(&gpu, &p.volume, p.format).context(p.label.clone())?,
-            )),
-        };
+        let held = Held::new(&gpu, &p.volume, p.format, in_pieces);
+        let mut held = held.context(p.label.clone())?;
         let framed = frame_all(views, job, &p, numbered(&args.output))?;
         // One choice for every frame, made for the first frame's camera.
         let first = framed.first().map(|(camera, size, _)| (camera, *size));
-        let choice = match (first, &mut held) {
-            (Some(view), Held::Whole(renderer)) => {
+        let choice = match (first, held.whole()) {
+            (Some(view), Some(renderer)) => {
                 bar.suspend(|| super::tolerance::apply(&job.scene, renderer, &p, view))?
             }
             _ => None,
@@ -161,7 +158,9 @@ pub fn render(args: &RenderArgs, given: &Given, views: &[View]) -> Result<()> {
         }
         let mut out = Output::new(job, &p, choice.as_ref());
         for (camera, size, record) in framed {
-            let (frame, stats, pieces) = held.render(&p, &camera, size)?;
+            let view = (&p.scene, &camera);
+            let done = held.render(&gpu, &p.volume, view, size);
+            let (frame, stats, pieces) = done.context(p.label.clone())?;
             out.pieces = pieces;
             out.add(frame, stats, record)?;
             bar.inc(1);
@@ -182,42 +181,6 @@ pub fn render(args: &RenderArgs, given: &Given, views: &[View]) -> Result<()> {
     // Teardown reports (leaks) count too.
     Gpu::check_validation(&log)?;
     Ok(())
-}
-
-/// What holds a volume's textures for its frames: one renderer, or a
-/// budget for pieces (each frame uploads every piece in turn: render::bricked).
-enum Held<'g> {
-    Whole(Box<Renderer>),
-    Pieces(&'g Gpu, u64),
-}
-
-impl Held<'_> {
-    /// A frame of `p`'s scene, its statistics and how many pieces made it.
-    fn render(
-        &mut self,
-        p: &super::prepare::Prepared,
-        camera: &crate::render::Camera,
-        (w, h): (u32, u32),
-    ) -> Result<(Frame, FrameStats, usize)> {
-        match self {
-            Held::Whole(renderer) => {
-                let (frame, stats) = renderer.render(&p.scene, camera, w, h)?;
-                Ok((frame, stats, 1))
-            }
-            Held::Pieces(gpu, budget) => {
-                let volume = (&p.volume, p.format);
-                let (frame, done) = crate::render::bricked::render(
-                    gpu,
-                    volume,
-                    *budget,
-                    (&p.scene, camera),
-                    (w, h),
-                )
-                .context(p.label.clone())?;
-                Ok((frame, done.stats, done.pieces))
-            }
-        }
-    }
 }
 
 /// A frame's camera, image size, and the camera as `--stats` records it.

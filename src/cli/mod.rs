@@ -195,7 +195,7 @@ fn render(args: &RenderArgs, given: &Given) -> Result<()> {
     check_outputs(&outputs, &inputs(&args.scene))?;
     let gpu = open_gpu(&args.scene)?;
     time.mark("device");
-    // Pieces fit the device; the whole volume only the host.
+    // Whole, or in pieces (asked for, or past the device): prepare_render.
     let alone = args.scene.tolerance.is_none();
     let (mut p, in_pieces) =
         prepare::prepare_render(&args.scene, &gpu, given, (args.device_memory, alone))?;

@@ -12,10 +12,12 @@
 //! stops where it would: the image is the single-volume render's.
 
 mod cut;
+mod held;
 mod plan;
 pub mod sort_last;
 
 pub use cut::Cut;
+pub use held::Held;
 
 pub use plan::{brick_at, front_to_back, pieces, pixels_meeting, Fit, Piece, PiecePass};
 

@@ -1,13 +1,17 @@
-//! What a `voxray.Renderer` keeps on the device: the whole volume in one
-//! renderer, or, past a `device_memory` budget or a device limit, nothing
-//! between frames: each frame uploads the volume's pieces in turn
-//! (voxray's render::bricked), the image of the whole volume.
+//! What keeps a volume for frame after frame (`voxray render --orbit`,
+//! Python's `Renderer`): the whole volume on the device in one renderer,
+//! or, past a budget or a device limit, nothing between frames: each frame
+//! uploads the volume's pieces in turn, the image of the whole volume.
 
-use std::sync::Arc;
-
-use voxray::error::{Error, Result};
-use voxray::render::{bricked, Camera, Frame, FrameStats, Gpu, Renderer, Scene, TexelFormat};
-use voxray::volume::Volume;
+use crate::error::{Error, Result};
+use crate::render::camera::Camera;
+use crate::render::frame::Frame;
+use crate::render::gpu::Gpu;
+use crate::render::renderer::Renderer;
+use crate::render::scene::Scene;
+use crate::render::stats::FrameStats;
+use crate::render::texels::TexelFormat;
+use crate::volume::Volume;
 
 pub enum Held {
     Whole(Box<Renderer>),
@@ -25,7 +29,7 @@ impl Held {
     /// given, or of what the device takes when it refuses the whole volume.
     pub fn new(
         gpu: &Gpu,
-        data: &Arc<Volume>,
+        data: &Volume,
         format: Option<TexelFormat>,
         budget: Option<u64>,
     ) -> Result<Held> {
@@ -84,7 +88,7 @@ impl Held {
                 refused,
             } => {
                 // A scene pieces cannot take meets the device's refusal.
-                let cannot = bricked::refusal(scene.shadows, scene.integration, scene.sampling);
+                let cannot = super::refusal(scene.shadows, scene.integration, scene.sampling);
                 if let (Some((what, detail)), Some(option)) = (refused, cannot) {
                     return Err(Error::DeviceLimit {
                         what: what.clone(),
@@ -92,7 +96,7 @@ impl Held {
                     });
                 }
                 let volume = (data, *format);
-                let (frame, done) = bricked::render(gpu, volume, *budget, (scene, camera), (w, h))?;
+                let (frame, done) = super::render(gpu, volume, *budget, (scene, camera), (w, h))?;
                 Ok((frame, done.stats, done.pieces))
             }
         }
