@@ -249,6 +249,27 @@ fn nifti_qform_with_qfac_flips_k() {
     }
 }
 
+/// Quaternion (0, 1, 0) is 180° about y: i → −x (Left), j → +y
+/// (Anterior), k → −z (Inferior), so the file's axes are LAI; every term
+/// of the rotation's last row counts (its c² is what turns k around).
+#[test]
+fn nifti_qform_about_y_turns_i_and_k() {
+    let header = Nifti {
+        version: 1,
+        dim5: 1,
+        sform: None,
+        qform: Some(([0.0, 1.0, 0.0], 1.0)),
+        pixdim: [1.0, 1.0, 1.0],
+        single_file: true,
+    };
+    let path = scratch("qform_y.nii");
+    let mut file = header.header();
+    file.extend(f32_bytes(&stored_ras()));
+    std::fs::write(&path, file).unwrap();
+    let v = Volume::read(&path, &ReadOptions::default()).unwrap();
+    assert_eq!(v.orientation.map(|o| o.code()).as_deref(), Some("LAI"));
+}
+
 #[test]
 fn nrrd_in_ras_and_metaimage_with_a_permuting_matrix_load_into_lps() {
     // NRRD in RAS whose axes run R, A, S: the same storage as the NIfTI.
