@@ -211,8 +211,8 @@ fn share<'a>(
         if let Some((axis, shares)) = sort_last::shares(&cut.pieces, ranks) {
             return Ok((cut, axis, shares));
         }
-        layers = (0..3)
-            .map(|a| cut.pieces.iter().map(|q| q.index[a] + 1).max().unwrap_or(0))
+        layers = sort_last::layers(&cut.pieces)
+            .into_iter()
             .max()
             .unwrap_or(0);
         budget /= 2;

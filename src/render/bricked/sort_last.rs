@@ -24,9 +24,9 @@ use super::Piece;
 /// along the axis holding the most layers, as even as layers allow; the
 /// axis too. None when no axis has a layer for every rank.
 pub fn shares(pieces: &[Piece], ranks: usize) -> Option<(usize, Vec<Vec<usize>>)> {
-    let layers = |a: usize| pieces.iter().map(|p| p.index[a] + 1).max().unwrap_or(0) as usize;
-    let axis = (0..3).max_by_key(|&a| (layers(a), std::cmp::Reverse(a)))?;
-    let n = layers(axis);
+    let layers = layers(pieces).map(|n| n as usize);
+    let axis = (0..3).max_by_key(|&a| (layers[a], std::cmp::Reverse(a)))?;
+    let n = layers[axis];
     if ranks == 0 || n < ranks {
         return None;
     }
@@ -37,6 +37,11 @@ pub fn shares(pieces: &[Piece], ranks: usize) -> Option<(usize, Vec<Vec<usize>>)
         out[slab(p)].push(i);
     }
     Some((axis, out))
+}
+
+/// The layers of pieces along each axis.
+pub fn layers(pieces: &[Piece]) -> [u32; 3] {
+    [0, 1, 2].map(|a| pieces.iter().map(|p| p.index[a] + 1).max().unwrap_or(0))
 }
 
 /// How partial images meet: the mode, the slab axis, composite's early exit
