@@ -43,6 +43,15 @@ pub fn read_text(path: &Path, cap: u64) -> Result<String> {
     String::from_utf8(bytes).map_err(|_| Error::volume(path, "not UTF-8 text"))
 }
 
+/// The most resident memory this process has held so far (`VmHWM` in
+/// /proc/self/status), where the kernel says.
+pub fn peak_memory() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = text.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    kib.checked_mul(1024)
+}
+
 /// The memory the kernel says a process can still take without swapping
 /// (`MemAvailable` in /proc/meminfo), where it says.
 pub fn available_memory() -> Option<u64> {

@@ -267,3 +267,28 @@ fn level_shift_and_grouped_help() {
         assert!(text.contains(heading), "{heading} not in --help");
     }
 }
+
+/// A phantom's default `--iso` is its own surface, not a histogram's
+/// threshold: the sphere's field 0.375·n − r is 0 on the sphere of radius
+/// 0.375·n, the blob's Gaussian is ½ at r = s·√(2 ln 2); `--stats` resolves
+/// the field's value there.
+#[test]
+fn a_phantom_iso_defaults_to_its_surface() {
+    use voxray::volume::Phantom;
+    let n = 32u32;
+    let c = f64::from(n) / 2.0;
+    let s = f64::from(n) / 6.0;
+    let surfaces = [
+        ("sphere", Phantom::Sphere, 0.375 * f64::from(n)),
+        ("blob", Phantom::Blob, s * (2.0 * 2f64.ln()).sqrt()),
+    ];
+    for (name, phantom, r) in surfaces {
+        let stats = common::phantom_stats("first", name, "32", &["--mode", "iso"]);
+        let iso = stats["resolved"]["iso"].as_f64();
+        let surface = phantom.value(n, [c + r, c, c]);
+        assert!(
+            iso.is_some_and(|v| (v - surface).abs() < 1e-9),
+            "{name}: iso {iso:?}, the field on its surface {surface}"
+        );
+    }
+}

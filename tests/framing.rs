@@ -236,7 +236,8 @@ fn the_content_is_framed() {
     }
     let volume = Volume::new([32; 3], [1.0; 3], DType::F32, data).unwrap();
     let scene = Scene::new(Mode::Mip, TransferFunction::gray(0.5, 1.0));
-    let target = voxray::render::scene::fit::content_box(&volume, &scene);
+    let target =
+        voxray::render::scene::fit::content_box(&volume, &scene, &voxray::volume::Alone).unwrap();
     assert_eq!(target, Some([[1.0; 3], [7.0; 3]]));
     let image = |target| {
         let camera = Camera {

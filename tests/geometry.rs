@@ -8,7 +8,43 @@ use std::path::{Path, PathBuf};
 
 use flate2::write::GzEncoder;
 use flate2::Compression;
-use voxray::volume::{Component, NanPolicy, ReadOptions, Volume};
+use voxray::volume::{open, Component, NanPolicy, ReadOptions, Source, Volume, Voxels};
+
+/// `Volume::read`, checked against the same file opened with its voxels
+/// left in place (`volume::open`; the formats that cannot are read whole):
+/// the same grid, frame, values, range and NaN count, or the same refusal.
+fn read(path: &Path, options: &ReadOptions) -> voxray::Result<Volume> {
+    let whole = Volume::read(path, options);
+    let in_place = ReadOptions {
+        in_place: true,
+        ..options.clone()
+    };
+    match (&whole, open(path, &in_place)) {
+        (Ok(v), Ok(source)) => {
+            let values = source.read_box([0; 3], v.dims).unwrap();
+            assert!(
+                values == v.data,
+                "{}: other voxels in place",
+                path.display()
+            );
+            assert_eq!(source.value_range(), v.value_range(), "{}", path.display());
+            if let Source::Disk(s) = &source {
+                let grid = (s.placement.dims, s.placement.spacing, s.placement.origin);
+                assert_eq!(grid, (v.dims, v.spacing, v.origin), "{}", path.display());
+                assert_eq!(s.orientation, v.orientation, "{}", path.display());
+                assert_eq!(s.non_finite, v.non_finite, "{}", path.display());
+            }
+        }
+        (Err(a), Err(b)) => assert_eq!(a.to_string(), b.to_string()),
+        (a, b) => panic!(
+            "{}: {:?} whole, {:?} in place",
+            path.display(),
+            a.as_ref().err(),
+            b.err()
+        ),
+    }
+    whole
+}
 
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("voxray-geometry-{}", std::process::id()));
@@ -185,7 +221,7 @@ fn nifti_1_and_2_in_ras_load_into_lps() {
         let mut file = header.header();
         file.extend(f32_bytes(&stored_ras()));
         std::fs::write(&path, &file).unwrap();
-        let v = Volume::read(&path, &ReadOptions::default()).unwrap();
+        let v = read(&path, &ReadOptions::default()).unwrap();
         expect_reference(&v, &format!("NIfTI-{version}"));
         assert_eq!(v.spacing, [1.0, 1.0, 2.0]);
         assert_eq!(v.orientation.map(|o| o.code()).as_deref(), Some("RAS"));
@@ -197,7 +233,7 @@ fn nifti_1_and_2_in_ras_load_into_lps() {
         let mut gz = GzEncoder::new(Vec::new(), Compression::default());
         gz.write_all(&file).unwrap();
         std::fs::write(&gz_path, gz.finish().unwrap()).unwrap();
-        let g = Volume::read(&gz_path, &ReadOptions::default()).unwrap();
+        let g = read(&gz_path, &ReadOptions::default()).unwrap();
         assert_eq!(g.data, v.data, "NIfTI-{version} .nii.gz");
         let pair = Nifti {
             single_file: false,
@@ -210,7 +246,7 @@ fn nifti_1_and_2_in_ras_load_into_lps() {
             f32_bytes(&stored_ras()),
         )
         .unwrap();
-        let p = Volume::read(&hdr, &ReadOptions::default()).unwrap();
+        let p = read(&hdr, &ReadOptions::default()).unwrap();
         assert_eq!(p.data, v.data, "NIfTI-{version} .hdr/.img");
     }
 }
@@ -242,7 +278,7 @@ fn nifti_qform_with_qfac_flips_k() {
         let mut file = header.header();
         file.extend(f32_bytes(&stored));
         std::fs::write(&path, file).unwrap();
-        let v = Volume::read(&path, &ReadOptions::default()).unwrap();
+        let v = read(&path, &ReadOptions::default()).unwrap();
         let code = v.orientation.map(|o| o.code());
         assert_eq!(code.as_deref(), Some("LPI"), "NIfTI-{version}");
         expect_reference(&v, "qform");
@@ -266,7 +302,7 @@ fn nifti_qform_about_y_turns_i_and_k() {
     let mut file = header.header();
     file.extend(f32_bytes(&stored_ras()));
     std::fs::write(&path, file).unwrap();
-    let v = Volume::read(&path, &ReadOptions::default()).unwrap();
+    let v = read(&path, &ReadOptions::default()).unwrap();
     assert_eq!(v.orientation.map(|o| o.code()).as_deref(), Some("LAI"));
 }
 
@@ -277,7 +313,7 @@ fn nrrd_in_ras_and_metaimage_with_a_permuting_matrix_load_into_lps() {
     let mut file = b"NRRD0004\ntype: float\ndimension: 3\nsizes: 4 3 2\nspace: right-anterior-superior\nspace directions: (1,0,0) (0,1,0) (0,0,1)\nencoding: raw\nendian: little\n\n".to_vec();
     file.extend(f32_bytes(&stored_ras()));
     std::fs::write(&path, file).unwrap();
-    let v = Volume::read(&path, &ReadOptions::default()).unwrap();
+    let v = read(&path, &ReadOptions::default()).unwrap();
     expect_reference(&v, "NRRD RAS");
 
     // MetaImage (LPS) whose i axis runs along z, j along x, k along y:
@@ -294,7 +330,7 @@ fn nrrd_in_ras_and_metaimage_with_a_permuting_matrix_load_into_lps() {
     let mut file = b"ObjectType = Image\nNDims = 3\nDimSize = 2 4 3\nElementType = MET_FLOAT\nElementSpacing = 3 1 2\nTransformMatrix = 0 0 1 1 0 0 0 1 0\nElementDataFile = LOCAL\n".to_vec();
     file.extend(f32_bytes(&stored));
     std::fs::write(&mha, file).unwrap();
-    let m = Volume::read(&mha, &ReadOptions::default()).unwrap();
+    let m = read(&mha, &ReadOptions::default()).unwrap();
     expect_reference(&m, "MetaImage permuted");
     assert_eq!(m.spacing, [1.0, 2.0, 3.0], "spacing follows the axes");
     assert_eq!(m.orientation.map(|o| o.code()).as_deref(), Some("SLP"));
@@ -307,7 +343,7 @@ fn vector_at(i: usize, j: usize, k: usize) -> [f32; 3] {
 
 fn expect_vectors(path: &Path, what: &str) {
     let read = |component| {
-        Volume::read(
+        self::read(
             path,
             &ReadOptions {
                 component,
@@ -336,7 +372,7 @@ fn expect_vectors(path: &Path, what: &str) {
             }
         }
     }
-    let err = Volume::read(
+    let err = self::read(
         path,
         &ReadOptions {
             component: Component::Index(3),
@@ -425,7 +461,7 @@ fn nan_voxels_are_refused_or_mapped_by_policy() {
             .to_vec();
     file.extend(f32_bytes(&values));
     std::fs::write(&path, file).unwrap();
-    let err = Volume::read(&path, &ReadOptions::default())
+    let err = read(&path, &ReadOptions::default())
         .map(|_| ())
         .unwrap_err()
         .to_string();
@@ -434,7 +470,7 @@ fn nan_voxels_are_refused_or_mapped_by_policy() {
         "{err}"
     );
     let read = |nan| {
-        Volume::read(
+        read(
             &path,
             &ReadOptions {
                 nan,
@@ -473,7 +509,7 @@ fn planar_components_across_chunk_boundaries() {
             component,
             ..ReadOptions::default()
         };
-        Volume::read(&path, &options).unwrap().data
+        read(&path, &options).unwrap().data
     };
     for c in 1..3 {
         let got = read(Component::Index(c as u32));
@@ -506,7 +542,7 @@ fn read_counting(name: &str, nifti: Nifti, qoffset: Option<[f32; 3]>) -> Volume 
     }
     file.extend(f32_bytes(&(0..24).map(|v| v as f32).collect::<Vec<_>>()));
     std::fs::write(&path, file).unwrap();
-    Volume::read(&path, &ReadOptions::default()).unwrap()
+    read(&path, &ReadOptions::default()).unwrap()
 }
 
 /// A qform quaternion about an oblique axis (b, c, d all non-zero) and the
@@ -591,7 +627,7 @@ fn nifti_vector(components: i64) -> voxray::Result<Volume> {
     .header();
     file.extend(vec![0u8; 24 * components as usize * 4]);
     std::fs::write(&path, file).unwrap();
-    Volume::read(&path, &ReadOptions::default())
+    read(&path, &ReadOptions::default())
 }
 
 /// A NIfTI vector of 64 components reads, each voxel's components kept;
@@ -620,7 +656,7 @@ fn nrrd_vector_axis_default_and_zero_directions() {
     let mut file = b"NRRD0004\ntype: uchar\ndimension: 3\nsizes: 2 2 2\nspace: left-posterior-superior\nspace directions: (1,0,0) (0,0,0) (0,0,1)\nencoding: raw\n\n".to_vec();
     file.extend([0u8; 8]);
     std::fs::write(&path, file).unwrap();
-    let err = Volume::read(&path, &ReadOptions::default())
+    let err = read(&path, &ReadOptions::default())
         .unwrap_err()
         .to_string();
     assert!(err.contains("has no length"), "{err}");
@@ -634,7 +670,7 @@ fn a_non_anatomical_frame_keeps_plain_axes() {
     let mut file = b"NRRD0004\ntype: uchar\ndimension: 3\nsizes: 2 2 2\nspace: 3D-right-handed\nspace directions: (-1,0,0) (0,1,0) (0,0,1)\nencoding: raw\n\n".to_vec();
     file.extend([0u8, 1, 2, 3, 4, 5, 6, 7]);
     std::fs::write(&path, file).unwrap();
-    let v = Volume::read(&path, &ReadOptions::default()).unwrap();
+    let v = read(&path, &ReadOptions::default()).unwrap();
     let o = v.orientation.expect("directions give an orientation");
     assert!(!o.anatomical);
     assert!(o.code().contains('x'), "{}", o.code());

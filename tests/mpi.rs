@@ -154,3 +154,36 @@ fn ranks_refuse_what_they_do_not_share_yet() {
     assert!(err.contains("one frame of one volume a call"), "{err}");
     assert!(!out.exists());
 }
+
+/// A file that stays on disk (an uncompressed raw with its sidecar): the
+/// ranks share the passes over it, each reads its own pieces' boxes, and
+/// the scene and image are the one process's; `--stats` gives each rank's
+/// peak host memory.
+#[test]
+fn ranks_read_their_pieces_from_the_file() {
+    let file = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../shared/data/density_xray_1jzv/density_xray_1jzv.json");
+    let args = [file.to_str().unwrap(), "--brick", "4", "--early-exit", "1"];
+    let (one, alone) = render(1, "file", &args);
+    let one = exr(&one);
+    assert!(
+        one.iter().any(|p| p[3] > 0.0),
+        "a blank image proves nothing"
+    );
+    let (many, stats) = render(2, "file", &args);
+    let stats: serde_json::Value = serde_json::from_str(&stats).unwrap();
+    assert_eq!(stats["in_place"], true, "{stats}");
+    // The ranks' shared passes (range, histogram, content box) resolve the
+    // one process' scene: its TF window and camera.
+    let alone: serde_json::Value = serde_json::from_str(&alone).unwrap();
+    assert_eq!(stats["resolved"], alone["resolved"]);
+    let peaks = stats["ranks"]["host_peak_bytes_per_rank"].as_array();
+    let peaks: Vec<u64> = peaks
+        .into_iter()
+        .flatten()
+        .filter_map(|p| p.as_u64())
+        .collect();
+    assert!(peaks.len() == 2 && peaks.iter().all(|&p| p > 0), "{stats}");
+    let err = worst(&one, &exr(&many));
+    assert!(err <= 1e-6, "file: {err:e}");
+}

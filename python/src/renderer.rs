@@ -413,7 +413,7 @@ impl State {
         let mut out = Vec::new();
         self.stats.clear();
         for plan in plans {
-            let (inner, gpu, data) = (&mut self.inner, &self.gpu, &volume.inner);
+            let (inner, gpu, data) = (&mut self.inner, &self.gpu, &*volume.inner);
             let view = (&plan.scene, &plan.camera);
             let (frame, stats, pieces) = py
                 .detach(|| inner.render(gpu, data, view, plan.size))
@@ -448,10 +448,11 @@ impl State {
         let tf = tokens.tf.as_ref().map(|tf| tf.to_json());
         let key = (tokens.scene.clone(), flags, tf);
         if self.cached.as_ref().is_none_or(|c| c.key != key) {
-            let data = &volume.inner;
+            let data: &voxray::volume::Volume = &volume.inner;
             let histogram = self.histogram.get_or_insert_with(|| Histogram::of(data));
             let over = Over {
                 volume: data,
+                share: &voxray::volume::Alone,
                 histogram,
                 phantom: volume.phantom,
                 tf: tokens.tf.as_ref(),

@@ -60,9 +60,12 @@ pub fn run(args: &BenchArgs, given: &super::Given) -> Result<()> {
     if args.scene.tolerance.is_some() && given.has("steps") {
         bail!("--steps has no effect here: --tolerance chooses the step");
     }
-    if let Some(choice) =
-        super::tolerance::apply(&args.scene, &mut renderer, &p, (&p.camera, p.size))?
-    {
+    if let Some(choice) = super::tolerance::apply(
+        &args.scene,
+        &mut renderer,
+        (&p.scene, p.analytic()),
+        (&p.camera, p.size),
+    )? {
         p.scene = choice.scene;
     }
     let steps: Vec<Option<f64>> = if p.scene.integration.closed_form() {

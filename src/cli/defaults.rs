@@ -5,15 +5,17 @@ use std::path::Path;
 
 use crate::render::{Classification, Mode, TransferFunction};
 use crate::volume::histogram::Histogram;
-use crate::volume::{Phantom, Volume};
+use crate::volume::{Phantom, Share, Voxels};
 use anyhow::{bail, Result};
 
 use super::{tf_file, SceneArgs};
 
 /// What a scene is resolved over: the volume, its histogram, the phantom
-/// it is, and a TF given as control points (by a host) instead of `--tf`.
+/// it is, a TF given as control points (by a host) instead of `--tf`, and
+/// the processes that share passes over the volume (`mpirun`).
 pub struct Over<'a> {
-    pub volume: &'a Volume,
+    pub volume: &'a dyn Voxels,
+    pub share: &'a dyn Share,
     pub histogram: &'a Histogram,
     pub phantom: Option<Phantom>,
     pub tf: Option<&'a TransferFunction>,
@@ -94,7 +96,7 @@ pub(super) fn defaults(args: &SceneArgs, mode: Mode, over: &Over) -> Result<Defa
         }
         (None, _) => volume.value_range(),
     };
-    let iso = match (args.iso, volume.natural_iso) {
+    let iso = match (args.iso, volume.natural_iso()) {
         (Some(v), _) | (None, Some(v)) => v,
         (None, None) => {
             let v = h.otsu();

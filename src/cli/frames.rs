@@ -15,6 +15,7 @@ use super::prepare::prepare_render;
 use super::{check_outputs, host, open_gpu, Given, RenderArgs, SceneArgs};
 use crate::render::bricked::Held;
 use crate::render::{encode_rgb_png, Frame, FrameStats, Gpu, OutputKind};
+use crate::volume::{Source, Voxels};
 
 /// How long an animated PNG shows each frame.
 pub const FRAME_MS: u16 = 100;
@@ -94,7 +95,7 @@ fn jobs(args: &RenderArgs, views: &[View]) -> Result<Vec<Job>> {
         .collect();
     check_patterns(args, volumes.len(), views.len())?;
     for (i, view) in views.iter().enumerate() {
-        super::prepare::camera(&view.apply(&args.scene)?).with_context(|| format!("camera {i}"))?;
+        super::resolve::camera(&view.apply(&args.scene)?).with_context(|| format!("camera {i}"))?;
     }
     let count = if numbered(&args.output) {
         views.len()
@@ -140,16 +141,16 @@ pub fn render(args: &RenderArgs, given: &Given, views: &[View]) -> Result<()> {
         let alone = job.scene.tolerance.is_none();
         let (mut p, in_pieces) =
             prepare_render(&job.scene, &gpu, given, (args.device_memory, alone))?;
-        check_outputs(&job.outputs().collect::<Vec<_>>(), &p.volume.files)?;
-        let held = Held::new(&gpu, &p.volume, p.format, in_pieces);
+        check_outputs(&job.outputs().collect::<Vec<_>>(), p.volume.files())?;
+        let held = Held::of(&gpu, &p.volume, p.format, in_pieces);
         let mut held = held.context(p.label.clone())?;
         let framed = frame_all(views, job, &p, numbered(&args.output))?;
         // One choice for every frame, made for the first frame's camera.
         let first = framed.first().map(|(camera, size, _)| (camera, *size));
         let choice = match (first, held.whole()) {
-            (Some(view), Some(renderer)) => {
-                bar.suspend(|| super::tolerance::apply(&job.scene, renderer, &p, view))?
-            }
+            (Some(view), Some(renderer)) => bar.suspend(|| {
+                super::tolerance::apply(&job.scene, renderer, (&p.scene, p.analytic()), view)
+            })?,
             _ => None,
         };
         if let Some(choice) = &choice {
@@ -191,7 +192,7 @@ type Framed = (crate::render::Camera, (u32, u32), serde_json::Value);
 fn frame_all(
     views: &[View],
     job: &Job,
-    p: &super::prepare::Prepared,
+    p: &super::prepare::Prepared<Source>,
     per_frame: bool,
 ) -> Result<Vec<Framed>> {
     let framed = views
@@ -254,7 +255,7 @@ impl Job {
 /// and camera for `--stats`.
 struct Output<'a> {
     job: &'a Job,
-    p: &'a super::prepare::Prepared,
+    p: &'a super::prepare::Prepared<Source>,
     staged: crate::output::Staged,
     rgb: Vec<Vec<u8>>,
     size: (u32, u32),
@@ -270,7 +271,7 @@ struct Output<'a> {
 impl<'a> Output<'a> {
     fn new(
         job: &'a Job,
-        p: &'a super::prepare::Prepared,
+        p: &'a super::prepare::Prepared<Source>,
         choice: Option<&super::tolerance::Choice>,
     ) -> Self {
         Output {

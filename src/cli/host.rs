@@ -99,7 +99,7 @@ pub fn camera_json(camera: &Camera, args: &SceneArgs) -> serde_json::Value {
 }
 
 /// The camera and image size `args` ask for, framing `target` (the box a
-/// resolved scene frames: [`prepare::Resolved`]'s camera target) of a
+/// resolved scene frames: [`super::resolve::Resolved`]'s camera target) of a
 /// volume whose box is `extent`.
 pub fn frame(
     args: &SceneArgs,
@@ -108,8 +108,8 @@ pub fn frame(
 ) -> Result<(Camera, (u32, u32))> {
     let camera = Camera {
         target,
-        ..prepare::camera(args)?
+        ..super::resolve::camera(args)?
     };
-    let size = prepare::image_size(args, &camera, extent);
+    let size = super::resolve::image_size(args, &camera, extent);
     Ok((camera, size))
 }

@@ -29,6 +29,7 @@ mod prepare;
 #[cfg(feature = "mpi")]
 mod ranks;
 mod record;
+mod resolve;
 mod sources;
 mod sweep;
 mod sweep_chart;
@@ -44,8 +45,9 @@ pub use args::{
 use defaults::resolve_tf;
 pub use defaults::Over;
 pub use parse::{parse_bytes, Light};
-pub use prepare::{open_gpu, prepare, resolve, Resolved};
+pub use prepare::{open_gpu, prepare};
 use prepare::{read_volume, warn};
+pub use resolve::{resolve, Resolved};
 pub use unused::Given;
 
 /// A progress bar on standard error (drawn only on a terminal) counting
@@ -199,7 +201,7 @@ fn render(args: &RenderArgs, given: &Given) -> Result<()> {
     let alone = args.scene.tolerance.is_none();
     let (mut p, in_pieces) =
         prepare::prepare_render(&args.scene, &gpu, given, (args.device_memory, alone))?;
-    check_outputs(&outputs, &p.volume.files)?;
+    check_outputs(&outputs, p.volume.files())?;
     time.mark("scene");
     time.split_last("read", p.read_ms);
     let log = gpu.message_log();
@@ -219,9 +221,17 @@ fn render(args: &RenderArgs, given: &Given) -> Result<()> {
             (frame, done.stats)
         }
         None => {
-            let mut renderer = Renderer::new(&gpu, &p.volume, p.format).context(p.label.clone())?;
+            let Some(volume) = p.volume.in_memory() else {
+                bail!("internal: {} left on disk for a whole render", p.label);
+            };
+            let mut renderer = Renderer::new(&gpu, volume, p.format).context(p.label.clone())?;
             time.mark("upload");
-            choice = tolerance::apply(&args.scene, &mut renderer, &p, (&p.camera, p.size))?;
+            choice = tolerance::apply(
+                &args.scene,
+                &mut renderer,
+                (&p.scene, p.analytic()),
+                (&p.camera, p.size),
+            )?;
             if let Some(choice) = &choice {
                 choice.patch(&mut p.resolved);
                 p.scene = choice.scene.clone();
@@ -293,7 +303,7 @@ fn write_outputs(
 /// parameter, the process phases so far and what `--tolerance` chose.
 fn stats_json(
     stats: &crate::render::FrameStats,
-    p: &prepare::Prepared,
+    p: &prepare::Prepared<crate::volume::Source>,
     time: &timeline::Timeline,
     (choice, pieces): (Option<&tolerance::Choice>, usize),
 ) -> Result<String> {
@@ -302,6 +312,9 @@ fn stats_json(
     // Rendered in pieces (--device-memory): times and samples are their
     // sums, memory the most one piece held.
     value["pieces"] = json!(pieces);
+    // A volume left in its file was read a piece at a time.
+    value["in_place"] = json!(matches!(p.volume, crate::volume::Source::Disk(_)));
+    value["host_peak_bytes"] = json!(crate::input::peak_memory());
     value["resolved"] = p.resolved.clone();
     value["process"] = time.to_json();
     if let Some(choice) = choice {

@@ -14,10 +14,11 @@ use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
 use serde_json::json;
 
-use super::prepare::{prepare_in_pieces, Prepared};
+use super::prepare::{prepare_shared, Prepared};
 use super::{check_outputs, inputs, open_gpu, timeline, Given, RenderArgs};
 use crate::render::bricked::{sort_last, Cut};
 use crate::render::{Frame, FrameStats, Gpu, OutputKind};
+use crate::volume::{Share, Source, Voxels};
 
 /// Renders one frame across the ranks, rank 0 writing it; false when MPI
 /// finds this process alone (render it as one). A rank that fails or
@@ -63,7 +64,7 @@ fn render_rank(args: &RenderArgs, given: &Given, world: &SimpleCommunicator) -> 
     };
     let gpu = open_gpu(&scene)?;
     time.mark("device");
-    let p = prepare_in_pieces(&args.scene, given)?;
+    let p = prepare_shared(&args.scene, given, &Ranks(world))?;
     time.mark("scene");
     let (image, stats, ranks) = frame(world, &gpu, &p, args.device_memory)?;
     time.mark("frame");
@@ -82,7 +83,7 @@ fn render_rank(args: &RenderArgs, given: &Given, world: &SimpleCommunicator) -> 
 fn frame(
     world: &SimpleCommunicator,
     gpu: &Gpu,
-    p: &Prepared,
+    p: &Prepared<Source>,
     budget: Option<u64>,
 ) -> Result<(Option<Frame>, FrameStats, serde_json::Value)> {
     let (rank, ranks) = (world.rank() as usize, world.size() as usize);
@@ -105,6 +106,9 @@ fn frame(
     let render_ms = ms(started);
     let started = Instant::now();
     let (image, sent) = direct_send(world, &partial, (&cut, &cut.meet(axis)))?;
+    let peak = crate::input::peak_memory().unwrap_or(0);
+    let mut peaks = vec![0u64; ranks];
+    world.all_gather_into(&peak, &mut peaks[..]);
     let said = json!({
         "ranks": ranks,
         "slab_axis": axis,
@@ -112,6 +116,7 @@ fn frame(
         "render_ms_rank0": render_ms,
         "composite_ms_rank0": ms(started),
         "bytes_sent_per_rank": sent,
+        "host_peak_bytes_per_rank": peaks,
         "note": "samples are every rank's; times, bricks and memory rank 0's",
     });
     Ok((image, stats, said))
@@ -120,7 +125,7 @@ fn frame(
 /// Rank 0: the image and its `--stats` report written, then the notes.
 fn write(
     args: &RenderArgs,
-    p: &Prepared,
+    p: &Prepared<Source>,
     (image, stats, ranks): (Frame, FrameStats, serde_json::Value),
     mut time: timeline::Timeline,
 ) -> Result<()> {
@@ -137,6 +142,7 @@ fn write(
         let per_rank = ranks["pieces_per_rank"].as_array();
         let pieces = per_rank.map_or(0, |v| v.iter().filter_map(|n| n.as_u64()).sum::<u64>());
         value["pieces"] = json!(pieces);
+        value["in_place"] = json!(matches!(p.volume, Source::Disk(_)));
         value["ranks"] = ranks.clone();
         value["resolved"] = p.resolved.clone();
         value["process"] = time.to_json();
@@ -147,7 +153,7 @@ fn write(
     Ok(())
 }
 
-fn tell(args: &RenderArgs, p: &Prepared, ranks: usize) {
+fn tell(args: &RenderArgs, p: &Prepared<Source>, ranks: usize) {
     p.tell();
     if !args.scene.quiet {
         eprintln!(
@@ -191,7 +197,7 @@ fn ms(since: Instant) -> f64 {
 /// axis has a layer a rank.
 fn share<'a>(
     limits: crate::vk::Limits,
-    p: &'a Prepared,
+    p: &'a Prepared<Source>,
     budget: u64,
     ranks: usize,
 ) -> Result<(Cut<'a>, usize, Vec<Vec<usize>>)> {
@@ -232,6 +238,34 @@ fn least_limits(world: &SimpleCommunicator, mut limits: crate::vk::Limits) -> cr
     limits.max_allocation_bytes = least[1];
     limits.max_image_dimension_3d = u32::try_from(least[2]).unwrap_or(u32::MAX);
     limits
+}
+
+/// The ranks sharing the passes over a volume left in its file (its scan,
+/// histogram and content box): each its part, reduced across the world.
+struct Ranks<'a>(&'a SimpleCommunicator);
+
+impl Share for Ranks<'_> {
+    fn rank(&self) -> (usize, usize) {
+        (self.0.rank() as usize, self.0.size() as usize)
+    }
+
+    fn min(&self, values: &mut [f64]) {
+        let mine = values.to_vec();
+        self.0
+            .all_reduce_into(&mine[..], values, SystemOperation::min());
+    }
+
+    fn max(&self, values: &mut [f64]) {
+        let mine = values.to_vec();
+        self.0
+            .all_reduce_into(&mine[..], values, SystemOperation::max());
+    }
+
+    fn sum(&self, values: &mut [u64]) {
+        let mine = values.to_vec();
+        self.0
+            .all_reduce_into(&mine[..], values, SystemOperation::sum());
+    }
 }
 
 /// Every rank's brick ranges of its own bricks ([+max, −max] elsewhere)

@@ -265,8 +265,14 @@ pub fn run(args: &SweepArgs, given: &super::Given) -> Result<()> {
             &bar,
         )?);
     }
-    let choice = bar
-        .suspend(|| super::tolerance::apply(&args.scene, &mut renderer, &p, (&p.camera, p.size)))?;
+    let choice = bar.suspend(|| {
+        super::tolerance::apply(
+            &args.scene,
+            &mut renderer,
+            (&p.scene, p.analytic()),
+            (&p.camera, p.size),
+        )
+    })?;
     if let Some(choice) = choice {
         bar.set_message("tolerance");
         let run = (&choice.scene, Method::Tolerance, choice.step);

@@ -357,14 +357,13 @@ fn candidate(s: &Scene, frame: &Frame, samples: u64, reference: &Frame) -> Resul
 pub(super) fn apply(
     args: &super::SceneArgs,
     renderer: &mut Renderer,
-    p: &super::prepare::Prepared,
+    (scene, analytic): (&Scene, Option<Analytic>),
     (camera, size): (&Camera, (u32, u32)),
 ) -> Result<Option<Choice>> {
     let Some(e) = args.tolerance else {
         return Ok(None);
     };
-    let analytic = p.phantom.map(|(phantom, n)| (phantom, n, &p.volume));
-    let choice = choose(renderer, &p.scene, camera, size, e, analytic)?;
+    let choice = choose(renderer, scene, camera, size, e, analytic)?;
     if !args.quiet {
         eprintln!(
             "voxray: --tolerance {e}: chose {} (estimated RMSE {:.2e}; {} probe renders at {}×{}, {:.0} ms)",

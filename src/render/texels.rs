@@ -5,7 +5,7 @@ use crate::error::{Error, Result};
 use crate::render::scene::Gradients;
 use crate::vk::{Device, Format, FormatFeatureFlags, Limits};
 use crate::volume::SizeLimit;
-use crate::volume::Volume;
+use crate::volume::{Volume, Voxels};
 
 named_enum! {
     /// How the value texture stores each voxel.
@@ -55,7 +55,7 @@ pub struct Normalization {
 
 impl Normalization {
     /// Over the volume's range; a constant volume gets a unit span (all zeros).
-    pub fn of(volume: &Volume) -> Normalization {
+    pub fn of(volume: &dyn Voxels) -> Normalization {
         let (lo, hi) = volume.value_range();
         Normalization {
             lo,

@@ -1,7 +1,8 @@
 //! A volume's value histogram: the percentiles and the Otsu threshold the
 //! default windows, transfer functions and iso value are chosen from.
 
-use super::Volume;
+use super::{Share, Volume, Voxels};
+use crate::error::Result;
 
 /// Bins over the value range: fine enough that a percentile is within
 /// 1/4096 of the range of the exact order statistic.
@@ -17,23 +18,45 @@ pub struct Histogram {
 
 impl Histogram {
     pub fn of(volume: &Volume) -> Histogram {
-        let (lo, hi) = volume.value_range();
-        let mut counts = vec![0u64; BINS];
+        let mut h = Histogram::over(volume.value_range());
+        h.add(&volume.data);
+        h
+    }
+
+    /// The histogram of a volume wherever its voxels are, a layer at a
+    /// time, shared out by `share` (each process its layers, the counts summed).
+    pub fn of_voxels(volume: &dyn Voxels, share: &dyn Share) -> Result<Histogram> {
+        let mut h = Histogram::over(volume.value_range());
+        volume.shared_layers(share, &mut |_, values| h.add(values))?;
+        h.counts.push(h.total);
+        share.sum(&mut h.counts);
+        h.total = h.counts.pop().unwrap_or(0);
+        Ok(h)
+    }
+
+    /// No voxels yet, binned over `[lo, hi]`.
+    fn over((lo, hi): (f64, f64)) -> Histogram {
+        Histogram {
+            lo,
+            hi,
+            counts: vec![0u64; BINS],
+            total: 0,
+        }
+    }
+
+    /// Counts `values` (each within the range).
+    fn add(&mut self, values: &[f32]) {
+        let (lo, hi) = (self.lo, self.hi);
         let scale = if hi > lo {
             BINS as f64 / (hi - lo)
         } else {
             0.0
         };
-        for &v in &volume.data {
+        for &v in values {
             let b = ((v as f64 - lo) * scale) as usize;
-            counts[b.min(BINS - 1)] += 1;
+            self.counts[b.min(BINS - 1)] += 1;
         }
-        Histogram {
-            lo,
-            hi,
-            counts,
-            total: volume.data.len() as u64,
-        }
+        self.total += values.len() as u64;
     }
 
     fn bin_value(&self, b: f64) -> f64 {

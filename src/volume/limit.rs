@@ -103,16 +103,31 @@ pub const HOST_BYTES_PER_VOXEL: u64 = 8;
 
 /// The voxel count of a header's `dims`, refused (naming `path`) when it
 /// overflows or is over `options.limit`: every reader's one size check.
-pub(crate) fn admit(dims: [u32; 3], options: &ReadOptions, path: &Path) -> Result<u64> {
+/// Voxels left `in_place` in their file hold no host memory for the whole.
+pub(crate) fn admit(
+    dims: [u32; 3],
+    options: &ReadOptions,
+    path: &Path,
+    in_place: bool,
+) -> Result<u64> {
     let in_path = |e: Error| match e {
         Error::InvalidVolume(m) => Error::volume(path, m),
         other => other,
     };
     let voxels = super::voxel_count(dims).map_err(in_path)?;
-    if let Some(limit) = options.limit {
-        limit
-            .check(dims)
-            .map_err(|e| Error::volume(path, e.to_string()))?;
+    if let Some(mut limit) = options.limit {
+        if in_place {
+            limit.host_voxels = u64::MAX;
+        }
+        // Still a device limit (the caller may render in pieces), said as
+        // the reader's line.
+        limit.check(dims).map_err(|e| match e {
+            Error::DeviceLimit { what, detail } => Error::DeviceLimit {
+                what: format!("{}: {what}", path.display()),
+                detail,
+            },
+            other => Error::volume(path, other.to_string()),
+        })?;
     }
     Ok(voxels)
 }

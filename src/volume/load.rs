@@ -2,12 +2,12 @@
 //! vector volume's components, the policy for NaN/Inf voxels, and turning
 //! the grid to LPS.
 
-use std::io::Read;
 use std::path::{Path, PathBuf};
 
 use super::limit::SizeLimit;
 use super::orientation::{place, Orientation, Placement};
-use super::raw::{decode_chunks, DType, RawLayout};
+use super::raw::{DType, RawLayout};
+use super::stored::{InPlace, Unscanned};
 use super::Volume;
 use crate::error::{Error, Result};
 
@@ -83,6 +83,9 @@ pub struct ReadOptions {
     /// Refuse data files a header names outside the header's own folder
     /// (links followed): for services that read uploaded files.
     pub confine_data: bool,
+    /// Leave the voxels of an uncompressed scalar raw, NRRD or NIfTI file
+    /// in it, read by box ([`super::open`] returns a [`super::Stored`]).
+    pub in_place: bool,
 }
 
 /// The data file a header names: relative to the header's folder (or
@@ -110,22 +113,6 @@ pub(crate) fn detached(header: &Path, name: &str, options: &ReadOptions) -> Resu
     Ok(file)
 }
 
-/// Where a file keeps a vector's components.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) struct Components {
-    pub count: u32,
-    /// Each component's whole volume after the other (NIfTI's 5th dimension)
-    /// rather than interleaved per voxel (NRRD, MetaImage, raw).
-    pub planar: bool,
-}
-
-impl Components {
-    pub const SCALAR: Components = Components {
-        count: 1,
-        planar: false,
-    };
-}
-
 /// Unit directions of the i, j, k axes, and whether they are in LPS (an
 /// anatomical frame) rather than a file's own x, y, z.
 pub(crate) type Directions = ([[f64; 3]; 3], bool);
@@ -138,147 +125,37 @@ pub(crate) struct Decoded {
     pub directions: Option<Directions>,
     pub dtype: DType,
     pub components: u32,
-    pub data: Vec<f32>,
+    pub data: Data,
     /// Every file the reader read: the header, a detached data file.
     pub files: Vec<PathBuf>,
 }
 
-/// A multi-member gzip stream (every member read, as zcat does) that ends,
-/// as gzip(1) does, at bytes after a member that are not another member
-/// (padding); each member's CRC-32 and length are checked by flate2.
-pub(crate) struct GzStream<R: Read> {
-    inner: flate2::read::MultiGzDecoder<R>,
-    ended: bool,
+/// A file as a reader leaves it: read into memory, or its voxels left in
+/// place, to be scanned ([`Unscanned::scan`]).
+pub(crate) enum Opened {
+    Memory(Volume),
+    Disk(Unscanned),
 }
 
-impl<R: Read> GzStream<R> {
-    pub fn new(reader: R) -> Self {
-        GzStream {
-            inner: flate2::read::MultiGzDecoder::new(reader),
-            ended: false,
+impl Opened {
+    /// The files and the warnings, for a reader to add to.
+    pub(crate) fn notes_mut(&mut self) -> (&mut Vec<PathBuf>, &mut Vec<String>) {
+        match self {
+            Opened::Memory(v) => (&mut v.files, &mut v.warnings),
+            Opened::Disk(u) => (&mut u.files, &mut u.warnings),
         }
     }
 }
 
-impl<R: Read> Read for GzStream<R> {
-    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
-        if self.ended {
-            return Ok(0);
-        }
-        match self.inner.read(buf) {
-            Err(e) if e.to_string().contains("invalid gzip header") => {
-                self.ended = true;
-                Ok(0)
-            }
-            other => other,
-        }
-    }
+/// A reader's voxels: decoded, or where they lie in the file.
+pub(crate) enum Data {
+    Values(Vec<f32>),
+    InPlace(InPlace),
 }
 
-/// Reads a compressed stream to its end after its voxels, so that the
-/// checksums (gzip's CRC-32 and length of every member, zlib's Adler-32)
-/// are checked; refuses more than `limit` further decoded bytes (data the
-/// header does not describe). ([`GzStream`] ends at padding after the last
-/// gzip member.)
-pub(crate) fn drain_compressed(reader: &mut dyn Read, limit: u64, path: &Path) -> Result<()> {
-    let mut rest = reader.take(limit.saturating_add(1));
-    let rest = match std::io::copy(&mut rest, &mut std::io::sink()) {
-        Ok(n) => n,
-        Err(e) => {
-            let message = crate::output::io_message(&e);
-            return Err(Error::volume(
-                path,
-                format!("compressed data are damaged: {message}"),
-            ));
-        }
-    };
-    if rest > limit {
-        return Err(Error::volume(
-            path,
-            "the compressed data hold more than the header's sizes describe",
-        ));
-    }
-    Ok(())
-}
-
-/// Decodes `voxels` voxels of `components` from `reader`, keeping the one
-/// component (or the magnitude) `pick` asks for; never holds the other
-/// components' values beyond one chunk.
-pub(crate) fn decode_voxels(
-    reader: &mut dyn Read,
-    (dtype, big_endian): (DType, bool),
-    voxels: u64,
-    components: Components,
-    pick: Component,
-    path: &Path,
-) -> Result<Vec<f32>> {
-    let c = components.count.max(1) as usize;
-    if let Component::Index(n) = pick {
-        if n as usize >= c {
-            return Err(Error::volume(
-                path,
-                format!(
-                    "--component {n}: the volume has {c} component(s), 0..{}",
-                    c - 1
-                ),
-            ));
-        }
-    }
-    let mut out = Vec::new();
-    out.try_reserve_exact(voxels as usize).map_err(|_| {
-        Error::volume(
-            path,
-            format!("cannot allocate {voxels} voxels in host memory"),
-        )
-    })?;
-    let elements = voxels
-        .checked_mul(c as u64)
-        .ok_or_else(|| Error::volume(path, format!("{voxels} voxels × {c} components overflow")))?;
-    if c == 1 {
-        decode_chunks(reader, dtype, big_endian, elements, c, path, |v| {
-            out.extend_from_slice(v)
-        })?;
-    } else if !components.planar {
-        decode_chunks(reader, dtype, big_endian, elements, c, path, |v| {
-            out.extend(v.chunks_exact(c).map(|vector| match pick {
-                Component::Index(n) => vector[n as usize],
-                Component::Magnitude => vector.iter().map(|x| x * x).sum::<f32>().sqrt(),
-            }))
-        })?;
-    } else {
-        // Planes one after another: accumulate into `out` as they stream past.
-        out.resize(voxels as usize, 0.0);
-        let plane_len = voxels as usize;
-        let mut at = 0usize;
-        decode_chunks(reader, dtype, big_endian, elements, 1, path, |mut v| {
-            // A chunk may straddle two planes.
-            while !v.is_empty() {
-                let (plane, start) = (at / plane_len, at % plane_len);
-                let n = v.len().min(plane_len - start);
-                let (here, rest) = v.split_at(n);
-                let target = &mut out[start..start + n];
-                match pick {
-                    Component::Index(i) if i as usize == plane => target.copy_from_slice(here),
-                    Component::Index(_) => {}
-                    Component::Magnitude => {
-                        for (t, x) in target.iter_mut().zip(here) {
-                            *t += x * x;
-                        }
-                    }
-                }
-                at += n;
-                v = rest;
-            }
-        })?;
-        if pick == Component::Magnitude {
-            out.iter_mut().for_each(|t| *t = t.sqrt());
-        }
-    }
-    Ok(out)
-}
-
-/// Applies the NaN policy, turns the grid to LPS and checks the result.
-pub(crate) fn finish(path: &Path, decoded: Decoded, options: &ReadOptions) -> Result<Volume> {
+/// Applies the NaN policy, turns the grid to LPS and checks the result:
+/// of the decoded voxels, or of the voxels left in place (scanned once).
+pub(crate) fn finish(path: &Path, decoded: Decoded, options: &ReadOptions) -> Result<Opened> {
     let in_path = |e: Error| match e {
         Error::InvalidVolume(m) => Error::volume(path, m),
         other => other,
@@ -288,22 +165,59 @@ pub(crate) fn finish(path: &Path, decoded: Decoded, options: &ReadOptions) -> Re
         directions,
         dtype,
         components,
-        mut data,
+        data,
         mut files,
     } = decoded;
-    let non_finite = map_non_finite(&mut data, options.nan).map_err(in_path)?;
+    files.dedup();
     let orientation = directions
         .map(|(d, anatomical)| {
             Orientation::from_directions(d).map(|o| Orientation { anatomical, ..o })
         })
         .transpose()
         .map_err(in_path)?;
+    let mut data = match data {
+        Data::Values(values) => values,
+        Data::InPlace(at) => {
+            return Ok(Opened::Disk(Unscanned {
+                path: path.to_path_buf(),
+                at,
+                grid: (placement, dtype),
+                orientation,
+                nan: options.nan,
+                files,
+                warnings: Vec::new(),
+            }))
+        }
+    };
+    let non_finite = map_non_finite(&mut data, options.nan).map_err(in_path)?;
     let mut volume = place(data, placement, dtype, orientation).map_err(in_path)?;
     volume.components = components;
     volume.non_finite = non_finite;
-    files.dedup();
     volume.files = files;
-    Ok(volume)
+    Ok(Opened::Memory(volume))
+}
+
+/// Whether a reader leaves the voxels in their file ([`Data::InPlace`]):
+/// when `options` asks and the file allows, uncompressed and one value a
+/// voxel (the component asked for is the only one).
+pub(crate) fn leaves(options: &ReadOptions, components: u32, uncompressed: bool) -> bool {
+    let one = matches!(
+        options.component,
+        Component::Magnitude | Component::Index(0)
+    );
+    options.in_place && components == 1 && one && uncompressed
+}
+
+/// [`finish`] of voxels a reader decoded (it never leaves them in place).
+pub(crate) fn finish_values(
+    path: &Path,
+    decoded: Decoded,
+    options: &ReadOptions,
+) -> Result<Volume> {
+    match finish(path, decoded, options)? {
+        Opened::Memory(volume) => Ok(volume),
+        Opened::Disk(_) => Err(Error::Internal("decoded voxels left in place".into())),
+    }
 }
 
 /// Maps NaN per `policy` and ±Inf to the largest/smallest finite value;
@@ -378,44 +292,5 @@ mod tests {
         assert_eq!(v, [1.0, -5.0, 3.0, 3.0, 1.0]);
         assert_eq!(NanPolicy::parse("zero"), Some(NanPolicy::Value(0.0)));
         assert_eq!(NanPolicy::parse("nan"), None);
-    }
-
-    #[test]
-    fn components_interleaved_and_planar() {
-        // Two voxels of (3, 4): magnitudes 5.
-        let interleaved: Vec<u8> = [3f32, 4., 6., 8.]
-            .iter()
-            .flat_map(|v| v.to_le_bytes())
-            .collect();
-        let planar: Vec<u8> = [3f32, 6., 4., 8.]
-            .iter()
-            .flat_map(|v| v.to_le_bytes())
-            .collect();
-        let path = Path::new("t");
-        for (bytes, is_planar) in [(interleaved, false), (planar, true)] {
-            let comps = Components {
-                count: 2,
-                planar: is_planar,
-            };
-            let read = |pick| {
-                decode_voxels(&mut &bytes[..], (DType::F32, false), 2, comps, pick, path)
-                    .unwrap_or_default()
-            };
-            assert_eq!(
-                read(Component::Magnitude),
-                [5.0, 10.0],
-                "planar {is_planar}"
-            );
-            assert_eq!(read(Component::Index(1)), [4.0, 8.0], "planar {is_planar}");
-            assert!(decode_voxels(
-                &mut &bytes[..],
-                (DType::F32, false),
-                2,
-                comps,
-                Component::Index(2),
-                path
-            )
-            .is_err());
-        }
     }
 }

@@ -8,12 +8,11 @@ use std::path::Path;
 
 use flate2::read::ZlibDecoder;
 
+use super::decode::{check_compressed_fits, decode_voxels, drain_compressed, Components};
 use super::limit::admit;
-use super::load::{
-    decode_voxels, detached, drain_compressed, finish, Components, Decoded, ReadOptions,
-};
+use super::load::{detached, finish_values, Data, Decoded, ReadOptions};
 use super::orientation::Placement;
-use super::raw::{check_compressed_fits, DType};
+use super::raw::DType;
 use super::{dims_from, triple, Volume};
 use crate::error::{Error, Result};
 
@@ -105,7 +104,7 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
     let sizes = numbers(path, "DimSize", get("DimSize")?)?;
     let dims = dims_from(&sizes)
         .ok_or_else(|| Error::volume(path, "MetaImage DimSize needs 3 whole positive numbers"))?;
-    let count = admit(dims, options, path)?;
+    let count = admit(dims, options, path, false)?;
     let type_name = get("ElementType")?;
     let dtype = dtype(type_name).ok_or_else(|| {
         Error::volume(
@@ -217,10 +216,10 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
         directions,
         dtype,
         components: channels,
-        data,
+        data: Data::Values(data),
         files: vec![path.to_path_buf(), data_path.to_path_buf()],
     };
-    finish(path, decoded, options)
+    finish_values(path, decoded, options)
 }
 
 /// Where the data start in a file of `len` bytes whose data would follow

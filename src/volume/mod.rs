@@ -1,6 +1,7 @@
 //! Scalar volumes on a regular grid: the data, its readers and the phantoms.
 #![forbid(unsafe_code)]
 
+mod decode;
 mod dicom;
 pub mod histogram;
 mod limit;
@@ -11,6 +12,9 @@ mod nrrd;
 mod orientation;
 mod phantom;
 mod raw;
+mod share;
+mod stored;
+mod voxels;
 
 use std::path::Path;
 
@@ -19,8 +23,12 @@ pub use load::{Component, NanPolicy, ReadOptions};
 pub use orientation::{Orientation, Placement, SignedAxis};
 pub use phantom::Phantom;
 pub use raw::{DType, RawLayout};
+pub use share::{Alone, Share};
+pub use stored::Stored;
+pub use voxels::{Source, Voxels};
 
 use crate::error::{Error, Result};
+use load::Opened;
 
 /// The extensions [`Volume::read`] reads by (and `.nii.gz`).
 const EXTENSIONS: [&str; 10] = [
@@ -115,52 +123,82 @@ impl Volume {
     /// `options.layout`, or a raw file's JSON sidecar (`.json`, or found
     /// beside a `.raw` of the same stem).
     pub fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
-        let name = path
-            .file_name()
-            .map(|n| n.to_string_lossy().to_lowercase())
-            .unwrap_or_default();
-        let ext = if name.ends_with(".nii.gz") {
-            "nii".to_string()
-        } else {
-            path.extension()
-                .map(|e| e.to_string_lossy().to_lowercase())
-                .unwrap_or_default()
+        let options = ReadOptions {
+            in_place: false,
+            ..options.clone()
         };
-        let meta = std::fs::metadata(path).map_err(|e| match e.kind() {
-            std::io::ErrorKind::NotFound => Error::volume(path, "no such file"),
-            _ => Error::volume(path, crate::output::io_message(&e)),
-        })?;
-        // A folder is a DICOM series unless it is named like a file.
-        let known = &EXTENSIONS[..8];
-        if meta.is_dir() && known.contains(&ext.as_str()) {
-            return Err(Error::volume(
-                path,
-                format!("is a folder, not a .{ext} file"),
-            ));
-        }
-        if meta.is_dir() {
-            return dicom::read(path, options);
-        }
-        let sidecar = path.with_extension("json");
-        match (ext.as_str(), &options.layout) {
-            (_, Some(layout)) => raw::read(path, layout, options),
-            ("json", None) => raw::read_sidecar(path, options),
-            ("nrrd" | "nhdr", None) => nrrd::read(path, options),
-            ("nii" | "hdr", None) => nifti::read(path, options),
-            ("mha" | "mhd", None) => metaimage::read(path, options),
-            ("dcm" | "dicom", None) => dicom::read(path, options),
-            ("raw", None) if sidecar.is_file() => raw::read_sidecar(&sidecar, options),
-            ("raw", None) => Err(Error::volume(
-                path,
-                "a .raw volume needs --dims X,Y,Z and --dtype (and --spacing if not 1,1,1), or a JSON sidecar of the same name",
-            )),
-            _ => Err(Error::volume(
-                path,
-                "unknown volume format (expected .nrrd, .nhdr, .nii, .nii.gz, .hdr, .mha, .mhd, .dcm, a DICOM folder, a .json sidecar, or .raw with --dims/--dtype)",
-            )),
+        match open(path, &options)? {
+            Source::Memory(volume) => Ok(volume),
+            Source::Disk(_) => Err(Error::Internal("a volume read in place".into())),
         }
     }
+}
 
+/// Opens a volume as [`Volume::read`] reads it, but with `options.in_place`
+/// leaves an uncompressed scalar raw, NRRD or NIfTI file's voxels where they
+/// are ([`Source::Disk`]): only its header read and its values scanned once.
+pub fn open(path: &Path, options: &ReadOptions) -> Result<Source> {
+    open_shared(path, options, &Alone)
+}
+
+/// [`open`] by processes that share the scan of a volume left in place,
+/// each its part of the file ([`Share`]).
+pub fn open_shared(path: &Path, options: &ReadOptions, share: &dyn Share) -> Result<Source> {
+    Ok(match opened(path, options)? {
+        Opened::Memory(volume) => Source::Memory(volume),
+        Opened::Disk(unscanned) => Source::Disk(unscanned.scan(share)?),
+    })
+}
+
+/// The reader for `path`'s format, by its extension (or a folder's DICOM).
+fn opened(path: &Path, options: &ReadOptions) -> Result<Opened> {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().to_lowercase())
+        .unwrap_or_default();
+    let ext = if name.ends_with(".nii.gz") {
+        "nii".to_string()
+    } else {
+        path.extension()
+            .map(|e| e.to_string_lossy().to_lowercase())
+            .unwrap_or_default()
+    };
+    let meta = std::fs::metadata(path).map_err(|e| match e.kind() {
+        std::io::ErrorKind::NotFound => Error::volume(path, "no such file"),
+        _ => Error::volume(path, crate::output::io_message(&e)),
+    })?;
+    // A folder is a DICOM series unless it is named like a file.
+    let known = &EXTENSIONS[..8];
+    if meta.is_dir() && known.contains(&ext.as_str()) {
+        return Err(Error::volume(
+            path,
+            format!("is a folder, not a .{ext} file"),
+        ));
+    }
+    if meta.is_dir() {
+        return dicom::read(path, options).map(Opened::Memory);
+    }
+    let sidecar = path.with_extension("json");
+    match (ext.as_str(), &options.layout) {
+        (_, Some(layout)) => raw::read(path, layout, options),
+        ("json", None) => raw::read_sidecar(path, options),
+        ("nrrd" | "nhdr", None) => nrrd::read(path, options),
+        ("nii" | "hdr", None) => nifti::read(path, options),
+        ("mha" | "mhd", None) => metaimage::read(path, options).map(Opened::Memory),
+        ("dcm" | "dicom", None) => dicom::read(path, options).map(Opened::Memory),
+        ("raw", None) if sidecar.is_file() => raw::read_sidecar(&sidecar, options),
+        ("raw", None) => Err(Error::volume(
+            path,
+            "a .raw volume needs --dims X,Y,Z and --dtype (and --spacing if not 1,1,1), or a JSON sidecar of the same name",
+        )),
+        _ => Err(Error::volume(
+            path,
+            "unknown volume format (expected .nrrd, .nhdr, .nii, .nii.gz, .hdr, .mha, .mhd, .dcm, a DICOM folder, a .json sidecar, or .raw with --dims/--dtype)",
+        )),
+    }
+}
+
+impl Volume {
     /// Smallest and largest value.
     pub fn value_range(&self) -> (f64, f64) {
         let (lo, hi) = self

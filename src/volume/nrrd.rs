@@ -7,14 +7,13 @@ use std::fs::File;
 use std::io::{BufRead, BufReader, Read, Seek, SeekFrom};
 use std::path::Path;
 
+use super::decode::{check_compressed_fits, decode_voxels, drain_compressed, Components, GzStream};
 use super::limit::admit;
-use super::load::{
-    decode_voxels, detached, drain_compressed, finish, Components, Decoded, Directions, GzStream,
-    ReadOptions,
-};
+use super::load::{detached, finish, leaves, Data, Decoded, Directions, Opened, ReadOptions};
 use super::orientation::Placement;
-use super::raw::{check_compressed_fits, DType};
-use super::{dims_from, triple, Volume};
+use super::raw::DType;
+use super::stored::InPlace;
+use super::{dims_from, triple};
 use crate::error::{Error, Result};
 
 /// Headers longer than this are not NRRD headers.
@@ -176,7 +175,7 @@ fn component_axis(path: &Path, h: &Header, dimension: usize) -> Result<Option<us
     }
 }
 
-pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
+pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Opened> {
     let h = read_header(path)?;
     let get = |k: &str| {
         h.fields
@@ -230,14 +229,16 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
         },
         None => Components::SCALAR,
     };
-    let count = admit(dims, options, path)?;
-    let (spacing, directions) = geometry(path, &h, &spatial)?;
-    let big_endian = h.fields.get("endian").is_some_and(|e| e == "big");
     let encoding = h
         .fields
         .get("encoding")
         .map(String::as_str)
         .unwrap_or("raw");
+    let raw = encoding == "raw";
+    let leave = leaves(options, components.count, raw);
+    let count = admit(dims, options, path, leave)?;
+    let (spacing, directions) = geometry(path, &h, &spatial)?;
+    let big_endian = h.fields.get("endian").is_some_and(|e| e == "big");
 
     let (data_path, base) = match h
         .fields
@@ -255,8 +256,40 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
         .len();
     let bytes = count * components.count as u64 * dtype.bytes() as u64;
     let mut reader = BufReader::new(file);
-    let raw = encoding == "raw";
     let start = skips.position(&mut reader, &data_path, (base, file_len, bytes), raw)?;
+    let origin = match h.fields.get("space origin") {
+        Some(text) => triple(&numbers(path, "space origin", text)?)
+            .ok_or_else(|| Error::volume(path, "NRRD 'space origin' needs 3 values"))?,
+        None => [0.0; 3],
+    };
+    // The origin is in the file's space: to LPS with the axes.
+    let signs = h
+        .fields
+        .get("space")
+        .and_then(|s| to_lps(s))
+        .unwrap_or([1.0; 3]);
+    let files = vec![path.to_path_buf(), data_path.clone()];
+    let decoded = |data| Decoded {
+        placement: Placement {
+            dims,
+            spacing,
+            origin: [0, 1, 2].map(|w| origin[w] * signs[w]),
+        },
+        directions,
+        dtype,
+        components: components.count,
+        data,
+        files,
+    };
+    let at = InPlace {
+        path: data_path.clone(),
+        start,
+        big_endian,
+        scale: None,
+    };
+    if leave {
+        return finish(path, decoded(Data::InPlace(at)), options);
+    }
     let mut source: Box<dyn Read + '_> = match encoding {
         "raw" => Box::new(reader),
         "gzip" | "gz" => {
@@ -294,30 +327,7 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
     if !raw {
         drain_compressed(&mut source, 0, &data_path)?;
     }
-    let origin = match h.fields.get("space origin") {
-        Some(text) => triple(&numbers(path, "space origin", text)?)
-            .ok_or_else(|| Error::volume(path, "NRRD 'space origin' needs 3 values"))?,
-        None => [0.0; 3],
-    };
-    // The origin is in the file's space: to LPS with the axes.
-    let signs = h
-        .fields
-        .get("space")
-        .and_then(|s| to_lps(s))
-        .unwrap_or([1.0; 3]);
-    let decoded = Decoded {
-        placement: Placement {
-            dims,
-            spacing,
-            origin: [0, 1, 2].map(|w| origin[w] * signs[w]),
-        },
-        directions,
-        dtype,
-        components: components.count,
-        data: volume_data,
-        files: vec![path.to_path_buf(), data_path],
-    };
-    finish(path, decoded, options)
+    finish(path, decoded(Data::Values(volume_data)), options)
 }
 
 /// Where the data start (the NRRD spec's `line skip` and `byte skip`):

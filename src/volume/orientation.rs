@@ -13,6 +13,18 @@ pub struct SignedAxis {
     pub negative: bool,
 }
 
+impl SignedAxis {
+    /// Axes i, j, k along +x, +y, +z: a grid that needs no turning.
+    pub const IDENTITY: [SignedAxis; 3] = [Self::plus(0), Self::plus(1), Self::plus(2)];
+
+    const fn plus(axis: u8) -> SignedAxis {
+        SignedAxis {
+            axis,
+            negative: false,
+        }
+    }
+}
+
 /// The file's index axes in LPS, snapped to the nearest world axes.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Orientation {
@@ -65,10 +77,7 @@ impl Orientation {
 
     /// Whether the grid already runs along +L, +P, +S.
     pub fn is_canonical(&self) -> bool {
-        self.axes
-            .iter()
-            .enumerate()
-            .all(|(a, s)| s.axis as usize == a && !s.negative)
+        self.axes == SignedAxis::IDENTITY
     }
 
     /// Where each index axis points, as letters: "RAS" says i runs toward the
@@ -101,53 +110,65 @@ pub(crate) fn reorient(
     placement: Placement,
     orientation: &Orientation,
 ) -> (Vec<f32>, Placement) {
-    if orientation.is_canonical() {
-        return (data, placement);
+    let placed = turned(placement, orientation);
+    let out = turn(data, placement.dims, &orientation.axes, placed.dims);
+    (out, placed)
+}
+
+/// `values` of a box of `n_f` voxels (x fastest) in the order of the box
+/// of `n` voxels they fill once turned: axis a goes along `axes[a]`.
+pub(crate) fn turn(
+    values: Vec<f32>,
+    n_f: [u32; 3],
+    axes: &[SignedAxis; 3],
+    n: [u32; 3],
+) -> Vec<f32> {
+    if *axes == SignedAxis::IDENTITY {
+        return values;
     }
-    let dims = placement.dims.map(|d| d as usize);
-    let mut out_dims = [0usize; 3];
-    let mut out_spacing = [0.0; 3];
-    let mut origin = placement.origin;
-    for (a, s) in orientation.axes.iter().enumerate() {
-        let w = s.axis as usize;
-        out_dims[w] = dims[a];
-        out_spacing[w] = placement.spacing[a];
-        if s.negative {
-            // The new first voxel is this axis' last one.
-            origin[w] -= (dims[a] - 1) as f64 * placement.spacing[a];
-        }
-    }
-    let out_strides = [1, out_dims[0], out_dims[0] * out_dims[1]];
-    // Step in the output for one step along each input axis, and where input voxel 0 lands.
+    let strides = [1, n[0] as isize, n[0] as isize * n[1] as isize];
     let mut step = [0isize; 3];
     let mut start = 0isize;
-    for (a, s) in orientation.axes.iter().enumerate() {
-        let stride = out_strides[s.axis as usize] as isize;
+    for (a, s) in axes.iter().enumerate() {
+        let stride = strides[s.axis as usize];
+        step[a] = if s.negative { -stride } else { stride };
         if s.negative {
-            step[a] = -stride;
-            start += (dims[a] as isize - 1) * stride;
-        } else {
-            step[a] = stride;
+            start += (n_f[a] as isize - 1) * stride;
         }
     }
-    let mut out = vec![0f32; data.len()];
-    let mut input = data.iter();
-    for k in 0..dims[2] as isize {
-        for j in 0..dims[1] as isize {
+    let mut out = vec![0f32; values.len()];
+    let mut input = values.iter();
+    for k in 0..n_f[2] as isize {
+        for j in 0..n_f[1] as isize {
             let row = start + k * step[2] + j * step[1];
-            for i in 0..dims[0] as isize {
+            for i in 0..n_f[0] as isize {
                 if let Some(&v) = input.next() {
                     out[(row + i * step[0]) as usize] = v;
                 }
             }
         }
     }
-    let placed = Placement {
-        dims: out_dims.map(|d| d as u32),
-        spacing: out_spacing,
-        origin,
-    };
-    (out, placed)
+    out
+}
+
+/// Where `placement` lies once its grid is turned by `orientation` (see
+/// [`reorient`]): sides and spacings permuted, the origin moved to the new
+/// first voxel.
+pub(crate) fn turned(placement: Placement, orientation: &Orientation) -> Placement {
+    if orientation.is_canonical() {
+        return placement;
+    }
+    let mut turned = placement;
+    for (a, s) in orientation.axes.iter().enumerate() {
+        let w = s.axis as usize;
+        turned.dims[w] = placement.dims[a];
+        turned.spacing[w] = placement.spacing[a];
+        if s.negative {
+            // The new first voxel is this axis' last one.
+            turned.origin[w] -= f64::from(placement.dims[a] - 1) * placement.spacing[a];
+        }
+    }
+    turned
 }
 
 /// `data` (x fastest) on `placement`, turned by `orientation` (when there

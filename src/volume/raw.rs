@@ -3,10 +3,12 @@
 use std::io::Read;
 use std::path::Path;
 
+use super::decode::{decode_voxels, Components};
 use super::limit::admit;
-use super::load::{decode_voxels, detached, finish, Components, Decoded, ReadOptions};
+use super::load::{detached, finish, leaves, Data, Decoded, Opened, ReadOptions};
 use super::orientation::Placement;
-use super::{voxel_count, Volume};
+use super::stored::InPlace;
+use super::voxel_count;
 use crate::error::{Error, Result};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -110,89 +112,9 @@ impl RawLayout {
     }
 }
 
-/// Deflate (gzip, zlib) expands data at most ~1032-fold: a header promising
-/// more than that from the bytes at hand is refused before any allocation.
-pub(crate) fn check_compressed_fits(path: &Path, decoded: u64, compressed: u64) -> Result<()> {
-    if decoded > compressed.saturating_mul(1032) {
-        return Err(Error::volume(
-            path,
-            format!("header promises {decoded} bytes of voxels, more than {compressed} compressed bytes can hold"),
-        ));
-    }
-    Ok(())
-}
-
-/// Decodes exactly `elements` elements from `reader` in chunks (a multiple
-/// of `group` elements each), handing each chunk's values to `each`; no
-/// whole-volume byte buffer is ever held.
-pub(crate) fn decode_chunks(
-    reader: &mut dyn Read,
-    dtype: DType,
-    big_endian: bool,
-    elements: u64,
-    group: usize,
-    path: &Path,
-    mut each: impl FnMut(&[f32]),
-) -> Result<()> {
-    let chunk = group.max(1) << 18;
-    let elem = dtype.bytes();
-    let mut buf = vec![0u8; chunk * elem];
-    let mut values = Vec::with_capacity(chunk);
-    let mut left = elements;
-    while left > 0 {
-        let n = left.min(chunk as u64) as usize;
-        let bytes = &mut buf[..n * elem];
-        reader.read_exact(bytes).map_err(|e| {
-            let got = elements - left;
-            Error::volume(
-                path,
-                format!("data ends early: {e} after {got} of {elements} elements"),
-            )
-        })?;
-        values.clear();
-        dtype.decode(bytes, big_endian, &mut values);
-        if dtype == DType::F64 {
-            beyond_f32(bytes, big_endian, &values, elements - left, path)?;
-        }
-        each(&values);
-        left -= n as u64;
-    }
-    Ok(())
-}
-
-/// Refuses a finite f64 that became ±Inf as f32 (|v| > 3.4e38), so it is
-/// not counted with the file's own NaN/Inf voxels.
-fn beyond_f32(
-    bytes: &[u8],
-    big_endian: bool,
-    values: &[f32],
-    first: u64,
-    path: &Path,
-) -> Result<()> {
-    let original = |i: usize| {
-        let a: [u8; 8] = bytes[8 * i..8 * i + 8].try_into().unwrap_or([0; 8]);
-        if big_endian {
-            f64::from_be_bytes(a)
-        } else {
-            f64::from_le_bytes(a)
-        }
-    };
-    let overflow = (0..values.len()).find(|&i| values[i].is_infinite() && original(i).is_finite());
-    match overflow {
-        None => Ok(()),
-        Some(i) => Err(Error::volume(
-            path,
-            format!(
-                "element {} is {:e}, beyond the 32-bit float range voxray renders in (±3.4e38)",
-                first + i as u64,
-                original(i)
-            ),
-        )),
-    }
-}
-
-pub(crate) fn read(path: &Path, layout: &RawLayout, options: &ReadOptions) -> Result<Volume> {
-    let voxels = admit(layout.dims, options, path)?;
+pub(crate) fn read(path: &Path, layout: &RawLayout, options: &ReadOptions) -> Result<Opened> {
+    let leave = leaves(options, layout.components, true);
+    let voxels = admit(layout.dims, options, path, leave)?;
     if layout.components == 0 || layout.components > 64 {
         return Err(Error::volume(
             path,
@@ -228,6 +150,28 @@ pub(crate) fn read(path: &Path, layout: &RawLayout, options: &ReadOptions) -> Re
             ),
         ));
     }
+    let placement = Placement {
+        dims: layout.dims,
+        spacing: layout.spacing,
+        origin: [0.0; 3],
+    };
+    let at = InPlace {
+        path: path.to_path_buf(),
+        start: layout.header_bytes,
+        big_endian: layout.big_endian,
+        scale: None,
+    };
+    let decoded = |data| Decoded {
+        placement,
+        directions: None,
+        dtype: layout.dtype,
+        components,
+        data,
+        files: vec![path.to_path_buf()],
+    };
+    if leave {
+        return finish(path, decoded(Data::InPlace(at)), options);
+    }
     let file = crate::input::open_regular(path)?;
     let mut reader = std::io::BufReader::new(file);
     std::io::copy(
@@ -246,25 +190,13 @@ pub(crate) fn read(path: &Path, layout: &RawLayout, options: &ReadOptions) -> Re
         options.component,
         path,
     )?;
-    let decoded = Decoded {
-        placement: Placement {
-            dims: layout.dims,
-            spacing: layout.spacing,
-            origin: [0.0; 3],
-        },
-        directions: None,
-        dtype: layout.dtype,
-        components,
-        data,
-        files: vec![path.to_path_buf()],
-    };
-    finish(path, decoded, options)
+    finish(path, decoded(Data::Values(data)), options)
 }
 
 /// A raw file described by a JSON sidecar (`dims_xyz`, `dtype`,
 /// `spacing_xyz`, `byte_order`, `components`, `raw_file`), the kind that
 /// sits beside the volumes in `../shared/data`.
-pub(crate) fn read_sidecar(path: &Path, options: &ReadOptions) -> Result<Volume> {
+pub(crate) fn read_sidecar(path: &Path, options: &ReadOptions) -> Result<Opened> {
     #[derive(serde::Deserialize)]
     struct Sidecar {
         raw_file: String,
@@ -326,9 +258,10 @@ pub(crate) fn read_sidecar(path: &Path, options: &ReadOptions) -> Result<Volume>
         components: meta.components.unwrap_or(1),
     };
     let mut volume = read(&raw, &layout, options)?;
-    volume.files.insert(0, path.to_path_buf());
+    let (files, warnings) = volume.notes_mut();
+    files.insert(0, path.to_path_buf());
     if !unknown.is_empty() {
-        volume.warnings.push(format!(
+        warnings.push(format!(
             "{}: {} null (unknown); assuming 1",
             path.display(),
             unknown.join(", ")
@@ -383,21 +316,5 @@ mod tests {
             assert_eq!(DType::parse(dtype.name()), Some(dtype));
         }
         assert_eq!(DType::parse("u31"), None);
-    }
-
-    /// Deflate expands at most ~1032-fold: more from fewer bytes is refused
-    /// by the guard itself (naming both sizes), not by a failed allocation.
-    #[test]
-    fn compressed_sizes_are_guarded() {
-        let path = Path::new("v.nrrd");
-        assert!(check_compressed_fits(path, 1032 * 20, 20).is_ok());
-        let err = check_compressed_fits(path, 1032 * 20 + 1, 20)
-            .err()
-            .map(|e| e.to_string())
-            .unwrap_or_default();
-        assert!(
-            err.contains("promises 20641 bytes") && err.contains("than 20 compressed"),
-            "{err}"
-        );
     }
 }

@@ -10,7 +10,7 @@
 use std::io::Write;
 use std::time::{Duration, Instant};
 
-use voxray::volume::{ReadOptions, Volume};
+use voxray::volume::{open, ReadOptions, Volume, Voxels};
 
 /// Draws numbers from a byte string (a fuzzer's input or a seeded stream);
 /// zeros once it runs out, so every input makes a case.
@@ -99,6 +99,7 @@ impl Case {
         if started.elapsed() > Duration::from_secs(1) {
             return Err(format!("took {:?}", started.elapsed()));
         }
+        same_in_place(&path, &read)?;
         match (read, &self.expect) {
             (Ok(v), Some(expect)) => {
                 let mut got = v.data;
@@ -122,6 +123,34 @@ impl Case {
             }
             (Err(_), None) => Ok(false),
         }
+    }
+}
+
+/// The file at `path` opened with its voxels left in place (where the
+/// format allows; read whole otherwise) must give what `read` gave: the same
+/// grid and voxels, or the same refusal, within a second.
+fn same_in_place(path: &std::path::Path, read: &voxray::Result<Volume>) -> Result<(), String> {
+    let options = ReadOptions {
+        in_place: true,
+        ..ReadOptions::default()
+    };
+    let started = Instant::now();
+    let opened = std::panic::catch_unwind(|| {
+        let source = open(path, &options)?;
+        let dims = source.dims();
+        Ok::<_, voxray::Error>((dims, source.read_box([0; 3], dims)?))
+    })
+    .map_err(|_| "panicked in place".to_string())?;
+    if started.elapsed() > Duration::from_secs(1) {
+        return Err(format!("took {:?} in place", started.elapsed()));
+    }
+    match (read, opened) {
+        (Ok(v), Ok((dims, data))) if dims == v.dims && data == v.data => Ok(()),
+        (Ok(_), Ok(_)) => Err("other voxels in place".into()),
+        (Err(a), Err(b)) if a.to_string() == b.to_string() => Ok(()),
+        (Err(a), Err(b)) => Err(format!("refused otherwise in place: {b} (whole: {a})")),
+        (Ok(_), Err(e)) => Err(format!("refused in place: {e}")),
+        (Err(e), Ok(_)) => Err(format!("read in place, refused whole: {e}")),
     }
 }
 

@@ -12,18 +12,18 @@ use crate::render::renderer::Renderer;
 use crate::render::scene::{Classification, Compositing, Scene};
 use crate::render::stats::FrameStats;
 use crate::render::texels::{gradient_texels, Normalization, TexelFormat};
-use crate::volume::Volume;
+use crate::volume::Voxels;
 
 /// A frame of a volume cut into pieces: the scene as pieces march it, the
 /// pieces, and the rays. Marching any of the pieces in [`Cut::order`], from
 /// zeros, gives the state each ray leaves over their samples.
 pub struct Cut<'a> {
-    volume: &'a Volume,
+    volume: &'a dyn Voxels,
     camera: &'a Camera,
     scene: Scene,
     size: (u32, u32),
     texels: (TexelFormat, Normalization),
-    faces: Faces<'a>,
+    faces: Faces,
     pub pieces: Vec<Piece>,
     pub frame: RayFrame,
     /// Whether [`Cut::march`]'s image holds each pixel's state ([`PiecePass`]).
@@ -35,7 +35,7 @@ impl<'a> Cut<'a> {
     /// the device, for `scene` seen by `camera` in a `size` image.
     pub fn new(
         gpu: &Gpu,
-        volume: (&'a Volume, Option<TexelFormat>),
+        volume: (&'a dyn Voxels, Option<TexelFormat>),
         budget: u64,
         view: (&Scene, &'a Camera),
         size: (u32, u32),
@@ -46,7 +46,7 @@ impl<'a> Cut<'a> {
     /// [`Cut::new`] for a device of `limits` (ranks agree on the least of theirs).
     pub fn within(
         limits: crate::vk::Limits,
-        (volume, format): (&'a Volume, Option<TexelFormat>),
+        (volume, format): (&'a dyn Voxels, Option<TexelFormat>),
         budget: u64,
         (scene, camera): (&Scene, &'a Camera),
         size: (u32, u32),
@@ -60,8 +60,9 @@ impl<'a> Cut<'a> {
             ..scene.clone()
         };
         let format = format.unwrap_or(TexelFormat::R32F);
-        let edges = scene.brick.edges(volume.spacing);
-        let grid = crate::render::bricks::brick_grid(volume.dims, edges);
+        let (dims, spacing) = (volume.dims(), volume.spacing());
+        let edges = scene.brick.edges(spacing);
+        let grid = crate::render::bricks::brick_grid(dims, edges);
         let texels = (volume, format);
         let pieces = fit_pieces(limits, texels, (&scene, size), budget, (edges, grid))?;
         Ok(Cut {
@@ -70,7 +71,8 @@ impl<'a> Cut<'a> {
             frame: camera.frame(volume.extent(), size.0, size.1),
             texels: (format, Normalization::of(volume)),
             faces: Faces {
-                volume,
+                dims,
+                spacing,
                 edges,
                 grid,
             },
@@ -178,7 +180,7 @@ impl<'a> Cut<'a> {
 fn load<'a>(
     slot: &'a mut Option<Renderer>,
     gpu: &Gpu,
-    (volume, piece): (&Volume, &Piece),
+    (volume, piece): (&dyn Voxels, &Piece),
     (format, norm): (TexelFormat, Normalization),
 ) -> Result<&'a mut Renderer> {
     let texels = piece_texels(volume, piece)?;
@@ -205,7 +207,7 @@ fn apron(scene: &Scene) -> u32 {
 /// image's pixels).
 fn fit_pieces(
     limits: crate::vk::Limits,
-    (volume, format): (&Volume, TexelFormat),
+    (volume, format): (&dyn Voxels, TexelFormat),
     (scene, frame): (&Scene, (u32, u32)),
     budget: u64,
     (edges, grid): ([u32; 3], [u32; 3]),
@@ -220,7 +222,7 @@ fn fit_pieces(
     };
     let reserve = beside_textures(scene, frame, grid);
     let fit = fit_within(limits, (format, [gradient, classified]), reserve, budget);
-    pieces(volume.dims, (edges, grid), apron(scene), fit)
+    pieces(volume.dims(), (edges, grid), apron(scene), fit)
 }
 
 /// A piece's room: at most `budget` bytes of textures (values as `format`,

@@ -11,7 +11,7 @@ use crate::render::renderer::Renderer;
 use crate::render::scene::Scene;
 use crate::render::stats::FrameStats;
 use crate::render::texels::TexelFormat;
-use crate::volume::Volume;
+use crate::volume::{Source, Volume, Voxels};
 
 pub enum Held {
     Whole(Box<Renderer>),
@@ -52,6 +52,25 @@ impl Held {
         }
     }
 
+    /// `source` on `gpu`: [`Held::new`] of a volume in memory; a volume
+    /// left in its file is read in pieces of `budget` bytes (or of what the
+    /// device takes), piece by piece for every frame.
+    pub fn of(
+        gpu: &Gpu,
+        source: &Source,
+        format: Option<TexelFormat>,
+        budget: Option<u64>,
+    ) -> Result<Held> {
+        match source {
+            Source::Memory(volume) => Held::new(gpu, volume, format, budget),
+            Source::Disk(_) => Ok(Held::Pieces {
+                budget: budget.unwrap_or(u64::MAX),
+                format,
+                refused: None,
+            }),
+        }
+    }
+
     /// The texel format of the volume (or its pieces) on the device.
     pub fn format(&self) -> TexelFormat {
         match self {
@@ -73,7 +92,7 @@ impl Held {
     pub fn render(
         &mut self,
         gpu: &Gpu,
-        data: &Volume,
+        data: &dyn Voxels,
         (scene, camera): (&Scene, &Camera),
         (w, h): (u32, u32),
     ) -> Result<(Frame, FrameStats, usize)> {
@@ -95,7 +114,7 @@ impl Held {
                         detail: format!("{detail}; rendering in pieces does not take {option}"),
                     });
                 }
-                let volume = (data, *format);
+                let volume: (&dyn Voxels, _) = (data, *format);
                 let (frame, done) = super::render(gpu, volume, *budget, (scene, camera), (w, h))?;
                 Ok((frame, done.stats, done.pieces))
             }

@@ -30,7 +30,7 @@ use super::scene::{Integration, Sampling, Scene, Shadows};
 use super::stats::FrameStats;
 use super::texels::TexelFormat;
 use crate::error::{Error, Result};
-use crate::volume::Volume;
+use crate::volume::{Volume, Voxels};
 
 /// What a frame in pieces did beside its image: the frame's statistics
 /// (summed over the pieces) and the pieces' count.
@@ -44,7 +44,7 @@ pub struct InPieces {
 /// frame in pieces whose textures each fit `budget` bytes.
 pub fn render(
     gpu: &Gpu,
-    volume: (&Volume, Option<TexelFormat>),
+    volume: (&dyn Voxels, Option<TexelFormat>),
     budget: u64,
     view: (&Scene, &Camera),
     size: (u32, u32),
@@ -62,23 +62,24 @@ pub fn render(
 }
 
 /// The world coordinates of the brick map's faces.
-struct Faces<'a> {
-    volume: &'a Volume,
+struct Faces {
+    dims: [u32; 3],
+    spacing: [f64; 3],
     edges: [u32; 3],
     grid: [u32; 3],
 }
 
-impl Faces<'_> {
+impl Faces {
     /// Where brick b starts along axis a (brick b spans voxel coordinates
     /// b·E + ½ …: passes/bricks), the first at the volume's face and the
     /// one past the last at the other.
     fn at(&self, a: usize, b: u32) -> f64 {
         let voxels = match b {
             0 => 0.0,
-            b if b == self.grid[a] => f64::from(self.volume.dims[a]),
+            b if b == self.grid[a] => f64::from(self.dims[a]),
             b => f64::from(b * self.edges[a]) + 0.5,
         };
-        voxels * self.volume.spacing[a]
+        voxels * self.spacing[a]
     }
 
     /// Where pieces meet along each axis: each piece's first brick's face,
@@ -96,7 +97,7 @@ impl Faces<'_> {
     fn around(&self, piece: &Piece, margin: f64) -> [DVec3; 2] {
         let corner = |k: usize, out: f64| {
             DVec3::from_array(
-                [0, 1, 2].map(|a| self.at(a, piece.bricks[a][k]) + out * self.volume.spacing[a]),
+                [0, 1, 2].map(|a| self.at(a, piece.bricks[a][k]) + out * self.spacing[a]),
             )
         };
         [corner(0, -margin), corner(1, margin)]
@@ -136,16 +137,7 @@ pub fn refusal(
 
 /// The texels of `piece`: the whole's voxels from its origin, the last one
 /// repeated past the whole's end (the sampler's clamp, on a power-of-two side).
-fn piece_texels(volume: &Volume, piece: &Piece) -> Result<Volume> {
-    let [tx, ty, tz] = piece.texels.map(|t| t as usize);
-    let at = |a: usize, i: usize| (piece.origin[a] as usize + i).min(volume.dims[a] as usize - 1);
-    let (wx, wy) = (volume.dims[0] as usize, volume.dims[1] as usize);
-    let mut data = Vec::with_capacity(tx * ty * tz);
-    for z in 0..tz {
-        for y in 0..ty {
-            let row = (at(2, z) * wy + at(1, y)) * wx;
-            data.extend((0..tx).map(|x| volume.data[row + at(0, x)]));
-        }
-    }
-    Volume::new(piece.texels, volume.spacing, volume.dtype, data)
+fn piece_texels(volume: &dyn Voxels, piece: &Piece) -> Result<Volume> {
+    let data = volume.read_box(piece.origin, piece.texels)?;
+    Volume::new(piece.texels, volume.spacing(), volume.dtype(), data)
 }

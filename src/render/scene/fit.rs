@@ -3,7 +3,8 @@
 //! (a CT's table and air, an MR's empty margins).
 
 use super::{Mode, Scene};
-use crate::volume::Volume;
+use crate::error::Result;
+use crate::volume::{Share, Voxels};
 
 /// Whether `scene` can show a voxel of value `v` at all: composite where
 /// the TF (the 1D one; a 2D TF shows the whole box) has any opacity,
@@ -58,37 +59,47 @@ fn shows(scene: &Scene) -> Box<dyn Fn(f32) -> bool + '_> {
 /// The world box `[lo, hi]` of the voxels `scene` can show, grown by one
 /// voxel each way (their trilinear footprint) and kept inside the volume;
 /// None when it shows none (the whole box is then framed).
-pub fn content_box(volume: &Volume, scene: &Scene) -> Option<[[f64; 3]; 2]> {
+pub fn content_box(
+    volume: &dyn Voxels,
+    scene: &Scene,
+    share: &dyn Share,
+) -> Result<Option<[[f64; 3]; 2]>> {
     let shows = shows(scene);
-    let [nx, ny, nz] = volume.dims.map(|d| d as usize);
+    let [nx, ny, _] = volume.dims().map(|d| d as usize);
     let (mut lo, mut hi) = ([usize::MAX; 3], [0usize; 3]);
-    for k in 0..nz {
-        for j in 0..ny {
-            let row = &volume.data[(k * ny + j) * nx..(k * ny + j + 1) * nx];
-            let first = row.iter().position(|&v| shows(v));
-            let Some(first) = first else { continue };
+    volume.shared_layers(share, &mut |z, values| {
+        for (r, row) in values.chunks_exact(nx).enumerate() {
+            let (j, k) = (r % ny, z as usize + r / ny);
+            let Some(first) = row.iter().position(|&v| shows(v)) else {
+                continue;
+            };
             let last = row.iter().rposition(|&v| shows(v)).unwrap_or(first);
             for (a, (l, h)) in [(first, last), (j, j), (k, k)].into_iter().enumerate() {
                 lo[a] = lo[a].min(l);
                 hi[a] = hi[a].max(h);
             }
         }
+    })?;
+    // Each process' box, then the box of them all.
+    let (mut low, mut high) = (lo.map(|l| l as f64), hi.map(|h| h as f64));
+    share.min(&mut low);
+    share.max(&mut high);
+    if low[0] == usize::MAX as f64 {
+        return Ok(None);
     }
-    if lo[0] == usize::MAX {
-        return None;
-    }
-    let s = volume.spacing;
+    let (lo, hi) = (low.map(|l| l as usize), high.map(|h| h as usize));
+    let s = volume.spacing();
     let extent = volume.extent();
     let lo = [0, 1, 2].map(|a| (lo[a] as f64 - 1.0).max(0.0) * s[a]);
     let hi = [0, 1, 2].map(|a| ((hi[a] + 2) as f64 * s[a]).min(extent[a]));
-    Some([lo, hi])
+    Ok(Some([lo, hi]))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::render::TransferFunction;
-    use crate::volume::DType;
+    use crate::volume::{Alone, DType, Volume};
 
     /// A 10³ volume, zero but for a 2×3×4 block of ones at (5..7, 2..5, 1..5):
     /// its box, grown by a voxel, is [4, 8) × [1, 6) × [0, 6) voxels.
@@ -106,15 +117,15 @@ mod tests {
             .unwrap_or_else(|e| panic!("{e}"));
         let ramp = TransferFunction::gray(0.5, 1.0);
         let scene = Scene::new(Mode::Composite, ramp.clone());
-        let b = content_box(&volume, &scene);
+        let b = content_box(&volume, &scene, &Alone).ok().flatten();
         assert_eq!(b, Some([[4.0, 2.0, 0.0], [8.0, 12.0, 3.0]]));
         // A TF that shows nothing: no box.
         let none = Scene::new(Mode::Composite, TransferFunction::gray(2.0, 3.0));
-        assert_eq!(content_box(&volume, &none), None);
+        assert_eq!(content_box(&volume, &none, &Alone).ok(), Some(None));
         // Average shows everything.
         let avg = Scene::new(Mode::Average, ramp);
         assert_eq!(
-            content_box(&volume, &avg),
+            content_box(&volume, &avg, &Alone).ok().flatten(),
             Some([[0.0; 3], [10.0, 20.0, 5.0]])
         );
     }

@@ -15,7 +15,7 @@ use glam::DVec3;
 
 use self::header::Header;
 use super::limit::admit;
-use super::load::{detached, finish, Decoded, ReadOptions};
+use super::load::{detached, finish_values, Data, Decoded, ReadOptions};
 use super::orientation::Placement;
 use super::Volume;
 use crate::error::{Error, Result};
@@ -38,7 +38,7 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
     let slices = order(path, &series)?;
     let z_spacing = z_spacing(path, first, &slices)?;
     let dims = [first.columns, first.rows, slices.len() as u32];
-    let voxels = admit(dims, options, path)?;
+    let voxels = admit(dims, options, path, false)?;
     let pixel_spacing = first.pixel_spacing.unwrap_or_else(|| {
         warnings.push(format!(
             "{}: DICOM gives no Pixel Spacing; assuming 1 × 1 mm",
@@ -63,10 +63,10 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
         directions: Some(([row, column, first.normal()].map(|d| d.to_array()), true)),
         dtype: first.dtype,
         components: 1,
-        data,
+        data: Data::Values(data),
         files: series.iter().map(|h| h.file.clone()).collect(),
     };
-    let mut volume = finish(path, decoded, options)?;
+    let mut volume = finish_values(path, decoded, options)?;
     volume.warnings = warnings;
     Ok(volume)
 }
