@@ -7,7 +7,7 @@ sidecar (standard library only, one row at a time, no array in memory).
 The default, 2048 x 2048 x 512 voxels of 0.25 x 0.25 x 1 mm, is 4 GiB on disk
 (8 GiB as the f32 values a device holds, past lavapipe's 2 GiB heap): nested
 ellipsoids of soft tissue (1000), a bone shell (2200) and brain (1060) in air
-(0). Render it from disk in pieces (docs/performance.md, session 16):
+(0). Render it from disk in pieces (docs/performance.md, "Region reads"):
 
     voxray render OUT_DIR/big.json --size 512x512 --stats -o big.png
 """
