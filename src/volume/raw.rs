@@ -115,41 +115,8 @@ impl RawLayout {
 pub(crate) fn read(path: &Path, layout: &RawLayout, options: &ReadOptions) -> Result<Opened> {
     let leave = leaves(options, layout.components, true);
     let voxels = admit(layout.dims, options, path, leave)?;
-    if layout.components == 0 || layout.components > 64 {
-        return Err(Error::volume(
-            path,
-            format!(
-                "components {}: a voxel has 1 to 64 values",
-                layout.components
-            ),
-        ));
-    }
+    check_size(path, layout)?;
     let components = layout.components;
-    let wanted = layout
-        .data_bytes()?
-        .checked_mul(components as u64)
-        .ok_or_else(|| Error::volume(path, "dims × components overflow"))?;
-    let size = std::fs::metadata(path)
-        .map_err(|e| Error::volume(path, crate::output::io_message(&e)))?
-        .len();
-    let expected = wanted.checked_add(layout.header_bytes).ok_or_else(|| {
-        Error::volume(
-            path,
-            format!("header bytes {} lie past any file", layout.header_bytes),
-        )
-    })?;
-    if size != expected {
-        return Err(Error::volume(
-            path,
-            format!(
-                "file has {size} bytes, but dims {:?} × {components} × {} ({} bytes each) + {} header bytes need {expected}",
-                layout.dims,
-                layout.dtype.name(),
-                layout.dtype.bytes(),
-                layout.header_bytes
-            ),
-        ));
-    }
     let placement = Placement {
         dims: layout.dims,
         spacing: layout.spacing,
@@ -191,6 +158,47 @@ pub(crate) fn read(path: &Path, layout: &RawLayout, options: &ReadOptions) -> Re
         path,
     )?;
     finish(path, decoded(Data::Values(data)), options)
+}
+
+/// Refuses a component count outside 1–64 and a file whose size is not the
+/// header bytes and the voxels' exactly.
+fn check_size(path: &Path, layout: &RawLayout) -> Result<()> {
+    if layout.components == 0 || layout.components > 64 {
+        return Err(Error::volume(
+            path,
+            format!(
+                "components {}: a voxel has 1 to 64 values",
+                layout.components
+            ),
+        ));
+    }
+    let components = layout.components;
+    let wanted = layout
+        .data_bytes()?
+        .checked_mul(components as u64)
+        .ok_or_else(|| Error::volume(path, "dims × components overflow"))?;
+    let size = std::fs::metadata(path)
+        .map_err(|e| Error::volume(path, crate::output::io_message(&e)))?
+        .len();
+    let expected = wanted.checked_add(layout.header_bytes).ok_or_else(|| {
+        Error::volume(
+            path,
+            format!("header bytes {} lie past any file", layout.header_bytes),
+        )
+    })?;
+    if size != expected {
+        return Err(Error::volume(
+            path,
+            format!(
+                "file has {size} bytes, but dims {:?} × {components} × {} ({} bytes each) + {} header bytes need {expected}",
+                layout.dims,
+                layout.dtype.name(),
+                layout.dtype.bytes(),
+                layout.header_bytes
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// A raw file described by a JSON sidecar (`dims_xyz`, `dtype`,
