@@ -84,6 +84,19 @@ fn nrrd_skips_are_honoured() {
     let f = nrrd("data file: tail.raw\nbyte skip: -1\n", "raw");
     assert_voxels("tail.nhdr", &f);
 
+    // A vector volume's tail holds every component: two a voxel here
+    // (v, 0), whose magnitude is v.
+    let mut data = junk(29);
+    data.extend(
+        (0..24i16)
+            .flat_map(|v| [v, 0])
+            .flat_map(|v| v.to_le_bytes()),
+    );
+    std::fs::write(scratch("vectail.raw"), &data).unwrap();
+    let f = "NRRD0004\ntype: short\ndimension: 4\nsizes: 2 4 3 2\nencoding: raw\n\
+        endian: little\ndata file: vectail.raw\nbyte skip: -1\n\n";
+    assert_voxels("vectail.nhdr", f.as_bytes());
+
     // gzip: the byte skip counts decoded bytes.
     let mut decoded = junk(10);
     decoded.extend(voxels());
@@ -149,6 +162,12 @@ fn metaimage_header_size_is_honoured() {
     let mut f = metaimage("HeaderSize = -7\n", "LOCAL");
     f.extend(voxels());
     refused("neg.mha", &f, "HeaderSize = -7");
+    // -1 is for uncompressed data: compressed, the tail's length is unknown.
+    let mut f = metaimage("HeaderSize = -1\nCompressedData = True\n", "LOCAL");
+    let mut z = flate2::write::ZlibEncoder::new(Vec::new(), Compression::default());
+    z.write_all(&voxels()).unwrap();
+    f.extend(z.finish().unwrap());
+    refused("ztail.mha", &f, "or -1 (uncompressed)");
 }
 
 /// A single-file NIfTI-1 of the voxels (int16) at `vox_offset`.

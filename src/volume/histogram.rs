@@ -164,6 +164,35 @@ mod tests {
         assert!(t > 9.0 && t < 100.0, "{t}");
     }
 
+    /// The same clusters at 1000–1009 and 1100–1109 (range 109 from a
+    /// minimum that is not 0): every split between them has the same
+    /// between-class variance and the first is kept. 1009 falls in bin
+    /// ⌊9 · 4096/109⌋ = 338, so the threshold is bin 339's lower edge,
+    /// 1000 + 109 · 339/4096 = 1009.0212.
+    #[test]
+    fn otsu_takes_the_first_best_split_above_the_minimum() {
+        let data: Vec<f32> = (1000..1010).chain(1100..1110).map(|v| v as f32).collect();
+        let t = Histogram::of(&volume(data)).otsu();
+        let want = 1000.0 + 109.0 * 339.0 / BINS as f64;
+        assert!((t - want).abs() < 1e-9, "{t}, want {want}");
+    }
+
+    /// 50 voxels at 0, 20 at 25, 5 at 100: {0} against {25, 100} splits
+    /// with between-class variance 50 · 25 · (40 − 0)² = 2.0e6, {0, 25}
+    /// against {100} with 70 · 5 · (100 − 500/70)² = 3.02e6 (in values;
+    /// bins scale both alike), so the threshold is the lower edge of the bin
+    /// after 25's (bin 1024): 1025 · 100/4096.
+    #[test]
+    fn otsu_weighs_each_class_by_its_count() {
+        let data: Vec<f32> = [(0.0, 50), (25.0, 20), (100.0, 5)]
+            .into_iter()
+            .flat_map(|(v, n)| std::iter::repeat_n(v, n))
+            .collect();
+        let t = Histogram::of(&volume(data)).otsu();
+        let want = 1025.0 * 100.0 / BINS as f64;
+        assert!((t - want).abs() < 1e-12, "{t}, want {want}");
+    }
+
     /// 300 of 1000 voxels at the minimum, 1 just inside the lowest bin
     /// (within 1/4096 of the range), the rest above it: 0.301; a constant
     /// volume is all background.

@@ -221,6 +221,19 @@ impl super::Volume {
 mod tests {
     use super::*;
 
+    /// A zero (or non-finite) direction names its axis, before any snapping.
+    #[test]
+    fn a_zero_direction_is_refused_by_its_axis() {
+        let err = Orientation::from_directions([[1.0, 0.0, 0.0], [0.0; 3], [0.0, 0.0, 1.0]])
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
+        assert!(
+            err.contains("direction of axis 1 is [0.0, 0.0, 0.0]"),
+            "{err}"
+        );
+    }
+
     /// i along +y, j along +x: input voxel (i, j) = i + 3j lands at
     /// x = j, y = i; a count short of the dims is refused, not indexed.
     #[test]
