@@ -58,14 +58,7 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Opened> {
     let bad = |m: String| Error::volume(path, m);
     let shape = h.shape().map_err(bad)?;
     let (dims, dtype, components) = (shape.dims, shape.dtype, shape.components);
-    let data_path = match h.single_file {
-        true => path.to_path_buf(),
-        false => {
-            let image = image_file(path)?;
-            let name = image.file_name().map(|n| n.to_string_lossy().into_owned());
-            detached(path, &name.unwrap_or_default(), options)?
-        }
-    };
+    let data_path = data_file(path, &h, options)?;
     // Gzip or not by the name of the file opened (a link's target, confined).
     let compressed = gzipped(&data_path);
     let leave = leaves(options, components.count, !compressed);
@@ -95,17 +88,7 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Opened> {
         };
         return finish(path, decoded(Data::InPlace(at)), options);
     }
-    // Voxels follow the header (skipping extensions up to vox_offset) or sit in the .img.
-    let (mut data, skip): (Box<dyn Read>, u64) = match h.single_file {
-        true => {
-            let rest = head.get(vox_offset as usize..).unwrap_or_default().to_vec();
-            let skip = vox_offset.saturating_sub(head.len() as u64);
-            (Box::new(std::io::Cursor::new(rest).chain(reader)), skip)
-        }
-        false => (open(&data_path)?, vox_offset),
-    };
-    std::io::copy(&mut (&mut data).take(skip), &mut std::io::sink())
-        .map_err(|e| Error::volume(&data_path, crate::output::io_message(&e)))?;
+    let mut data = voxel_stream(&h, (head, reader), vox_offset, &data_path)?;
     let pick = options.component;
     let mut values = decode_voxels(
         &mut data,
@@ -122,6 +105,38 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Opened> {
         values.iter_mut().for_each(|v| *v = *v * slope + inter);
     }
     finish(path, decoded(Data::Values(values)), options)
+}
+
+/// The file holding the voxels: this one, or the pair's `.img` (confined
+/// like every detached data file).
+fn data_file(path: &Path, h: &Header, options: &ReadOptions) -> Result<PathBuf> {
+    if h.single_file {
+        return Ok(path.to_path_buf());
+    }
+    let image = image_file(path)?;
+    let name = image.file_name().map(|n| n.to_string_lossy().into_owned());
+    detached(path, &name.unwrap_or_default(), options)
+}
+
+/// The voxels' stream, at the first voxel: they follow the header (past
+/// extensions up to `vox_offset`) or sit in the `.img` from `vox_offset`.
+fn voxel_stream(
+    h: &Header,
+    (head, reader): (Vec<u8>, Box<dyn Read>),
+    vox_offset: u64,
+    data_path: &Path,
+) -> Result<Box<dyn Read>> {
+    let (mut data, skip): (Box<dyn Read>, u64) = match h.single_file {
+        true => {
+            let rest = head.get(vox_offset as usize..).unwrap_or_default().to_vec();
+            let skip = vox_offset.saturating_sub(head.len() as u64);
+            (Box::new(std::io::Cursor::new(rest).chain(reader)), skip)
+        }
+        false => (open(data_path)?, vox_offset),
+    };
+    std::io::copy(&mut (&mut data).take(skip), &mut std::io::sink())
+        .map_err(|e| Error::volume(data_path, crate::output::io_message(&e)))?;
+    Ok(data)
 }
 
 /// RAS → LPS: x and y change sign.
