@@ -67,6 +67,12 @@ fn component_counts_and_header_sizes_are_checked() {
         ..ReadOptions::default()
     };
     refused(Volume::read(&path, &layout(0, 0)), "components 0");
+    // 64 values a voxel are the most: a file of 8 voxels of 64 reads, of 65 does not.
+    std::fs::write(&path, [0u8; 8 * 64]).unwrap();
+    assert_eq!(Volume::read(&path, &layout(64, 0)).unwrap().components, 64);
+    std::fs::write(&path, [0u8; 8 * 65]).unwrap();
+    refused(Volume::read(&path, &layout(65, 0)), "components 65");
+    std::fs::write(&path, [0u8; 8]).unwrap();
     let err = Volume::read(&path, &layout(1, u64::MAX))
         .unwrap_err()
         .to_string();

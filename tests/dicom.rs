@@ -499,3 +499,35 @@ fn two_slices_are_their_gap_apart() {
     assert_eq!(v.dims[2], 2);
     assert_eq!(v.spacing[2], 2.0);
 }
+
+/// An enhanced file's geometry sits in its functional groups: Pixel
+/// Spacing and Slice Thickness in the shared groups' Pixel Measures, the
+/// orientation in the first frame's Plane Orientation. A coronal slice
+/// (rows along x, columns down z) of 4 × 3 pixels turns into 4 × 1 × 3
+/// voxels 0.4 mm apart in x, 0.3 in z and 2.5 (the thickness) in y.
+#[test]
+fn an_enhanced_file_reads_its_functional_groups() {
+    let slice = Dicom::slice(0.0, "1.2.3")
+        .remove(tags::PIXEL_SPACING)
+        .remove(tags::IMAGE_ORIENTATION_PATIENT)
+        .group(
+            (
+                tags::SHARED_FUNCTIONAL_GROUPS_SEQUENCE,
+                tags::PIXEL_MEASURES_SEQUENCE,
+            ),
+            &[
+                (tags::PIXEL_SPACING, VR::DS, "0.3\\0.4"),
+                (tags::SLICE_THICKNESS, VR::DS, "2.5"),
+            ],
+        )
+        .group(
+            (
+                tags::PER_FRAME_FUNCTIONAL_GROUPS_SEQUENCE,
+                tags::PLANE_ORIENTATION_SEQUENCE,
+            ),
+            &[(tags::IMAGE_ORIENTATION_PATIENT, VR::DS, "1\\0\\0\\0\\0\\-1")],
+        );
+    let v = read(&folder("enhanced", &[("s.dcm", slice)]).join("s.dcm")).unwrap();
+    assert!(v.warnings.is_empty(), "{:?}", v.warnings);
+    assert_eq!((v.dims, v.spacing), ([4, 1, 3], [0.4, 2.5, 0.3]));
+}

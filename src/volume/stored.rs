@@ -351,3 +351,38 @@ fn policy(s: &Scan, nan: NanPolicy) -> std::result::Result<(Option<Fix>, (f64, f
     }
     Ok((Some(fix), (f64::from(lo), f64::from(hi))))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::{spans, READ_ELEMENTS};
+
+    /// A run longer than a read is cut at every [`READ_ELEMENTS`], each piece
+    /// its own span (two pieces together would exceed one read).
+    #[test]
+    fn a_long_run_is_read_in_pieces() {
+        let r = READ_ELEMENTS;
+        assert_eq!(
+            spans(&[(7, 2 * r + 5)]),
+            vec![
+                (7, vec![(7, r)]),
+                (7 + r, vec![(7 + r, r)]),
+                (7 + 2 * r, vec![(7 + 2 * r, 5)])
+            ]
+        );
+    }
+
+    /// Runs far into the file, 100 elements apart, share a span: the gap
+    /// and the span's length are differences of positions, so a product of
+    /// two positions (10^7 here, past a read's 2^22) would split them.
+    #[test]
+    fn near_runs_far_into_the_file_share_a_span() {
+        let runs = [(100_000, 100), (100_200, 100), (101_425, 1)]; // the last 1125 past: a gap too wide
+        assert_eq!(
+            spans(&runs),
+            vec![
+                (100_000, vec![(100_000, 100), (100_200, 100)]),
+                (101_425, vec![(101_425, 1)])
+            ]
+        );
+    }
+}

@@ -186,3 +186,35 @@ impl Source {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::{Source, Voxels};
+    use crate::volume::{DType, Volume};
+
+    /// A 4 × 3 × 2 ramp (voxel i holds i).
+    fn ramp() -> Volume {
+        let data = (0..24).map(|i| i as f32).collect();
+        Volume::new([4, 3, 2], [1.0; 3], DType::F32, data).unwrap()
+    }
+
+    /// Layers 1 on (of a range past the last) are one run: voxels 12..24.
+    #[test]
+    fn a_volume_in_memory_hands_out_whole_layers() {
+        let mut got = Vec::new();
+        ramp()
+            .layers_in(1..5, &mut |z, values| got.push((z, values.to_vec())))
+            .unwrap();
+        assert_eq!(got, vec![(1, (12..24).map(|i| i as f32).collect())]);
+    }
+
+    /// The iso a phantom's surface sits at reaches a render through the
+    /// trait (the default `--iso`); a volume read from a file has none.
+    #[test]
+    fn the_natural_iso_passes_through() {
+        let mut v = ramp();
+        assert_eq!(Source::Memory(v.clone()).natural_iso(), None);
+        v.natural_iso = Some(0.25);
+        assert_eq!(Source::Memory(v).natural_iso(), Some(0.25));
+    }
+}

@@ -4,6 +4,7 @@
 
 use std::path::Path;
 
+use dicom_core::value::DataSetSequence;
 use dicom_core::{DataElement, PrimitiveValue, VR};
 use dicom_dictionary_std::tags;
 use dicom_object::{FileMetaTableBuilder, InMemDicomObject, Tag};
@@ -11,8 +12,13 @@ use dicom_object::{FileMetaTableBuilder, InMemDicomObject, Tag};
 pub const COLUMNS: usize = 4;
 pub const ROWS: usize = 3;
 
+type Elements = Vec<(Tag, VR, String)>;
+
 pub struct Dicom {
-    elements: Vec<(Tag, VR, String)>,
+    elements: Elements,
+    /// Functional groups: (outer sequence, inner sequence, the inner item's
+    /// elements), each sequence of one item.
+    groups: Vec<(Tag, Tag, Elements)>,
     pub pixels: Vec<u8>,
 }
 
@@ -46,6 +52,7 @@ impl Dicom {
         ];
         Dicom {
             elements,
+            groups: Vec::new(),
             pixels: values.iter().flat_map(|v| v.to_le_bytes()).collect(),
         }
     }
@@ -57,19 +64,35 @@ impl Dicom {
         self
     }
 
+    /// Adds `elements` inside `inner` inside `outer` (an enhanced file's
+    /// functional groups: e.g. Shared Functional Groups → Pixel Measures).
+    pub fn group(mut self, (outer, inner): (Tag, Tag), elements: &[(Tag, VR, &str)]) -> Dicom {
+        let elements = elements.iter().map(|&(t, v, s)| (t, v, s.to_string()));
+        self.groups.push((outer, inner, elements.collect()));
+        self
+    }
+
     pub fn remove(mut self, tag: Tag) -> Dicom {
         self.elements.retain(|e| e.0 != tag);
         self
     }
 
     pub fn write(&self, path: &Path) {
-        let mut obj = InMemDicomObject::new_empty();
-        for (tag, vr, text) in &self.elements {
-            let value = match vr {
-                VR::US => PrimitiveValue::from(text.parse::<u16>().expect("a US value")),
-                _ => PrimitiveValue::from(text.as_str()),
+        let mut obj = data_set(&self.elements);
+        for (outer, inner, elements) in &self.groups {
+            let item = |tag, set| {
+                InMemDicomObject::from_element_iter([DataElement::new(
+                    tag,
+                    VR::SQ,
+                    DataSetSequence::from(vec![set]),
+                )])
             };
-            obj.put(DataElement::new(*tag, *vr, value));
+            let outer_item = item(*inner, data_set(elements));
+            obj.put(DataElement::new(
+                *outer,
+                VR::SQ,
+                DataSetSequence::from(vec![outer_item]),
+            ));
         }
         obj.put(DataElement::new(
             tags::PIXEL_DATA,
@@ -85,6 +108,18 @@ impl Dicom {
             .write_to_file(path)
             .expect("the DICOM file is written");
     }
+}
+
+fn data_set(elements: &Elements) -> InMemDicomObject {
+    let mut obj = InMemDicomObject::new_empty();
+    for (tag, vr, text) in elements {
+        let value = match vr {
+            VR::US => PrimitiveValue::from(text.parse::<u16>().expect("a US value")),
+            _ => PrimitiveValue::from(text.as_str()),
+        };
+        obj.put(DataElement::new(*tag, *vr, value));
+    }
+    obj
 }
 
 /// Overwrites the Pixel Data element's declared length in a written file.
