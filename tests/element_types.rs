@@ -178,3 +178,19 @@ fn nifti_data_is_checked_against_the_file_size() {
         "{err}"
     );
 }
+
+/// RGB24 voxels (datatype 128) are three components of one voxel; a
+/// vector dimension on top of them (dim 5) is refused, not read as either.
+#[test]
+fn nifti_rgb_reads_and_refuses_a_vector_of_it() {
+    let path = scratch("rgb.nii");
+    std::fs::write(&path, nifti1([3, 4, 3, 2, 1, 1, 1, 1], 128, 3, &[9u8; 72])).unwrap();
+    let v = Volume::read(&path, &ReadOptions::default()).unwrap();
+    assert_eq!((v.dims, v.components), ([4, 3, 2], 3));
+    let path = scratch("rgb_vector.nii");
+    std::fs::write(&path, nifti1([5, 4, 3, 2, 1, 2, 1, 1], 128, 3, &[9u8; 144])).unwrap();
+    let err = Volume::read(&path, &ReadOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("RGB voxels with a vector dimension"), "{err}");
+}
