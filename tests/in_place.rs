@@ -382,3 +382,13 @@ fn a_render_in_pieces_from_disk_is_the_whole_render() {
         assert!(a == b, "{mode}: the PNGs differ");
     }
 }
+
+/// `Volume::read` always reads into memory, even with options asking for
+/// a file left in place (a render in pieces calls `open` for that).
+#[test]
+fn volume_read_is_whole_whatever_the_options_ask() {
+    let path = turned_nrrd("read_whole.nrrd", TURNED);
+    assert!(open(&path, &in_place()).unwrap().in_memory().is_none());
+    let whole = Volume::read(&path, &ReadOptions::default()).unwrap();
+    assert_eq!(Volume::read(&path, &in_place()).unwrap(), whole);
+}

@@ -136,6 +136,28 @@ pub(crate) fn admit(
 mod tests {
     use super::*;
 
+    /// A device's limit within the host's: the host's downsampling and
+    /// memory, the device's sides, voxels and bytes.
+    #[test]
+    fn a_device_limit_takes_the_hosts_downsampling_and_memory() {
+        let device = SizeLimit {
+            device_side: 100,
+            device_voxels: 1000,
+            device_bytes_per_voxel: 4,
+            ..SizeLimit::downsample(1)
+        };
+        let host = SizeLimit {
+            host_voxels: 500,
+            ..SizeLimit::downsample(2)
+        };
+        let both = SizeLimit {
+            downsample: 2,
+            host_voxels: 500,
+            ..device
+        };
+        assert_eq!(device.within(host), both);
+    }
+
     /// The refusal names the volume as read, and as downsampled when it is.
     #[test]
     fn a_refusal_names_the_volume_and_its_downsampling() {
