@@ -372,6 +372,22 @@ fn metaimage_headers_hold_at_most_200_fields() {
     }
 }
 
+/// Data compressed nearly as far as deflate goes (a constant 64³: 256 KiB
+/// from a few hundred bytes, inside the 1032:1 bound) reads.
+#[test]
+fn metaimage_compressed_near_deflates_bound_reads() {
+    let mut z = flate2::write::ZlibEncoder::new(Vec::new(), Compression::best());
+    z.write_all(&[7u8; 1 << 18]).unwrap();
+    let mut file = b"ObjectType = Image\nNDims = 3\nDimSize = 64 64 64\nElementType = MET_UCHAR\n\
+        CompressedData = True\nElementDataFile = LOCAL\n"
+        .to_vec();
+    file.extend(z.finish().unwrap());
+    let path = scratch("mzz.mha");
+    std::fs::write(&path, file).unwrap();
+    let v = Volume::read(&path, &ReadOptions::default()).unwrap();
+    assert_eq!((v.dims, v.value_range()), ([64; 3], (7.0, 7.0)));
+}
+
 #[test]
 fn metaimage_local_detached_compressed_and_big_endian() {
     // .mha with the data after the header.
@@ -406,18 +422,6 @@ fn metaimage_local_detached_compressed_and_big_endian() {
         &Volume::read(&path, &ReadOptions::default()).unwrap(),
         [0.5, 0.5, 2.0],
     );
-    // Compressed nearly as far as deflate goes (a constant 64³: 256 KiB
-    // from a few hundred bytes, inside the 1032:1 bound) reads.
-    let mut z = flate2::write::ZlibEncoder::new(Vec::new(), Compression::best());
-    z.write_all(&[7u8; 1 << 18]).unwrap();
-    let mut file = b"ObjectType = Image\nNDims = 3\nDimSize = 64 64 64\nElementType = MET_UCHAR\n\
-        CompressedData = True\nElementDataFile = LOCAL\n"
-        .to_vec();
-    file.extend(z.finish().unwrap());
-    let path = scratch("mzz.mha");
-    std::fs::write(&path, file).unwrap();
-    let v = Volume::read(&path, &ReadOptions::default()).unwrap();
-    assert_eq!((v.dims, v.value_range()), ([64; 3], (7.0, 7.0)));
     // Errors name the problem.
     let path = scratch("bad.mha");
     std::fs::write(&path, "NDims = 2\nElementDataFile = LOCAL\n").unwrap();

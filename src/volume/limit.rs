@@ -153,7 +153,9 @@ mod tests {
         let both = SizeLimit {
             downsample: 2,
             host_voxels: 500,
-            ..device
+            device_side: 100,
+            device_voxels: 1000,
+            device_bytes_per_voxel: 4,
         };
         assert_eq!(device.within(host), both);
     }

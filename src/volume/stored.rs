@@ -371,12 +371,14 @@ mod tests {
         );
     }
 
-    /// Runs far into the file, 100 elements apart, share a span: the gap
-    /// and the span's length are differences of positions, so a product of
-    /// two positions (10^7 here, past a read's 2^22) would split them.
+    /// Runs far into the file, 100 elements apart, share a span: a run's
+    /// end is its start plus its count, and a span's length a difference of
+    /// ends. A start times a count (100 200 · 100 ≈ 10^7, past a read's 2^22
+    /// and past the next start) would split them. The last run starts 1125
+    /// past the second's end, a gap wider than 1024: a span of its own.
     #[test]
     fn near_runs_far_into_the_file_share_a_span() {
-        let runs = [(100_000, 100), (100_200, 100), (101_425, 1)]; // the last 1125 past: a gap too wide
+        let runs = [(100_000, 100), (100_200, 100), (101_425, 1)];
         assert_eq!(
             spans(&runs),
             vec![

@@ -79,20 +79,18 @@ impl Dicom {
 
     pub fn write(&self, path: &Path) {
         let mut obj = data_set(&self.elements);
-        for (outer, inner, elements) in &self.groups {
-            let item = |tag, set| {
-                InMemDicomObject::from_element_iter([DataElement::new(
-                    tag,
-                    VR::SQ,
-                    DataSetSequence::from(vec![set]),
-                )])
-            };
-            let outer_item = item(*inner, data_set(elements));
-            obj.put(DataElement::new(
-                *outer,
-                VR::SQ,
-                DataSetSequence::from(vec![outer_item]),
-            ));
+        let sequence = |tag, item| DataElement::new(tag, VR::SQ, DataSetSequence::from(vec![item]));
+        // One item for each outer sequence, holding every inner one given for it.
+        let mut outers: Vec<Tag> = Vec::new();
+        for g in &self.groups {
+            if !outers.contains(&g.0) {
+                outers.push(g.0);
+            }
+        }
+        for outer in outers {
+            let inner = self.groups.iter().filter(|g| g.0 == outer);
+            let item = inner.map(|(_, tag, elements)| sequence(*tag, data_set(elements)));
+            obj.put(sequence(outer, InMemDicomObject::from_element_iter(item)));
         }
         obj.put(DataElement::new(
             tags::PIXEL_DATA,
