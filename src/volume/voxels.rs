@@ -198,6 +198,13 @@ mod tests {
         Volume::new([4, 3, 2], [1.0; 3], DType::F32, data).unwrap()
     }
 
+    /// 4 · 3 · 2 = 24 voxels, counted by the volume and by the trait.
+    #[test]
+    fn a_volume_counts_its_voxels() {
+        let v = ramp();
+        assert_eq!((Volume::voxels(&v), Voxels::voxels(&v)), (24, 24));
+    }
+
     /// Layers 1 on (of a range past the last) are one run: voxels 12..24.
     #[test]
     fn a_volume_in_memory_hands_out_whole_layers() {

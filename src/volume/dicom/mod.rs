@@ -255,9 +255,8 @@ fn consistent(first: &Header, h: &Header) -> Result<()> {
     }
 }
 
-/// Every frame of the series in order along the slice normal. Frames of
-/// one file with no positions sit one slice thickness apart; a series of
-/// several files needs every position (to order them).
+/// Every frame of the series in order along the slice normal. A series
+/// of several files needs every position (to order them).
 fn order<'a>(path: &Path, series: &[&'a Header]) -> Result<Vec<Slice<'a>>> {
     let normal = series[0].normal();
     let mut slices = Vec::new();
@@ -265,7 +264,9 @@ fn order<'a>(path: &Path, series: &[&'a Header]) -> Result<Vec<Slice<'a>>> {
         for (frame, position) in h.positions.iter().enumerate() {
             let position = match (position, series.len()) {
                 (Some(p), _) => *p,
-                (None, 1) => normal * frame as f64 * h.thickness.unwrap_or(1.0),
+                // One single-frame file (the header places a multi-frame
+                // file's frames without positions): at the origin.
+                (None, 1) => DVec3::ZERO,
                 (None, n) => {
                     return Err(Error::volume(
                         &h.file,
