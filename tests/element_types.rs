@@ -177,6 +177,16 @@ fn nifti_data_is_checked_against_the_file_size() {
         err.contains("375 bytes") && err.contains("need 24 after vox_offset 352"),
         "{err}"
     );
+    // int16: 24 voxels of 2 bytes need 48; 47 are there.
+    let path = scratch("shorter16.nii");
+    std::fs::write(&path, nifti1(dim, 4, 2, &[0u8; 47])).unwrap();
+    let err = Volume::read(&path, &ReadOptions::default())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("399 bytes") && err.contains("need 48 after vox_offset 352"),
+        "{err}"
+    );
 }
 
 /// RGB24 voxels (datatype 128) are three components of one voxel; a
