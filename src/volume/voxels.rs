@@ -205,14 +205,19 @@ mod tests {
         assert_eq!((Volume::voxels(&v), Voxels::voxels(&v)), (24, 24));
     }
 
-    /// Layers 1 on (of a range past the last) are one run: voxels 12..24.
+    /// Layers 1 on (of a range past the last) are one run: voxels 12..24,
+    /// from the volume and from the source holding it.
     #[test]
     fn a_volume_in_memory_hands_out_whole_layers() {
-        let mut got = Vec::new();
-        ramp()
-            .layers_in(1..5, &mut |z, values| got.push((z, values.to_vec())))
-            .unwrap();
-        assert_eq!(got, vec![(1, (12..24).map(|i| i as f32).collect())]);
+        let expected = vec![(1, (12..24).map(|i| i as f32).collect::<Vec<f32>>())];
+        let source = Source::Memory(ramp());
+        for voxels in [&ramp() as &dyn Voxels, &source] {
+            let mut got = Vec::new();
+            voxels
+                .layers_in(1..5, &mut |z, values| got.push((z, values.to_vec())))
+                .unwrap();
+            assert_eq!(got, expected);
+        }
     }
 
     /// The iso a phantom's surface sits at reaches a render through the
