@@ -91,12 +91,25 @@ fn pixel_data<'a>(path: &Path, bytes: &'a [u8], explicit_vr: bool, need: u64) ->
     let fits =
         |&&(start, len): &&(usize, u64)| len >= need && start as u64 + len <= bytes.len() as u64;
     // The exact length (even-padded) first: bytes inside the pixels that
-    // look like an element header rarely declare exactly that.
-    let exact = candidates
-        .iter()
-        .filter(fits)
-        .find(|(_, len)| *len <= need + 1);
-    if let Some(&(start, len)) = exact.or_else(|| candidates.iter().find(fits)) {
+    // look like an element header rarely declare exactly that. Before it,
+    // one that ends the data set: tags ascend, so the top-level Pixel Data
+    // is last but for trailing signatures (FFFA,FFFA) or padding (FFFC,FFFC).
+    let exact = |&&(_, len): &&(usize, u64)| len <= need + 1;
+    let ends = |&&(start, len): &&(usize, u64)| {
+        let end = start as u64 + len;
+        let next = bytes.get(end as usize..).and_then(|b| b.get(..4));
+        end == bytes.len() as u64
+            || matches!(
+                next,
+                Some([0xFA, 0xFF, 0xFA, 0xFF] | [0xFC, 0xFF, 0xFC, 0xFF])
+            )
+    };
+    let found = candidates.iter().filter(fits);
+    let ending = found.clone().filter(exact).find(ends);
+    if let Some(&(start, len)) = ending
+        .or_else(|| found.clone().find(exact))
+        .or_else(|| candidates.iter().find(fits))
+    {
         return Ok(&bytes[start..start + len as usize]);
     }
     let declared = candidates.first().copied();
