@@ -315,6 +315,12 @@ fn nrrd_in_ras_and_metaimage_with_a_permuting_matrix_load_into_lps() {
     std::fs::write(&path, file).unwrap();
     let v = read(&path, &ReadOptions::default()).unwrap();
     expect_reference(&v, "NRRD RAS");
+    // The same storage in LAS: i along −L (Right), j along +A.
+    let path = scratch("las.nrrd");
+    let mut file = b"NRRD0004\ntype: float\ndimension: 3\nsizes: 4 3 2\nspace: left-anterior-superior\nspace directions: (-1,0,0) (0,1,0) (0,0,1)\nencoding: raw\nendian: little\n\n".to_vec();
+    file.extend(f32_bytes(&stored_ras()));
+    std::fs::write(&path, file).unwrap();
+    expect_reference(&read(&path, &ReadOptions::default()).unwrap(), "NRRD LAS");
 
     // MetaImage (LPS) whose i axis runs along z, j along x, k along y:
     // file dims (2, 4, 3), file voxel (a, b, c) = LPS voxel (b, c, a).
