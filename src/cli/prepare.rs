@@ -160,6 +160,22 @@ impl<V> Prepared<V> {
             eprintln!("voxray: {note}");
         }
     }
+
+    /// The same scene over `f(volume, label)`.
+    fn try_map_volume<W>(self, f: impl FnOnce(V, &str) -> Result<W>) -> Result<Prepared<W>> {
+        Ok(Prepared {
+            volume: f(self.volume, &self.label)?,
+            label: self.label,
+            scene: self.scene,
+            camera: self.camera,
+            size: self.size,
+            format: self.format,
+            read_ms: self.read_ms,
+            phantom: self.phantom,
+            resolved: self.resolved,
+            notes: self.notes,
+        })
+    }
 }
 
 impl Prepared {
@@ -270,32 +286,9 @@ pub fn prepare_exact(args: &SceneArgs, gpu: &Gpu, given: &super::Given) -> Resul
 /// The scene over its volume in memory, within `limit`.
 fn prepare_within(args: &SceneArgs, given: &super::Given, limit: SizeLimit) -> Result<Prepared> {
     let p = prepare_source(args, given, limit, None)?;
-    let Prepared {
-        volume,
-        label,
-        scene,
-        camera,
-        size,
-        format,
-        read_ms,
-        phantom,
-        resolved,
-        notes,
-    } = p;
-    let Source::Memory(volume) = volume else {
-        bail!("internal: {label} was left on disk");
-    };
-    Ok(Prepared {
-        volume,
-        label,
-        scene,
-        camera,
-        size,
-        format,
-        read_ms,
-        phantom,
-        resolved,
-        notes,
+    p.try_map_volume(|volume, label| match volume {
+        Source::Memory(volume) => Ok(volume),
+        Source::Disk(_) => bail!("internal: {label} was left on disk"),
     })
 }
 

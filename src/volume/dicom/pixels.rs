@@ -104,11 +104,11 @@ fn pixel_data<'a>(path: &Path, bytes: &'a [u8], explicit_vr: bool, need: u64) ->
                 Some([0xFA, 0xFF, 0xFA, 0xFF] | [0xFC, 0xFF, 0xFC, 0xFF])
             )
     };
-    let found = candidates.iter().filter(fits);
+    let mut found = candidates.iter().filter(fits);
     let ending = found.clone().filter(exact).find(ends);
     if let Some(&(start, len)) = ending
         .or_else(|| found.clone().find(exact))
-        .or_else(|| candidates.iter().find(fits))
+        .or_else(|| found.next())
     {
         return Ok(&bytes[start..start + len as usize]);
     }
