@@ -8,6 +8,7 @@
 
 mod header;
 mod pixels;
+mod walk;
 
 use std::path::{Path, PathBuf};
 

@@ -1,11 +1,11 @@
 //! The pixels of a DICOM series: each file read once (bounded by what its
-//! frames need), its Pixel Data found by scanning, frames decoded, rescaled
-//! and put in slice order.
+//! frames need), its Pixel Data found by walking its elements, frames
+//! decoded, rescaled and put in slice order.
 
 use std::path::Path;
 
 use super::header::Header;
-use super::Slice;
+use super::{walk, Slice};
 use crate::error::{Error, Result};
 
 /// Bytes a DICOM file may hold beyond its pixels (header, trailing
@@ -65,65 +65,24 @@ fn file_bytes(path: &Path, need: u64) -> Result<Vec<u8>> {
         .map_err(|e| Error::volume(path, crate::output::io_message(&e)))?;
     Ok(bytes)
 }
-/// The Pixel Data of a whole file's `bytes`: the last (7FE0,0010) element
-/// header (in the file's VR encoding) whose length is `need` (or one more,
-/// padded to even), else the last that covers `need` bytes, and fits the
-/// file. Found by scanning rather than parsing, so that a length
-/// the file cannot hold is never allocated, and elements after the pixels
-/// that dicom-rs cannot parse (seen in the shared MR series) do no harm;
-/// the last, so that an icon's pixels inside a sequence are not taken.
+/// The pixels of a whole file's `bytes`: its top-level Pixel Data, found
+/// by walking the elements, holding at least `need` bytes within the file.
 fn pixel_data<'a>(path: &Path, bytes: &'a [u8], explicit_vr: bool, need: u64) -> Result<&'a [u8]> {
-    const TAG: [u8; 4] = [0xE0, 0x7F, 0x10, 0x00];
-    let header = if explicit_vr { 12 } else { 8 };
-    let length_at = |i: usize| -> Option<u64> {
-        let h = bytes.get(i..i + header)?;
-        if explicit_vr && !(matches!(&h[4..6], b"OB" | b"OW") && h[6..8] == [0, 0]) {
-            return None;
-        }
-        let l = &h[header - 4..];
-        Some(u32::from_le_bytes([l[0], l[1], l[2], l[3]]) as u64)
+    let refuse = |why: String| Error::volume(path, format!("DICOM {why}"));
+    let found = walk::pixel_data(bytes, explicit_vr).map_err(refuse)?;
+    let Some(walk::Value { start, len }) = found else {
+        return Err(refuse("Pixel Data not found".into()));
     };
-    let candidates = (0..bytes.len().saturating_sub(header))
-        .rev()
-        .filter(|&i| bytes[i..i + 4] == TAG)
-        .filter_map(|i| Some((i + header, length_at(i)?)));
-    let candidates: Vec<(usize, u64)> = candidates.collect();
-    let fits =
-        |&&(start, len): &&(usize, u64)| len >= need && start as u64 + len <= bytes.len() as u64;
-    // The exact length (even-padded) first: bytes inside the pixels that
-    // look like an element header rarely declare exactly that. Before it,
-    // one that ends the data set: tags ascend, so the top-level Pixel Data
-    // is last but for trailing signatures (FFFA,FFFA) or padding (FFFC,FFFC).
-    let exact = |&&(_, len): &&(usize, u64)| len <= need + 1;
-    let ends = |&&(start, len): &&(usize, u64)| {
-        let end = start as u64 + len;
-        let next = bytes.get(end as usize..).and_then(|b| b.get(..4));
-        end == bytes.len() as u64
-            || matches!(
-                next,
-                Some([0xFA, 0xFF, 0xFA, 0xFF] | [0xFC, 0xFF, 0xFC, 0xFF])
-            )
-    };
-    let mut found = candidates.iter().filter(fits);
-    let ending = found.clone().filter(exact).find(ends);
-    if let Some(&(start, len)) = ending
-        .or_else(|| found.clone().find(exact))
-        .or_else(|| found.next())
-    {
-        return Ok(&bytes[start..start + len as usize]);
+    let left = bytes.len() - start;
+    if len > left as u64 {
+        return Err(refuse(format!(
+            "Pixel Data declares {len} bytes, the file holds {left} after it"
+        )));
     }
-    let declared = candidates.first().copied();
-    Err(Error::volume(
-        path,
-        match declared {
-            Some((start, len)) if start as u64 + len > bytes.len() as u64 => format!(
-                "DICOM Pixel Data declares {len} bytes, the file holds {} after it",
-                bytes.len() - start
-            ),
-            Some((_, len)) => {
-                format!("DICOM Pixel Data holds {len} bytes, the header's frames need {need}")
-            }
-            None => "DICOM Pixel Data not found".to_string(),
-        },
-    ))
+    if len < need {
+        return Err(refuse(format!(
+            "Pixel Data holds {len} bytes, the header's frames need {need}"
+        )));
+    }
+    Ok(&bytes[start..start + len as usize])
 }
