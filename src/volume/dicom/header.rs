@@ -3,18 +3,24 @@
 //! sane, or refused naming the field and its value, or (where a default is
 //! customary) assumed with a warning that names the value.
 
+use std::io::{BufReader, Read as _, Seek, SeekFrom};
 use std::path::{Path, PathBuf};
 
 use dicom_dictionary_std::tags;
+use dicom_object::file::ReadPreamble;
 use dicom_object::mem::{InMemDicomObject, InMemElement};
 use dicom_object::{DefaultDicomObject, OpenFileOptions, Tag};
 use glam::DVec3;
 
+use super::walk::{self, Layout, Pixels};
 use crate::error::{Error, Result};
 use crate::volume::raw::DType;
 
 /// Native (uncompressed) little-endian: implicit VR, explicit VR.
-const NATIVE: [&str; 2] = ["1.2.840.10008.1.2", "1.2.840.10008.1.2.1"];
+const NATIVE: [&str; 2] = [walk::IMPLICIT_VR, "1.2.840.10008.1.2.1"];
+/// Bytes a DICOM file may hold before its pixels (or in all, without
+/// pixels: a DICOMDIR, a report) before it is refused rather than parsed.
+const MAX_HEADER_BYTES: u64 = 256 << 20;
 
 /// One file's header, checked.
 pub(super) struct Header {
@@ -32,7 +38,8 @@ pub(super) struct Header {
     /// Image Position Patient per frame, where the file gives one.
     pub positions: Vec<Option<DVec3>>,
     pub rescale: (f64, f64),
-    pub explicit_vr: bool,
+    /// Where the file's Pixel Data lies, as declared; None when it has none.
+    pub pixels: Option<Pixels>,
 }
 
 impl Header {
@@ -126,33 +133,58 @@ pub(super) struct Read {
     pub header: Result<Header>,
 }
 
-/// Reads and checks the header of `path` (the caller knows it is DICOM).
+/// Reads and checks the header of `path` (the caller knows it is DICOM):
+/// the file walked first, then the bytes before its Pixel Data parsed with
+/// dicom-rs, every length in them checked against the file by the walk.
 pub(super) fn read(path: &Path) -> Read {
+    let read = |series, image, header| Read {
+        file: path.to_path_buf(),
+        series,
+        image,
+        header,
+    };
+    let (layout, bytes) = match walked(path) {
+        Ok(walked) => walked,
+        Err(e) => return read(None, false, Err(e)),
+    };
+    if !NATIVE.contains(&layout.syntax.as_str()) {
+        let syntax = &layout.syntax;
+        let why = format!("DICOM transfer syntax {syntax} (compressed or big-endian) is not supported; native little-endian only");
+        return read(None, true, Err(Error::volume(path, why)));
+    }
     let obj = OpenFileOptions::new()
+        .read_preamble(ReadPreamble::Always)
         .read_until(tags::PIXEL_DATA)
-        .open_file(path)
+        .from_reader(bytes.as_slice())
         .map_err(|e| Error::volume(path, format!("not a readable DICOM file: {e}")));
     let parsed = obj.as_ref().ok();
-    Read {
-        file: path.to_path_buf(),
-        series: parsed.map(|o| string(o, tags::SERIES_INSTANCE_UID)),
-        image: parsed.is_some_and(|o| find(o, tags::ROWS).is_some()),
-        header: obj.and_then(|o| checked(path, &o)),
-    }
+    read(
+        parsed.map(|o| string(o, tags::SERIES_INSTANCE_UID)),
+        parsed.is_some_and(|o| find(o, tags::ROWS).is_some()),
+        obj.and_then(|o| checked(path, &o, &layout)),
+    )
 }
 
-fn checked(path: &Path, obj: &DefaultDicomObject) -> Result<Header> {
-    let syntax = obj
-        .meta()
-        .transfer_syntax()
-        .trim_end_matches('\0')
-        .to_string();
-    if !NATIVE.contains(&syntax.as_str()) {
-        return Err(Error::volume(
-            path,
-            format!("DICOM transfer syntax {syntax} (compressed or big-endian) is not supported; native little-endian only"),
-        ));
+/// The file's layout and its bytes before the Pixel Data (all of them
+/// when it has none), refused past MAX_HEADER_BYTES.
+fn walked(path: &Path) -> Result<(Layout, Vec<u8>)> {
+    let unreadable = |why: String| Error::volume(path, format!("not a readable DICOM file: {why}"));
+    let mut file = crate::input::open_regular(path)?;
+    let size = file.metadata().map_or(0, |m| m.len());
+    let layout = walk::layout(BufReader::new(&file), size).map_err(unreadable)?;
+    if layout.header_end > MAX_HEADER_BYTES {
+        let why = format!("{} bytes before its pixels", layout.header_end);
+        return Err(unreadable(why));
     }
+    let mut bytes = Vec::with_capacity(layout.header_end as usize);
+    let read = file
+        .seek(SeekFrom::Start(0))
+        .and_then(|_| (&file).take(layout.header_end).read_to_end(&mut bytes));
+    read.map_err(|e| Error::volume(path, crate::output::io_message(&e)))?;
+    Ok((layout, bytes))
+}
+
+fn checked(path: &Path, obj: &DefaultDicomObject, layout: &Layout) -> Result<Header> {
     let f = Fields { path, obj };
     let rows = f.required(tags::ROWS, "Rows", 1)?;
     let columns = f.required(tags::COLUMNS, "Columns", 1)?;
@@ -191,7 +223,7 @@ fn checked(path: &Path, obj: &DefaultDicomObject) -> Result<Header> {
         thickness,
         positions: positions(&f, frames, orientation, thickness)?,
         rescale: rescale(&f)?,
-        explicit_vr: syntax != NATIVE[0],
+        pixels: layout.pixels,
     })
 }
 

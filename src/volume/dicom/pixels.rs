@@ -1,16 +1,13 @@
-//! The pixels of a DICOM series: each file read once (bounded by what its
-//! frames need), its Pixel Data found by walking its elements, frames
-//! decoded, rescaled and put in slice order.
+//! The pixels of a DICOM series: of each file, the bytes its frames need,
+//! read where the walk of its header found the Pixel Data; frames decoded,
+//! rescaled and put in slice order.
 
-use std::path::Path;
+use std::io::{Read, Seek, SeekFrom};
 
 use super::header::Header;
-use super::{walk, Slice};
+use super::walk::Pixels;
+use super::Slice;
 use crate::error::{Error, Result};
-
-/// Bytes a DICOM file may hold beyond its pixels (header, trailing
-/// elements) before it is refused rather than read.
-const MAX_NON_PIXEL_BYTES: u64 = 256 << 20;
 
 /// The slices' values, rescaled, in order; each file read once.
 pub(super) fn pixels(series: &[&Header], slices: &[Slice], voxels: u64) -> Result<Vec<f32>> {
@@ -22,8 +19,7 @@ pub(super) fn pixels(series: &[&Header], slices: &[Slice], voxels: u64) -> Resul
     data.resize(voxels as usize, 0.0);
     for h in series {
         let need = h.frame_bytes() * h.positions.len() as u64;
-        let bytes = file_bytes(&h.file, need)?;
-        let pixels = pixel_data(&h.file, &bytes, h.explicit_vr, need)?;
+        let pixels = pixel_bytes(h, need)?;
         let mut values = Vec::with_capacity(frame);
         for (slot, s) in slices
             .iter()
@@ -47,34 +43,18 @@ pub(super) fn pixels(series: &[&Header], slices: &[Slice], voxels: u64) -> Resul
     Ok(data)
 }
 
-/// A whole file, refused when it holds far more than its pixels need.
-fn file_bytes(path: &Path, need: u64) -> Result<Vec<u8>> {
-    let file = crate::input::open_regular(path)?;
-    let size = file.metadata().map_or(0, |m| m.len());
-    if size > need.saturating_add(MAX_NON_PIXEL_BYTES) {
-        return Err(Error::volume(
-            path,
-            format!(
-                "the file holds {size} bytes, {} more than its {need} bytes of pixels",
-                size - need
-            ),
-        ));
-    }
-    let mut bytes = Vec::new();
-    std::io::Read::read_to_end(&mut std::io::Read::take(file, size), &mut bytes)
-        .map_err(|e| Error::volume(path, crate::output::io_message(&e)))?;
-    Ok(bytes)
-}
-/// The pixels of a whole file's `bytes`: its top-level Pixel Data, found
-/// by walking the elements, holding at least `need` bytes within the file.
-fn pixel_data<'a>(path: &Path, bytes: &'a [u8], explicit_vr: bool, need: u64) -> Result<&'a [u8]> {
-    let refuse = |why: String| Error::volume(path, format!("DICOM {why}"));
-    let found = walk::pixel_data(bytes, explicit_vr).map_err(refuse)?;
-    let Some(walk::Value { start, len }) = found else {
+/// The bytes of `need` of a file's Pixel Data, read at its offset; refused
+/// when the walk found none, or one the file or the frames contradict.
+fn pixel_bytes(h: &Header, need: u64) -> Result<Vec<u8>> {
+    let refuse = |why: String| Error::volume(&h.file, format!("DICOM {why}"));
+    let Some(Pixels { start, len }) = h.pixels else {
         return Err(refuse("Pixel Data not found".into()));
     };
-    let left = bytes.len() - start;
-    if len > left as u64 {
+    let len = len.ok_or_else(|| refuse("Pixel Data is encapsulated (compressed)".into()))?;
+    let mut file = crate::input::open_regular(&h.file)?;
+    let size = file.metadata().map_or(0, |m| m.len());
+    let left = size.saturating_sub(start);
+    if len > left {
         return Err(refuse(format!(
             "Pixel Data declares {len} bytes, the file holds {left} after it"
         )));
@@ -84,5 +64,9 @@ fn pixel_data<'a>(path: &Path, bytes: &'a [u8], explicit_vr: bool, need: u64) ->
             "Pixel Data holds {len} bytes, the header's frames need {need}"
         )));
     }
-    Ok(&bytes[start..start + len as usize])
+    let mut bytes = vec![0; need as usize];
+    file.seek(SeekFrom::Start(start))
+        .and_then(|_| file.read_exact(&mut bytes))
+        .map_err(|e| Error::volume(&h.file, crate::output::io_message(&e)))?;
+    Ok(bytes)
 }
