@@ -526,4 +526,6 @@ fn file_stems_drop_volume_extensions() {
     assert_eq!(file_stem(Path::new("CT.NRRD")), "CT");
     assert_eq!(file_stem(Path::new("a.b.mha")), "a.b");
     assert_eq!(file_stem(Path::new("studies/series")), "series");
+    // A name that is only an extension keeps it: a stem is never empty.
+    assert_eq!(file_stem(Path::new("data/.nrrd")), ".nrrd");
 }

@@ -47,11 +47,8 @@ impl Histogram {
     /// Counts `values` (each within the range).
     fn add(&mut self, values: &[f32]) {
         let (lo, hi) = (self.lo, self.hi);
-        let scale = if hi > lo {
-            BINS as f64 / (hi - lo)
-        } else {
-            0.0
-        };
+        // A constant volume (hi = lo) has every voxel at lo: bin 0.
+        let scale = BINS as f64 / (hi - lo).max(f64::MIN_POSITIVE);
         for &v in values {
             let b = ((v as f64 - lo) * scale) as usize;
             self.counts[b.min(BINS - 1)] += 1;
