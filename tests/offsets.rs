@@ -119,6 +119,14 @@ fn nrrd_skips_past_the_data_or_malformed_are_refused() {
     let mut f = nrrd("byte skip: -1\n", "gzip");
     f.extend(gzip(&voxels()));
     refused("gztail.nrrd", &f, "'byte skip: -1' is for raw data");
+    // Under gzip the skip counts decoded bytes: 100 of 48 is past them.
+    let mut f = nrrd("byte skip: 100\n", "gzip");
+    f.extend(gzip(&voxels()));
+    refused(
+        "gzfar.nrrd",
+        &f,
+        "byte skip: 100 is past the end of the decoded data",
+    );
 }
 
 #[test]

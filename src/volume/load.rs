@@ -264,6 +264,19 @@ fn map_non_finite(data: &mut [f32], policy: NanPolicy) -> Result<u64> {
 mod tests {
     use super::*;
 
+    /// A component's label is what `--component` parses back to it.
+    #[test]
+    fn component_labels_parse_back() {
+        for c in [
+            Component::Magnitude,
+            Component::Index(0),
+            Component::Index(2),
+        ] {
+            assert_eq!(Component::parse(&c.label()), Some(c), "{}", c.label());
+        }
+        assert_eq!(Component::Index(2).label(), "2");
+    }
+
     /// A header named without a folder (`vol.nhdr`) is in the working
     /// folder, and so, confined, is a data file beside it (the tests run in
     /// the crate's root: Cargo.toml beside Cargo.lock).
