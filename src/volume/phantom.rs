@@ -273,6 +273,20 @@ fn erfc(x: f64) -> f64 {
 mod tests {
     use super::*;
 
+    /// Each phantom's help names its default size (`--phantom-size`'s
+    /// default): the head 256³, Marschner–Lobb 41³, the others 64³.
+    #[test]
+    fn help_names_the_default_size() {
+        use clap::ValueEnum;
+        for p in Phantom::ALL {
+            let value = p.to_possible_value().unwrap();
+            let help = value.get_help().unwrap().to_string();
+            let size = format!("{}³", p.default_size());
+            assert!(help.ends_with(&size), "{}: {help} ≠ {size}", p.name());
+        }
+        assert_eq!(Phantom::Head.default_size(), 256);
+    }
+
     #[test]
     fn erfc_matches_its_table() {
         // Abramowitz & Stegun table 7.1: erf(0.5), erf(1), erf(2).
