@@ -378,6 +378,12 @@ mod tests {
         assert!(at([0.0, -0.88, 0.0]) < 500.0);
         let lesion = at([0.0, -0.606, 0.0]) - at([0.0, 0.606, 0.0]);
         assert!(lesion > 40.0, "{lesion} HU");
+        // The ventricles sit either side, each brain 30 − 25 = 5 HU at its
+        // centre (their semi-axes, ≥ 0.11, span over 9σ of the blur).
+        for x in [-0.22, 0.22] {
+            let ventricle = at([x, 0.0, 0.0]);
+            assert!((ventricle - 5.0).abs() < 0.5, "x {x}: {ventricle} HU");
+        }
     }
 
     /// Every voxel of a 32³ head is the field at its centre (the
