@@ -371,6 +371,25 @@ mod tests {
     /// inside the brain, is not. The lesion at (0, −0.606, 0) (+60 HU,
     /// semi-axes 0.023, 2σ) lies below the centre, not above.
     #[test]
+    fn the_heads_edges_are_blurred_by_sigma() {
+        // One σ outside the scalp (semi-axes 0.72, 0.95, 0.84) along each
+        // axis: air −1000 plus the scalp's 920 HU times Φ(−1) = 0.158655;
+        // the skull, 0.03 further in (2.6σ more), adds < 0.2 HU, and the
+        // first-order distance errs by σ/a ≤ 1.6%: 5 HU.
+        let sigma = head_sigma(256);
+        for (axis, a) in [0.72, 0.95, 0.84].into_iter().enumerate() {
+            let mut q = [0.0; 3];
+            q[axis] = a + sigma;
+            let hu = Phantom::Head.value(256, q.map(|x| (x + 1.0) / 2.0 * 256.0));
+            let want = -1000.0 + 920.0 * 0.158_655;
+            assert!(
+                (hu - want).abs() < 5.0,
+                "axis {axis}: {hu} HU, {want} wanted"
+            );
+        }
+    }
+
+    #[test]
     fn the_head_table_places_brain_and_lesions() {
         let at = |q: [f64; 3]| Phantom::Head.value(256, q.map(|x| (x + 1.0) / 2.0 * 256.0));
         let bone = at([0.0, 0.88, 0.0]);
