@@ -52,6 +52,18 @@ mod tests {
         fn sum(&self, _: &mut [u64]) {}
     }
 
+    /// One process is rank 0 of 1, takes every item, and its reductions
+    /// leave the values as they are.
+    #[test]
+    fn alone_takes_the_whole_pass() {
+        assert_eq!(Alone.rank(), (0, 1));
+        assert_eq!(Alone.part(10), 0..10);
+        let mut values = [1.0, -2.0];
+        Alone.min(&mut values);
+        Alone.max(&mut values);
+        assert_eq!(values, [1.0, -2.0]);
+    }
+
     /// Parts cover every item once, in order, within one of each other's size.
     #[test]
     fn parts_tile_the_items() {

@@ -353,8 +353,12 @@ mod tests {
     fn explicit_vr_steps_over_sequences_and_values() {
         let icon = explicit(PIXEL_DATA, b"OW", &[1, 2], None);
         let defined = implicit(ITEM, &look_alike(), None);
+        // An item of defined length in a sequence of undefined length is
+        // stepped over whole: its bytes (no item delimiter) are not walked.
+        let mixed = [defined.clone(), implicit(SEQUENCE_END, &[], None)].concat();
         let data = [
             explicit((0x0008, 0x0060), b"CS", b"CT", None),
+            explicit((0x0088, 0x0201), b"SQ", &mixed, Some(UNDEFINED)),
             explicit((0x0088, 0x0200), b"SQ", &items(&[icon]), Some(UNDEFINED)),
             explicit((0x0089, 0x0001), b"SQ", &defined, None),
             explicit(PIXEL_DATA, b"OB", &look_alike(), None),
