@@ -147,11 +147,6 @@ pub(super) fn read(path: &Path) -> Read {
         Ok(walked) => walked,
         Err(e) => return read(None, false, Err(e)),
     };
-    if !NATIVE.contains(&layout.syntax.as_str()) {
-        let syntax = &layout.syntax;
-        let why = format!("DICOM transfer syntax {syntax} (compressed or big-endian) is not supported; native little-endian only");
-        return read(None, true, Err(Error::volume(path, why)));
-    }
     let obj = OpenFileOptions::new()
         .read_preamble(ReadPreamble::Always)
         .read_until(tags::PIXEL_DATA)
@@ -166,12 +161,17 @@ pub(super) fn read(path: &Path) -> Read {
 }
 
 /// The file's layout and its bytes before the Pixel Data (all of them
-/// when it has none), refused past MAX_HEADER_BYTES.
+/// when it has none); refused past MAX_HEADER_BYTES, or in a syntax the
+/// walk cannot follow.
 fn walked(path: &Path) -> Result<(Layout, Vec<u8>)> {
     let unreadable = |why: String| Error::volume(path, format!("not a readable DICOM file: {why}"));
+    let io = |e: std::io::Error| Error::volume(path, crate::output::io_message(&e));
     let mut file = crate::input::open_regular(path)?;
-    let size = file.metadata().map_or(0, |m| m.len());
+    let size = file.metadata().map_err(io)?.len();
     let layout = walk::layout(BufReader::new(&file), size).map_err(unreadable)?;
+    if walk::OPAQUE.contains(&layout.syntax.as_str()) {
+        return Err(unsupported(path, &layout.syntax));
+    }
     if layout.header_end > MAX_HEADER_BYTES {
         let why = format!("{} bytes before its pixels", layout.header_end);
         return Err(unreadable(why));
@@ -180,11 +180,19 @@ fn walked(path: &Path) -> Result<(Layout, Vec<u8>)> {
     let read = file
         .seek(SeekFrom::Start(0))
         .and_then(|_| (&file).take(layout.header_end).read_to_end(&mut bytes));
-    read.map_err(|e| Error::volume(path, crate::output::io_message(&e)))?;
+    read.map_err(io)?;
     Ok((layout, bytes))
 }
 
+fn unsupported(path: &Path, syntax: &str) -> Error {
+    let why = format!("DICOM transfer syntax {syntax} (compressed, deflated or big-endian) is not supported; native little-endian only");
+    Error::volume(path, why)
+}
+
 fn checked(path: &Path, obj: &DefaultDicomObject, layout: &Layout) -> Result<Header> {
+    if !NATIVE.contains(&layout.syntax.as_str()) {
+        return Err(unsupported(path, &layout.syntax));
+    }
     let f = Fields { path, obj };
     let rows = f.required(tags::ROWS, "Rows", 1)?;
     let columns = f.required(tags::COLUMNS, "Columns", 1)?;
@@ -203,9 +211,11 @@ fn checked(path: &Path, obj: &DefaultDicomObject, layout: &Layout) -> Result<Hea
     let dtype = dtype(&f)?;
     // The pixels are in the file: a frame count past its size is refused
     // before anything is allocated for it.
-    let need = frames as u64 * rows as u64 * columns as u64 * dtype.bytes() as u64;
+    let need = [rows, columns, dtype.bytes() as u32]
+        .iter()
+        .fold(u128::from(frames), |n, &f| n * u128::from(f)); // < 2^99
     let size = std::fs::metadata(path).map_or(0, |m| m.len());
-    if need > size {
+    if need > u128::from(size) {
         return Err(Error::volume(
             path,
             format!("DICOM Number of Frames {frames} of {columns}×{rows} needs {need} bytes of Pixel Data, the file holds {size}"),

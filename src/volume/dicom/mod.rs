@@ -91,6 +91,7 @@ fn headers(path: &Path, options: &ReadOptions) -> Result<(Vec<header::Read>, Vec
         .collect();
     files.sort();
     let mut skipped = Vec::new();
+    let mut unreadable = Vec::new();
     let mut reads = Vec::new();
     for file in files {
         if options.confine_data {
@@ -103,23 +104,48 @@ fn headers(path: &Path, options: &ReadOptions) -> Result<(Vec<header::Read>, Vec
         let read = is_dicom_file(&file).then(|| header::read(&file));
         match read {
             Some(r) if r.image => reads.push(r),
+            Some(r) if r.series.is_none() => unreadable.push(r),
             _ => skipped.push(file),
         }
     }
+    let warnings = skip_warnings(&unreadable, &skipped);
     if reads.is_empty() {
-        return Err(Error::volume(path, "no DICOM images in this folder"));
+        let why = match unreadable.is_empty() {
+            true => String::new(),
+            false => format!("; {}", warnings[0]),
+        };
+        return Err(Error::volume(
+            path,
+            format!("no DICOM images in this folder{why}"),
+        ));
     }
-    let warnings = match skipped.as_slice() {
-        [] => Vec::new(),
-        [one] => vec![format!("skipped {}: not a DICOM image", one.display())],
-        [one, rest @ ..] => vec![format!(
+    Ok((reads, warnings))
+}
+
+/// The warnings for a folder's files left out: the first unreadable DICOM
+/// file and why (a damaged slice at either end would shorten the series
+/// unseen), then the files that are not DICOM images.
+fn skip_warnings(unreadable: &[header::Read], skipped: &[PathBuf]) -> Vec<String> {
+    let first = unreadable.first().map(|r| {
+        let why = r.header.as_ref().err().map(|e| strip(e, &r.file));
+        let more = match unreadable.len() {
+            1 => String::new(),
+            n => format!(" ({} more unreadable)", n - 1),
+        };
+        let file = r.file.display();
+        format!("skipped {file}: {}{more}", why.unwrap_or_default())
+    });
+    let others = match skipped {
+        [] => None,
+        [one] => Some(format!("skipped {}: not a DICOM image", one.display())),
+        [one, rest @ ..] => Some(format!(
             "skipped {} files that are not DICOM images ({} and {} more)",
             rest.len() + 1,
             one.display(),
             rest.len()
-        )],
+        )),
     };
-    Ok((reads, warnings))
+    first.into_iter().chain(others).collect()
 }
 
 /// An error's message without the `path: ` prefix it already carries.

@@ -1,0 +1,333 @@
+//! Where a DICOM Part 10 file keeps its pixels, found by walking its
+//! elements from the start: each element header read, each sequence
+//! entered item by item (of defined length or not, explicit VR or implicit,
+//! where the standard dictionary names the sequences), every other value
+//! stepped over by a seek, never read or allocated. Bytes inside another
+//! value (pixels that look like an element header, an icon's Pixel Data
+//! inside a sequence) are never taken for the Pixel Data, and every length
+//! before it is checked against its container and the file, so the header
+//! parser that reads what the walk covered can trust them.
+
+use std::io::{ErrorKind, Read, Seek};
+
+use dicom_core::dictionary::{DataDictionary, DataDictionaryEntry, VirtualVr};
+use dicom_core::VR;
+use dicom_object::StandardDataDictionary;
+
+/// The length of a sequence or item closed by a delimiter.
+const UNDEFINED: u32 = u32::MAX;
+const PIXEL_DATA: Tag = (0x7FE0, 0x0010);
+const TRANSFER_SYNTAX: Tag = (0x0002, 0x0010);
+const ITEM: Tag = (0xFFFE, 0xE000);
+const ITEM_END: Tag = (0xFFFE, 0xE00D);
+const SEQUENCE_END: Tag = (0xFFFE, 0xE0DD);
+/// Sequences nested deeper than this refuse the file (real files nest a
+/// handful; the limit keeps a hostile file from exhausting the stack).
+pub(super) const MAX_DEPTH: usize = 64;
+/// Explicit VRs whose header has 2 reserved bytes and a 4-byte length
+/// (PS3.5 7.1.2); every other VR has a 2-byte length.
+const LONG_VRS: [&[u8; 2]; 13] = [
+    b"OB", b"OD", b"OF", b"OL", b"OV", b"OW", b"SQ", b"SV", b"UC", b"UN", b"UR", b"UT", b"UV",
+];
+/// The VRs of PS3.5 6.2, in their 2-byte spelling; an explicit-VR file
+/// with another is refused (parsers disagree on its length's size).
+const VRS: [&[u8; 2]; 34] = [
+    b"AE", b"AS", b"AT", b"CS", b"DA", b"DS", b"DT", b"FD", b"FL", b"IS", b"LO", b"LT", b"OB",
+    b"OD", b"OF", b"OL", b"OV", b"OW", b"PN", b"SH", b"SL", b"SQ", b"SS", b"ST", b"SV", b"TM",
+    b"UC", b"UI", b"UL", b"UN", b"UR", b"US", b"UT", b"UV",
+];
+/// Implicit VR little endian, the one native syntax without VRs.
+pub(super) const IMPLICIT_VR: &str = "1.2.840.10008.1.2";
+/// Syntaxes whose data set is not little endian as written (big endian,
+/// deflated, JPIP referenced deflate): refused after the meta group.
+pub(super) const OPAQUE: [&str; 3] = [
+    "1.2.840.10008.1.2.2",
+    "1.2.840.10008.1.2.1.99",
+    "1.2.840.10008.1.2.4.95",
+];
+
+/// (group, element).
+type Tag = (u16, u16);
+
+/// Why a walk stopped, in words that follow "DICOM".
+type Walked<T> = Result<T, String>;
+
+/// What the walk found.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub(super) struct Layout {
+    /// The meta group's Transfer Syntax UID, without padding.
+    pub syntax: String,
+    /// Where the top-level Pixel Data's header starts (the file's size when
+    /// it has none): the bytes before it are the header.
+    pub header_end: u64,
+    /// The Pixel Data's value, as declared; None when the file has none or
+    /// its data set was not walked (an opaque syntax).
+    pub pixels: Option<Pixels>,
+}
+
+/// The Pixel Data's value: its first byte and its declared length (None:
+/// undefined, encapsulated fragments). The caller checks it fits the file.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) struct Pixels {
+    pub start: u64,
+    pub len: Option<u64>,
+}
+
+struct Element {
+    tag: Tag,
+    len: u32,
+    kind: Kind,
+}
+
+/// How a value is walked.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    /// Stepped over.
+    Bytes,
+    /// Items of data sets, in implicit VR where `implicit` (an explicit UN
+    /// of undefined length holds implicit VR: PS3.5 6.2.2).
+    Sequence { implicit: bool },
+    /// Encapsulated pixels: items of bytes.
+    Fragments,
+}
+
+/// Walks a Part 10 file of `size` bytes from its start: the preamble and
+/// "DICM", the meta group (explicit VR in every syntax), then the data set
+/// in its syntax's encoding up to the top-level Pixel Data.
+pub(super) fn layout(source: impl Read + Seek, size: u64) -> Walked<Layout> {
+    let mut walk = Walk {
+        source,
+        at: 0,
+        size,
+    };
+    let start: [u8; 132] = walk.take()?;
+    if &start[128..] != b"DICM" {
+        return Err("file lacks the DICM prefix".into());
+    }
+    let mut syntax = String::new();
+    while let Some(raw) = walk.next()? {
+        let header_start = walk.at - 8;
+        let tag = tag_of(&raw);
+        if tag.0 == 0x0002 {
+            let e = walk.element(raw, true)?;
+            match tag == TRANSFER_SYNTAX {
+                true => syntax = walk.text(e.len)?,
+                false => walk.value(&e, true, 0)?,
+            }
+            continue;
+        }
+        if syntax.is_empty() {
+            return Err("meta group lacks a Transfer Syntax UID".into());
+        }
+        if OPAQUE.contains(&syntax.as_str()) {
+            break;
+        }
+        let e = walk.element(raw, syntax != IMPLICIT_VR)?;
+        if tag == PIXEL_DATA {
+            let len = (e.len != UNDEFINED).then_some(u64::from(e.len));
+            let pixels = Some(Pixels {
+                start: walk.at,
+                len,
+            });
+            return Ok(Layout {
+                syntax,
+                header_end: header_start,
+                pixels,
+            });
+        }
+        walk.value(&e, syntax != IMPLICIT_VR, 0)?;
+    }
+    Ok(Layout {
+        syntax,
+        header_end: size,
+        pixels: None,
+    })
+}
+
+struct Walk<R> {
+    source: R,
+    /// The offset of the next byte the walk reads.
+    at: u64,
+    size: u64,
+}
+
+fn u16_at(b: &[u8]) -> u16 {
+    u16::from_le_bytes([b[0], b[1]])
+}
+
+fn u32_at(b: &[u8]) -> u32 {
+    u32::from_le_bytes([b[0], b[1], b[2], b[3]])
+}
+
+fn tag_of(raw: &[u8; 8]) -> Tag {
+    (u16_at(&raw[0..]), u16_at(&raw[2..]))
+}
+
+impl<R: Read + Seek> Walk<R> {
+    fn take<const N: usize>(&mut self) -> Walked<[u8; N]> {
+        let mut b = [0; N];
+        self.source.read_exact(&mut b).map_err(|e| match e.kind() {
+            ErrorKind::UnexpectedEof => {
+                format!("file ends inside an element header at byte {}", self.at)
+            }
+            _ => crate::output::io_message(&e),
+        })?;
+        self.at += N as u64;
+        Ok(b)
+    }
+
+    /// The next element's first 8 bytes; None at the file's end.
+    fn next(&mut self) -> Walked<Option<[u8; 8]>> {
+        match self.at < self.size {
+            true => self.take().map(Some),
+            false => Ok(None),
+        }
+    }
+
+    /// Reads one element header; items and delimiters (group FFFE) have
+    /// no VR in either encoding.
+    fn element(&mut self, raw: [u8; 8], explicit: bool) -> Walked<Element> {
+        let tag = tag_of(&raw);
+        let vr = [raw[4], raw[5]];
+        if !explicit || tag.0 == 0xFFFE {
+            let len = u32_at(&raw[4..]);
+            let kind = match len == UNDEFINED || dictionary_sequence(tag) {
+                _ if tag == PIXEL_DATA && len == UNDEFINED => Kind::Fragments,
+                true => Kind::Sequence { implicit: true },
+                false => Kind::Bytes,
+            };
+            return Ok(Element { tag, len, kind });
+        }
+        if !VRS.contains(&&vr) {
+            let (g, n) = tag;
+            let vr = match vr.iter().all(u8::is_ascii_graphic) {
+                true => format!("'{}'", String::from_utf8_lossy(&vr)),
+                false => format!("bytes {:02X} {:02X}", vr[0], vr[1]),
+            };
+            return Err(format!(
+                "element ({g:04X},{n:04X}) has VR {vr}, not a DICOM VR"
+            ));
+        }
+        let len = match LONG_VRS.contains(&&vr) {
+            true => u32_at(&self.take::<4>()?),
+            false => u32::from(u16_at(&raw[6..])),
+        };
+        let kind = match (&vr, len == UNDEFINED) {
+            (b"SQ", _) => Kind::Sequence { implicit: false },
+            (b"UN", true) => Kind::Sequence { implicit: true },
+            (_, true) => Kind::Fragments,
+            _ => Kind::Bytes,
+        };
+        Ok(Element { tag, len, kind })
+    }
+
+    fn header(&mut self, explicit: bool) -> Walked<Element> {
+        let raw = self.take()?;
+        self.element(raw, explicit)
+    }
+
+    /// The Transfer Syntax UID, without its padding: at most 64 bytes.
+    fn text(&mut self, len: u32) -> Walked<String> {
+        let mut b = [0; 64];
+        let b = b
+            .get_mut(..len as usize)
+            .ok_or_else(|| format!("Transfer Syntax UID of {len} bytes (a UID has 64 at most)"))?;
+        self.source
+            .read_exact(b)
+            .map_err(|_| "file ends inside its meta group")?;
+        self.at += u64::from(len);
+        let text = String::from_utf8_lossy(b);
+        Ok(text.trim_end_matches(['\0', ' ']).to_string())
+    }
+
+    /// Where a value of `e`'s length ends (None: undefined), checked
+    /// against the file.
+    fn end(&self, e: &Element) -> Walked<Option<u64>> {
+        if e.len == UNDEFINED {
+            return Ok(None);
+        }
+        let left = self.size.saturating_sub(self.at);
+        if u64::from(e.len) > left {
+            let (g, n) = e.tag;
+            return Err(format!(
+                "element ({g:04X},{n:04X}) declares {} bytes, the file holds {left} after it",
+                e.len
+            ));
+        }
+        Ok(Some(self.at + u64::from(e.len)))
+    }
+
+    fn seek_to(&mut self, end: u64) -> Walked<()> {
+        let step = end - self.at; // ≥ 0: `end` is past `at` by a length
+        self.source
+            .seek_relative(step as i64)
+            .map_err(|e| crate::output::io_message(&e))?;
+        self.at = end;
+        Ok(())
+    }
+
+    /// Steps over an element's value: bytes by a seek, a sequence item by
+    /// item, encapsulated pixels fragment by fragment.
+    fn value(&mut self, e: &Element, explicit: bool, depth: usize) -> Walked<()> {
+        let end = self.end(e)?;
+        match (e.kind, end) {
+            (Kind::Bytes, Some(end)) => self.seek_to(end),
+            (Kind::Sequence { implicit }, _) => self.items(end, Some(explicit && !implicit), depth),
+            _ => self.items(end, None, depth),
+        }
+    }
+
+    /// The items of a sequence ending at `end` (None: at its delimiter),
+    /// each a data set walked in the encoding `inside` names, or bytes
+    /// (fragments) where it names none.
+    fn items(&mut self, end: Option<u64>, inside: Option<bool>, depth: usize) -> Walked<()> {
+        if depth == MAX_DEPTH {
+            return Err(format!("file nests sequences over {MAX_DEPTH} deep"));
+        }
+        while end != Some(self.at) {
+            let item = self.header(inside.unwrap_or(true))?;
+            let item_end = match item.tag {
+                SEQUENCE_END if end.is_none() => return Ok(()),
+                ITEM => self.end(&item)?,
+                (g, n) => return Err(format!("sequence holds ({g:04X},{n:04X}), not an item")),
+            };
+            match (inside, item_end) {
+                (Some(explicit), _) => self.elements(item_end, explicit, depth + 1)?,
+                (None, Some(item_end)) => self.seek_to(item_end)?,
+                (None, None) => return Err("a pixel fragment has no length".into()),
+            }
+            if end.is_some_and(|end| self.at > end) {
+                return Err("an item runs past the end of its sequence".into());
+            }
+        }
+        Ok(())
+    }
+
+    /// The elements of an item ending at `end` (None: at its delimiter).
+    fn elements(&mut self, end: Option<u64>, explicit: bool, depth: usize) -> Walked<()> {
+        while end != Some(self.at) {
+            let e = self.header(explicit)?;
+            if e.tag == ITEM_END && end.is_none() {
+                return Ok(());
+            }
+            self.value(&e, explicit, depth)?;
+            if end.is_some_and(|end| self.at > end) {
+                let (g, n) = e.tag;
+                return Err(format!(
+                    "element ({g:04X},{n:04X}) runs past the end of its item"
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Whether the standard dictionary names `tag` a sequence: how an implicit-
+/// VR file's sequence of defined length is known (dicom-rs knows it so).
+fn dictionary_sequence((g, n): Tag) -> bool {
+    let entry = StandardDataDictionary.by_tag(dicom_core::Tag(g, n));
+    entry.is_some_and(|e| e.vr() == VirtualVr::Exact(VR::SQ))
+}
+
+#[cfg(test)]
+mod tests;
