@@ -271,8 +271,7 @@ impl Voxels for Stored {
 
     fn layers_in(&self, z: Range<u32>, each: &mut dyn FnMut(u32, &[f32])) -> Result<()> {
         let [dx, dy, dz] = self.placement.dims;
-        let layer = u64::from(dx) * u64::from(dy);
-        let step = (LAYER_ELEMENTS / layer).clamp(1, u64::from(dz)) as u32;
+        let step = layers_per_read(u64::from(dx) * u64::from(dy), dz);
         let end = z.end.min(dz);
         for z in (z.start..end).step_by(step as usize) {
             let values = self.read_box([0, 0, z], [dx, dy, step.min(end - z)])?;
@@ -280,6 +279,12 @@ impl Voxels for Stored {
         }
         Ok(())
     }
+}
+
+/// Whole layers of `layer` elements a read of `layers_in` takes: as many
+/// as [`LAYER_ELEMENTS`] hold, at least one, at most the volume's `dz`.
+fn layers_per_read(layer: u64, dz: u32) -> u32 {
+    (LAYER_ELEMENTS / layer.max(1)).clamp(1, u64::from(dz.max(1))) as u32
 }
 
 /// Decodes the voxels `part` (in file order) once, a chunk at a time: their
@@ -354,7 +359,17 @@ fn policy(s: &Scan, nan: NanPolicy) -> std::result::Result<(Option<Fix>, (f64, f
 
 #[cfg(test)]
 mod tests {
-    use super::{spans, READ_ELEMENTS};
+    use super::{layers_per_read, spans, LAYER_ELEMENTS, READ_ELEMENTS};
+
+    /// Layers are read as many at a time as LAYER_ELEMENTS (2^23) holds:
+    /// 8 of 1024², one of a layer past it, never more than the volume has.
+    #[test]
+    fn layers_are_read_a_bounded_number_at_a_time() {
+        assert_eq!(LAYER_ELEMENTS, 1 << 23);
+        assert_eq!(layers_per_read(1 << 20, 100), 8);
+        assert_eq!(layers_per_read(1 << 24, 100), 1);
+        assert_eq!(layers_per_read(3, 5), 5);
+    }
 
     /// A run longer than a read is cut at every [`READ_ELEMENTS`], each piece
     /// its own span (two pieces together would exceed one read).
