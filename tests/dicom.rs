@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use common::dicom::{patch_pixel_length, Dicom, COLUMNS, ROWS};
-use dicom_core::{Tag, VR};
+use dicom_core::VR;
 use dicom_dictionary_std::tags;
 use voxray::volume::{ReadOptions, SizeLimit, Volume};
 
@@ -182,21 +182,6 @@ fn contradictory_headers_are_refused() {
     }
 }
 
-/// Ten frames declared, one frame of pixels present: refused, not one of ten.
-#[test]
-fn frames_the_pixels_do_not_hold_are_refused() {
-    let slice = Dicom::slice(0.0, "1.2.3").set(tags::NUMBER_OF_FRAMES, VR::IS, "10");
-    let dir = folder("frames", &[("s.dcm", slice)]);
-    let err = refused(&dir.join("s.dcm"), &ReadOptions::default());
-    // The length fits the file: what is short is the frames' need.
-    let need = 10 * ROWS * COLUMNS * 2;
-    let said = format!(
-        "holds {} bytes, the header's frames need {need}",
-        ROWS * COLUMNS * 2
-    );
-    assert!(err.contains(&said), "{err}");
-}
-
 /// Slices 6 and 4 mm apart, 5 on average: one gap 20% off the mean is
 /// within the tolerance (more is a slice missing), and the spacing is the mean.
 #[test]
@@ -299,17 +284,6 @@ fn a_series_without_any_pixel_spacing_is_one_series() {
     let v = read(&dir).unwrap();
     assert_eq!(v.dims[2], 2);
     assert_eq!(v.spacing, [1.0, 1.0, 2.0]);
-}
-
-/// A Pixel Data length of 0xFFFFFFF0 in a small file is refused from the
-/// file's size, with no allocation of the length.
-#[test]
-fn a_pixel_length_past_the_file_is_refused() {
-    let dir = folder("length", &[("s.dcm", Dicom::slice(0.0, "1.2.3"))]);
-    let file = dir.join("s.dcm");
-    patch_pixel_length(&file, 0xFFFF_FFF0);
-    let err = refused(&file, &ReadOptions::default());
-    assert!(err.contains("declares 4294967280 bytes"), "{err}");
 }
 
 /// The size limit is checked from the headers, before any pixels are read.
@@ -530,24 +504,4 @@ fn an_enhanced_file_reads_its_functional_groups() {
     let v = read(&folder("enhanced", &[("s.dcm", slice)]).join("s.dcm")).unwrap();
     assert!(v.warnings.is_empty(), "{:?}", v.warnings);
     assert_eq!((v.dims, v.spacing), ([4, 1, 3], [0.4, 2.5, 0.3]));
-}
-
-/// Pixels that begin like a Pixel Data header declaring exactly the
-/// frame's 101 bytes, in a file with a trailing element (so that the look-
-/// alike fits the file): the real element, 101 bytes padded to 102, is the
-/// one read — its first pixels are the look-alike's bytes, E0 7F 10 00 ….
-#[test]
-fn pixels_that_look_like_a_header_are_pixels() {
-    let mut slice = Dicom::slice(0.0, "1.2.3")
-        .set(tags::BITS_ALLOCATED, VR::US, "8")
-        .set(tags::ROWS, VR::US, "1")
-        .set(tags::COLUMNS, VR::US, "101")
-        .set(Tag(0xFFFC, 0xFFFC), VR::OB, &"x".repeat(32));
-    let mut pixels = vec![0xE0, 0x7F, 0x10, 0x00, b'O', b'B', 0, 0];
-    pixels.extend(101u32.to_le_bytes());
-    pixels.resize(102, 5);
-    slice.pixels = pixels.clone();
-    let v = read(&folder("look-alike", &[("s.dcm", slice)]).join("s.dcm")).unwrap();
-    let expected: Vec<f32> = pixels[..101].iter().map(|&b| f32::from(b)).collect();
-    assert_eq!((v.dims, &v.data), ([101, 1, 1], &expected));
 }

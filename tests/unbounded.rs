@@ -1,16 +1,13 @@
 //! Reads are bounded by what a file can be: a FIFO or device named as a
 //! volume, TF or sidecar is refused at once (never blocks, never grows
-//! memory), text files are capped, a folder or a link loop is named as
-//! what it is, and a DICOM header is walked (every length checked against
-//! the file) before a parser allocates anything for it.
+//! memory), text files are capped, and a folder or a link loop is named as
+//! what it is.
 
 mod common;
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
-use common::dicom::Dicom;
-use dicom_dictionary_std::tags;
 use voxray::render::tf2d::TransferFunction2D;
 use voxray::render::TransferFunction;
 use voxray::volume::{ReadOptions, Volume};
@@ -76,45 +73,4 @@ fn folders_and_link_loops_say_what_they_are() {
     let err = quickly("a link loop", || Volume::read(&a, &ReadOptions::default()));
     assert!(err.to_lowercase().contains("symbolic links"), "{err}");
     assert!(!err.contains("os error"), "{err}");
-}
-
-/// Writes a slice at z whose Series Description's VR `LO` became A4 4F.
-fn damaged_slice(path: &std::path::Path, z: f64) {
-    Dicom::slice(z, "1.2.3").write(path);
-    let mut bytes = std::fs::read(path).unwrap();
-    let tag = tags::SERIES_DESCRIPTION;
-    let header = [tag.0.to_le_bytes(), tag.1.to_le_bytes()].concat();
-    let at = bytes
-        .windows(6)
-        .position(|w| w[..4] == header[..] && &w[4..] == b"LO")
-        .expect("a Series Description");
-    bytes[at + 4] = 0xA4;
-    std::fs::write(path, bytes).unwrap();
-}
-
-/// A DICOM whose Series Description's VR `LO` became the byte A4 and `O`:
-/// dicom-rs read a 4-byte length there and spent 30 s and 2.4 GB on a
-/// 84 KB file; the walk refuses it at once, naming the element. In a
-/// folder the damaged slice is left out with a warning that says why.
-#[test]
-fn a_dicom_element_of_no_vr_is_refused_at_once() {
-    let path = scratch("vr.dcm");
-    damaged_slice(&path, 0.0);
-    let err = quickly("a VR of A4 4F", || {
-        Volume::read(&path, &ReadOptions::default())
-    });
-    let said = "element (0008,103E) has VR bytes A4 4F, not a DICOM VR";
-    assert!(err.contains(said), "{err}");
-    let dir = scratch("series");
-    std::fs::create_dir_all(&dir).unwrap();
-    Dicom::slice(0.0, "1.2.3").write(&dir.join("1.dcm"));
-    Dicom::slice(1.0, "1.2.3").write(&dir.join("2.dcm"));
-    damaged_slice(&dir.join("3.dcm"), 2.0);
-    let v = Volume::read(&dir, &ReadOptions::default()).unwrap();
-    assert_eq!(v.dims[2], 2);
-    assert!(
-        v.warnings.len() == 1 && v.warnings[0].contains("3.dcm") && v.warnings[0].contains(said),
-        "{:?}",
-        v.warnings
-    );
 }

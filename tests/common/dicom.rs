@@ -1,6 +1,7 @@
 //! Small DICOM files written with dicom-rs, for the reader's tests: one
-//! slice of 4 × 3 uint16 pixels, explicit VR little endian, with every
-//! element the reader uses, each replaceable or removable.
+//! slice of 4 × 3 uint16 pixels, explicit VR little endian (or another
+//! syntax), with every element the reader uses, each replaceable or
+//! removable.
 
 use std::path::Path;
 
@@ -20,6 +21,9 @@ pub struct Dicom {
     /// elements), each sequence of one item.
     groups: Vec<(Tag, Tag, Elements)>,
     pub pixels: Vec<u8>,
+    /// Whether a Pixel Data element is written at all.
+    pixel_data: bool,
+    syntax: &'static str,
 }
 
 impl Dicom {
@@ -54,6 +58,8 @@ impl Dicom {
             elements,
             groups: Vec::new(),
             pixels: values.iter().flat_map(|v| v.to_le_bytes()).collect(),
+            pixel_data: true,
+            syntax: "1.2.840.10008.1.2.1",
         }
     }
 
@@ -69,6 +75,17 @@ impl Dicom {
     pub fn group(mut self, (outer, inner): (Tag, Tag), elements: &[(Tag, VR, &str)]) -> Dicom {
         let elements = elements.iter().map(|&(t, v, s)| (t, v, s.to_string()));
         self.groups.push((outer, inner, elements.collect()));
+        self
+    }
+
+    /// Written in another transfer syntax (dicom-rs encodes the data set).
+    pub fn syntax(mut self, uid: &'static str) -> Dicom {
+        self.syntax = uid;
+        self
+    }
+
+    pub fn without_pixel_data(mut self) -> Dicom {
+        self.pixel_data = false;
         self
     }
 
@@ -92,13 +109,12 @@ impl Dicom {
             let item = inner.map(|(_, tag, elements)| sequence(*tag, data_set(elements)));
             obj.put(sequence(outer, InMemDicomObject::from_element_iter(item)));
         }
-        obj.put(DataElement::new(
-            tags::PIXEL_DATA,
-            VR::OB,
-            PrimitiveValue::from(self.pixels.clone()),
-        ));
+        if self.pixel_data {
+            let pixels = PrimitiveValue::from(self.pixels.clone());
+            obj.put(DataElement::new(tags::PIXEL_DATA, VR::OB, pixels));
+        }
         let meta = FileMetaTableBuilder::new()
-            .transfer_syntax("1.2.840.10008.1.2.1")
+            .transfer_syntax(self.syntax)
             .media_storage_sop_class_uid("1.2.840.10008.5.1.4.1.1.4")
             .media_storage_sop_instance_uid(format!("1.2.3.{}", path.display().to_string().len()));
         obj.with_meta(meta)
