@@ -17,7 +17,7 @@ use crate::error::{Error, Result};
 use crate::volume::raw::DType;
 
 /// Native (uncompressed) little-endian: implicit VR, explicit VR.
-const NATIVE: [&str; 2] = [walk::IMPLICIT_VR, "1.2.840.10008.1.2.1"];
+const NATIVE: [&str; 2] = [walk::IMPLICIT_VR, walk::EXPLICIT_VR];
 /// Bytes a DICOM file may hold before its pixels (or in all, without
 /// pixels: a DICOMDIR, a report) before it is refused rather than parsed.
 const MAX_HEADER_BYTES: u64 = 256 << 20;
@@ -52,11 +52,6 @@ impl Header {
         self.orientation
             .map_or(DVec3::Z, |(r, c)| r.cross(c).normalize_or(DVec3::Z))
     }
-}
-
-/// Whether `bytes` start as a DICOM Part 10 file: a 128-byte preamble, "DICM".
-pub(super) fn is_dicom(bytes: &[u8]) -> bool {
-    bytes.get(128..132) == Some(b"DICM")
 }
 
 fn find(obj: &InMemDicomObject, tag: Tag) -> Option<&InMemElement> {
@@ -214,7 +209,7 @@ fn checked(path: &Path, obj: &DefaultDicomObject, layout: &Layout) -> Result<Hea
     let need = [rows, columns, dtype.bytes() as u32]
         .iter()
         .fold(u128::from(frames), |n, &f| n * u128::from(f)); // < 2^99
-    let size = std::fs::metadata(path).map_or(0, |m| m.len());
+    let size = layout.size;
     if need > u128::from(size) {
         return Err(Error::volume(
             path,

@@ -157,11 +157,11 @@ fn strip(e: &Error, path: &Path) -> String {
 }
 
 fn is_dicom_file(file: &Path) -> bool {
-    let mut start = [0u8; 132];
+    let mut start = [0u8; walk::PREFIX];
     crate::input::open_regular(file)
         .ok()
         .is_some_and(|mut f| std::io::Read::read_exact(&mut f, &mut start).is_ok())
-        && header::is_dicom(&start)
+        && walk::is_part10(&start)
 }
 
 /// The headers of one series: the only one, or the one `choice` names (a

@@ -38,6 +38,15 @@ const VRS: [&[u8; 2]; 34] = [
 ];
 /// Implicit VR little endian, the one native syntax without VRs.
 pub(super) const IMPLICIT_VR: &str = "1.2.840.10008.1.2";
+/// Explicit VR little endian, the other native syntax.
+pub(super) const EXPLICIT_VR: &str = "1.2.840.10008.1.2.1";
+/// A Part 10 file's 128-byte preamble and "DICM".
+pub(super) const PREFIX: usize = 132;
+
+/// Whether `start` (a file's first [`PREFIX`] bytes) opens a Part 10 file.
+pub(super) fn is_part10(start: &[u8]) -> bool {
+    start.get(128..PREFIX) == Some(b"DICM")
+}
 /// Syntaxes whose data set is not little endian as written (big endian,
 /// deflated, JPIP referenced deflate): refused after the meta group.
 pub(super) const OPAQUE: [&str; 3] = [
@@ -60,6 +69,8 @@ pub(super) struct Layout {
     /// Where the top-level Pixel Data's header starts (the file's size when
     /// it has none): the bytes before it are the header.
     pub header_end: u64,
+    /// The file's size, as the walk took it.
+    pub size: u64,
     /// The Pixel Data's value, as declared; None when the file has none or
     /// its data set was not walked (an opaque syntax).
     pub pixels: Option<Pixels>,
@@ -100,8 +111,8 @@ pub(super) fn layout(source: impl Read + Seek, size: u64) -> Walked<Layout> {
         at: 0,
         size,
     };
-    let start: [u8; 132] = walk.take()?;
-    if &start[128..] != b"DICM" {
+    let start: [u8; PREFIX] = walk.take()?;
+    if !is_part10(&start) {
         return Err("file lacks the DICM prefix".into());
     }
     let mut syntax = String::new();
@@ -132,6 +143,7 @@ pub(super) fn layout(source: impl Read + Seek, size: u64) -> Walked<Layout> {
             return Ok(Layout {
                 syntax,
                 header_end: header_start,
+                size,
                 pixels,
             });
         }
@@ -140,6 +152,7 @@ pub(super) fn layout(source: impl Read + Seek, size: u64) -> Walked<Layout> {
     Ok(Layout {
         syntax,
         header_end: size,
+        size,
         pixels: None,
     })
 }
@@ -191,10 +204,11 @@ impl<R: Read + Seek> Walk<R> {
         let vr = [raw[4], raw[5]];
         if !explicit || tag.0 == 0xFFFE {
             let len = u32_at(&raw[4..]);
-            let kind = match len == UNDEFINED || dictionary_sequence(tag) {
-                _ if tag == PIXEL_DATA && len == UNDEFINED => Kind::Fragments,
-                true => Kind::Sequence { implicit: true },
-                false => Kind::Bytes,
+            let kind = match (len == UNDEFINED, tag == PIXEL_DATA) {
+                (true, true) => Kind::Fragments,
+                (true, false) => Kind::Sequence { implicit: true },
+                _ if dictionary_sequence(tag) => Kind::Sequence { implicit: true },
+                _ => Kind::Bytes,
             };
             return Ok(Element { tag, len, kind });
         }

@@ -3,8 +3,6 @@
 
 use super::*;
 
-const EXPLICIT_VR: &str = "1.2.840.10008.1.2.1";
-
 fn tag_bytes((g, n): Tag) -> Vec<u8> {
     [g.to_le_bytes(), n.to_le_bytes()].concat()
 }
@@ -74,6 +72,7 @@ fn found(bytes: &[u8], syntax: &str, header: u64, tail: usize) -> Walked<Layout>
     Ok(Layout {
         syntax: syntax.into(),
         header_end,
+        size: bytes.len() as u64,
         pixels,
     })
 }
@@ -133,6 +132,7 @@ fn no_pixel_data_is_none() {
         Ok(Layout {
             syntax,
             header_end,
+            size: header_end,
             pixels: None,
         })
     };
