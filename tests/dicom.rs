@@ -6,37 +6,18 @@
 mod common;
 
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
 
-use common::dicom::{patch_pixel_length, Dicom, COLUMNS, ROWS};
+use common::dicom::{patch_pixel_length, refused, Dicom, COLUMNS, ROWS};
 use dicom_core::VR;
 use dicom_dictionary_std::tags;
 use voxray::volume::{ReadOptions, SizeLimit, Volume};
 
-/// A fresh folder holding `slices` as `name` → file.
 fn folder(test: &str, slices: &[(&str, Dicom)]) -> PathBuf {
-    let dir = common::scratch_in("dicom", test);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    for (name, d) in slices {
-        d.write(&dir.join(name));
-    }
-    dir
+    common::dicom::folder("dicom", test, slices)
 }
 
 fn read(path: &Path) -> voxray::Result<Volume> {
     Volume::read(path, &ReadOptions::default())
-}
-
-fn refused(path: &Path, options: &ReadOptions) -> String {
-    let started = Instant::now();
-    let err = match Volume::read(path, options) {
-        Ok(v) => panic!("{}: read {:?}", path.display(), v.dims),
-        Err(e) => e.to_string(),
-    };
-    assert!(started.elapsed() < Duration::from_secs(1), "{err}");
-    assert!(!err.contains('\n'), "one line: {err}");
-    err
 }
 
 /// Three slices 2 mm apart, named out of order: stacked by position, the

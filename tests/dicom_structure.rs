@@ -7,38 +7,22 @@
 mod common;
 
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
 
 use common::dicom::{patch_pixel_length, Dicom, COLUMNS, ROWS};
 use dicom_core::{Tag, VR};
 use dicom_dictionary_std::tags;
 use voxray::volume::{ReadOptions, Volume};
 
-/// A fresh folder holding `slices` as `name` → file.
+fn refused(path: &Path) -> String {
+    common::dicom::refused(path, &ReadOptions::default())
+}
+
 fn folder(test: &str, slices: &[(&str, Dicom)]) -> PathBuf {
-    let dir = common::scratch_in("dicom-structure", test);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    for (name, d) in slices {
-        d.write(&dir.join(name));
-    }
-    dir
+    common::dicom::folder("dicom-structure", test, slices)
 }
 
 fn read(path: &Path) -> voxray::Result<Volume> {
     Volume::read(path, &ReadOptions::default())
-}
-
-/// The one-line refusal of `path`, within a second.
-fn refused(path: &Path) -> String {
-    let started = Instant::now();
-    let err = match read(path) {
-        Ok(v) => panic!("{}: read {:?}", path.display(), v.dims),
-        Err(e) => e.to_string(),
-    };
-    assert!(started.elapsed() < Duration::from_secs(1), "{err}");
-    assert!(!err.contains('\n'), "one line: {err}");
-    err
 }
 
 /// Ten frames declared, one frame of pixels present: refused, not one of ten.

@@ -3,7 +3,8 @@
 //! syntax), with every element the reader uses, each replaceable or
 //! removable.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 use dicom_core::value::DataSetSequence;
 use dicom_core::{DataElement, PrimitiveValue, VR};
@@ -145,4 +146,28 @@ pub fn patch_pixel_length(path: &Path, length: u32) {
         .expect("a Pixel Data element");
     bytes[at + 8..at + 12].copy_from_slice(&length.to_le_bytes());
     std::fs::write(path, bytes).unwrap();
+}
+
+/// A fresh folder `test` under the scratch `area`, holding `slices` as
+/// `name` → file.
+pub fn folder(area: &str, test: &str, slices: &[(&str, Dicom)]) -> PathBuf {
+    let dir = super::scratch_in(area, test);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    for (name, d) in slices {
+        d.write(&dir.join(name));
+    }
+    dir
+}
+
+/// The one-line refusal of `path`, within a second.
+pub fn refused(path: &Path, options: &voxray::volume::ReadOptions) -> String {
+    let started = Instant::now();
+    let err = match voxray::volume::Volume::read(path, options) {
+        Ok(v) => panic!("{}: read {:?}", path.display(), v.dims),
+        Err(e) => e.to_string(),
+    };
+    assert!(started.elapsed() < Duration::from_secs(1), "{err}");
+    assert!(!err.contains('\n'), "one line: {err}");
+    err
 }
