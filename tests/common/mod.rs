@@ -118,6 +118,18 @@ pub fn scratch_in(group: &str, name: &str) -> std::path::PathBuf {
     path
 }
 
+/// `--validate` where the validation layer exists (always in CI); outside
+/// CI a machine without the layer renders unvalidated and says so.
+pub fn validation_flag() -> Option<&'static str> {
+    let layer = "/usr/share/vulkan/explicit_layer.d/VkLayer_khronos_validation.json";
+    if std::path::Path::new(layer).exists() || std::env::var_os("CI").is_some() {
+        Some("--validate")
+    } else {
+        eprintln!("note: no validation layer; CLI renders run unvalidated (outside CI only)");
+        None
+    }
+}
+
 /// The voxray binary run with `args`, its output captured.
 pub fn voxray(args: &[&str]) -> std::process::Output {
     std::process::Command::new(env!("CARGO_BIN_EXE_voxray"))
