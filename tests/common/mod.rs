@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 
 pub mod dicom;
+pub mod written;
 
 use voxray::render::{Camera, Frame, Gpu, Mode, Renderer, Scene, TexelFormat, TransferFunction};
 use voxray::vk::MessageLog;
