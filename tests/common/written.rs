@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use voxray::volume::{open, ReadOptions, Source, Volume, Voxels};
+use voxray::volume::{open, DType, ReadOptions, Source, Volume, Voxels};
 
 /// `Volume::read`, checked against the same file opened with its voxels
 /// left in place (`volume::open`; the formats that cannot are read whole):
@@ -159,3 +159,31 @@ pub const PLAIN: Nifti = Nifti {
     pixdim: [1.0; 3],
     single_file: true,
 };
+
+/// The 4×3×2 int16 ramp, value = index − 5 (negative values exercise the sign).
+pub fn ramp() -> Vec<i16> {
+    (0..24).map(|i| i as i16 - 5).collect()
+}
+
+/// `values` in little- or big-endian (`big`) bytes.
+pub fn i16_bytes(values: &[i16], big: bool) -> Vec<u8> {
+    values
+        .iter()
+        .flat_map(|v| {
+            if big {
+                v.to_be_bytes()
+            } else {
+                v.to_le_bytes()
+            }
+        })
+        .collect()
+}
+
+/// `v` holds [`ramp`] as int16 with `spacing`.
+pub fn expect_ramp(v: &Volume, spacing: [f64; 3]) {
+    assert_eq!(v.dims, [4, 3, 2]);
+    assert_eq!(v.dtype, DType::I16);
+    assert_eq!(v.spacing, spacing);
+    let expected: Vec<f32> = ramp().iter().map(|&x| x as f32).collect();
+    assert_eq!(v.data, expected);
+}
