@@ -8,7 +8,7 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-use common::dicom::{patch_pixel_length, Dicom, COLUMNS, ROWS};
+use common::dicom::{insert_before_pixels, patch_pixel_length, Dicom, COLUMNS, ROWS};
 use dicom_core::{Tag, VR};
 use dicom_dictionary_std::tags;
 use voxray::volume::{ReadOptions, Volume};
@@ -164,4 +164,56 @@ fn missing_or_encapsulated_pixels_are_refused() {
         err.contains("DICOM Pixel Data is encapsulated (compressed)"),
         "{err}"
     );
+}
+
+/// Lengths the walk and dicom-rs would place differently are refused at
+/// once, before dicom-rs reads them (each made it reserve and zero 2–4 GiB
+/// before): a group-2 element after the meta group, which dicom-rs reads
+/// in the data set's implicit VR ("SH" and FF FF, a length of 0xFFFF4853);
+/// an OB of undefined length, a sequence to dicom-rs, hiding a 2 GiB OB in
+/// an item; an item delimiter among the top-level elements.
+#[test]
+fn lengths_the_parser_places_otherwise_are_refused_at_once() {
+    let hidden_ob = [9, 0, 2, 0x10, b'O', b'B', 0, 0, 0xF0, 0xFF, 0xFF, 0x7F];
+    let late_meta = [
+        [2, 0, 0x99, 0, b'S', b'H', 0xFF, 0xFF].to_vec(),
+        vec![0; 65535],
+    ];
+    let undefined_ob = [
+        [9, 0, 0, 0x10, b'O', b'B', 0, 0, 0xFF, 0xFF, 0xFF, 0xFF].to_vec(),
+        [0xFE, 0xFF, 0, 0xE0, 12, 0, 0, 0].to_vec(),
+        hidden_ob.to_vec(),
+        [0xFE, 0xFF, 0xDD, 0xE0, 0, 0, 0, 0].to_vec(),
+    ];
+    let stray_delimiter = [
+        [0xFE, 0xFF, 0x0D, 0xE0, 12, 0, 0, 0].to_vec(),
+        hidden_ob.to_vec(),
+    ];
+    let cases = [
+        (
+            "late-meta",
+            "1.2.840.10008.1.2",
+            late_meta.concat(),
+            "element (0002,0099) declares 4294920275 bytes",
+        ),
+        (
+            "undefined-ob",
+            "1.2.840.10008.1.2.1",
+            undefined_ob.concat(),
+            "element (0009,1002) declares 2147483632 bytes",
+        ),
+        (
+            "delimiter",
+            "1.2.840.10008.1.2.1",
+            stray_delimiter.concat(),
+            "data set holds (FFFE,E00D) outside a sequence",
+        ),
+    ];
+    for (name, syntax, extra, said) in cases {
+        let slice = Dicom::slice(0.0, "1.2.3").syntax(syntax);
+        let path = folder(name, &[("s.dcm", slice)]).join("s.dcm");
+        insert_before_pixels(&path, &extra);
+        let err = refused(&path);
+        assert!(err.contains(said), "{name}: {err}");
+    }
 }

@@ -137,14 +137,28 @@ fn data_set(elements: &Elements) -> InMemDicomObject {
     obj
 }
 
+/// Where a written file's Pixel Data element starts (the builder's pixels
+/// never hold its tag's bytes).
+fn pixel_data_at(bytes: &[u8]) -> usize {
+    bytes
+        .windows(4)
+        .rposition(|w| w == [0xE0, 0x7F, 0x10, 0x00])
+        .expect("a Pixel Data element")
+}
+
 /// Overwrites the Pixel Data element's declared length in a written file.
 pub fn patch_pixel_length(path: &Path, length: u32) {
     let mut bytes = std::fs::read(path).unwrap();
-    let at = bytes
-        .windows(4)
-        .rposition(|w| w == [0xE0, 0x7F, 0x10, 0x00])
-        .expect("a Pixel Data element");
+    let at = pixel_data_at(&bytes);
     bytes[at + 8..at + 12].copy_from_slice(&length.to_le_bytes());
+    std::fs::write(path, bytes).unwrap();
+}
+
+/// Inserts `extra` before the Pixel Data element of a written file.
+pub fn insert_before_pixels(path: &Path, extra: &[u8]) {
+    let mut bytes = std::fs::read(path).unwrap();
+    let at = pixel_data_at(&bytes);
+    bytes.splice(at..at, extra.iter().copied());
     std::fs::write(path, bytes).unwrap();
 }
 

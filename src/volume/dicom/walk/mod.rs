@@ -7,6 +7,13 @@
 //! inside a sequence) are never taken for the Pixel Data, and every length
 //! before it is checked against its container and the file, so the header
 //! parser that reads what the walk covered can trust them.
+//!
+//! The walk reads the file as that parser (dicom-rs) does, not only as the
+//! standard says, since a length the two place differently is a length the
+//! parser reads unchecked: the meta group ends where its group length says;
+//! an undefined length other than Pixel Data's is a sequence in the data
+//! set's own encoding (an explicit UN's too, where PS3.5 6.2.2 says implicit);
+//! items and delimiters among a data set's elements are refused.
 
 use std::io::{ErrorKind, Read, Seek};
 
@@ -18,6 +25,7 @@ use dicom_object::StandardDataDictionary;
 const UNDEFINED: u32 = u32::MAX;
 const PIXEL_DATA: Tag = (0x7FE0, 0x0010);
 const TRANSFER_SYNTAX: Tag = (0x0002, 0x0010);
+const META_LENGTH: Tag = (0x0002, 0x0000);
 const ITEM: Tag = (0xFFFE, 0xE000);
 const ITEM_END: Tag = (0xFFFE, 0xE00D);
 const SEQUENCE_END: Tag = (0xFFFE, 0xE0DD);
@@ -90,14 +98,29 @@ struct Element {
     kind: Kind,
 }
 
+impl Element {
+    /// An element whose VR is SQ where `sequence` (explicit, or implicit by
+    /// the dictionary); of another VR, Pixel Data of undefined length holds
+    /// fragments and any other of undefined length a sequence, as the
+    /// parser reads them.
+    fn new(tag: Tag, len: u32, sequence: bool) -> Element {
+        let kind = match (sequence, len == UNDEFINED, tag == PIXEL_DATA) {
+            (true, _, _) => Kind::Sequence,
+            (false, true, true) => Kind::Fragments,
+            (false, true, false) => Kind::Sequence,
+            (false, false, _) => Kind::Bytes,
+        };
+        Element { tag, len, kind }
+    }
+}
+
 /// How a value is walked.
 #[derive(Clone, Copy, PartialEq, Eq)]
 enum Kind {
     /// Stepped over.
     Bytes,
-    /// Items of data sets, in implicit VR where `implicit` (an explicit UN
-    /// of undefined length holds implicit VR: PS3.5 6.2.2).
-    Sequence { implicit: bool },
+    /// Items of data sets, in the encoding of the data set holding it.
+    Sequence,
     /// Encapsulated pixels: items of bytes.
     Fragments,
 }
@@ -115,26 +138,21 @@ pub(super) fn layout(source: impl Read + Seek, size: u64) -> Walked<Layout> {
     if !is_part10(&start) {
         return Err("file lacks the DICM prefix".into());
     }
-    let mut syntax = String::new();
+    let syntax = walk.meta()?;
+    let explicit = syntax != IMPLICIT_VR;
+    if OPAQUE.contains(&syntax.as_str()) {
+        return Ok(Layout::without_pixels(syntax, size));
+    }
     while let Some(raw) = walk.next()? {
         let header_start = walk.at - 8;
-        let tag = tag_of(&raw);
-        if tag.0 == 0x0002 {
-            let e = walk.element(raw, true)?;
-            match tag == TRANSFER_SYNTAX {
-                true => syntax = walk.text(e.len)?,
-                false => walk.value(&e, true, 0)?,
-            }
-            continue;
+        let e = walk.element(raw, explicit)?;
+        if e.tag.0 == 0xFFFE {
+            let (g, n) = e.tag;
+            return Err(format!(
+                "data set holds ({g:04X},{n:04X}) outside a sequence"
+            ));
         }
-        if syntax.is_empty() {
-            return Err("meta group lacks a Transfer Syntax UID".into());
-        }
-        if OPAQUE.contains(&syntax.as_str()) {
-            break;
-        }
-        let e = walk.element(raw, syntax != IMPLICIT_VR)?;
-        if tag == PIXEL_DATA {
+        if e.tag == PIXEL_DATA {
             let len = (e.len != UNDEFINED).then_some(u64::from(e.len));
             let pixels = Some(Pixels {
                 start: walk.at,
@@ -147,14 +165,22 @@ pub(super) fn layout(source: impl Read + Seek, size: u64) -> Walked<Layout> {
                 pixels,
             });
         }
-        walk.value(&e, syntax != IMPLICIT_VR, 0)?;
+        walk.value(&e, explicit, 0)?;
     }
-    Ok(Layout {
-        syntax,
-        header_end: size,
-        size,
-        pixels: None,
-    })
+    Ok(Layout::without_pixels(syntax, size))
+}
+
+impl Layout {
+    /// A file of `size` bytes whose pixels the walk did not find: the
+    /// header is the whole file.
+    fn without_pixels(syntax: String, size: u64) -> Layout {
+        Layout {
+            syntax,
+            header_end: size,
+            size,
+            pixels: None,
+        }
+    }
 }
 
 struct Walk<R> {
@@ -204,13 +230,8 @@ impl<R: Read + Seek> Walk<R> {
         let vr = [raw[4], raw[5]];
         if !explicit || tag.0 == 0xFFFE {
             let len = u32_at(&raw[4..]);
-            let kind = match (len == UNDEFINED, tag == PIXEL_DATA) {
-                (true, true) => Kind::Fragments,
-                (true, false) => Kind::Sequence { implicit: true },
-                _ if dictionary_sequence(tag) => Kind::Sequence { implicit: true },
-                _ => Kind::Bytes,
-            };
-            return Ok(Element { tag, len, kind });
+            let sequence = dictionary_sequence(tag);
+            return Ok(Element::new(tag, len, sequence));
         }
         if !VRS.contains(&&vr) {
             let (g, n) = tag;
@@ -226,13 +247,7 @@ impl<R: Read + Seek> Walk<R> {
             true => u32_at(&self.take::<4>()?),
             false => u32::from(u16_at(&raw[6..])),
         };
-        let kind = match (&vr, len == UNDEFINED) {
-            (b"SQ", _) => Kind::Sequence { implicit: false },
-            (b"UN", true) => Kind::Sequence { implicit: true },
-            (_, true) => Kind::Fragments,
-            _ => Kind::Bytes,
-        };
-        Ok(Element { tag, len, kind })
+        Ok(Element::new(tag, len, &vr == b"SQ"))
     }
 
     fn header(&mut self, explicit: bool) -> Walked<Element> {
@@ -251,7 +266,41 @@ impl<R: Read + Seek> Walk<R> {
             .map_err(|_| "file ends inside its meta group")?;
         self.at += u64::from(len);
         let text = String::from_utf8_lossy(b);
-        Ok(text.trim_end_matches(['\0', ' ']).to_string())
+        // Trimmed as the parser trims it before it looks the syntax up.
+        let padding = |c: char| c.is_whitespace() || c == '\0';
+        Ok(text.trim_end_matches(padding).to_string())
+    }
+
+    /// The meta group, explicit VR in every syntax: its length element
+    /// (0002,0000) first, then elements while fewer bytes than it counts
+    /// were read (the parser's rule: one that straddles the count is read
+    /// whole, and the data set starts after it); the Transfer Syntax UID.
+    fn meta(&mut self) -> Walked<String> {
+        let first = self.header(true)?;
+        if first.tag != META_LENGTH || first.len != 4 {
+            return Err("meta group does not begin with its length, (0002,0000) of 4 bytes".into());
+        }
+        let count = u64::from(u32_at(&self.take::<4>()?));
+        let start = self.at;
+        let mut syntax = String::new();
+        while self.at - start < count {
+            let e = self.header(true)?;
+            let (g, n) = e.tag;
+            match (g, self.end(&e)?) {
+                (0x0002, Some(_)) if e.tag == TRANSFER_SYNTAX => syntax = self.text(e.len)?,
+                (0x0002, Some(end)) => self.seek_to(end)?,
+                (0x0002, None) => {
+                    return Err(format!(
+                        "meta group element (0002,{n:04X}) has an undefined length"
+                    ))
+                }
+                _ => return Err(format!("meta group holds ({g:04X},{n:04X})")),
+            }
+        }
+        match syntax.is_empty() {
+            true => Err("meta group lacks a Transfer Syntax UID".into()),
+            false => Ok(syntax),
+        }
     }
 
     /// Where a value of `e`'s length ends (None: undefined), checked
@@ -286,7 +335,7 @@ impl<R: Read + Seek> Walk<R> {
         let end = self.end(e)?;
         match (e.kind, end) {
             (Kind::Bytes, Some(end)) => self.seek_to(end),
-            (Kind::Sequence { implicit }, _) => self.items(end, Some(explicit && !implicit), depth),
+            (Kind::Sequence, _) => self.items(end, Some(explicit), depth),
             _ => self.items(end, None, depth),
         }
     }
@@ -321,10 +370,13 @@ impl<R: Read + Seek> Walk<R> {
     fn elements(&mut self, end: Option<u64>, explicit: bool, depth: usize) -> Walked<()> {
         while end != Some(self.at) {
             let e = self.header(explicit)?;
-            if e.tag == ITEM_END && end.is_none() {
-                return Ok(());
+            match e.tag {
+                ITEM_END if end.is_none() => return Ok(()),
+                (0xFFFE, n) => {
+                    return Err(format!("an item holds (FFFE,{n:04X}) among its elements"))
+                }
+                _ => self.value(&e, explicit, depth)?,
             }
-            self.value(&e, explicit, depth)?;
             if end.is_some_and(|end| self.at > end) {
                 let (g, n) = e.tag;
                 return Err(format!(
