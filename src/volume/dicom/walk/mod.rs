@@ -17,9 +17,9 @@
 
 use std::io::{ErrorKind, Read, Seek};
 
-use dicom_core::dictionary::{DataDictionary, DataDictionaryEntry, VirtualVr};
-use dicom_core::VR;
-use dicom_object::StandardDataDictionary;
+mod vr;
+
+use vr::{LONG_VRS, VRS};
 
 /// The length of a sequence or item closed by a delimiter.
 const UNDEFINED: u32 = u32::MAX;
@@ -32,18 +32,6 @@ const SEQUENCE_END: Tag = (0xFFFE, 0xE0DD);
 /// Sequences nested deeper than this refuse the file (real files nest a
 /// handful; the limit keeps a hostile file from exhausting the stack).
 pub(super) const MAX_DEPTH: usize = 64;
-/// Explicit VRs whose header has 2 reserved bytes and a 4-byte length
-/// (PS3.5 7.1.2); every other VR has a 2-byte length.
-const LONG_VRS: [&[u8; 2]; 13] = [
-    b"OB", b"OD", b"OF", b"OL", b"OV", b"OW", b"SQ", b"SV", b"UC", b"UN", b"UR", b"UT", b"UV",
-];
-/// The VRs of PS3.5 6.2, in their 2-byte spelling; an explicit-VR file
-/// with another is refused (parsers disagree on its length's size).
-const VRS: [&[u8; 2]; 34] = [
-    b"AE", b"AS", b"AT", b"CS", b"DA", b"DS", b"DT", b"FD", b"FL", b"IS", b"LO", b"LT", b"OB",
-    b"OD", b"OF", b"OL", b"OV", b"OW", b"PN", b"SH", b"SL", b"SQ", b"SS", b"ST", b"SV", b"TM",
-    b"UC", b"UI", b"UL", b"UN", b"UR", b"US", b"UT", b"UV",
-];
 /// Implicit VR little endian, the one native syntax without VRs.
 pub(super) const IMPLICIT_VR: &str = "1.2.840.10008.1.2";
 /// Explicit VR little endian, the other native syntax.
@@ -94,23 +82,24 @@ pub(super) struct Pixels {
 
 struct Element {
     tag: Tag,
+    /// The VR dicom-rs reads it with.
+    vr: [u8; 2],
     len: u32,
     kind: Kind,
 }
 
 impl Element {
-    /// An element whose VR is SQ where `sequence` (explicit, or implicit by
-    /// the dictionary); of another VR, Pixel Data of undefined length holds
-    /// fragments and any other of undefined length a sequence, as the
-    /// parser reads them.
-    fn new(tag: Tag, len: u32, sequence: bool) -> Element {
-        let kind = match (sequence, len == UNDEFINED, tag == PIXEL_DATA) {
+    /// An element read with `vr`: SQ is a sequence; of another VR, Pixel
+    /// Data of undefined length holds fragments and any other of undefined
+    /// length a sequence, as the parser reads them.
+    fn new(tag: Tag, vr: [u8; 2], len: u32) -> Element {
+        let kind = match (&vr == b"SQ", len == UNDEFINED, tag == PIXEL_DATA) {
             (true, _, _) => Kind::Sequence,
             (false, true, true) => Kind::Fragments,
             (false, true, false) => Kind::Sequence,
             (false, false, _) => Kind::Bytes,
         };
-        Element { tag, len, kind }
+        Element { tag, vr, len, kind }
     }
 }
 
@@ -229,9 +218,11 @@ impl<R: Read + Seek> Walk<R> {
         let tag = tag_of(&raw);
         let vr = [raw[4], raw[5]];
         if !explicit || tag.0 == 0xFFFE {
-            let len = u32_at(&raw[4..]);
-            let sequence = dictionary_sequence(tag);
-            return Ok(Element::new(tag, len, sequence));
+            let vr = match explicit {
+                true => *b"UN",
+                false => vr::implicit(tag),
+            };
+            return Ok(Element::new(tag, vr, u32_at(&raw[4..])));
         }
         if !VRS.contains(&&vr) {
             let (g, n) = tag;
@@ -247,7 +238,7 @@ impl<R: Read + Seek> Walk<R> {
             true => u32_at(&self.take::<4>()?),
             false => u32::from(u16_at(&raw[6..])),
         };
-        Ok(Element::new(tag, len, &vr == b"SQ"))
+        Ok(Element::new(tag, vr, len))
     }
 
     fn header(&mut self, explicit: bool) -> Walked<Element> {
@@ -334,7 +325,9 @@ impl<R: Read + Seek> Walk<R> {
     fn value(&mut self, e: &Element, explicit: bool, depth: usize) -> Walked<()> {
         let end = self.end(e)?;
         match (e.kind, end) {
-            (Kind::Bytes, Some(end)) => self.seek_to(end),
+            (Kind::Bytes, Some(end)) => {
+                vr::whole_values(e.tag, &e.vr, e.len).and_then(|()| self.seek_to(end))
+            }
             (Kind::Sequence, _) => self.items(end, Some(explicit), depth),
             _ => self.items(end, None, depth),
         }
@@ -347,10 +340,15 @@ impl<R: Read + Seek> Walk<R> {
         if depth == MAX_DEPTH {
             return Err(format!("file nests sequences over {MAX_DEPTH} deep"));
         }
+        let mut first = true;
         while end != Some(self.at) {
             let item = self.header(inside.unwrap_or(true))?;
             let item_end = match item.tag {
-                SEQUENCE_END if end.is_none() => return Ok(()),
+                // dicom-rs would miss the end of an item this closes.
+                SEQUENCE_END if first && inside.is_none() => {
+                    return Err("encapsulated pixels hold no items".into())
+                }
+                SEQUENCE_END if end.is_none() => return delimiter(&item),
                 ITEM => self.end(&item)?,
                 (g, n) => return Err(format!("sequence holds ({g:04X},{n:04X}), not an item")),
             };
@@ -362,6 +360,7 @@ impl<R: Read + Seek> Walk<R> {
             if end.is_some_and(|end| self.at > end) {
                 return Err("an item runs past the end of its sequence".into());
             }
+            first = false;
         }
         Ok(())
     }
@@ -371,7 +370,7 @@ impl<R: Read + Seek> Walk<R> {
         while end != Some(self.at) {
             let e = self.header(explicit)?;
             match e.tag {
-                ITEM_END if end.is_none() => return Ok(()),
+                ITEM_END if end.is_none() => return delimiter(&e),
                 (0xFFFE, n) => {
                     return Err(format!("an item holds (FFFE,{n:04X}) among its elements"))
                 }
@@ -388,11 +387,17 @@ impl<R: Read + Seek> Walk<R> {
     }
 }
 
-/// Whether the standard dictionary names `tag` a sequence: how an implicit-
-/// VR file's sequence of defined length is known (dicom-rs knows it so).
-fn dictionary_sequence((g, n): Tag) -> bool {
-    let entry = StandardDataDictionary.by_tag(dicom_core::Tag(g, n));
-    entry.is_some_and(|e| e.vr() == VirtualVr::Exact(VR::SQ))
+/// A delimiter's length must be 0 (PS3.5 7.5).
+fn delimiter(e: &Element) -> Walked<()> {
+    match e.len {
+        0 => Ok(()),
+        len => {
+            let (g, n) = e.tag;
+            Err(format!(
+                "delimiter ({g:04X},{n:04X}) has length {len}, not 0"
+            ))
+        }
+    }
 }
 
 #[cfg(test)]

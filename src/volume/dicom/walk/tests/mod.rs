@@ -133,109 +133,6 @@ fn implicit_vr_and_unknown_sequences() {
     assert_eq!(walk(&bytes), found(&bytes, IMPLICIT_VR, 8, 0));
 }
 
-/// Undefined lengths as the parser reads them: the items of an explicit
-/// UN or OB hold explicit VR (PS3.5 6.2.2 says implicit for UN; dicom-rs
-/// reads the data set's encoding), so a 2 GiB OB header inside an item is
-/// refused, not stepped over as a fragment, and implicit VR inside an
-/// explicit UN is refused; only Pixel Data's undefined length holds
-/// fragments, whatever its VR and depth.
-#[test]
-fn undefined_lengths_are_read_as_the_parser_reads_them() {
-    let inner = [explicit((0x0028, 0x0010), b"US", &[3, 0], None)];
-    let data = [
-        explicit((0x0009, 0x1001), b"UN", &items(&inner), Some(UNDEFINED)),
-        explicit(PIXEL_DATA, b"OW", &look_alike(), None),
-    ]
-    .concat();
-    let bytes = file(EXPLICIT_VR, &data);
-    assert_eq!(walk(&bytes), found(&bytes, EXPLICIT_VR, 12, 0));
-    let refused = |data: &[u8]| walk(&file(EXPLICIT_VR, data)).unwrap_err();
-    let implicit_inner = [implicit((0x0028, 0x0010), &[3, 0], None)];
-    let un = explicit(
-        (0x0009, 0x1001),
-        b"UN",
-        &items(&implicit_inner),
-        Some(UNDEFINED),
-    );
-    let said = "element (0028,0010) has VR bytes 02 00, not a DICOM VR";
-    assert_eq!(refused(&un), said);
-    let hidden = explicit((0x0009, 0x1002), b"OB", &[], Some(0x7FFF_FFF0));
-    let value = [
-        implicit(ITEM, &hidden, None),
-        implicit(SEQUENCE_END, &[], None),
-    ]
-    .concat();
-    let ob = explicit((0x0009, 0x1001), b"OB", &value, Some(UNDEFINED));
-    let said = "element (0009,1002) declares 2147483632 bytes, the file holds 8 after it";
-    assert_eq!(refused(&ob), said);
-    // An icon of VR UN: its fragment's bytes are not a data set.
-    let fragments = [
-        implicit(ITEM, &[0xFF; 6], None),
-        implicit(SEQUENCE_END, &[], None),
-    ]
-    .concat();
-    let icon = explicit(PIXEL_DATA, b"UN", &fragments, Some(UNDEFINED));
-    let data = [
-        explicit((0x0088, 0x0200), b"SQ", &items(&[icon]), Some(UNDEFINED)),
-        explicit(PIXEL_DATA, b"OB", &look_alike(), None),
-    ]
-    .concat();
-    let bytes = file(EXPLICIT_VR, &data);
-    assert_eq!(walk(&bytes), found(&bytes, EXPLICIT_VR, 12, 0));
-}
-
-/// Items and delimiters among a data set's elements are refused: dicom-rs
-/// steps over a top-level item delimiter's header but not the bytes its
-/// length counts, and closes an item of defined length at one. Only the
-/// delimiter that closes an item of undefined length is walked.
-#[test]
-fn delimiters_out_of_place_are_refused() {
-    let stray = implicit(ITEM_END, &[0; 12], None);
-    let err = walk(&file(EXPLICIT_VR, &stray)).unwrap_err();
-    assert_eq!(err, "data set holds (FFFE,E00D) outside a sequence");
-    let err = walk(&file(IMPLICIT_VR, &implicit(ITEM, &[], None))).unwrap_err();
-    assert_eq!(err, "data set holds (FFFE,E000) outside a sequence");
-    let item = implicit(ITEM, &implicit(ITEM_END, &[], None), None);
-    let data = explicit((0x0008, 0x1140), b"SQ", &item, None);
-    let err = walk(&file(EXPLICIT_VR, &data)).unwrap_err();
-    assert_eq!(err, "an item holds (FFFE,E00D) among its elements");
-}
-
-/// The meta group ends where its length element says, as dicom-rs reads
-/// it: a group-2 element after it belongs to the data set, in the data
-/// set's encoding (implicit here: "SH" and FF FF make a length of
-/// 0xFFFF4853, not a short string's 65535 bytes); an element straddling
-/// the count is read whole, the data set after it. The length element
-/// comes first; another group, or an undefined length, inside is refused.
-#[test]
-fn the_meta_group_ends_at_its_length() {
-    let late = [
-        implicit((0x0008, 0x0060), b"CT", None),
-        [tag_bytes((0x0002, 0x0099)), b"SH\xFF\xFF".to_vec()].concat(),
-        vec![0; 65535],
-    ]
-    .concat();
-    let err = walk(&file(IMPLICIT_VR, &late)).unwrap_err();
-    let said = "element (0002,0099) declares 4294920275 bytes, the file holds 65535 after it";
-    assert_eq!(err, said);
-    let pixels = explicit(PIXEL_DATA, b"OB", &look_alike(), None);
-    let mut bytes = [meta(&syntax_element(EXPLICIT_VR)), pixels].concat();
-    bytes[140..144].copy_from_slice(&1u32.to_le_bytes());
-    assert_eq!(walk(&bytes), found(&bytes, EXPLICIT_VR, 12, 0));
-    let mut bytes = file(EXPLICIT_VR, &[]);
-    bytes.drain(132..144);
-    let said = "meta group does not begin with its length, (0002,0000) of 4 bytes";
-    assert_eq!(walk(&bytes).unwrap_err(), said);
-    let outside = [meta(&[]), syntax_element(EXPLICIT_VR)].concat();
-    let said = "meta group lacks a Transfer Syntax UID";
-    assert_eq!(walk(&outside).unwrap_err(), said);
-    let stray = meta(&explicit((0x0008, 0x0060), b"CS", b"CT", None));
-    assert_eq!(walk(&stray).unwrap_err(), "meta group holds (0008,0060)");
-    let open = meta(&explicit((2, 0x0102), b"OB", &[], Some(UNDEFINED)));
-    let said = "meta group element (0002,0102) has an undefined length";
-    assert_eq!(walk(&open).unwrap_err(), said);
-}
-
 /// Without a top-level Pixel Data: none, the header the whole file (an
 /// icon's does not count); an opaque syntax's data set is not walked.
 #[test]
@@ -372,3 +269,5 @@ fn nesting_is_bounded() {
     let err = nest(MAX_DEPTH + 1).unwrap_err();
     assert_eq!(err, format!("file nests sequences over {MAX_DEPTH} deep"));
 }
+
+mod parser;
