@@ -217,3 +217,17 @@ fn lengths_the_parser_places_otherwise_are_refused_at_once() {
         assert!(err.contains(said), "{name}: {err}");
     }
 }
+
+/// A header of value separators (dicom-rs keeps each value of a
+/// multi-valued string as a String of its own: 24–36 bytes per byte of
+/// file) is refused past 2^21 of them, before dicom-rs parses it.
+#[test]
+fn a_header_of_value_separators_is_refused() {
+    let many = "\\".repeat((1 << 21) + 1);
+    let slice = Dicom::slice(0.0, "1.2.3").set(Tag(0x0009, 0x1000), VR::UT, &many);
+    let path = folder("separators", &[("s.dcm", slice)]).join("s.dcm");
+    let err = refused(&path);
+    // The slice's own 8: Image Position (2), Orientation (5), Spacing (1).
+    let said = "2097161 value separators before its pixels (at most 2097152)";
+    assert!(err.contains(said), "{err}");
+}

@@ -21,6 +21,12 @@ const NATIVE: [&str; 2] = [walk::IMPLICIT_VR, walk::EXPLICIT_VR];
 /// Bytes a DICOM file may hold before its pixels (or in all, without
 /// pixels: a DICOMDIR, a report) before it is refused rather than parsed.
 const MAX_HEADER_BYTES: u64 = 256 << 20;
+/// Value separators (`\`) a header may hold: dicom-rs keeps each value of
+/// a multi-valued string as a String of its own (24 bytes and more), so a
+/// header of backslashes would cost 24–36× its size (2^21: ~75 MB at most;
+/// counted over every byte, binary values too, which at 1 in 256 cannot
+/// reach it within MAX_HEADER_BYTES).
+const MAX_SEPARATORS: usize = 1 << 21;
 
 /// One file's header, checked.
 pub(super) struct Header {
@@ -176,6 +182,12 @@ fn walked(path: &Path) -> Result<(Layout, Vec<u8>)> {
         .seek(SeekFrom::Start(0))
         .and_then(|_| (&file).take(layout.header_end).read_to_end(&mut bytes));
     read.map_err(io)?;
+    let separators = bytes.iter().filter(|&&b| b == b'\\').count();
+    if separators > MAX_SEPARATORS {
+        let why =
+            format!("{separators} value separators before its pixels (at most {MAX_SEPARATORS})");
+        return Err(unreadable(why));
+    }
     Ok((layout, bytes))
 }
 

@@ -17,6 +17,7 @@
 
 use std::io::{ErrorKind, Read, Seek};
 
+mod meta;
 mod vr;
 
 use vr::{LONG_VRS, VRS};
@@ -32,6 +33,11 @@ const SEQUENCE_END: Tag = (0xFFFE, 0xE0DD);
 /// Sequences nested deeper than this refuse the file (real files nest a
 /// handful; the limit keeps a hostile file from exhausting the stack).
 pub(super) const MAX_DEPTH: usize = 64;
+/// Element headers (items and delimiters too) a file may hold before its
+/// pixels: dicom-rs keeps each in a tree at ~100 bytes or more, so a header
+/// of tiny elements would cost 12× its size (2^21: ~200 MB at most, ten
+/// times a large multi-frame file's per-frame groups).
+pub(super) const MAX_ELEMENTS: u64 = 1 << 21;
 /// Implicit VR little endian, the one native syntax without VRs.
 pub(super) const IMPLICIT_VR: &str = "1.2.840.10008.1.2";
 /// Explicit VR little endian, the other native syntax.
@@ -122,6 +128,7 @@ pub(super) fn layout(source: impl Read + Seek, size: u64) -> Walked<Layout> {
         source,
         at: 0,
         size,
+        elements: 0,
     };
     let start: [u8; PREFIX] = walk.take()?;
     if !is_part10(&start) {
@@ -177,6 +184,8 @@ struct Walk<R> {
     /// The offset of the next byte the walk reads.
     at: u64,
     size: u64,
+    /// Element headers read so far.
+    elements: u64,
 }
 
 fn u16_at(b: &[u8]) -> u16 {
@@ -207,7 +216,7 @@ impl<R: Read + Seek> Walk<R> {
     /// The next element's first 8 bytes; None at the file's end.
     fn next(&mut self) -> Walked<Option<[u8; 8]>> {
         match self.at < self.size {
-            true => self.take().map(Some),
+            true => self.take_header().map(Some),
             false => Ok(None),
         }
     }
@@ -242,56 +251,19 @@ impl<R: Read + Seek> Walk<R> {
     }
 
     fn header(&mut self, explicit: bool) -> Walked<Element> {
-        let raw = self.take()?;
+        let raw = self.take_header()?;
         self.element(raw, explicit)
     }
 
-    /// The Transfer Syntax UID, without its padding: at most 64 bytes.
-    fn text(&mut self, len: u32) -> Walked<String> {
-        let mut b = [0; 64];
-        let b = b
-            .get_mut(..len as usize)
-            .ok_or_else(|| format!("Transfer Syntax UID of {len} bytes (a UID has 64 at most)"))?;
-        self.source
-            .read_exact(b)
-            .map_err(|_| "file ends inside its meta group")?;
-        self.at += u64::from(len);
-        let text = String::from_utf8_lossy(b);
-        // Trimmed as the parser trims it before it looks the syntax up.
-        let padding = |c: char| c.is_whitespace() || c == '\0';
-        Ok(text.trim_end_matches(padding).to_string())
-    }
-
-    /// The meta group, explicit VR in every syntax: its length element
-    /// (0002,0000) first, then elements while fewer bytes than it counts
-    /// were read (the parser's rule: one that straddles the count is read
-    /// whole, and the data set starts after it); the Transfer Syntax UID.
-    fn meta(&mut self) -> Walked<String> {
-        let first = self.header(true)?;
-        if first.tag != META_LENGTH || first.len != 4 {
-            return Err("meta group does not begin with its length, (0002,0000) of 4 bytes".into());
+    /// An element header's first 8 bytes, counted against MAX_ELEMENTS.
+    fn take_header(&mut self) -> Walked<[u8; 8]> {
+        self.elements += 1;
+        if self.elements > MAX_ELEMENTS {
+            return Err(format!(
+                "file holds over {MAX_ELEMENTS} elements before its pixels"
+            ));
         }
-        let count = u64::from(u32_at(&self.take::<4>()?));
-        let start = self.at;
-        let mut syntax = String::new();
-        while self.at - start < count {
-            let e = self.header(true)?;
-            let (g, n) = e.tag;
-            match (g, self.end(&e)?) {
-                (0x0002, Some(_)) if e.tag == TRANSFER_SYNTAX => syntax = self.text(e.len)?,
-                (0x0002, Some(end)) => self.seek_to(end)?,
-                (0x0002, None) => {
-                    return Err(format!(
-                        "meta group element (0002,{n:04X}) has an undefined length"
-                    ))
-                }
-                _ => return Err(format!("meta group holds ({g:04X},{n:04X})")),
-            }
-        }
-        match syntax.is_empty() {
-            true => Err("meta group lacks a Transfer Syntax UID".into()),
-            false => Ok(syntax),
-        }
+        self.take()
     }
 
     /// Where a value of `e`'s length ends (None: undefined), checked
@@ -324,10 +296,12 @@ impl<R: Read + Seek> Walk<R> {
     /// item, encapsulated pixels fragment by fragment.
     fn value(&mut self, e: &Element, explicit: bool, depth: usize) -> Walked<()> {
         let end = self.end(e)?;
+        if end.is_some() {
+            // A sequence's too: a "US or SS" tag's SQ is read as SS values.
+            vr::whole_values(e.tag, &e.vr, e.len)?;
+        }
         match (e.kind, end) {
-            (Kind::Bytes, Some(end)) => {
-                vr::whole_values(e.tag, &e.vr, e.len).and_then(|()| self.seek_to(end))
-            }
+            (Kind::Bytes, Some(end)) => self.seek_to(end),
             (Kind::Sequence, _) => self.items(end, Some(explicit), depth),
             _ => self.items(end, None, depth),
         }

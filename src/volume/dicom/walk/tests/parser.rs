@@ -163,3 +163,31 @@ fn delimiters_have_no_length_and_fragments_an_item() {
     let sq = explicit((0x0088, 0x0200), b"SQ", &item, Some(UNDEFINED));
     assert_eq!(refused(&sq), "encapsulated pixels hold no items");
 }
+
+/// A "US or SS" tag's explicit SQ of an odd defined length is refused:
+/// after a signed Pixel Representation dicom-rs reads it as SS values, a
+/// byte short, and took the next header from inside it (a 190-byte file
+/// read an OD of 0xFFFFFF00 bytes).
+#[test]
+fn a_us_or_ss_sequence_holds_whole_values() {
+    let ob = explicit((0x0011, 0x1010), b"OB", &[0], None);
+    let sq = explicit((0x0028, 0x0106), b"SQ", &implicit(ITEM, &ob, None), None);
+    let data = [explicit((0x0028, 0x0103), b"US", &[1, 0], None), sq].concat();
+    let said = "element (0028,0106) of VR SQ holds 21 bytes, not a whole number of 2-byte values";
+    assert_eq!(walk(&file(EXPLICIT_VR, &data)).unwrap_err(), said);
+}
+
+/// At most MAX_ELEMENTS element headers are walked (dicom-rs would keep
+/// each in its tree): one more, of empty values, is refused.
+#[test]
+fn element_headers_are_bounded() {
+    let empty = explicit((0x0009, 0x0010), b"LO", &[], None);
+    let data = empty.repeat(MAX_ELEMENTS as usize);
+    let err = walk(&file(EXPLICIT_VR, &data)).unwrap_err();
+    let said = format!("file holds over {MAX_ELEMENTS} elements before its pixels");
+    assert_eq!(err, said);
+    // The meta group's three headers (its length, (0002,0001), the
+    // syntax) count too: with them, exactly MAX_ELEMENTS.
+    let fewer = empty.repeat(MAX_ELEMENTS as usize - 3);
+    assert!(walk(&file(EXPLICIT_VR, &fewer)).is_ok());
+}
