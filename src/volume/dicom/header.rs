@@ -44,6 +44,10 @@ pub(super) struct Header {
     /// Image Position Patient per frame, where the file gives one.
     pub positions: Vec<Option<DVec3>>,
     pub rescale: (f64, f64),
+    /// The low bits of each pixel's cell that hold its value (Bits Stored).
+    pub bits_stored: u32,
+    /// MONOCHROME1: the lowest value is shown brightest.
+    pub inverted: bool,
     /// Where the file's Pixel Data lies, as declared; None when it has none.
     pub pixels: Option<Pixels>,
 }
@@ -215,7 +219,8 @@ fn checked(path: &Path, obj: &DefaultDicomObject, layout: &Layout) -> Result<Hea
     let frames = f
         .count(tags::NUMBER_OF_FRAMES, "Number of Frames", 1)?
         .unwrap_or(1);
-    let dtype = dtype(&f)?;
+    let (dtype, bits_stored) = dtype(&f)?;
+    let inverted = inverted(&f)?;
     // The pixels are in the file: a frame count past its size is refused
     // before anything is allocated for it.
     let need = [rows, columns, dtype.bytes() as u32]
@@ -235,6 +240,8 @@ fn checked(path: &Path, obj: &DefaultDicomObject, layout: &Layout) -> Result<Hea
         rows,
         columns,
         dtype,
+        bits_stored,
+        inverted,
         pixel_spacing,
         orientation,
         thickness,
@@ -251,23 +258,66 @@ fn string(obj: &InMemDicomObject, tag: Tag) -> String {
         .unwrap_or_default()
 }
 
-fn dtype(f: &Fields) -> Result<DType> {
+/// The pixels' cell (Bits Allocated, Pixel Representation) and how many of
+/// its low bits hold the value (Bits Stored, whose top bit must be High
+/// Bit): the bits above are masked off when the pixels are read, and a
+/// signed value's sign extended from its top bit.
+fn dtype(f: &Fields) -> Result<(DType, u32)> {
+    let refuse = |why: String| Err(Error::volume(f.path, format!("DICOM {why}")));
     let bits = f.required(tags::BITS_ALLOCATED, "Bits Allocated", 1)?;
-    let signed = f.count(tags::PIXEL_REPRESENTATION, "Pixel Representation", 0)? == Some(1);
-    Ok(match (bits, signed) {
+    let representation = f.count(tags::PIXEL_REPRESENTATION, "Pixel Representation", 0)?;
+    let signed = match representation.unwrap_or(0) {
+        0 => false,
+        1 => true,
+        n => {
+            return refuse(format!(
+                "Pixel Representation {n} must be 0 (unsigned) or 1 (signed)"
+            ))
+        }
+    };
+    let stored = f
+        .count(tags::BITS_STORED, "Bits Stored", 1)?
+        .unwrap_or(bits);
+    let high = f
+        .count(tags::HIGH_BIT, "High Bit", 0)?
+        .unwrap_or(stored - 1);
+    if stored > bits {
+        return refuse(format!(
+            "Bits Stored {stored} exceeds Bits Allocated {bits}"
+        ));
+    }
+    if high != stored - 1 {
+        let why = "voxray reads values in the low bits (High Bit = Bits Stored − 1)";
+        return refuse(format!("High Bit {high} with Bits Stored {stored}: {why}"));
+    }
+    if bits == 32 && stored < 32 {
+        return refuse(format!(
+            "Bits Stored {stored} of 32 allocated is not supported"
+        ));
+    }
+    let dtype = match (bits, signed) {
         (8, false) => DType::U8,
         (8, true) => DType::I8,
         (16, false) => DType::U16,
         (16, true) => DType::I16,
         (32, false) => DType::U32,
         (32, true) => DType::I32,
-        _ => {
-            return Err(Error::volume(
-                f.path,
-                format!("DICOM Bits Allocated {bits} is not supported"),
-            ))
-        }
-    })
+        _ => return refuse(format!("Bits Allocated {bits} is not supported")),
+    };
+    Ok((dtype, stored))
+}
+
+/// Whether the image is MONOCHROME1 (its lowest value shown brightest);
+/// refused when it is not grey (PALETTE COLOR's values index a palette).
+fn inverted(f: &Fields) -> Result<bool> {
+    match string(f.obj, tags::PHOTOMETRIC_INTERPRETATION).as_str() {
+        "" | "MONOCHROME2" => Ok(false),
+        "MONOCHROME1" => Ok(true),
+        other => Err(Error::volume(
+            f.path,
+            format!("DICOM Photometric Interpretation '{other}': voxray reads grey images (MONOCHROME1 or 2)"),
+        )),
+    }
 }
 
 type Geometry = (Option<(f64, f64)>, Option<(DVec3, DVec3)>, Option<f64>);

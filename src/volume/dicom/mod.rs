@@ -54,6 +54,12 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
         ));
         (DVec3::X, DVec3::Y)
     });
+    if first.inverted {
+        warnings.push(format!(
+            "{}: DICOM MONOCHROME1 (the lowest value shown brightest): values kept as stored",
+            first.file.display()
+        ));
+    }
     let data = pixels::pixels(&series, &slices, voxels)?;
     let decoded = Decoded {
         placement: Placement {
@@ -267,6 +273,9 @@ fn consistent(first: &Header, h: &Header) -> Result<()> {
     };
     if (first.rows, first.columns, first.dtype) != (h.rows, h.columns, h.dtype) {
         return differs("slice size or type");
+    }
+    if first.inverted != h.inverted {
+        return differs("Photometric Interpretation");
     }
     let close = |a: f64, b: f64| (a - b).abs() <= 1e-4 * a.abs().max(b.abs()).max(1.0);
     match (first.pixel_spacing, h.pixel_spacing) {

@@ -8,6 +8,7 @@ use super::header::Header;
 use super::walk::Pixels;
 use super::Slice;
 use crate::error::{Error, Result};
+use crate::volume::raw::DType;
 
 /// The slices' values, rescaled, in order; each file read once.
 pub(super) fn pixels(series: &[&Header], slices: &[Slice], voxels: u64) -> Result<Vec<f32>> {
@@ -33,6 +34,13 @@ pub(super) fn pixels(series: &[&Header], slices: &[Slice], voxels: u64) -> Resul
                 false,
                 &mut values,
             );
+            let cell = h.dtype.bytes() as u32 * 8;
+            if h.bits_stored < cell {
+                let signed = matches!(h.dtype, DType::I8 | DType::I16);
+                for v in values.iter_mut() {
+                    *v = stored_value(*v, h.bits_stored, signed);
+                }
+            }
             let (slope, intercept) = h.rescale;
             let target = &mut data[slot * frame..(slot + 1) * frame];
             for (t, v) in target.iter_mut().zip(&values) {
@@ -41,6 +49,16 @@ pub(super) fn pixels(series: &[&Header], slices: &[Slice], voxels: u64) -> Resul
         }
     }
     Ok(data)
+}
+
+/// A pixel decoded from its whole cell, as its low `bits` hold it: the
+/// bits above masked off, the sign extended from bit `bits − 1` where the
+/// pixels are signed (cells of 8 and 16 bits: exact in f32).
+fn stored_value(cell: f32, bits: u32, signed: bool) -> f32 {
+    let raw = (cell as i64 as u64) & ((1 << bits) - 1);
+    let negative = signed && raw >> (bits - 1) == 1;
+    let value = raw as i64 - if negative { 1 << bits } else { 0 };
+    value as f32
 }
 
 /// The bytes of `need` of a file's Pixel Data, read at its offset; refused
