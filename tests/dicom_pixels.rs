@@ -10,9 +10,12 @@ use dicom_core::VR;
 use dicom_dictionary_std::tags;
 use voxray::volume::{ReadOptions, Volume};
 
+/// Header fields to set: (tag, value as text).
+type Fields<'a> = &'a [(dicom_core::Tag, &'a str)];
+
 /// One 16-bit slice of `cells` (the 12 pixels' words as stored) with
 /// `fields` set, read.
-fn read(name: &str, cells: &[u16], fields: &[(dicom_core::Tag, &str)]) -> voxray::Result<Volume> {
+fn read(name: &str, cells: &[u16], fields: Fields) -> voxray::Result<Volume> {
     assert_eq!(cells.len(), ROWS * COLUMNS);
     let mut slice = Dicom::slice(0.0, "1.2.3");
     for &(tag, value) in fields {
@@ -61,7 +64,7 @@ fn bits_above_bits_stored_are_masked_and_the_sign_extended() {
 /// the cell, a Pixel Representation other than 0 or 1, a palette.
 #[test]
 fn pixel_descriptions_voxray_cannot_read_are_refused() {
-    let cases: [(&str, &[(dicom_core::Tag, &str)], &str); 4] = [
+    let cases: [(&str, Fields, &str); 4] = [
         (
             "high-bit",
             &[(tags::BITS_STORED, "12"), (tags::HIGH_BIT, "15")],
