@@ -106,3 +106,29 @@ fn monochrome1_is_read_as_stored_with_a_warning() {
     let warned = v.warnings.iter().any(|w| w.contains("MONOCHROME1"));
     assert!(warned, "{:?}", v.warnings);
 }
+
+/// An enhanced file keeps Rescale Slope and Intercept in its functional
+/// groups (Pixel Value Transformation), shared or per frame: applied as
+/// the data set's own would be (enhanced CT's stored 0…4095 → HU).
+#[test]
+fn rescale_in_functional_groups_is_applied() {
+    let cells: Vec<u16> = (0..12).map(|k| 1000 + 100 * k).collect();
+    let transform = [
+        (tags::RESCALE_SLOPE, VR::DS, "2"),
+        (tags::RESCALE_INTERCEPT, VR::DS, "-1024"),
+    ];
+    for (name, outer) in [
+        ("shared", tags::SHARED_FUNCTIONAL_GROUPS_SEQUENCE),
+        ("per-frame", tags::PER_FRAME_FUNCTIONAL_GROUPS_SEQUENCE),
+    ] {
+        let mut slice = Dicom::slice(0.0, "1.2.3").group(
+            (outer, tags::PIXEL_VALUE_TRANSFORMATION_SEQUENCE),
+            &transform,
+        );
+        slice.pixels = cells.iter().flat_map(|c| c.to_le_bytes()).collect();
+        let dir = common::dicom::folder("dicom-pixels", name, &[("s.dcm", slice)]);
+        let v = Volume::read(&dir.join("s.dcm"), &ReadOptions::default()).unwrap();
+        let expected: Vec<f32> = cells.iter().map(|&c| 2.0 * f32::from(c) - 1024.0).collect();
+        assert_eq!(v.data, expected, "{name}");
+    }
+}

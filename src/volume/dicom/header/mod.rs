@@ -15,6 +15,9 @@ use glam::DVec3;
 use super::walk::{self, Layout, Pixels};
 use crate::error::{Error, Result};
 use crate::volume::raw::DType;
+use values::{dtype, inverted, rescale};
+
+mod values;
 
 /// Native (uncompressed) little-endian: implicit VR, explicit VR.
 const NATIVE: [&str; 2] = [walk::IMPLICIT_VR, walk::EXPLICIT_VR];
@@ -258,68 +261,6 @@ fn string(obj: &InMemDicomObject, tag: Tag) -> String {
         .unwrap_or_default()
 }
 
-/// The pixels' cell (Bits Allocated, Pixel Representation) and how many of
-/// its low bits hold the value (Bits Stored, whose top bit must be High
-/// Bit): the bits above are masked off when the pixels are read, and a
-/// signed value's sign extended from its top bit.
-fn dtype(f: &Fields) -> Result<(DType, u32)> {
-    let refuse = |why: String| Err(Error::volume(f.path, format!("DICOM {why}")));
-    let bits = f.required(tags::BITS_ALLOCATED, "Bits Allocated", 1)?;
-    let representation = f.count(tags::PIXEL_REPRESENTATION, "Pixel Representation", 0)?;
-    let signed = match representation.unwrap_or(0) {
-        0 => false,
-        1 => true,
-        n => {
-            return refuse(format!(
-                "Pixel Representation {n} must be 0 (unsigned) or 1 (signed)"
-            ))
-        }
-    };
-    let stored = f
-        .count(tags::BITS_STORED, "Bits Stored", 1)?
-        .unwrap_or(bits);
-    let high = f
-        .count(tags::HIGH_BIT, "High Bit", 0)?
-        .unwrap_or(stored - 1);
-    if stored > bits {
-        return refuse(format!(
-            "Bits Stored {stored} exceeds Bits Allocated {bits}"
-        ));
-    }
-    if high != stored - 1 {
-        let why = "voxray reads values in the low bits (High Bit = Bits Stored − 1)";
-        return refuse(format!("High Bit {high} with Bits Stored {stored}: {why}"));
-    }
-    if bits == 32 && stored < 32 {
-        return refuse(format!(
-            "Bits Stored {stored} of 32 allocated is not supported"
-        ));
-    }
-    let dtype = match (bits, signed) {
-        (8, false) => DType::U8,
-        (8, true) => DType::I8,
-        (16, false) => DType::U16,
-        (16, true) => DType::I16,
-        (32, false) => DType::U32,
-        (32, true) => DType::I32,
-        _ => return refuse(format!("Bits Allocated {bits} is not supported")),
-    };
-    Ok((dtype, stored))
-}
-
-/// Whether the image is MONOCHROME1 (its lowest value shown brightest);
-/// refused when it is not grey (PALETTE COLOR's values index a palette).
-fn inverted(f: &Fields) -> Result<bool> {
-    match string(f.obj, tags::PHOTOMETRIC_INTERPRETATION).as_str() {
-        "" | "MONOCHROME2" => Ok(false),
-        "MONOCHROME1" => Ok(true),
-        other => Err(Error::volume(
-            f.path,
-            format!("DICOM Photometric Interpretation '{other}': voxray reads grey images (MONOCHROME1 or 2)"),
-        )),
-    }
-}
-
 type Geometry = (Option<(f64, f64)>, Option<(DVec3, DVec3)>, Option<f64>);
 
 /// Pixel spacing, orientation and slice thickness, from the data set or an
@@ -428,26 +369,4 @@ fn positions(
     Ok((0..frames)
         .map(|k| Some(first + normal * (k as f64 * gap)))
         .collect())
-}
-
-fn rescale(f: &Fields) -> Result<(f64, f64)> {
-    let one = |tag: Tag, name: &str, default: f64| -> Result<f64> {
-        match find(f.obj, tag) {
-            None => Ok(default),
-            Some(e) => f
-                .numbers(e, name, 1, |_| true, "must be a finite number")
-                .map(|v| v[0]),
-        }
-    };
-    let slope = one(tags::RESCALE_SLOPE, "Rescale Slope", 1.0)?;
-    if slope == 0.0 {
-        return Err(Error::volume(
-            f.path,
-            "DICOM Rescale Slope '0' maps every pixel to one value",
-        ));
-    }
-    Ok((
-        slope,
-        one(tags::RESCALE_INTERCEPT, "Rescale Intercept", 0.0)?,
-    ))
 }
