@@ -359,5 +359,46 @@ fn z_spacing(path: &Path, first: &Header, slices: &[Slice]) -> Result<f64> {
             ),
         ));
     }
+    if let Some((k, s)) = slices
+        .iter()
+        .enumerate()
+        .find(|(k, s)| (depth(s) - depth(&slices[0]) - *k as f64 * mean).abs() > 0.2 * mean)
+    {
+        let off = depth(s) - depth(&slices[0]) - k as f64 * mean;
+        return Err(Error::volume(
+            path,
+            format!(
+                "slices drift from even spacing: {} lies {off:.4} mm from where {n} slices {mean:.4} mm apart put it",
+                s.header.file.display()
+            ),
+        ));
+    }
+    straight(path, first, slices)?;
     Ok(mean)
+}
+
+/// Refuses a stack whose positions step across the slice normal by more
+/// than a quarter of the smaller pixel spacing (a gantry tilt, or a stack
+/// shifted sideways): voxray stacks slices straight along the normal.
+fn straight(path: &Path, first: &Header, slices: &[Slice]) -> Result<()> {
+    let normal = first.normal();
+    let (x, y) = first.pixel_spacing.unwrap_or((1.0, 1.0));
+    let tolerance = 0.25 * x.min(y);
+    let origin = slices[0].position;
+    let across = |s: &Slice| {
+        let step = s.position - origin;
+        (step - normal * step.dot(normal)).length()
+    };
+    match slices.iter().find(|s| across(s) > tolerance) {
+        None => Ok(()),
+        Some(s) => Err(Error::volume(
+            path,
+            format!(
+                "Image Position Patient of {} lies {:.4} mm across the slice normal from {}'s (a gantry tilt?): voxray stacks slices straight along the normal",
+                s.header.file.display(),
+                across(s),
+                slices[0].header.file.display()
+            ),
+        )),
+    }
 }

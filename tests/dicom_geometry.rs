@@ -1,0 +1,75 @@
+//! A DICOM series' slice positions, which voxray stacks straight along the
+//! slice normal at their mean gap: a stack that drifts from even spacing,
+//! or steps across the normal (a gantry tilt), is refused, not stacked
+//! where its slices are not.
+
+mod common;
+
+use common::dicom::Dicom;
+use dicom_core::VR;
+use dicom_dictionary_std::tags;
+use voxray::volume::ReadOptions;
+
+/// Slices at `positions` (Image Position Patient, x\y\z mm; axial), in
+/// a folder named `test`.
+fn series(test: &str, positions: &[(f64, f64, f64)]) -> std::path::PathBuf {
+    let names: Vec<String> = (0..positions.len())
+        .map(|k| format!("{k:03}.dcm"))
+        .collect();
+    let slices: Vec<(&str, Dicom)> = names
+        .iter()
+        .zip(positions)
+        .map(|(name, &(x, y, z))| {
+            let at = format!("{x}\\{y}\\{z}");
+            let slice = Dicom::slice(z, "1.2.3").set(tags::IMAGE_POSITION_PATIENT, VR::DS, &at);
+            (name.as_str(), slice)
+        })
+        .collect();
+    common::dicom::folder("dicom-geometry", test, &slices)
+}
+
+/// 20 gaps of 1.0 mm then 20 of 1.19: each gap within a fifth of the mean
+/// (1.095), but the slices drift from where even spacing puts them (the
+/// middle one by 1.9 mm, 1.7 gaps): refused naming the first more than a
+/// fifth of a gap off, slice 3 (3 × 0.095 mm). Even spacing with jitter of
+/// 0.1 mm reads.
+#[test]
+fn slices_that_drift_from_even_spacing_are_refused() {
+    let mut z = 0.0;
+    let mut drifting = vec![(0.0, 0.0, 0.0)];
+    for k in 0..40 {
+        z += if k < 20 { 1.0 } else { 1.19 };
+        drifting.push((0.0, 0.0, z));
+    }
+    let err = common::dicom::refused(&series("drift", &drifting), &ReadOptions::default());
+    assert!(err.contains("slices drift from even spacing: "), "{err}");
+    let said = "003.dcm lies -0.2850 mm from where 41 slices 1.0950 mm apart put it";
+    assert!(err.contains(said), "{err}");
+    let jitter: Vec<_> = (0..41)
+        .map(|k| (0.0, 0.0, k as f64 + if k % 2 == 1 { 0.1 } else { 0.0 }))
+        .collect();
+    let v = voxray::volume::Volume::read(&series("jitter", &jitter), &ReadOptions::default());
+    assert_eq!(v.unwrap().dims[2], 41);
+}
+
+/// Axial slices 1 mm apart whose positions step 0.27 mm in y per slice (a
+/// 15° gantry tilt) lie across the normal: refused. Steps of 0.1 mm over
+/// the first slice's pixels of 0.5 mm (a quarter: 0.125) read.
+#[test]
+fn a_tilted_stack_is_refused() {
+    let tilt = 15f64.to_radians().tan();
+    let tilted: Vec<_> = (0..5).map(|k| (0.0, k as f64 * tilt, k as f64)).collect();
+    let err = common::dicom::refused(&series("tilt", &tilted), &ReadOptions::default());
+    assert!(
+        err.contains("001.dcm lies 0.2679 mm across the slice normal from"),
+        "{err}"
+    );
+    assert!(err.contains("(a gantry tilt?)"), "{err}");
+    let shifted: Vec<_> = [0.0, 0.1, 0.05, 0.1]
+        .iter()
+        .enumerate()
+        .map(|(k, &y)| (0.0, y, k as f64))
+        .collect();
+    let v = voxray::volume::Volume::read(&series("shifted", &shifted), &ReadOptions::default());
+    assert_eq!(v.unwrap().dims[2], 4);
+}
