@@ -73,3 +73,43 @@ fn a_tilted_stack_is_refused() {
     let v = voxray::volume::Volume::read(&series("shifted", &shifted), &ReadOptions::default());
     assert_eq!(v.unwrap().dims[2], 4);
 }
+
+/// A multi-frame file whose frames have no positions of their own: its
+/// frames are stacked from its position a gap apart (Spacing Between
+/// Slices where it is positive, else Slice Thickness), and the volume says
+/// so; an enhanced file giving every frame one shared position is not a
+/// volume, and is refused.
+#[test]
+fn frames_placed_by_the_header_are_said_or_refused() {
+    let mut three = Dicom::slice(0.0, "1.2.3")
+        .set(tags::NUMBER_OF_FRAMES, VR::IS, "3")
+        .set(tags::SPACING_BETWEEN_SLICES, VR::DS, "-2")
+        .set(tags::SLICE_THICKNESS, VR::DS, "3");
+    three.pixels = three.pixels.repeat(3);
+    let dir = common::dicom::folder("dicom-geometry", "stacked", &[("m.dcm", three)]);
+    let v = voxray::volume::Volume::read(&dir.join("m.dcm"), &ReadOptions::default()).unwrap();
+    assert_eq!((v.dims[2], v.spacing[2]), (3, 3.0));
+    let said = "gives its 3 frames no positions of their own: stacked 3 mm apart";
+    assert!(
+        v.warnings.iter().any(|w| w.contains(said)),
+        "{:?}",
+        v.warnings
+    );
+    let mut shared = Dicom::slice(0.0, "1.2.3")
+        .set(tags::NUMBER_OF_FRAMES, VR::IS, "2")
+        .remove(tags::IMAGE_POSITION_PATIENT)
+        .group(
+            (
+                tags::SHARED_FUNCTIONAL_GROUPS_SEQUENCE,
+                tags::PLANE_POSITION_SEQUENCE,
+            ),
+            &[(tags::IMAGE_POSITION_PATIENT, VR::DS, "1\\2\\3")],
+        );
+    shared.pixels = shared.pixels.repeat(2);
+    let dir = common::dicom::folder("dicom-geometry", "shared", &[("m.dcm", shared)]);
+    let err = common::dicom::refused(&dir.join("m.dcm"), &ReadOptions::default());
+    assert!(
+        err.contains("DICOM gives all 2 frames one Image Position Patient"),
+        "{err}"
+    );
+}

@@ -46,6 +46,9 @@ pub(super) struct Header {
     pub thickness: Option<f64>,
     /// Image Position Patient per frame, where the file gives one.
     pub positions: Vec<Option<DVec3>>,
+    /// Whether the frames were placed by the header, not by their own
+    /// positions: stacked from the file's one, a slice thickness apart.
+    pub stacked: bool,
     pub rescale: (f64, f64),
     /// The low bits of each pixel's cell that hold its value (Bits Stored).
     pub bits_stored: u32,
@@ -237,6 +240,7 @@ fn checked(path: &Path, obj: &DefaultDicomObject, layout: &Layout) -> Result<Hea
         ));
     }
     let (pixel_spacing, orientation, thickness) = geometry(&f)?;
+    let (positions, stacked) = positions(&f, frames, orientation, thickness)?;
     Ok(Header {
         file: path.to_path_buf(),
         description: string(obj, tags::SERIES_DESCRIPTION),
@@ -248,7 +252,8 @@ fn checked(path: &Path, obj: &DefaultDicomObject, layout: &Layout) -> Result<Hea
         pixel_spacing,
         orientation,
         thickness,
-        positions: positions(&f, frames, orientation, thickness)?,
+        positions,
+        stacked,
         rescale: rescale(&f)?,
         pixels: layout.pixels,
     })
@@ -305,10 +310,13 @@ fn geometry(f: &Fields) -> Result<Geometry> {
         }
     })
     .transpose()?;
-    let thickness = shared(tags::PIXEL_MEASURES_SEQUENCE, tags::SPACING_BETWEEN_SLICES)
-        .or_else(|| shared(tags::PIXEL_MEASURES_SEQUENCE, tags::SLICE_THICKNESS))
-        .and_then(|e| f.numbers(e, "Slice Thickness", 1, positive, "").ok())
-        .map(|v| v[0]);
+    // Spacing Between Slices where it is a positive number, else Slice
+    // Thickness where it is one.
+    let gap = |tag: Tag| {
+        let e = shared(tags::PIXEL_MEASURES_SEQUENCE, tag)?;
+        f.numbers(e, "", 1, positive, "").ok().map(|v| v[0])
+    };
+    let thickness = gap(tags::SPACING_BETWEEN_SLICES).or_else(|| gap(tags::SLICE_THICKNESS));
     Ok((spacing, orientation, thickness))
 }
 
@@ -320,7 +328,7 @@ fn positions(
     frames: u32,
     orientation: Option<(DVec3, DVec3)>,
     thickness: Option<f64>,
-) -> Result<Vec<Option<DVec3>>> {
+) -> Result<(Vec<Option<DVec3>>, bool)> {
     let why = "must be three finite numbers (mm)";
     let position = |e: &InMemElement| {
         f.numbers(e, "Image Position Patient", 3, |_| true, why)
@@ -348,7 +356,7 @@ fn positions(
             .collect::<Result<_>>()?;
         let given = found.iter().filter(|p| p.is_some()).count();
         if given == found.len() {
-            return Ok(found);
+            return Ok((found, false));
         }
         if given > 0 {
             return Err(Error::volume(
@@ -361,12 +369,20 @@ fn positions(
         .map(position)
         .transpose()?;
     if frames == 1 {
-        return Ok(vec![own]);
+        return Ok((vec![own], false));
+    }
+    let shared = nested(
+        f.obj,
+        tags::SHARED_FUNCTIONAL_GROUPS_SEQUENCE,
+        tags::PLANE_POSITION_SEQUENCE,
+    );
+    if shared.is_some_and(|p| find(p, tags::IMAGE_POSITION_PATIENT).is_some()) {
+        let why = format!("DICOM gives all {frames} frames one Image Position Patient (Shared Functional Groups): frames at one place are not a volume (a time series?)");
+        return Err(Error::volume(f.path, why));
     }
     let normal = orientation.map_or(DVec3::Z, |(r, c)| r.cross(c).normalize_or(DVec3::Z));
     let gap = thickness.unwrap_or(1.0);
     let first = own.unwrap_or(DVec3::ZERO);
-    Ok((0..frames)
-        .map(|k| Some(first + normal * (k as f64 * gap)))
-        .collect())
+    let stack = (0..frames).map(|k| Some(first + normal * (k as f64 * gap)));
+    Ok((stack.collect(), true))
 }
