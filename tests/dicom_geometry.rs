@@ -5,7 +5,7 @@
 
 mod common;
 
-use common::dicom::Dicom;
+use common::dicom::{Dicom, FrameGroups, Given};
 use dicom_core::VR;
 use dicom_dictionary_std::tags;
 use voxray::volume::ReadOptions;
@@ -112,4 +112,40 @@ fn frames_placed_by_the_header_are_said_or_refused() {
         err.contains("DICOM gives all 2 frames one Image Position Patient"),
         "{err}"
     );
+}
+
+/// An enhanced file of two frames whose per-frame groups give different
+/// orientations (a multi-stack MR) or pixel spacings is refused: voxray
+/// reads one per file and would project the second onto the first.
+#[test]
+fn frames_of_other_orientations_or_spacings_are_refused() {
+    let axial: Given = &[(tags::IMAGE_ORIENTATION_PATIENT, VR::DS, "1\\0\\0\\0\\1\\0")];
+    let coronal: Given = &[(tags::IMAGE_ORIENTATION_PATIENT, VR::DS, "1\\0\\0\\0\\0\\-1")];
+    let fine: Given = &[(tags::PIXEL_SPACING, VR::DS, "0.5\\0.5")];
+    let coarse: Given = &[(tags::PIXEL_SPACING, VR::DS, "0.7\\0.7")];
+    let (orient, measures) = (
+        tags::PLANE_ORIENTATION_SEQUENCE,
+        tags::PIXEL_MEASURES_SEQUENCE,
+    );
+    let cases: [(&str, [FrameGroups; 2], &str); 2] = [
+        (
+            "orient",
+            [&[(orient, axial)], &[(orient, coronal)]],
+            "frame 2's Image Orientation Patient differs",
+        ),
+        (
+            "spacing",
+            [&[(measures, fine)], &[(measures, coarse)]],
+            "frame 2's Pixel Spacing differs",
+        ),
+    ];
+    for (name, frames, said) in cases {
+        let mut two = Dicom::slice(0.0, "1.2.3")
+            .set(tags::NUMBER_OF_FRAMES, VR::IS, "2")
+            .per_frame(&frames);
+        two.pixels = two.pixels.repeat(2);
+        let dir = common::dicom::folder("dicom-geometry", name, &[("m.dcm", two)]);
+        let err = common::dicom::refused(&dir.join("m.dcm"), &ReadOptions::default());
+        assert!(err.contains(said), "{name}: {err}");
+    }
 }

@@ -15,12 +15,19 @@ pub const COLUMNS: usize = 4;
 pub const ROWS: usize = 3;
 
 type Elements = Vec<(Tag, VR, String)>;
+/// Elements given as text: (tag, VR, value).
+pub type Given<'a> = &'a [(Tag, VR, &'a str)];
+/// One frame's functional groups: (inner sequence, its one item's elements).
+pub type FrameGroups<'a> = &'a [(Tag, Given<'a>)];
 
 pub struct Dicom {
     elements: Elements,
     /// Functional groups: (outer sequence, inner sequence, the inner item's
     /// elements), each sequence of one item.
     groups: Vec<(Tag, Tag, Elements)>,
+    /// Per-frame functional groups, one item a frame: each frame's (inner
+    /// sequence, its one item's elements).
+    frames: Vec<Vec<(Tag, Elements)>>,
     pub pixels: Vec<u8>,
     /// Whether a Pixel Data element is written at all.
     pixel_data: bool,
@@ -58,6 +65,7 @@ impl Dicom {
         Dicom {
             elements,
             groups: Vec::new(),
+            frames: Vec::new(),
             pixels: values.iter().flat_map(|v| v.to_le_bytes()).collect(),
             pixel_data: true,
             syntax: "1.2.840.10008.1.2.1",
@@ -76,6 +84,18 @@ impl Dicom {
     pub fn group(mut self, (outer, inner): (Tag, Tag), elements: &[(Tag, VR, &str)]) -> Dicom {
         let elements = elements.iter().map(|&(t, v, s)| (t, v, s.to_string()));
         self.groups.push((outer, inner, elements.collect()));
+        self
+    }
+
+    /// Per-frame functional groups of several frames (replacing any given
+    /// by `group`): for each frame, (inner sequence, its elements).
+    pub fn per_frame(mut self, frames: &[FrameGroups]) -> Dicom {
+        let owned =
+            |e: &[(Tag, VR, &str)]| e.iter().map(|&(t, v, s)| (t, v, s.to_string())).collect();
+        self.frames = frames
+            .iter()
+            .map(|groups| groups.iter().map(|&(inner, e)| (inner, owned(e))).collect())
+            .collect();
         self
     }
 
@@ -109,6 +129,18 @@ impl Dicom {
             let inner = self.groups.iter().filter(|g| g.0 == outer);
             let item = inner.map(|(_, tag, elements)| sequence(*tag, data_set(elements)));
             obj.put(sequence(outer, InMemDicomObject::from_element_iter(item)));
+        }
+        if !self.frames.is_empty() {
+            let items = self.frames.iter().map(|groups| {
+                let inner = groups.iter().map(|(tag, e)| sequence(*tag, data_set(e)));
+                InMemDicomObject::from_element_iter(inner)
+            });
+            let seq = DataSetSequence::from(items.collect::<Vec<_>>());
+            obj.put(DataElement::new(
+                tags::PER_FRAME_FUNCTIONAL_GROUPS_SEQUENCE,
+                VR::SQ,
+                seq,
+            ));
         }
         if self.pixel_data {
             let pixels = PrimitiveValue::from(self.pixels.clone());

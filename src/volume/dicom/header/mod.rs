@@ -15,8 +15,10 @@ use glam::DVec3;
 use super::walk::{self, Layout, Pixels};
 use crate::error::{Error, Result};
 use crate::volume::raw::DType;
+use geometry::{frames_agree, geometry, positions};
 use values::{dtype, inverted, rescale};
 
+mod geometry;
 mod values;
 
 /// Native (uncompressed) little-endian: implicit VR, explicit VR.
@@ -239,6 +241,7 @@ fn checked(path: &Path, obj: &DefaultDicomObject, layout: &Layout) -> Result<Hea
             format!("DICOM Number of Frames {frames} of {columns}×{rows} needs {need} bytes of Pixel Data, the file holds {size}"),
         ));
     }
+    frames_agree(&f)?;
     let (pixel_spacing, orientation, thickness) = geometry(&f)?;
     let (positions, stacked) = positions(&f, frames, orientation, thickness)?;
     Ok(Header {
@@ -264,125 +267,4 @@ fn string(obj: &InMemDicomObject, tag: Tag) -> String {
         .and_then(|e| e.to_str().ok())
         .map(|s| s.trim_end_matches('\0').trim().to_string())
         .unwrap_or_default()
-}
-
-type Geometry = (Option<(f64, f64)>, Option<(DVec3, DVec3)>, Option<f64>);
-
-/// Pixel spacing, orientation and slice thickness, from the data set or an
-/// enhanced file's shared functional groups, else its first frame's.
-fn geometry(f: &Fields) -> Result<Geometry> {
-    let shared = |seq: Tag, tag: Tag| {
-        find(f.obj, tag)
-            .or_else(|| {
-                nested(f.obj, tags::SHARED_FUNCTIONAL_GROUPS_SEQUENCE, seq)
-                    .and_then(|m| find(m, tag))
-            })
-            .or_else(|| {
-                nested(f.obj, tags::PER_FRAME_FUNCTIONAL_GROUPS_SEQUENCE, seq)
-                    .and_then(|m| find(m, tag))
-            })
-    };
-    let positive = |x: f64| x > 0.0;
-    let spacing = shared(tags::PIXEL_MEASURES_SEQUENCE, tags::PIXEL_SPACING)
-        .map(|e| {
-            f.numbers(
-                e,
-                "Pixel Spacing",
-                2,
-                positive,
-                "must be two positive numbers (row\\column spacing, mm)",
-            )
-        })
-        .transpose()?
-        .map(|v| (v[1], v[0]));
-    let orientation = shared(
-        tags::PLANE_ORIENTATION_SEQUENCE,
-        tags::IMAGE_ORIENTATION_PATIENT,
-    )
-    .map(|e| {
-        let why = "must be two orthogonal unit vectors (six numbers)";
-        let v = f.numbers(e, "Image Orientation Patient", 6, |_| true, why)?;
-        let (row, column) = (DVec3::new(v[0], v[1], v[2]), DVec3::new(v[3], v[4], v[5]));
-        let unit = |d: DVec3| (d.length() - 1.0).abs() < 1e-3;
-        match unit(row) && unit(column) && row.dot(column).abs() < 1e-3 {
-            true => Ok((row.normalize(), column.normalize())),
-            false => Err(f.bad("Image Orientation Patient", e, why)),
-        }
-    })
-    .transpose()?;
-    // Spacing Between Slices where it is a positive number, else Slice
-    // Thickness where it is one.
-    let gap = |tag: Tag| {
-        let e = shared(tags::PIXEL_MEASURES_SEQUENCE, tag)?;
-        f.numbers(e, "", 1, positive, "").ok().map(|v| v[0])
-    };
-    let thickness = gap(tags::SPACING_BETWEEN_SLICES).or_else(|| gap(tags::SLICE_THICKNESS));
-    Ok((spacing, orientation, thickness))
-}
-
-/// Image Position Patient per frame: an enhanced file's per-frame groups
-/// (all or none), else the data set's own for the first frame and the
-/// others one slice thickness apart along the normal.
-fn positions(
-    f: &Fields,
-    frames: u32,
-    orientation: Option<(DVec3, DVec3)>,
-    thickness: Option<f64>,
-) -> Result<(Vec<Option<DVec3>>, bool)> {
-    let why = "must be three finite numbers (mm)";
-    let position = |e: &InMemElement| {
-        f.numbers(e, "Image Position Patient", 3, |_| true, why)
-            .map(|v| DVec3::new(v[0], v[1], v[2]))
-    };
-    let per_frame = find(f.obj, tags::PER_FRAME_FUNCTIONAL_GROUPS_SEQUENCE).and_then(|e| e.items());
-    if let Some(items) = per_frame {
-        if items.len() != frames as usize {
-            return Err(Error::volume(
-                f.path,
-                format!(
-                    "DICOM Number of Frames is {frames}, the Per-frame Functional Groups hold {} items",
-                    items.len()
-                ),
-            ));
-        }
-        let found: Vec<Option<DVec3>> = items
-            .iter()
-            .map(|item| {
-                let p = find(item, tags::PLANE_POSITION_SEQUENCE)
-                    .and_then(|s| s.items()?.first())
-                    .and_then(|p| find(p, tags::IMAGE_POSITION_PATIENT));
-                p.map(position).transpose()
-            })
-            .collect::<Result<_>>()?;
-        let given = found.iter().filter(|p| p.is_some()).count();
-        if given == found.len() {
-            return Ok((found, false));
-        }
-        if given > 0 {
-            return Err(Error::volume(
-                f.path,
-                format!("DICOM gives Image Position Patient for {given} of {frames} frames (all or none)"),
-            ));
-        }
-    }
-    let own = find(f.obj, tags::IMAGE_POSITION_PATIENT)
-        .map(position)
-        .transpose()?;
-    if frames == 1 {
-        return Ok((vec![own], false));
-    }
-    let shared = nested(
-        f.obj,
-        tags::SHARED_FUNCTIONAL_GROUPS_SEQUENCE,
-        tags::PLANE_POSITION_SEQUENCE,
-    );
-    if shared.is_some_and(|p| find(p, tags::IMAGE_POSITION_PATIENT).is_some()) {
-        let why = format!("DICOM gives all {frames} frames one Image Position Patient (Shared Functional Groups): frames at one place are not a volume (a time series?)");
-        return Err(Error::volume(f.path, why));
-    }
-    let normal = orientation.map_or(DVec3::Z, |(r, c)| r.cross(c).normalize_or(DVec3::Z));
-    let gap = thickness.unwrap_or(1.0);
-    let first = own.unwrap_or(DVec3::ZERO);
-    let stack = (0..frames).map(|k| Some(first + normal * (k as f64 * gap)));
-    Ok((stack.collect(), true))
 }
