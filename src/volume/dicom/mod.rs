@@ -56,7 +56,8 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
         ));
         (DVec3::X, DVec3::Y)
     });
-    if let Some(h) = series.iter().find(|h| h.stacked) {
+    let stacked = |h: &&&Header| matches!(h.positions, header::Positions::Stacked { .. });
+    if let Some(h) = series.iter().find(stacked) {
         warnings.push(format!(
             "{}: DICOM gives its {} frames no positions of their own: stacked {} mm apart (Spacing Between Slices or Slice Thickness; 1 when neither) from the file's position",
             h.file.display(),

@@ -48,9 +48,10 @@ pub(super) fn order<'a>(path: &Path, series: &[&'a Header]) -> Result<Vec<Slice<
     let normal = series[0].normal();
     let mut slices = Vec::new();
     for h in series {
-        for (frame, position) in h.positions.iter().enumerate() {
+        for frame in 0..h.positions.len() {
+            let position = h.positions.get(frame);
             let position = match (position, series.len()) {
-                (Some(p), _) => *p,
+                (Some(p), _) => p,
                 // One single-frame file (the header places a multi-frame
                 // file's frames without positions): at the origin.
                 (None, 1) => DVec3::ZERO,

@@ -117,7 +117,7 @@ pub(super) fn positions(
     frames: u32,
     orientation: Option<(DVec3, DVec3)>,
     thickness: Option<f64>,
-) -> Result<(Vec<Option<DVec3>>, bool)> {
+) -> Result<Positions> {
     let why = "must be three finite numbers (mm)";
     let position = |e: &InMemElement| {
         f.numbers(e, "Image Position Patient", 3, |_| true, why)
@@ -145,7 +145,7 @@ pub(super) fn positions(
             .collect::<Result<_>>()?;
         let given = found.iter().filter(|p| p.is_some()).count();
         if given == found.len() {
-            return Ok((found, false));
+            return Ok(Positions::Given(found));
         }
         if given > 0 {
             return Err(Error::volume(
@@ -158,7 +158,7 @@ pub(super) fn positions(
         .map(position)
         .transpose()?;
     if frames == 1 {
-        return Ok((vec![own], false));
+        return Ok(Positions::Given(vec![own]));
     }
     let shared = nested(
         f.obj,
@@ -172,6 +172,43 @@ pub(super) fn positions(
     let normal = orientation.map_or(DVec3::Z, |(r, c)| r.cross(c).normalize_or(DVec3::Z));
     let gap = thickness.unwrap_or(1.0);
     let first = own.unwrap_or(DVec3::ZERO);
-    let stack = (0..frames).map(|k| Some(first + normal * (k as f64 * gap)));
-    Ok((stack.collect(), true))
+    let step = normal * gap;
+    Ok(Positions::Stacked {
+        first,
+        step,
+        frames,
+    })
+}
+
+/// Where a file's frames lie.
+#[derive(Clone, Debug, PartialEq)]
+pub(in crate::volume::dicom) enum Positions {
+    /// Each frame's Image Position Patient (None: a single frame that has
+    /// none).
+    Given(Vec<Option<DVec3>>),
+    /// Frames without positions of their own, placed by the header:
+    /// `frames` of them from `first`, `step` apart (held as a rule, not a
+    /// list: a file of a million one-pixel frames costs no more).
+    Stacked {
+        first: DVec3,
+        step: DVec3,
+        frames: u32,
+    },
+}
+
+impl Positions {
+    pub fn len(&self) -> usize {
+        match self {
+            Positions::Given(v) => v.len(),
+            Positions::Stacked { frames, .. } => *frames as usize,
+        }
+    }
+
+    /// Frame `k`'s position (`k` < len).
+    pub fn get(&self, k: usize) -> Option<DVec3> {
+        match self {
+            Positions::Given(v) => v[k],
+            Positions::Stacked { first, step, .. } => Some(*first + *step * k as f64),
+        }
+    }
 }

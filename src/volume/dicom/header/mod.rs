@@ -15,6 +15,7 @@ use glam::DVec3;
 use super::walk::{self, Layout, Pixels};
 use crate::error::{Error, Result};
 use crate::volume::raw::DType;
+pub(super) use geometry::Positions;
 use geometry::{frames_agree, geometry, positions};
 use values::{dtype, inverted, rescale};
 
@@ -46,11 +47,8 @@ pub(super) struct Header {
     /// None when the file gives none.
     pub orientation: Option<(DVec3, DVec3)>,
     pub thickness: Option<f64>,
-    /// Image Position Patient per frame, where the file gives one.
-    pub positions: Vec<Option<DVec3>>,
-    /// Whether the frames were placed by the header, not by their own
-    /// positions: stacked from the file's one, a slice thickness apart.
-    pub stacked: bool,
+    /// Where the frames lie.
+    pub positions: Positions,
     pub rescale: (f64, f64),
     /// The low bits of each pixel's cell that hold its value (Bits Stored).
     pub bits_stored: u32,
@@ -243,7 +241,7 @@ fn checked(path: &Path, obj: &DefaultDicomObject, layout: &Layout) -> Result<Hea
     }
     frames_agree(&f)?;
     let (pixel_spacing, orientation, thickness) = geometry(&f)?;
-    let (positions, stacked) = positions(&f, frames, orientation, thickness)?;
+    let positions = positions(&f, frames, orientation, thickness)?;
     Ok(Header {
         file: path.to_path_buf(),
         description: string(obj, tags::SERIES_DESCRIPTION),
@@ -256,7 +254,6 @@ fn checked(path: &Path, obj: &DefaultDicomObject, layout: &Layout) -> Result<Hea
         orientation,
         thickness,
         positions,
-        stacked,
         rescale: rescale(&f)?,
         pixels: layout.pixels,
     })
