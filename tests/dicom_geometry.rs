@@ -149,3 +149,43 @@ fn frames_of_other_orientations_or_spacings_are_refused() {
         assert!(err.contains(said), "{name}: {err}");
     }
 }
+
+/// An RT Dose: its frames lie at the Grid Frame Offset Vector's offsets
+/// from the first (relative: its first 0; absolute: its first the
+/// position's z), and its values are stored units × Dose Grid Scaling (Gy).
+#[test]
+fn an_rt_dose_is_placed_by_its_offsets_and_scaled_to_gray() {
+    for (name, offsets) in [("relative", "0\\2.5\\5"), ("absolute", "7\\9.5\\12")] {
+        let mut dose = Dicom::slice(0.0, "1.2.3")
+            .set(tags::NUMBER_OF_FRAMES, VR::IS, "3")
+            .set(tags::IMAGE_POSITION_PATIENT, VR::DS, "5\\6\\7")
+            .set(tags::GRID_FRAME_OFFSET_VECTOR, VR::DS, offsets)
+            .set(tags::DOSE_GRID_SCALING, VR::DS, "0.001")
+            .set(tags::SLICE_THICKNESS, VR::DS, "1");
+        let frame = dose.pixels.clone();
+        dose.pixels = frame.repeat(3);
+        let dir = common::dicom::folder("dicom-geometry", name, &[("d.dcm", dose)]);
+        let v = voxray::volume::Volume::read(&dir.join("d.dcm"), &ReadOptions::default()).unwrap();
+        assert_eq!(
+            (v.dims[2], v.spacing[2], v.origin),
+            (3, 2.5, [5.0, 6.0, 7.0]),
+            "{name}"
+        );
+        let stored = f64::from(u16::from_le_bytes([frame[2], frame[3]]));
+        assert!(
+            (f64::from(v.at(1, 0, 2)) - stored * 0.001).abs() < 1e-6,
+            "{name}"
+        );
+        assert!(v.warnings.is_empty(), "{name}: {:?}", v.warnings);
+    }
+    let mut bad = Dicom::slice(0.0, "1.2.3")
+        .set(tags::NUMBER_OF_FRAMES, VR::IS, "2")
+        .set(tags::GRID_FRAME_OFFSET_VECTOR, VR::DS, "0\\2.5\\5");
+    bad.pixels = bad.pixels.repeat(2);
+    let dir = common::dicom::folder("dicom-geometry", "offsets", &[("d.dcm", bad)]);
+    let err = common::dicom::refused(&dir.join("d.dcm"), &ReadOptions::default());
+    assert!(
+        err.contains("DICOM Grid Frame Offset Vector '0\\2.5\\5' must be 2 finite numbers"),
+        "{err}"
+    );
+}

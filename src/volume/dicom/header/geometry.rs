@@ -170,8 +170,18 @@ pub(super) fn positions(
         return Err(Error::volume(f.path, why));
     }
     let normal = orientation.map_or(DVec3::Z, |(r, c)| r.cross(c).normalize_or(DVec3::Z));
-    let gap = thickness.unwrap_or(1.0);
     let first = own.unwrap_or(DVec3::ZERO);
+    if let Some(e) = find(f.obj, tags::GRID_FRAME_OFFSET_VECTOR) {
+        // RT Dose: each frame's offset along the normal, from the first
+        // frame's (relative, its first 0) or as plane coordinates (absolute,
+        // its first the position's): the same steps either way.
+        let name = "Grid Frame Offset Vector";
+        let why = format!("must be {frames} finite numbers (mm), one a frame");
+        let offsets = f.numbers(e, name, frames as usize, |_| true, &why)?;
+        let at = |&o: &f64| Some(first + normal * (o - offsets[0]));
+        return Ok(Positions::Given(offsets.iter().map(at).collect()));
+    }
+    let gap = thickness.unwrap_or(1.0);
     let step = normal * gap;
     Ok(Positions::Stacked {
         first,

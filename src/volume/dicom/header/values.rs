@@ -71,10 +71,22 @@ pub(super) fn inverted(f: &Fields) -> Result<bool> {
     }
 }
 
+/// The rescale of stored values: Rescale Slope and Intercept, then an RT
+/// Dose's Dose Grid Scaling (to Gy), where the file has one.
+pub(super) fn rescale(f: &Fields) -> Result<(f64, f64)> {
+    let (slope, intercept) = modality_rescale(f)?;
+    let Some(e) = find(f.obj, tags::DOSE_GRID_SCALING) else {
+        return Ok((slope, intercept));
+    };
+    let why = "must be a positive number (Gy per stored unit)";
+    let scale = f.numbers(e, "Dose Grid Scaling", 1, |x| x > 0.0, why)?[0];
+    Ok((slope * scale, intercept * scale))
+}
+
 /// Rescale Slope and Intercept: the data set's, else (an enhanced file)
 /// its shared Pixel Value Transformation, else its frames', which must
 /// agree (voxray applies one per file).
-pub(super) fn rescale(f: &Fields) -> Result<(f64, f64)> {
+fn modality_rescale(f: &Fields) -> Result<(f64, f64)> {
     let given = |o: &InMemDicomObject| {
         find(o, tags::RESCALE_SLOPE).is_some() || find(o, tags::RESCALE_INTERCEPT).is_some()
     };
