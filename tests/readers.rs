@@ -266,3 +266,96 @@ fn file_stems_drop_volume_extensions() {
     // A name that is only an extension keeps it: a stem is never empty.
     assert_eq!(file_stem(Path::new("data/.nrrd")), ".nrrd");
 }
+
+/// NIfTI's scaling as nifti1.h and niftilib apply it: to each stored value
+/// (a vector's components before its magnitude); an intercept that is not
+/// finite is 0 beside a valid slope; never to colour (RGB24).
+#[test]
+fn nifti_scaling_is_per_stored_value_and_never_colour() {
+    let read_nifti = |name: &str, file: Vec<u8>| {
+        let path = scratch(name);
+        std::fs::write(&path, file).unwrap();
+        Volume::read(&path, &ReadOptions::default()).unwrap()
+    };
+    let v = read_nifti("nan_inter.nii", nifti_bytes(false, 2.0, f32::NAN));
+    let doubled: Vec<f32> = ramp().iter().map(|&x| 2.0 * f32::from(x)).collect();
+    assert_eq!(v.data, doubled, "the slope kept, the NaN intercept 0");
+    let scaled = |header: &mut Vec<u8>, slope: f32, inter: f32| {
+        header[112..116].copy_from_slice(&slope.to_le_bytes());
+        header[116..120].copy_from_slice(&inter.to_le_bytes());
+    };
+    // float32 vectors (dim 5 = 3, planar): component c of voxel n is n + 10c.
+    let mut vectors = common::written::Nifti {
+        dim5: 3,
+        ..common::written::PLAIN
+    }
+    .header();
+    scaled(&mut vectors, 0.5, -4.0);
+    let values: Vec<f32> = (0..72)
+        .map(|k| (k % 24) as f32 + 10.0 * (k / 24) as f32)
+        .collect();
+    vectors.extend(common::written::f32_bytes(&values));
+    let v = read_nifti("vectors.nii", vectors);
+    let expected: Vec<f32> = (0..24)
+        .map(|n| {
+            let c = |c: f32| 0.5 * (n as f32 + 10.0 * c) - 4.0;
+            (c(0.0).powi(2) + c(1.0).powi(2) + c(2.0).powi(2)).sqrt()
+        })
+        .collect();
+    for (got, want) in v.data.iter().zip(&expected) {
+        assert!(
+            (got - want).abs() < 1e-5,
+            "magnitude of the scaled vector: {got} vs {want}"
+        );
+    }
+    // RGB24 (datatype 128) with scl_slope 2: its magnitudes as stored.
+    let rgb: Vec<u8> = (0..72).map(|k| k as u8).collect();
+    let mut file = common::nifti1([4, 3, 2], (128, 24), [1.0; 3], 352.0, &rgb);
+    scaled(&mut file, 2.0, 0.0);
+    let v = read_nifti("rgb.nii", file);
+    let first = (0f32.powi(2) + 1f32.powi(2) + 2f32.powi(2)).sqrt();
+    assert!((v.data[0] - first).abs() < 1e-6, "{} vs {first}", v.data[0]);
+}
+
+/// A NIfTI with neither form (qform_code and sform_code 0, the standard's
+/// method 1) has its origin at 0, whatever `qoffset` holds.
+#[test]
+fn a_nifti_without_forms_has_its_origin_at_zero() {
+    let mut file = common::written::PLAIN.header();
+    for (n, v) in [10f32, 20.0, 30.0].iter().enumerate() {
+        file[268 + 4 * n..272 + 4 * n].copy_from_slice(&v.to_le_bytes());
+    }
+    file.extend(common::written::f32_bytes(&[0.0; 24]));
+    let path = scratch("no_forms.nii");
+    std::fs::write(&path, file).unwrap();
+    let v = Volume::read(&path, &ReadOptions::default()).unwrap();
+    assert_eq!(v.origin, [0.0; 3]);
+}
+
+/// MetaImage booleans as MetaIO reads them: `1` and `T…` true, `0` and
+/// `F…` false; anything else refused naming the field.
+#[test]
+fn metaimage_booleans_read_as_metaio_reads_them() {
+    for (flag, big) in [("1", true), ("T", true), ("0", false), ("False", false)] {
+        let path = scratch(&format!("msb_{flag}.mha"));
+        let header = format!("BinaryDataByteOrderMSB = {flag}\nElementDataFile = LOCAL\n");
+        let mut file = metaimage_header(&header).into_bytes();
+        file.extend(bytes(&ramp(), big));
+        std::fs::write(&path, file).unwrap();
+        let v = Volume::read(&path, &ReadOptions::default()).unwrap();
+        expect_ramp(&v, [0.5, 0.5, 2.0]);
+    }
+    let path = scratch("msb_maybe.mha");
+    let mut file =
+        metaimage_header("BinaryDataByteOrderMSB = maybe\nElementDataFile = LOCAL\n").into_bytes();
+    file.extend(bytes(&ramp(), false));
+    std::fs::write(&path, file).unwrap();
+    let err = Volume::read(&path, &ReadOptions::default())
+        .map(|_| ())
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("MetaImage BinaryDataByteOrderMSB 'maybe' must be True or False"),
+        "{err}"
+    );
+}

@@ -84,17 +84,44 @@ pub(crate) fn drain_compressed(reader: &mut dyn Read, limit: u64, path: &Path) -
     Ok(())
 }
 
+/// How stored elements become values: their type and byte order, and a
+/// linear scale (NIfTI's `scl_slope`, `scl_inter`) applied to each element
+/// before a vector's magnitude is taken.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Stored {
+    pub dtype: DType,
+    pub big_endian: bool,
+    pub scale: Option<(f32, f32)>,
+}
+
+impl From<(DType, bool)> for Stored {
+    /// Unscaled.
+    fn from((dtype, big_endian): (DType, bool)) -> Stored {
+        Stored {
+            dtype,
+            big_endian,
+            scale: None,
+        }
+    }
+}
+
 /// Decodes `voxels` voxels of `components` from `reader`, keeping the one
 /// component (or the magnitude) `pick` asks for; never holds the other
 /// components' values beyond one chunk.
 pub(crate) fn decode_voxels(
     reader: &mut dyn Read,
-    (dtype, big_endian): (DType, bool),
+    stored: impl Into<Stored>,
     voxels: u64,
     components: Components,
     pick: Component,
     path: &Path,
 ) -> Result<Vec<f32>> {
+    let Stored {
+        dtype,
+        big_endian,
+        scale,
+    } = stored.into();
+    let scaled = |x: f32| scale.map_or(x, |(slope, inter)| x * slope + inter);
     let c = components.count.max(1) as usize;
     if let Component::Index(n) = pick {
         if n as usize >= c {
@@ -119,13 +146,19 @@ pub(crate) fn decode_voxels(
         .ok_or_else(|| Error::volume(path, format!("{voxels} voxels × {c} components overflow")))?;
     if c == 1 {
         decode_chunks(reader, dtype, big_endian, 0..elements, c, path, |v| {
-            out.extend_from_slice(v)
+            out.extend(v.iter().map(|&x| scaled(x)))
         })?;
     } else if !components.planar {
         decode_chunks(reader, dtype, big_endian, 0..elements, c, path, |v| {
-            out.extend(v.chunks_exact(c).map(|vector| match pick {
-                Component::Index(n) => vector[n as usize],
-                Component::Magnitude => vector.iter().map(|x| x * x).sum::<f32>().sqrt(),
+            out.extend(v.chunks_exact(c).map(|vector| {
+                match pick {
+                    Component::Index(n) => scaled(vector[n as usize]),
+                    Component::Magnitude => vector
+                        .iter()
+                        .map(|&x| scaled(x).powi(2))
+                        .sum::<f32>()
+                        .sqrt(),
+                }
             }))
         })?;
     } else {
@@ -141,11 +174,15 @@ pub(crate) fn decode_voxels(
                 let (here, rest) = v.split_at(n);
                 let target = &mut out[start..start + n];
                 match pick {
-                    Component::Index(i) if i as usize == plane => target.copy_from_slice(here),
+                    Component::Index(i) if i as usize == plane => {
+                        for (t, &x) in target.iter_mut().zip(here) {
+                            *t = scaled(x);
+                        }
+                    }
                     Component::Index(_) => {}
                     Component::Magnitude => {
-                        for (t, x) in target.iter_mut().zip(here) {
-                            *t += x * x;
+                        for (t, &x) in target.iter_mut().zip(here) {
+                            *t += scaled(x).powi(2);
                         }
                     }
                 }

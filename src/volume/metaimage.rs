@@ -128,13 +128,18 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
         }
         None => [1.0; 3],
     };
-    let msb = |k: &str| {
-        fields
-            .get(k)
-            .is_some_and(|v| v.eq_ignore_ascii_case("true"))
+    // MetaIO's booleans: true from a first letter T, t or 1; false from F,
+    // f or 0 (or the field's absence).
+    let flag = |k: &str| match fields.get(k).map(|v| v.as_bytes().first()) {
+        None | Some(Some(b'F' | b'f' | b'0')) => Ok(false),
+        Some(Some(b'T' | b't' | b'1')) => Ok(true),
+        Some(_) => Err(Error::volume(
+            path,
+            format!("MetaImage {k} '{}' must be True or False", fields[k]),
+        )),
     };
-    let big_endian = msb("BinaryDataByteOrderMSB") || msb("ElementByteOrderMSB");
-    let compressed = msb("CompressedData");
+    let big_endian = flag("BinaryDataByteOrderMSB")? || flag("ElementByteOrderMSB")?;
+    let compressed = flag("CompressedData")?;
     let data_file = get("ElementDataFile")?.clone();
     let need = count * channels as u64 * dtype.bytes() as u64;
     let io = |p: &Path, e: std::io::Error| Error::volume(p, crate::output::io_message(&e));

@@ -168,11 +168,8 @@ fn datatype(code: i16) -> Option<(DType, u32)> {
 /// the qform's quaternion (with qfac = pixdim[0] flipping k); None for
 /// method 1 (no orientation).
 pub(super) fn directions(h: &Header) -> Option<[[f64; 3]; 3]> {
-    if h.sform_code > 0 {
-        let columns: [[f64; 3]; 3] = std::array::from_fn(|c| std::array::from_fn(|r| h.srow[r][c]));
-        if columns.iter().all(|d| d.iter().any(|x| *x != 0.0)) {
-            return Some(columns);
-        }
+    if let Some(columns) = h.sform() {
+        return Some(columns);
     }
     if h.qform_code > 0 {
         let [b, c, d] = h.quatern;
@@ -294,22 +291,37 @@ impl Header {
         Ok(spacing)
     }
 
-    /// The origin in RAS: the sform's translation when it is set, else the
-    /// qform's offset.
+    /// The sform's direction columns, where it is set (its code > 0) and
+    /// usable (no column zero).
+    fn sform(&self) -> Option<[[f64; 3]; 3]> {
+        let columns: [[f64; 3]; 3] =
+            std::array::from_fn(|c| std::array::from_fn(|r| self.srow[r][c]));
+        let usable = columns.iter().all(|d| d.iter().any(|x| *x != 0.0));
+        (self.sform_code > 0 && usable).then_some(columns)
+    }
+
+    /// The origin in RAS, from the form the directions come from: the
+    /// sform's translation, else the qform's offset, else (method 1, no
+    /// form) 0.
     pub fn origin_ras(&self) -> [f64; 3] {
-        if self.sform_code > 0 {
-            [self.srow[0][3], self.srow[1][3], self.srow[2][3]]
-        } else {
-            self.qoffset
+        match (self.sform(), self.qform_code > 0) {
+            (Some(_), _) => [self.srow[0][3], self.srow[1][3], self.srow[2][3]],
+            (None, true) => self.qoffset,
+            (None, false) => [0.0; 3],
         }
     }
 
-    /// `scl_slope` and `scl_inter` when they change the values: a slope of
-    /// 0 means no scaling (the standard's rule), as do 1 and 0.
+    /// `scl_slope` and `scl_inter` when they change the values, applied to
+    /// each stored value (a vector's components before its magnitude): a
+    /// slope of 0 or not finite means no scaling, as do 1 and 0 (nifti1.h);
+    /// an intercept that is not finite is 0 beside a valid slope (as
+    /// niftilib reads it); colour (RGB24, RGBA32) is never scaled.
     pub fn scale(&self) -> Option<(f32, f32)> {
         let (slope, inter) = (self.scl_slope as f32, self.scl_inter as f32);
-        let finite = slope.is_finite() && inter.is_finite();
-        (slope != 0.0 && finite && (slope != 1.0 || inter != 0.0)).then_some((slope, inter))
+        let colour = matches!(self.datatype, 128 | 2304);
+        let inter = if inter.is_finite() { inter } else { 0.0 };
+        let changes = slope != 1.0 || inter != 0.0;
+        (slope != 0.0 && slope.is_finite() && !colour && changes).then_some((slope, inter))
     }
 }
 

@@ -14,7 +14,7 @@ use super::limit::admit;
 mod header;
 
 use self::header::{directions, parse_header, Header, Shape};
-use super::decode::{check_compressed_fits, decode_voxels, drain_compressed, GzStream};
+use super::decode::{check_compressed_fits, decode_voxels, drain_compressed, GzStream, Stored};
 use super::load::{detached, finish, leaves, Data, Decoded, Opened, ReadOptions};
 use super::orientation::Placement;
 use super::stored::InPlace;
@@ -90,19 +90,14 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Opened> {
     }
     let mut data = voxel_stream(&h, (head, reader), vox_offset, &data_path)?;
     let pick = options.component;
-    let mut values = decode_voxels(
-        &mut data,
-        (dtype, h.big_endian),
-        count,
-        components,
-        pick,
-        &data_path,
-    )?;
+    let stored = Stored {
+        dtype,
+        big_endian: h.big_endian,
+        scale,
+    };
+    let values = decode_voxels(&mut data, stored, count, components, pick, &data_path)?;
     if compressed {
         drain_compressed(&mut data, 0, &data_path)?;
-    }
-    if let Some((slope, inter)) = scale {
-        values.iter_mut().for_each(|v| *v = *v * slope + inter);
     }
     finish(path, decoded(Data::Values(values)), options)
 }
