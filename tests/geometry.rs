@@ -244,6 +244,12 @@ fn an_oblique_qform_equals_its_sform() {
     let (oq, os) = (q.orientation.unwrap(), s.orientation.unwrap());
     assert_eq!(oq.code(), os.code());
     assert!(oq.tilt_degrees > 5.0, "{}", oq.tilt_degrees);
+    let said = |v: &Volume| {
+        v.warnings
+            .iter()
+            .any(|w| w.contains("° from its nearest axes, and is shown snapped"))
+    };
+    assert!(said(&q) && said(&s), "{:?}", q.warnings);
     assert!(
         (oq.tilt_degrees - os.tilt_degrees).abs() < 1e-3,
         "{} {}",

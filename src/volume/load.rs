@@ -175,6 +175,11 @@ pub(crate) fn finish(path: &Path, decoded: Decoded, options: &ReadOptions) -> Re
         })
         .transpose()
         .map_err(in_path)?;
+    let warnings: Vec<String> = orientation
+        .as_ref()
+        .and_then(|o| snapped(path, o))
+        .into_iter()
+        .collect();
     let mut data = match data {
         Data::Values(values) => values,
         Data::InPlace(at) => {
@@ -185,7 +190,7 @@ pub(crate) fn finish(path: &Path, decoded: Decoded, options: &ReadOptions) -> Re
                 orientation,
                 nan: options.nan,
                 files,
-                warnings: Vec::new(),
+                warnings,
             }))
         }
     };
@@ -194,7 +199,24 @@ pub(crate) fn finish(path: &Path, decoded: Decoded, options: &ReadOptions) -> Re
     volume.components = components;
     volume.non_finite = non_finite;
     volume.files = files;
+    volume.warnings = warnings;
     Ok(Opened::Memory(volume))
+}
+
+/// Grids more than this far from their nearest axes are said to be
+/// snapped (scanner round-off stays far below it).
+const SNAP_WARNING_DEGREES: f64 = 0.1;
+
+/// The warning that an oblique grid is shown snapped to its nearest axes,
+/// not resampled (README: Orientation), where it is oblique.
+fn snapped(path: &Path, o: &Orientation) -> Option<String> {
+    (o.tilt_degrees > SNAP_WARNING_DEGREES).then(|| {
+        format!(
+            "{}: the grid is oblique, {:.2}° from its nearest axes, and is shown snapped to them (not resampled)",
+            path.display(),
+            o.tilt_degrees
+        )
+    })
 }
 
 /// Whether a reader leaves the voxels in their file ([`Data::InPlace`]):

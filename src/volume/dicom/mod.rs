@@ -85,6 +85,7 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
         files: series.iter().map(|h| h.file.clone()).collect(),
     };
     let mut volume = finish_values(path, decoded, options)?;
+    warnings.append(&mut volume.warnings);
     volume.warnings = warnings;
     Ok(volume)
 }
