@@ -191,3 +191,17 @@ fn element_headers_are_bounded() {
     let fewer = empty.repeat(MAX_ELEMENTS as usize - 3);
     assert!(walk(&file(EXPLICIT_VR, &fewer)).is_ok());
 }
+
+/// In implicit VR dicom-rs reads Pixel Data and overlays (60xx,3000) as
+/// OW and every other tag by the dictionary: an overlay's description (LO)
+/// of 3 bytes is walked, its data of 3 bytes refused.
+#[test]
+fn implicit_vrs_are_the_parsers() {
+    let lo = implicit((0x6000, 0x0022), b"abc", None);
+    let data = [lo, implicit(PIXEL_DATA, &look_alike(), None)].concat();
+    let bytes = file(IMPLICIT_VR, &data);
+    assert_eq!(walk(&bytes), found(&bytes, IMPLICIT_VR, 8, 0));
+    let overlay = implicit((0x6000, 0x3000), &[0; 3], None);
+    let said = "element (6000,3000) of VR OW holds 3 bytes, not a whole number of 2-byte values";
+    assert_eq!(walk(&file(IMPLICIT_VR, &overlay)).unwrap_err(), said);
+}
