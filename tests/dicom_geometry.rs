@@ -28,6 +28,14 @@ fn series(test: &str, positions: &[(f64, f64, f64)]) -> std::path::PathBuf {
     common::dicom::folder("dicom-geometry", test, &slices)
 }
 
+/// `slice` as one file of `frames` frames (its pixels repeated, Number of
+/// Frames set) in a folder named `test`: the file's path.
+fn multi_frame(test: &str, slice: Dicom, frames: usize) -> std::path::PathBuf {
+    let mut file = slice.set(tags::NUMBER_OF_FRAMES, VR::IS, &frames.to_string());
+    file.pixels = file.pixels.repeat(frames);
+    common::dicom::folder("dicom-geometry", test, &[("m.dcm", file)]).join("m.dcm")
+}
+
 /// 20 gaps of 1.0 mm then 20 of 1.19: each gap within a fifth of the mean
 /// (1.095), but the slices drift from where even spacing puts them (the
 /// middle one by 1.9 mm, 1.7 gaps): refused naming the first more than a
@@ -81,13 +89,11 @@ fn a_tilted_stack_is_refused() {
 /// volume, and is refused.
 #[test]
 fn frames_placed_by_the_header_are_said_or_refused() {
-    let mut three = Dicom::slice(0.0, "1.2.3")
-        .set(tags::NUMBER_OF_FRAMES, VR::IS, "3")
+    let three = Dicom::slice(0.0, "1.2.3")
         .set(tags::SPACING_BETWEEN_SLICES, VR::DS, "-2")
         .set(tags::SLICE_THICKNESS, VR::DS, "3");
-    three.pixels = three.pixels.repeat(3);
-    let dir = common::dicom::folder("dicom-geometry", "stacked", &[("m.dcm", three)]);
-    let v = voxray::volume::Volume::read(&dir.join("m.dcm"), &ReadOptions::default()).unwrap();
+    let path = multi_frame("stacked", three, 3);
+    let v = voxray::volume::Volume::read(&path, &ReadOptions::default()).unwrap();
     assert_eq!((v.dims[2], v.spacing[2]), (3, 3.0));
     let said = "gives its 3 frames no positions of their own: stacked 3 mm apart";
     assert!(
@@ -95,8 +101,7 @@ fn frames_placed_by_the_header_are_said_or_refused() {
         "{:?}",
         v.warnings
     );
-    let mut shared = Dicom::slice(0.0, "1.2.3")
-        .set(tags::NUMBER_OF_FRAMES, VR::IS, "2")
+    let shared = Dicom::slice(0.0, "1.2.3")
         .remove(tags::IMAGE_POSITION_PATIENT)
         .group(
             (
@@ -105,9 +110,8 @@ fn frames_placed_by_the_header_are_said_or_refused() {
             ),
             &[(tags::IMAGE_POSITION_PATIENT, VR::DS, "1\\2\\3")],
         );
-    shared.pixels = shared.pixels.repeat(2);
-    let dir = common::dicom::folder("dicom-geometry", "shared", &[("m.dcm", shared)]);
-    let err = common::dicom::refused(&dir.join("m.dcm"), &ReadOptions::default());
+    let path = multi_frame("shared", shared, 2);
+    let err = common::dicom::refused(&path, &ReadOptions::default());
     assert!(
         err.contains("DICOM gives all 2 frames one Image Position Patient"),
         "{err}"
@@ -140,12 +144,9 @@ fn frames_of_other_orientations_or_spacings_are_refused() {
         ),
     ];
     for (name, frames, said) in cases {
-        let mut two = Dicom::slice(0.0, "1.2.3")
-            .set(tags::NUMBER_OF_FRAMES, VR::IS, "2")
-            .per_frame(&frames);
-        two.pixels = two.pixels.repeat(2);
-        let dir = common::dicom::folder("dicom-geometry", name, &[("m.dcm", two)]);
-        let err = common::dicom::refused(&dir.join("m.dcm"), &ReadOptions::default());
+        let two = Dicom::slice(0.0, "1.2.3").per_frame(&frames);
+        let path = multi_frame(name, two, 2);
+        let err = common::dicom::refused(&path, &ReadOptions::default());
         assert!(err.contains(said), "{name}: {err}");
     }
 }
@@ -156,16 +157,14 @@ fn frames_of_other_orientations_or_spacings_are_refused() {
 #[test]
 fn an_rt_dose_is_placed_by_its_offsets_and_scaled_to_gray() {
     for (name, offsets) in [("relative", "0\\2.5\\5"), ("absolute", "7\\9.5\\12")] {
-        let mut dose = Dicom::slice(0.0, "1.2.3")
-            .set(tags::NUMBER_OF_FRAMES, VR::IS, "3")
+        let dose = Dicom::slice(0.0, "1.2.3")
             .set(tags::IMAGE_POSITION_PATIENT, VR::DS, "5\\6\\7")
             .set(tags::GRID_FRAME_OFFSET_VECTOR, VR::DS, offsets)
             .set(tags::DOSE_GRID_SCALING, VR::DS, "0.001")
             .set(tags::SLICE_THICKNESS, VR::DS, "1");
         let frame = dose.pixels.clone();
-        dose.pixels = frame.repeat(3);
-        let dir = common::dicom::folder("dicom-geometry", name, &[("d.dcm", dose)]);
-        let v = voxray::volume::Volume::read(&dir.join("d.dcm"), &ReadOptions::default()).unwrap();
+        let path = multi_frame(name, dose, 3);
+        let v = voxray::volume::Volume::read(&path, &ReadOptions::default()).unwrap();
         assert_eq!(
             (v.dims[2], v.spacing[2], v.origin),
             (3, 2.5, [5.0, 6.0, 7.0]),
@@ -178,12 +177,8 @@ fn an_rt_dose_is_placed_by_its_offsets_and_scaled_to_gray() {
         );
         assert!(v.warnings.is_empty(), "{name}: {:?}", v.warnings);
     }
-    let mut bad = Dicom::slice(0.0, "1.2.3")
-        .set(tags::NUMBER_OF_FRAMES, VR::IS, "2")
-        .set(tags::GRID_FRAME_OFFSET_VECTOR, VR::DS, "0\\2.5\\5");
-    bad.pixels = bad.pixels.repeat(2);
-    let dir = common::dicom::folder("dicom-geometry", "offsets", &[("d.dcm", bad)]);
-    let err = common::dicom::refused(&dir.join("d.dcm"), &ReadOptions::default());
+    let bad = Dicom::slice(0.0, "1.2.3").set(tags::GRID_FRAME_OFFSET_VECTOR, VR::DS, "0\\2.5\\5");
+    let err = common::dicom::refused(&multi_frame("offsets", bad, 2), &ReadOptions::default());
     assert!(
         err.contains("DICOM Grid Frame Offset Vector '0\\2.5\\5' must be 2 finite numbers"),
         "{err}"

@@ -12,6 +12,14 @@ use flate2::write::GzEncoder;
 use flate2::Compression;
 use voxray::volume::{DType, ReadOptions, Volume};
 
+/// Why `path` is refused to read with the default options.
+fn refusal(path: &Path) -> String {
+    match Volume::read(path, &ReadOptions::default()) {
+        Ok(v) => panic!("{}: read {:?}", path.display(), v.dims),
+        Err(e) => e.to_string(),
+    }
+}
+
 fn scratch(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("voxray-readers-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -162,9 +170,7 @@ fn metaimage_local_detached_compressed_and_big_endian() {
     // Errors name the problem.
     let path = scratch("bad.mha");
     std::fs::write(&path, "NDims = 2\nElementDataFile = LOCAL\n").unwrap();
-    let err = Volume::read(&path, &ReadOptions::default())
-        .unwrap_err()
-        .to_string();
+    let err = refusal(&path);
     assert!(
         err.contains("NDims = 2") && err.contains("bad.mha"),
         "{err}"
@@ -173,9 +179,7 @@ fn metaimage_local_detached_compressed_and_big_endian() {
     let mut file = metaimage_header("ElementDataFile = LOCAL\n").into_bytes();
     file.extend([0u8; 10]);
     std::fs::write(&path, file).unwrap();
-    let err = Volume::read(&path, &ReadOptions::default())
-        .unwrap_err()
-        .to_string();
+    let err = refusal(&path);
     assert!(err.contains("data ends early"), "{err}");
 }
 
@@ -237,9 +241,7 @@ fn a_raw_file_without_layout_names_the_options() {
     std::fs::create_dir_all(&dir).unwrap();
     let path = dir.join("bare.raw");
     std::fs::write(&path, [0u8; 8]).unwrap();
-    let err = Volume::read(&path, &ReadOptions::default())
-        .unwrap_err()
-        .to_string();
+    let err = refusal(&path);
     assert!(err.contains("--dims X,Y,Z and --dtype"), "{err}");
 }
 
@@ -248,9 +250,7 @@ fn a_raw_file_without_layout_names_the_options() {
 #[test]
 fn a_missing_file_is_named_as_missing() {
     let path = std::env::temp_dir().join("voxray-formats-no-such-dir/scan.nrrd");
-    let err = Volume::read(&path, &ReadOptions::default())
-        .unwrap_err()
-        .to_string();
+    let err = refusal(&path);
     assert!(err.ends_with("no such file"), "{err}");
     assert!(!err.contains("os error"), "{err}");
 }
@@ -350,10 +350,7 @@ fn metaimage_booleans_read_as_metaio_reads_them() {
         metaimage_header("BinaryDataByteOrderMSB = maybe\nElementDataFile = LOCAL\n").into_bytes();
     file.extend(bytes(&ramp(), false));
     std::fs::write(&path, file).unwrap();
-    let err = Volume::read(&path, &ReadOptions::default())
-        .map(|_| ())
-        .unwrap_err()
-        .to_string();
+    let err = refusal(&path);
     assert!(
         err.contains("MetaImage BinaryDataByteOrderMSB 'maybe' must be True or False"),
         "{err}"

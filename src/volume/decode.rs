@@ -146,7 +146,11 @@ pub(crate) fn decode_voxels(
         .ok_or_else(|| Error::volume(path, format!("{voxels} voxels × {c} components overflow")))?;
     if c == 1 {
         decode_chunks(reader, dtype, big_endian, 0..elements, c, path, |v| {
-            out.extend(v.iter().map(|&x| scaled(x)))
+            match scale {
+                // The common case stays a copy: no per-value closure.
+                None => out.extend_from_slice(v),
+                Some(_) => out.extend(v.iter().map(|&x| scaled(x))),
+            }
         })?;
     } else if !components.planar {
         decode_chunks(reader, dtype, big_endian, 0..elements, c, path, |v| {

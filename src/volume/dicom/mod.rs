@@ -56,8 +56,10 @@ pub(crate) fn read(path: &Path, options: &ReadOptions) -> Result<Volume> {
         ));
         (DVec3::X, DVec3::Y)
     });
-    let stacked = |h: &&&Header| matches!(h.positions, header::Positions::Stacked { .. });
-    if let Some(h) = series.iter().find(stacked) {
+    let stacked = series
+        .iter()
+        .find(|h| matches!(h.positions, header::Positions::Stacked { .. }));
+    if let Some(h) = stacked {
         warnings.push(format!(
             "{}: DICOM gives its {} frames no positions of their own: stacked {} mm apart (Spacing Between Slices or Slice Thickness; 1 when neither) from the file's position",
             h.file.display(),

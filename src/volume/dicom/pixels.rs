@@ -22,6 +22,10 @@ pub(super) fn pixels(series: &[&Header], slices: &[Slice], voxels: u64) -> Resul
         let need = h.frame_bytes() * h.positions.len() as u64;
         let pixels = pixel_bytes(h, need)?;
         let mut values = Vec::with_capacity(frame);
+        // Bits Stored below the cell: (bits, signed), applied with the rescale.
+        let cell = h.dtype.bytes() as u32 * 8;
+        let signed = matches!(h.dtype, DType::I8 | DType::I16);
+        let masked = (h.bits_stored < cell).then_some((h.bits_stored, signed));
         for (slot, s) in slices
             .iter()
             .enumerate()
@@ -34,17 +38,11 @@ pub(super) fn pixels(series: &[&Header], slices: &[Slice], voxels: u64) -> Resul
                 false,
                 &mut values,
             );
-            let cell = h.dtype.bytes() as u32 * 8;
-            if h.bits_stored < cell {
-                let signed = matches!(h.dtype, DType::I8 | DType::I16);
-                for v in values.iter_mut() {
-                    *v = stored_value(*v, h.bits_stored, signed);
-                }
-            }
             let (slope, intercept) = h.rescale;
             let target = &mut data[slot * frame..(slot + 1) * frame];
-            for (t, v) in target.iter_mut().zip(&values) {
-                *t = (*v as f64 * slope + intercept) as f32;
+            for (t, &v) in target.iter_mut().zip(&values) {
+                let v = masked.map_or(v, |(bits, signed)| stored_value(v, bits, signed));
+                *t = (v as f64 * slope + intercept) as f32;
             }
         }
     }

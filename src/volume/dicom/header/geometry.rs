@@ -169,7 +169,7 @@ pub(super) fn positions(
         let why = format!("DICOM gives all {frames} frames one Image Position Patient (Shared Functional Groups): frames at one place are not a volume (a time series?)");
         return Err(Error::volume(f.path, why));
     }
-    let normal = orientation.map_or(DVec3::Z, |(r, c)| r.cross(c).normalize_or(DVec3::Z));
+    let normal = orientation.map_or(DVec3::Z, normal);
     let first = own.unwrap_or(DVec3::ZERO);
     if let Some(e) = find(f.obj, tags::GRID_FRAME_OFFSET_VECTOR) {
         // RT Dose: each frame's offset along the normal, from the first
@@ -221,4 +221,9 @@ impl Positions {
             Positions::Stacked { first, step, .. } => Some(*first + *step * k as f64),
         }
     }
+}
+
+/// The slice normal of a row and a column direction (row × column).
+pub(super) fn normal((row, column): (DVec3, DVec3)) -> DVec3 {
+    row.cross(column).normalize_or(DVec3::Z)
 }

@@ -65,8 +65,7 @@ impl Header {
 
     /// The slice normal (row × column), axial when the file gives no orientation.
     pub fn normal(&self) -> DVec3 {
-        self.orientation
-            .map_or(DVec3::Z, |(r, c)| r.cross(c).normalize_or(DVec3::Z))
+        self.orientation.map_or(DVec3::Z, geometry::normal)
     }
 }
 
