@@ -221,6 +221,7 @@ fn write_bindings(m: &mut String, i: &Interface) {
             Kind::CombinedImageSampler => "crate::vk::Sampled<'a>",
             Kind::StorageImage => "&'a crate::vk::Image",
             Kind::UniformBuffer | Kind::StorageBuffer => "&'a crate::vk::Buffer",
+            Kind::UniformTexelBuffer => "&'a crate::vk::TexelBuffer",
         };
         let _ = writeln!(m, "        /// binding {}: `{}`", s.binding, s.glsl);
         let _ = writeln!(m, "        pub {}: {rust},", s.field);
@@ -241,6 +242,7 @@ fn write_bindings(m: &mut String, i: &Interface) {
             Kind::StorageImage => "Storage",
             Kind::UniformBuffer => "Uniform",
             Kind::StorageBuffer => "StorageBuffer",
+            Kind::UniformTexelBuffer => "TexelBuffer",
         };
         let _ = writeln!(
             m,

@@ -98,6 +98,15 @@ impl<'m> Reflection<'m> {
         self.names.get(&target).cloned().unwrap_or_default()
     }
 
+    /// A sampled image's descriptor kind: a texel buffer for `samplerBuffer`.
+    fn sampled_kind(&self, sampled: &Instruction) -> Result<Kind, String> {
+        let image = self.def(id(sampled.operands.first()))?;
+        Ok(match image.operands.get(1) {
+            Some(Operand::Dim(rspirv::spirv::Dim::DimBuffer)) => Kind::UniformTexelBuffer,
+            _ => Kind::CombinedImageSampler,
+        })
+    }
+
     /// An image binding's dimensionality, whether it is arrayed and, for a
     /// storage image, its `vk::Format`; (0, false, None) for buffers.
     fn image_facts(
@@ -214,6 +223,8 @@ pub enum Kind {
     StorageImage,
     UniformBuffer,
     StorageBuffer,
+    /// A `samplerBuffer`.
+    UniformTexelBuffer,
 }
 
 impl Kind {
@@ -224,6 +235,7 @@ impl Kind {
             Kind::StorageImage => "STORAGE_IMAGE",
             Kind::UniformBuffer => "UNIFORM_BUFFER",
             Kind::StorageBuffer => "STORAGE_BUFFER",
+            Kind::UniformTexelBuffer => "UNIFORM_TEXEL_BUFFER",
         }
     }
 }
@@ -370,7 +382,7 @@ fn reflect_variable(
             out.push = Some(r.block_fields(pointee)?);
             return Ok(());
         }
-        (StorageClass::UniformConstant, Op::TypeSampledImage) => Kind::CombinedImageSampler,
+        (StorageClass::UniformConstant, Op::TypeSampledImage) => r.sampled_kind(pointee_def)?,
         (StorageClass::UniformConstant, Op::TypeImage) => Kind::StorageImage,
         (StorageClass::Uniform, _) if buffer_block => Kind::StorageBuffer,
         (StorageClass::Uniform, _) => Kind::UniformBuffer,

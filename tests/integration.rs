@@ -229,6 +229,8 @@ fn exact_images_depend_on_neither_step_nor_skipping() {
         }
         let (skipped, stats) = renderer.render(&scene, camera, SIZE.0, SIZE.1).unwrap();
         assert!(stats.bricks_skipped > 0, "{mode:?}: nothing skipped");
+        // The corners come from the texel buffer: the texels once more, 4 bytes each.
+        assert_eq!(stats.memory.voxel_buffer, 4 * 64 * 64 * 64, "{mode:?}");
         scene.step = 0.125;
         let (fine_step, _) = renderer.render(&scene, camera, SIZE.0, SIZE.1).unwrap();
         assert_eq!(
@@ -331,12 +333,12 @@ fn exact_integration_refuses_what_has_samples() {
     assert!(!out.exists());
 }
 
-/// A texture larger than one storage binding can address (lavapipe's
-/// maxStorageBufferRange is 128 MiB: 330×330×310 R32F is 135 MB) is read
-/// through the texture instead of the voxel buffer, and is exact the same.
+/// A texture with more texels than one texel-buffer view spans (lavapipe's
+/// maxTexelBufferElements is 2²⁷ = 134,217,728: 520×520×497 is 134.4 M) is
+/// read through the texture instead of the voxel buffer, and is exact the same.
 #[test]
 fn a_texture_too_large_for_a_buffer_is_read_as_a_texture() {
-    let dims = [330u32, 330, 310];
+    let dims = [520u32, 520, 497];
     let data = (0..dims[2])
         .flat_map(|z| {
             (0..dims[1]).flat_map(move |y| {
@@ -346,10 +348,10 @@ fn a_texture_too_large_for_a_buffer_is_read_as_a_texture() {
         .collect();
     let v = Volume::new(dims, [1.0; 3], DType::F32, data).unwrap();
     let (gpu, log) = common::gpu();
-    let bytes = 4 * dims.iter().map(|&d| d as u64).product::<u64>();
-    if bytes <= gpu.limits().max_storage_buffer_range {
-        // A GPU binds it whole (the tests pin lavapipe, which does not).
-        eprintln!("skipping: this device's storage bindings address {bytes} bytes");
+    let texels = dims.iter().map(|&d| d as u64).product::<u64>();
+    if texels <= gpu.limits().max_texel_buffer_elements {
+        // A GPU may view it whole (the tests pin lavapipe, which does not).
+        eprintln!("skipping: this device's texel buffers span {texels} texels");
         return;
     }
     let camera = &cameras()[2];

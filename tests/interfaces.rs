@@ -146,6 +146,12 @@ fn bindings(src: &str) -> Vec<Declared> {
                 .filter(|w| !w.is_empty() && !["readonly", "writeonly"].contains(w))
                 .collect();
             let (kind, name, dims, format) = match words.as_slice() {
+                ["uniform", "samplerBuffer", name, ..] => (
+                    DescriptorType::UNIFORM_TEXEL_BUFFER,
+                    *name,
+                    (0, false),
+                    None,
+                ),
                 ["uniform", ty, name, ..] if ty.starts_with("sampler") => (
                     DescriptorType::COMBINED_IMAGE_SAMPLER,
                     *name,

@@ -8,7 +8,7 @@
 // the sampler clamps (the half-voxel border is constant across). Bricks sit
 // on the same planes: brick b holds cells b·E … (b + 1)·E − 1, whose corners
 // are the voxels its min/max covers, so skipping a brick skips whole cells.
-// Corner values come from the texels as words (or texelFetch) and are mixed
+// Corner values come from the texel buffer (or the texture) and are mixed
 // in f32 here: exact on hardware whose trilinear filter has 8-bit weights too.
 
 ivec3 g_dims;       // voxels per axis
@@ -21,15 +21,10 @@ ivec3 g_brick = ivec3(-1); // the brick last looked up (SKIP)
 
 float voxel(ivec3 c) {
     ivec3 v = clamp(c, ivec3(0), g_dims - 1);
-    if (VOXEL_WORDS == 0u) {
+    if (!VOXEL_BUFFER) {
         return texelFetch(u_value, v, 0).r;
     }
-    uvec3 u = uvec3(v);
-    uint i = (u.z * uint(g_dims.y) + u.y) * uint(g_dims.x) + u.x;
-    if (VOXEL_WORDS == 32u) {
-        return uintBitsToFloat(voxel_words[i]);
-    }
-    return float((voxel_words[i >> 1u] >> ((i & 1u) * 16u)) & 0xffffu) / 65535.0;
+    return texelFetch(u_voxels, (v.z * g_dims.y + v.y) * g_dims.x + v.x).r;
 }
 
 // s of the first cell face ahead of the walk, per axis.

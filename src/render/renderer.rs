@@ -20,7 +20,7 @@ use super::passes::march::{self, MarchParams, MarchPass, Targets};
 use super::passes::shaders;
 use super::passes::shadow::{self, ShadowPass};
 use super::passes::upload::{self, TableImage, ValueTexture};
-use super::passes::voxels::{self, VoxelBuffer};
+use super::passes::voxels::VoxelBuffer;
 use super::passes::Tables;
 use super::scene::Scene;
 use super::stats::{FrameStats, Measured, MemoryUse, OneOffs};
@@ -29,7 +29,7 @@ use super::transfer::LUT_SIZE;
 use crate::error::{Error, Result};
 use crate::vk::{
     AccessFlags, Buffer, BufferUsageFlags, DescriptorPool, Device, Format, Image, ImageDesc,
-    ImageUsageFlags, PipelineStageFlags, QueryPool, Recorder, Sampler,
+    ImageUsageFlags, PipelineStageFlags, QueryPool, Recorder, Sampler, TexelBuffer,
 };
 use crate::volume::Volume;
 
@@ -72,6 +72,8 @@ pub struct Renderer {
     sampler: Sampler,
     /// A 1 × 1 layer bound where no scene reads a 2D table (`u_table`).
     table_stand_in: Image,
+    /// One texel bound where no scene reads the texel buffer (`u_voxels`).
+    texel_stand_in: TexelBuffer,
     /// The piece of a volume rendered in pieces that the textures hold
     /// (render::bricked); None: the whole volume.
     piece: Option<Piece>,
@@ -105,6 +107,13 @@ impl Renderer {
         Ok(Renderer {
             sampler: Sampler::new(&device, true)?,
             table_stand_in: table_stand_in(&device)?,
+            texel_stand_in: TexelBuffer::device_local(
+                &device,
+                (Format::R32_SFLOAT, 4),
+                1,
+                BufferUsageFlags::empty(),
+                "texel buffer stand-in",
+            )?,
             device,
             value,
             gradient: GradientPass::default(),
@@ -270,11 +279,7 @@ impl Renderer {
         let built_voxels =
             scene.integration.closed_form() && self.voxels.ensure(&device, &self.value)?;
         let buffered = self.scene_voxels(scene).is_some();
-        let spec = march::specialization(
-            scene,
-            voxels::word_bits(self.value.format, buffered),
-            self.piece.is_some(),
-        );
+        let spec = march::specialization(scene, buffered, self.piece.is_some());
         self.march.ensure(&device, spec)?;
 
         let heap = device.limits.device_local_heap_bytes;
@@ -384,7 +389,7 @@ impl Renderer {
             transfer_function: self.frame.table.image.allocated_bytes,
             classification: self.classify.bytes(),
             shadow_volume: self.shadow.bytes(),
-            voxel_buffer: self.scene_voxels(scene).map_or(0, |b| b.size()),
+            voxel_buffer: self.scene_voxels(scene).map_or(0, |t| t.buffer.size()),
             output_image: targets.map_or(0, |t| t.output.allocated_bytes),
             readback_buffer: targets.map_or(0, |t| t.readback.size()),
         }

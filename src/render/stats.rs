@@ -18,7 +18,7 @@ pub struct MemoryUse {
     pub classification: u64,
     /// The light's transmittance per voxel (0 without `--shadows volume`).
     pub shadow_volume: u64,
-    /// The texels as a storage buffer, for `--integration exact` or `voxels` (0 otherwise).
+    /// The texels as a texel buffer, for `--integration exact` or `voxels` (0 otherwise).
     pub voxel_buffer: u64,
     pub output_image: u64,
     pub readback_buffer: u64,

@@ -119,6 +119,57 @@ impl Buffer {
     }
 }
 
+/// A device-local buffer read by shaders as a `samplerBuffer` of one
+/// format (a uniform texel buffer): on lavapipe its `texelFetch` is a
+/// vector gather where a storage-buffer load at per-lane addresses is a
+/// loop over the lanes.
+pub struct TexelBuffer {
+    pub(crate) view: vk::BufferView,
+    pub format: vk::Format,
+    /// Texels the view spans.
+    pub texels: u64,
+    // Declared after `view`: destroyed after it (Drop runs first).
+    pub buffer: Buffer,
+}
+
+impl TexelBuffer {
+    /// `texels` texels of `format` (`texel_bytes` each), written by device
+    /// commands (`extra_usage`, e.g. TRANSFER_DST). The caller checks the
+    /// format's buffer features and maxTexelBufferElements.
+    pub fn device_local(
+        device: &Arc<Device>,
+        (format, texel_bytes): (vk::Format, u64),
+        texels: u64,
+        extra_usage: vk::BufferUsageFlags,
+        what: &str,
+    ) -> Result<TexelBuffer> {
+        let usage = vk::BufferUsageFlags::UNIFORM_TEXEL_BUFFER | extra_usage;
+        let buffer = Buffer::device_local(device, texels.max(1) * texel_bytes, usage, what)?;
+        let info = vk::BufferViewCreateInfo::default()
+            .buffer(buffer.raw)
+            .format(format)
+            .offset(0)
+            .range(vk::WHOLE_SIZE);
+        // SAFETY: a live buffer created with UNIFORM_TEXEL_BUFFER usage.
+        let view = unsafe { device.raw.create_buffer_view(&info, None) }
+            .map_err(Error::vk("vkCreateBufferView"))?;
+        Ok(TexelBuffer {
+            view,
+            format,
+            texels,
+            buffer,
+        })
+    }
+}
+
+impl Drop for TexelBuffer {
+    fn drop(&mut self) {
+        // SAFETY: submissions using the view were waited for by its users;
+        // the buffer it views is destroyed after it (field order).
+        unsafe { self.buffer.device.raw.destroy_buffer_view(self.view, None) };
+    }
+}
+
 impl Drop for Buffer {
     fn drop(&mut self) {
         // SAFETY: submissions using the buffer were waited for by its users.

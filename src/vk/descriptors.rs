@@ -14,11 +14,12 @@ use super::shader::{Binding, BindingList, Shader};
 use crate::error::{Error, Result};
 
 /// The descriptor kinds voxray's shaders use.
-const KINDS: [vk::DescriptorType; 4] = [
+const KINDS: [vk::DescriptorType; 5] = [
     vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
     vk::DescriptorType::STORAGE_IMAGE,
     vk::DescriptorType::UNIFORM_BUFFER,
     vk::DescriptorType::STORAGE_BUFFER,
+    vk::DescriptorType::UNIFORM_TEXEL_BUFFER,
 ];
 
 /// A pool of `sets` sets with up to `per_kind` descriptors of each kind.
@@ -190,6 +191,13 @@ fn write(device: &Device, set: vk::DescriptorSet, bindings: &[Binding]) {
             _ => [vk::DescriptorBufferInfo::default()],
         })
         .collect();
+    let texel_views: Vec<[vk::BufferView; 1]> = bindings
+        .iter()
+        .map(|b| match b {
+            Binding::TexelBuffer(t) => [t.view],
+            _ => [vk::BufferView::null()],
+        })
+        .collect();
     let writes: Vec<_> = (0u32..)
         .zip(bindings)
         .map(|(i, b)| {
@@ -204,6 +212,7 @@ fn write(device: &Device, set: vk::DescriptorSet, bindings: &[Binding]) {
                 Binding::Uniform(_) | Binding::StorageBuffer(_) => {
                     write.buffer_info(&buffer_infos[i as usize])
                 }
+                Binding::TexelBuffer(_) => write.texel_buffer_view(&texel_views[i as usize]),
             }
         })
         .collect();

@@ -49,6 +49,8 @@ pub struct Limits {
     pub max_allocation_bytes: u64,
     /// maxStorageBufferRange: the most bytes one storage-buffer binding addresses.
     pub max_storage_buffer_range: u64,
+    /// maxTexelBufferElements: the most texels one texel-buffer view spans.
+    pub max_texel_buffer_elements: u64,
     pub device_local_heap_bytes: u64,
     pub max_push_constants_bytes: u32,
     pub timestamp_period_ns: u32,
@@ -202,6 +204,7 @@ impl Device {
             max_image_dimension_3d: l.max_image_dimension3_d,
             max_allocation_bytes,
             max_storage_buffer_range: l.max_storage_buffer_range as u64,
+            max_texel_buffer_elements: l.max_texel_buffer_elements as u64,
             device_local_heap_bytes: c.heap_bytes,
             max_push_constants_bytes: l.max_push_constants_size,
             timestamp_period_ns: l.timestamp_period.ceil() as u32,
@@ -270,6 +273,17 @@ impl Device {
                 .get_physical_device_format_properties(self.physical, format)
         }
         .optimal_tiling_features
+    }
+
+    /// The format features of `format` in buffers (texel buffers).
+    pub fn buffer_features(&self, format: vk::Format) -> vk::FormatFeatureFlags {
+        // SAFETY: property query on a live physical device.
+        unsafe {
+            self.instance
+                .raw
+                .get_physical_device_format_properties(self.physical, format)
+        }
+        .buffer_features
     }
 
     /// CPU drivers and integrated GPUs share memory with the host: writing

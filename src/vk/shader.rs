@@ -9,7 +9,7 @@ use std::hash::Hash;
 use ash::vk;
 use bytemuck::{Pod, Zeroable};
 
-use super::buffer::Buffer;
+use super::buffer::{Buffer, TexelBuffer};
 use super::image::{Image, Sampler};
 
 /// One descriptor binding of set 0; binding `i` is `SLOTS[i]`.
@@ -100,6 +100,8 @@ pub enum Binding<'a> {
     Storage(&'a Image),
     Uniform(&'a Buffer),
     StorageBuffer(&'a Buffer),
+    /// A uniform texel buffer (`samplerBuffer`).
+    TexelBuffer(&'a TexelBuffer),
 }
 
 impl Binding<'_> {
@@ -110,6 +112,7 @@ impl Binding<'_> {
             Binding::Storage(_) => vk::DescriptorType::STORAGE_IMAGE,
             Binding::Uniform(_) => vk::DescriptorType::UNIFORM_BUFFER,
             Binding::StorageBuffer(_) => vk::DescriptorType::STORAGE_BUFFER,
+            Binding::TexelBuffer(_) => vk::DescriptorType::UNIFORM_TEXEL_BUFFER,
         }
     }
 }

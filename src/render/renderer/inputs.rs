@@ -9,7 +9,8 @@ use crate::vk::Sampled;
 impl Renderer {
     /// The march's bindings. What a scene does not read is bound to a
     /// stand-in of the right kind its pipeline never touches: the value
-    /// texture for images, the row counters for buffers.
+    /// texture for images, the row counters for buffers, one texel for the
+    /// texel buffer.
     pub(super) fn march_inputs<'a>(
         &'a self,
         scene: &Scene,
@@ -52,7 +53,7 @@ impl Renderer {
                 .unwrap_or(&targets.counters),
             classified,
             shadow,
-            voxels: self.scene_voxels(scene).unwrap_or(&targets.counters),
+            voxels: self.scene_voxels(scene).unwrap_or(&self.texel_stand_in),
             table,
             pixels: params.piece.map_or([params.width, params.height], |q| {
                 [q.pixels[2], q.pixels[3]]
@@ -61,9 +62,9 @@ impl Renderer {
     }
 
     /// The voxel buffer, when this scene reads it (exact integration).
-    pub(super) fn scene_voxels(&self, scene: &Scene) -> Option<&crate::vk::Buffer> {
+    pub(super) fn scene_voxels(&self, scene: &Scene) -> Option<&crate::vk::TexelBuffer> {
         self.voxels
-            .buffer()
+            .texels()
             .filter(|_| scene.integration.closed_form())
     }
 

@@ -17,13 +17,14 @@ use crate::render::camera::RayFrame;
 use crate::render::scene::{Compositing, Gradients, Integration, Mode, Sampling, Scene};
 use crate::render::texels::Normalization;
 use crate::vk::{
-    Buffer, ComputePipeline, DescriptorPool, Device, Image, Recorder, Sampled, Sampler,
+    Buffer, ComputePipeline, DescriptorPool, Device, Image, Recorder, Sampled, Sampler, TexelBuffer,
 };
 
 /// The specialisation constants of `scene`'s pipeline (also its cache key);
-/// `voxel_words`: how exact integration reads texels (voxels::word_bits);
-/// `bricked`: whether the textures hold a piece of the volume (render::bricked).
-pub fn specialization(scene: &Scene, voxel_words: u32, bricked: bool) -> march::Spec {
+/// `voxel_buffer`: whether exact integration reads texels from the texel
+/// buffer (render::passes::voxels) rather than the texture; `bricked`:
+/// whether the textures hold a piece of the volume (render::bricked).
+pub fn specialization(scene: &Scene, voxel_buffer: bool, bricked: bool) -> march::Spec {
     let exact = scene.integration.closed_form();
     march::Spec {
         mode: scene.mode.shader_id(),
@@ -37,7 +38,7 @@ pub fn specialization(scene: &Scene, voxel_words: u32, bricked: bool) -> march::
         gradients_on_the_fly: (scene.gradients == Gradients::OnTheFly).into(),
         needs_gradient: scene.needs_gradients().into(),
         exact: exact.into(),
-        voxel_words: if exact { voxel_words } else { 0 },
+        voxel_buffer: (exact && voxel_buffer).into(),
         voxels: (scene.integration == Integration::Voxels).into(),
         bricked: bricked.into(),
     }
@@ -314,7 +315,7 @@ pub struct Inputs<'a> {
     pub occupancy: &'a Buffer,
     pub classified: Sampled<'a>,
     pub shadow: Sampled<'a>,
-    pub voxels: &'a Buffer,
+    pub voxels: &'a TexelBuffer,
     pub table: Sampled<'a>,
     /// Pixels the dispatch covers: the image, or a piece's rectangle of it.
     pub pixels: [u32; 2],
