@@ -26,9 +26,8 @@ layout(constant_id = 7) const bool GRADIENTS_ON_THE_FLY = false;
 layout(constant_id = 8) const bool NEEDS_GRADIENT = false;
 // Exact integration over trilinear cells, no samples (cells.glsl): not composite.
 layout(constant_id = 9) const bool EXACT = false;
-// EXACT: read corners from `u_voxels` (the value texels as a texel buffer),
-// else from the value texture.
-layout(constant_id = 10) const bool VOXEL_BUFFER = false;
+// EXACT: where corners come from (TEXELS_*): the value texture, or `u_voxels`.
+layout(constant_id = 10) const uint VOXEL_BUFFER = TEXELS_TEXTURE;
 // EXACT over the nearest-neighbour field (--integration voxels): each voxel
 // a box of constant value, one load per box crossed (Siddon's DRR).
 layout(constant_id = 11) const bool VOXELS = false;
@@ -54,10 +53,9 @@ layout(set = 0, binding = 7) readonly buffer Occupancy { uint brick_empty_distan
 layout(set = 0, binding = 8) uniform sampler3D u_classified;
 // SHADOWS_VOLUME: the light's transmittance per voxel (R32F); else the value texture, never read.
 layout(set = 0, binding = 9) uniform sampler3D u_shadow;
-// The value texels in the value texture's format, x fastest
-// (render::passes::voxels), when VOXEL_BUFFER; else a one-texel stand-in,
-// never read.
-layout(set = 0, binding = 10) uniform samplerBuffer u_voxels;
+// The value texels as integers, x fastest (render::passes::voxels), when
+// VOXEL_BUFFER is not TEXELS_TEXTURE; else a one-texel stand-in, never read.
+layout(set = 0, binding = 10) uniform usamplerBuffer u_voxels;
 // PREINT: the segment table, size x size in two layers (each segment, its
 // back-weighted share); TF2D: the 2D TF table, columns x rows, one layer;
 // else a 1 x 1 stand-in, never read.

@@ -9,8 +9,8 @@
 use std::path::Path;
 
 use voxray::render::passes::shaders::{
-    bricks, classify, gradient, march, preint, shadow, Bricks, Classify, Gradient, GradientF32,
-    March, Preint, Shadow,
+    bricks, classify, gradient, march, preint, shadow, voxels, Bricks, Classify, Gradient,
+    GradientF32, March, Preint, Shadow, Voxels,
 };
 use voxray::render::passes::shared;
 use voxray::vk::{DescriptorType, Format, Shader, Specialization};
@@ -146,7 +146,7 @@ fn bindings(src: &str) -> Vec<Declared> {
                 .filter(|w| !w.is_empty() && !["readonly", "writeonly"].contains(w))
                 .collect();
             let (kind, name, dims, format) = match words.as_slice() {
-                ["uniform", "samplerBuffer", name, ..] => (
+                ["uniform", ty, name, ..] if ty.ends_with("samplerBuffer") => (
                     DescriptorType::UNIFORM_TEXEL_BUFFER,
                     *name,
                     (0, false),
@@ -261,6 +261,7 @@ fn every_shader_interface_matches_its_source() {
     check::<March>("march", &[]);
     check::<Preint>("preint", preint::Push::FIELDS);
     check::<Shadow>("shadow", shadow::Push::FIELDS);
+    check::<Voxels>("voxels", voxels::Push::FIELDS);
 }
 
 #[test]

@@ -21,10 +21,11 @@ ivec3 g_brick = ivec3(-1); // the brick last looked up (SKIP)
 
 float voxel(ivec3 c) {
     ivec3 v = clamp(c, ivec3(0), g_dims - 1);
-    if (!VOXEL_BUFFER) {
+    if (VOXEL_BUFFER == TEXELS_TEXTURE) {
         return texelFetch(u_value, v, 0).r;
     }
-    return texelFetch(u_voxels, (v.z * g_dims.y + v.y) * g_dims.x + v.x).r;
+    uint k = texelFetch(u_voxels, (v.z * g_dims.y + v.y) * g_dims.x + v.x).r;
+    return VOXEL_BUFFER == TEXELS_BITS ? uintBitsToFloat(k) : float(k) / P.texel_buffer.x;
 }
 
 // s of the first cell face ahead of the walk, per axis.

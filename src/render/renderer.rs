@@ -17,11 +17,11 @@ use super::passes::bricks::{BrickPass, PieceMap};
 use super::passes::classify::{self, ClassifyPass};
 use super::passes::gradient::{Cover, GradientPass};
 use super::passes::march::{self, MarchParams, MarchPass, Targets};
-use super::passes::shaders;
 use super::passes::shadow::{self, ShadowPass};
 use super::passes::upload::{self, TableImage, ValueTexture};
 use super::passes::voxels::VoxelBuffer;
 use super::passes::Tables;
+use super::passes::{shaders, shared};
 use super::scene::Scene;
 use super::stats::{FrameStats, Measured, MemoryUse, OneOffs};
 use super::texels::{gradient_texels, Normalization, TexelFormat};
@@ -109,7 +109,7 @@ impl Renderer {
             table_stand_in: table_stand_in(&device)?,
             texel_stand_in: TexelBuffer::device_local(
                 &device,
-                (Format::R32_SFLOAT, 4),
+                (Format::R32_UINT, 4),
                 1,
                 BufferUsageFlags::empty(),
                 "texel buffer stand-in",
@@ -276,10 +276,14 @@ impl Renderer {
                 format,
             )?;
         }
-        let built_voxels =
-            scene.integration.closed_form() && self.voxels.ensure(&device, &self.value)?;
+        let built_voxels = scene.integration.closed_form()
+            && self.voxels.ensure(&device, (&self.value, &self.sampler))?;
         let buffered = self.scene_voxels(scene).is_some();
-        let spec = march::specialization(scene, buffered, self.piece.is_some());
+        let (texels, divisor) = match buffered {
+            true => self.voxels.read(),
+            false => (shared::TEXELS_TEXTURE, 1.0),
+        };
+        let spec = march::specialization(scene, texels, self.piece.is_some());
         self.march.ensure(&device, spec)?;
 
         let heap = device.limits.device_local_heap_bytes;
@@ -317,7 +321,9 @@ impl Renderer {
             f.table = TableImage::new(&device, tables.table.len())?;
         }
         f.table.write(&tables.table)?;
-        f.params.write(bytemuck::bytes_of(&params.to_gpu()));
+        let mut gpu_params = params.to_gpu();
+        gpu_params.texel_buffer[0] = divisor;
+        f.params.write(bytemuck::bytes_of(&gpu_params));
         f.descriptors.reset()?;
         Ok(Plan {
             spec,

@@ -44,6 +44,15 @@ shared! {
     /// The light's transmittance, precomputed (binding `shadow`).
     SHADOWS_VOLUME = 2;
 
+    /// march.comp's `VOXEL_BUFFER`: exact integration reads the value texture.
+    TEXELS_TEXTURE = 0;
+    /// It reads the R32F texels' bits (`u_voxels` as R32_UINT).
+    TEXELS_BITS = 1;
+    /// It reads integers k (`u_voxels` as R16_UINT) and divides them by
+    /// `texel_buffer.x`: R16 texels (k / 65535), or a volume's integer values
+    /// k = v − lo (k / span, the R32F texel bit for bit).
+    TEXELS_INTEGERS = 2;
+
     /// Voxels per side of the blocks gradient.comp fills (a list of them
     /// per dispatch: only those the scene's useful bricks touch).
     GRADIENT_BLOCK = 4;

@@ -211,6 +211,10 @@ pub struct ValueTexture {
     pub spacing: [f64; 3],
     pub norm: Normalization,
     pub format: TexelFormat,
+    /// Whether every texel is k / span for an integer k = v − lo ≤ 65535
+    /// (integer values, an integer minimum, a span ≤ 65535): what
+    /// exact integration can hold in R16 words exactly (voxels.rs).
+    pub integer_steps: bool,
     pub upload_ms: f64,
     /// Staging memory the upload took (0 when written in place).
     pub staging_bytes: u64,
@@ -259,11 +263,15 @@ impl ValueTexture {
         Upload::record(&image, staging, &mut rec)?;
         one.stop(&mut rec)?;
         let upload_ms = one.finish(rec)?;
+        let integer_steps = norm.lo.fract() == 0.0
+            && norm.span() <= 65535.0
+            && volume.data.iter().all(|v| v.fract() == 0.0);
         Ok(ValueTexture {
             image,
             spacing: volume.spacing,
             norm,
             format,
+            integer_steps,
             upload_ms,
             staging_bytes,
         })

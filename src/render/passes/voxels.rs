@@ -1,24 +1,31 @@
-//! The value texels as a uniform texel buffer (`u_voxels`, the value
-//! texture's format), read by exact integration (`shaders/include/cells.glsl`
-//! fetches each cell's corners or each voxel box): on lavapipe a texel
-//! buffer's `texelFetch` is one vector gather, where a storage-buffer load
-//! at per-lane addresses is a loop over the 8 lanes and a 3D `texelFetch`
-//! pays the texture's addressing (the chest CT's DRR over voxel boxes, 256²:
-//! 31 against 59–73 and 79–86 ms with the loads' data in L1). A GPU serves
-//! either from its caches. The buffer is copied from the value texture on
-//! the device the first time a scene integrates exactly, so no other scene
-//! holds a second copy; texels past one view's reach, or a format a driver
-//! cannot read from a texel buffer, are read from the texture instead
-//! (march.comp's `VOXEL_BUFFER` false).
+//! The value texels as a uniform texel buffer (`u_voxels`), read by exact
+//! integration (`shaders/include/cells.glsl` fetches each cell's corners or
+//! each voxel box): on lavapipe a texel buffer's `texelFetch` is one vector
+//! gather, where a storage-buffer load at per-lane addresses is a loop over
+//! the 8 lanes and a 3D `texelFetch` pays the texture's addressing (the
+//! chest CT's DRR over voxel boxes, 256²: 31 against 59–73 and 79–86 ms with
+//! the loads' data in L1). A GPU serves either from its caches.
+//!
+//! Made on the device the first time a scene integrates exactly, so no other
+//! scene holds a second copy. Where every value is an integer and the span
+//! at most 65535 (CT, most MRI), `shaders/voxels.comp` writes the integers
+//! k = v − lo as R16 words, read as R16_UNORM times 65535 / span: half the
+//! bytes, within 2 ulp of the texture's values, and on lavapipe the chest
+//! CT's DRR 53 → 32 ms. Otherwise the texture's texels are copied as they
+//! are. Texels past one view's reach, or a format a driver cannot read from
+//! a texel buffer, are read from the texture instead (march.comp's
+//! `VOXEL_BUFFER` false).
 
 use std::sync::Arc;
 
+use super::shaders::{voxels, Voxels};
 use super::upload::ValueTexture;
-use super::OneOff;
+use super::{shared, OneOff};
 use crate::error::Result;
+use crate::render::texels::TexelFormat;
 use crate::vk::{
-    AccessFlags, BufferUsageFlags, Device, FormatFeatureFlags, ImageLayout, PipelineStageFlags,
-    TexelBuffer, Transition,
+    AccessFlags, BufferUsageFlags, ComputePipeline, Device, Format, FormatFeatureFlags,
+    ImageLayout, PipelineStageFlags, Sampled, Sampler, TexelBuffer, Transition,
 };
 
 const TO_TRANSFER_SRC: Transition = Transition {
@@ -39,49 +46,128 @@ const BACK_TO_SHADER_READ: Transition = Transition {
     dst_access: AccessFlags::SHADER_READ,
 };
 
-/// The texels in words, once a scene asked for them.
+/// The texels in a texel buffer, once a scene asked for them.
 #[derive(Default)]
 pub struct VoxelBuffer {
     texels: Option<TexelBuffer>,
+    /// How march.comp reads the buffer's texels.
+    read: Read,
+    pipeline: Option<ComputePipeline<Voxels>>,
     /// GPU milliseconds of the copy, on the frame that made it.
     pub copy_ms: f64,
 }
 
+/// The most steps of 1 that R16 words hold.
+const WORD_STEPS: f64 = 65535.0;
+
+/// How march.comp turns the buffer's integers into stored values
+/// (`VOXEL_BUFFER`, `texel_buffer.x`).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+enum Read {
+    /// No buffer: the texture.
+    #[default]
+    Texture,
+    /// R32F bits.
+    Bits,
+    /// Integers divided by this.
+    Integers(f32),
+}
+
 impl VoxelBuffer {
-    /// Copies `value`'s texels into the buffer unless it exists or cannot
-    /// be bound whole; whether it copied now.
-    pub fn ensure(&mut self, device: &Arc<Device>, value: &ValueTexture) -> Result<bool> {
-        if self.texels.is_some() || !fits(device, value) {
+    /// Makes the buffer from `value` unless it exists or cannot be bound
+    /// whole; whether it made it now.
+    pub fn ensure(
+        &mut self,
+        device: &Arc<Device>,
+        (value, sampler): (&ValueTexture, &Sampler),
+    ) -> Result<bool> {
+        if self.texels.is_some() {
             return Ok(false);
         }
-        let image = &value.image;
-        let format = (image.desc.format, image.desc.texel_bytes());
+        let integers = value.integer_steps && value.format == TexelFormat::R32F;
+        let format = match (integers, value.format) {
+            (false, TexelFormat::R32F) => (Format::R32_UINT, 4),
+            _ => (Format::R16_UINT, 2),
+        };
+        if !fits(device, value, format) {
+            return Ok(false);
+        }
         let texels = texel_count(value);
-        let usage = BufferUsageFlags::TRANSFER_DST;
-        let buffer = TexelBuffer::device_local(device, format, texels, usage, "voxel texels")?;
-        let one = OneOff::new(device)?;
-        let mut rec = one.begin()?;
-        one.start(&mut rec)?;
-        rec.transition(image, TO_TRANSFER_SRC);
-        rec.copy_image_to_buffer(image, ImageLayout::TRANSFER_SRC_OPTIMAL, &buffer.buffer)?;
-        rec.transition(image, BACK_TO_SHADER_READ);
-        rec.memory_barrier(
-            (PipelineStageFlags::TRANSFER, AccessFlags::TRANSFER_WRITE),
-            (PipelineStageFlags::COMPUTE_SHADER, AccessFlags::SHADER_READ),
-        );
-        one.stop(&mut rec)?;
-        self.copy_ms = one.finish(rec)?;
+        let usage = BufferUsageFlags::TRANSFER_DST | BufferUsageFlags::STORAGE_BUFFER;
+        // An odd count ends in half a word, which the words pass writes whole.
+        let padded = texels.next_multiple_of(2);
+        let buffer = TexelBuffer::device_local(device, format, padded, usage, "voxel texels")?;
+        self.copy_ms = match integers {
+            true => self.write_integers(device, (value, sampler), &buffer)?,
+            false => copy_texels(device, value, &buffer)?,
+        };
+        self.read = match (integers, value.format) {
+            (true, _) => Read::Integers(value.norm.span() as f32),
+            (false, TexelFormat::R32F) => Read::Bits,
+            (false, TexelFormat::R16) => Read::Integers(WORD_STEPS as f32),
+        };
         self.texels = Some(buffer);
         Ok(true)
+    }
+
+    /// Runs `voxels.comp`: the integers v − lo as R16 words.
+    fn write_integers(
+        &mut self,
+        device: &Arc<Device>,
+        (value, sampler): (&ValueTexture, &Sampler),
+        buffer: &TexelBuffer,
+    ) -> Result<f64> {
+        let pipeline = super::built(&mut self.pipeline, || ComputePipeline::new(device, &()))?;
+        let one = OneOff::new(device)?;
+        let mut rec = one.begin()?;
+        let bindings = voxels::Bindings {
+            value: Sampled::read_only(&value.image, sampler),
+            words: &buffer.buffer,
+        };
+        let set = rec.bind(&one.pool, pipeline, bindings)?;
+        let [x, y, z] = value.dims();
+        let push = voxels::Push {
+            dims: super::ivec4(value.dims(), 0),
+            span: [value.norm.span() as f32, 0.0, 0.0, 0.0],
+        };
+        one.dispatch(&mut rec, (pipeline, set), &push, [x.div_ceil(2), y, z])?;
+        super::after_compute_writes(&mut rec, false);
+        one.finish(rec)
     }
 
     pub fn texels(&self) -> Option<&TexelBuffer> {
         self.texels.as_ref()
     }
 
+    /// march.comp's `VOXEL_BUFFER` and `texel_buffer.x` for the buffer as it is.
+    pub fn read(&self) -> (u32, f32) {
+        match self.read {
+            Read::Texture => (shared::TEXELS_TEXTURE, 1.0),
+            Read::Bits => (shared::TEXELS_BITS, 1.0),
+            Read::Integers(d) => (shared::TEXELS_INTEGERS, d),
+        }
+    }
+
     pub fn bytes(&self) -> u64 {
         self.texels.as_ref().map_or(0, |t| t.buffer.size())
     }
+}
+
+/// Copies the texture's texels into `buffer` as they are.
+fn copy_texels(device: &Arc<Device>, value: &ValueTexture, buffer: &TexelBuffer) -> Result<f64> {
+    let image = &value.image;
+    let one = OneOff::new(device)?;
+    let mut rec = one.begin()?;
+    one.start(&mut rec)?;
+    rec.transition(image, TO_TRANSFER_SRC);
+    rec.copy_image_to_buffer(image, ImageLayout::TRANSFER_SRC_OPTIMAL, &buffer.buffer)?;
+    rec.transition(image, BACK_TO_SHADER_READ);
+    rec.memory_barrier(
+        (PipelineStageFlags::TRANSFER, AccessFlags::TRANSFER_WRITE),
+        (PipelineStageFlags::COMPUTE_SHADER, AccessFlags::SHADER_READ),
+    );
+    one.stop(&mut rec)?;
+    one.finish(rec)
 }
 
 fn texel_count(value: &ValueTexture) -> u64 {
@@ -94,16 +180,20 @@ fn texel_count(value: &ValueTexture) -> u64 {
         .product()
 }
 
-/// Whether one texel-buffer view spans the texels in the texture's format,
-/// and the heap holds them twice (texture and buffer).
-fn fits(device: &Device, value: &ValueTexture) -> bool {
-    let bytes = value.image.desc.bytes();
+fn readable(device: &Device, format: Format) -> bool {
+    device
+        .buffer_features(format)
+        .contains(FormatFeatureFlags::UNIFORM_TEXEL_BUFFER)
+}
+
+/// Whether one texel-buffer view of `format` (and its bytes per texel)
+/// spans the texels, and the heap holds them beside the texture.
+fn fits(device: &Device, value: &ValueTexture, (format, texel_bytes): (Format, u64)) -> bool {
+    let texels = texel_count(value);
+    let bytes = texels.next_multiple_of(2) * texel_bytes;
     let l = device.limits;
-    let readable = device
-        .buffer_features(value.image.desc.format)
-        .contains(FormatFeatureFlags::UNIFORM_TEXEL_BUFFER);
-    readable
-        && texel_count(value) <= l.max_texel_buffer_elements
+    readable(device, format)
+        && texels <= l.max_texel_buffer_elements
         && bytes <= l.max_allocation_bytes
         && value.image.allocated_bytes + bytes <= l.device_local_heap_bytes
 }

@@ -12,6 +12,7 @@ mod targets;
 pub use targets::Targets;
 
 use super::shaders::{march, March};
+use super::shared;
 use crate::error::Result;
 use crate::render::camera::RayFrame;
 use crate::render::scene::{Compositing, Gradients, Integration, Mode, Sampling, Scene};
@@ -21,10 +22,10 @@ use crate::vk::{
 };
 
 /// The specialisation constants of `scene`'s pipeline (also its cache key);
-/// `voxel_buffer`: whether exact integration reads texels from the texel
-/// buffer (render::passes::voxels) rather than the texture; `bricked`:
-/// whether the textures hold a piece of the volume (render::bricked).
-pub fn specialization(scene: &Scene, voxel_buffer: bool, bricked: bool) -> march::Spec {
+/// `texels`: where exact integration reads texels (`TEXELS_*`: the texture,
+/// or the texel buffer of render::passes::voxels); `bricked`: whether the
+/// textures hold a piece of the volume (render::bricked).
+pub fn specialization(scene: &Scene, texels: u32, bricked: bool) -> march::Spec {
     let exact = scene.integration.closed_form();
     march::Spec {
         mode: scene.mode.shader_id(),
@@ -38,7 +39,11 @@ pub fn specialization(scene: &Scene, voxel_buffer: bool, bricked: bool) -> march
         gradients_on_the_fly: (scene.gradients == Gradients::OnTheFly).into(),
         needs_gradient: scene.needs_gradients().into(),
         exact: exact.into(),
-        voxel_buffer: (exact && voxel_buffer).into(),
+        voxel_buffer: if exact {
+            texels
+        } else {
+            shared::TEXELS_TEXTURE
+        },
         voxels: (scene.integration == Integration::Voxels).into(),
         bricked: bricked.into(),
     }
@@ -298,6 +303,8 @@ impl MarchParams {
                 [p.bricks[0][1], p.bricks[1][1], p.bricks[2][1], 0]
             }),
             piece_pixels: self.piece.map_or([0; 4], |q| q.pixels),
+            // The renderer's voxel buffer sets its own (Renderer::prepare).
+            texel_buffer: [1.0, 0.0, 0.0, 0.0],
         }
     }
 }

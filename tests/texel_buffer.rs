@@ -1,0 +1,88 @@
+//! Exact integration's texel buffer (`render::passes::voxels`): a volume of
+//! integer values within a span of 65535 is held as R16 words k = v − lo
+//! and read as k / span, which is the R32F texel bit for bit; any other
+//! volume is read from a copy of the R32F texels.
+
+mod common;
+
+use voxray::render::{Camera, Integration, Mode, Renderer, Scene, TexelFormat, TransferFunction};
+use voxray::volume::{DType, Volume};
+
+/// CT-like integers in [−1024, 3071] from a xorshift on a 13×9×7 grid: an
+/// odd row (a word straddles two rows) and an odd count (the last word half
+/// empty); the lowest and highest values pinned so the span is 4095.
+fn integers() -> Volume {
+    let dims = [13u32, 9, 7];
+    let mut x = 0x9e37_79b9_u32;
+    let mut data: Vec<f32> = (0..dims.iter().product::<u32>())
+        .map(|_| {
+            x ^= x << 13;
+            x ^= x >> 17;
+            x ^= x << 5;
+            (x % 4096) as f32 - 1024.0
+        })
+        .collect();
+    data[0] = -1024.0;
+    data[1] = 3071.0;
+    Volume::new(dims, [1.0, 0.8, 1.3], DType::I16, data).unwrap()
+}
+
+/// The same volume at half the values: no longer integers, normalised to
+/// the same texels ((v/2 − lo/2) / (span/2) is k / span exactly in f64).
+fn halved(v: &Volume) -> Volume {
+    let data = v.data.iter().map(|x| x * 0.5).collect();
+    Volume::new(v.dims, v.spacing, DType::F32, data).unwrap()
+}
+
+fn scene(mode: Mode, integration: Integration, scale: f64, skip: bool) -> Scene {
+    let tf = match mode {
+        Mode::Distance => TransferFunction::gray(0.0, 20.0),
+        _ => TransferFunction::gray(-1024.0 * scale, 3071.0 * scale),
+    };
+    Scene {
+        integration,
+        skip,
+        iso: 1000.0 * scale,
+        ..common::scene(mode, tf, 0.5, 1000.0 * scale, false)
+    }
+}
+
+/// Every mode, over cells and over boxes, skipping or not: the integers'
+/// image is the halved volume's bit for bit, from half the bytes (13·9·7 =
+/// 819 texels, padded to 820: 1640 bytes of words against 3280 of R32F).
+#[test]
+fn integer_words_read_as_the_r32f_texels() {
+    let (gpu, log) = common::gpu();
+    let (ints, halves) = (integers(), halved(&integers()));
+    let camera = Camera {
+        azimuth: 33.0,
+        elevation: 21.0,
+        zoom: 1.1,
+        ..Camera::default()
+    };
+    let mut by_words = Renderer::new(&gpu, &ints, Some(TexelFormat::R32F)).unwrap();
+    let mut by_bits = Renderer::new(&gpu, &halves, Some(TexelFormat::R32F)).unwrap();
+    let modes = [Mode::Mip, Mode::Minip, Mode::Average, Mode::Distance];
+    let mut lit = 0;
+    for integration in [Integration::Exact, Integration::Voxels] {
+        for mode in modes {
+            for skip in [false, true] {
+                let words = scene(mode, integration, 1.0, skip);
+                let bits = scene(mode, integration, 0.5, skip);
+                let (a, sa) = by_words.render(&words, &camera, 24, 20).unwrap();
+                let (b, sb) = by_bits.render(&bits, &camera, 24, 20).unwrap();
+                assert_eq!(sa.memory.voxel_buffer, 1640, "{mode:?}: words");
+                assert_eq!(sb.memory.voxel_buffer, 3280, "{mode:?}: R32F bits");
+                let tag = format!("{integration:?} {mode:?} skip={skip}");
+                let differs = a.pixels.iter().zip(&b.pixels).position(|(p, q)| p != q);
+                assert_eq!(differs, None, "{tag}: a pixel the words read otherwise");
+                lit += a.pixels.iter().filter(|p| p[0] > 0.05).count();
+            }
+        }
+    }
+    // Most of the 16 images' 480 pixels show the volume.
+    assert!(lit > 16 * 480 / 3, "only {lit} pixels lit");
+    drop((by_words, by_bits));
+    drop(gpu);
+    common::assert_clean(&log);
+}
