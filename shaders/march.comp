@@ -8,6 +8,42 @@
 // non-composite ones exactly instead (EXACT). build.rs reflects the local
 // size, the bindings, the Params block and these constants into
 // render::passes::shaders::march; the ids come from shared.glsl.
+//
+// Each family is also compiled on its own (build.rs variants), holding
+// only its loop: a driver then reads a fraction of the module when it
+// builds a pipeline (lavapipe, a DRR over voxel boxes: 22 ms against 147
+// for the whole module). render::passes::march picks the family from the
+// specialisation; the whole module serves as the interface.
+// variant march_composite: MARCH_COMPOSITE
+// variant march_reduce: MARCH_REDUCE
+// variant march_surface: MARCH_SURFACE
+// variant march_exact: MARCH_EXACT
+#ifndef MARCH_COMPOSITE
+#ifndef MARCH_REDUCE
+#ifndef MARCH_SURFACE
+#ifndef MARCH_EXACT
+#define MARCH_COMPOSITE
+#define MARCH_REDUCE
+#define MARCH_SURFACE
+#define MARCH_EXACT
+#endif
+#endif
+#endif
+#endif
+// The sampled families share the lattice of samples.
+#ifdef MARCH_COMPOSITE
+#define MARCH_SAMPLED
+#endif
+#ifdef MARCH_REDUCE
+#ifndef MARCH_SAMPLED
+#define MARCH_SAMPLED
+#endif
+#endif
+#ifdef MARCH_SURFACE
+#ifndef MARCH_SAMPLED
+#define MARCH_SAMPLED
+#endif
+#endif
 
 layout(local_size_x = 8, local_size_y = 8) in;
 
@@ -158,12 +194,15 @@ void main() {
     g_origin_tc = origin * inv_box;
     g_dir_tc = dir * inv_box;
     vec2 span = ray_span(origin, dir);
+#ifdef MARCH_EXACT
     if (EXACT) {
         uint cells;
         imageStore(u_out, ivec2(px), march_cells(dir, span, cells));
         count(px.y, cells);
         return;
     }
+#endif
+#ifdef MARCH_SAMPLED
     if (SKIP || BRICKED) {
         brick_walk_begin(origin, dir);
     }
@@ -195,27 +234,38 @@ void main() {
     uint taken = 0u;
     // A span shorter than its first sample's offset has no sample: blank,
     // whatever the classification (pre-integration's end pieces included).
+    // One family runs (MODE is a specialisation constant).
     if (n > 0u) {
+#ifdef MARCH_COMPOSITE
         if (MODE == MODE_COMPOSITE) {
             result = march_composite(origin, dir, span, start, dt, n, carried, taken);
             state = result;
-        } else if (MODE == MODE_MIP || MODE == MODE_MINIP || MODE == MODE_AVERAGE) {
+        }
+#endif
+#ifdef MARCH_REDUCE
+        if (MODE == MODE_MIP || MODE == MODE_MINIP || MODE == MODE_AVERAGE) {
             float r = MODE == MODE_MIP ? -1.0 : (MODE == MODE_MINIP ? 2.0 : 0.0);
             // (The carry is cleared to zeros: y = 1 marks a running value.)
             r = march_reduce(start, dt, n, carry && carried.y != 0.0 ? carried.x : r, taken);
             // The table maps the result once: the mean's sum over every sample.
             result = vec4(tf_exact(MODE == MODE_AVERAGE ? r / float(n) : r).rgb, 1.0);
             state = vec4(r, 1.0, float(n), 0.0);
-        } else if (!BRICKED || carried.a == 0.0) {
-            // (A piece before this one holds the hit: it stays.)
-            float t = first_hit(origin, dir, start, dt, n, P.surface.x, taken);
-            if (t >= 0.0) {
-                result = surface_pixel(t, span.x, dir);
-            }
-            state = result;
-        } else {
-            result = carried;
         }
+#endif
+#ifdef MARCH_SURFACE
+        if (MODE == MODE_DISTANCE || MODE == MODE_ISO) {
+            if (!BRICKED || carried.a == 0.0) {
+                float t = first_hit(origin, dir, start, dt, n, P.surface.x, taken);
+                if (t >= 0.0) {
+                    result = surface_pixel(t, span.x, dir);
+                }
+                state = result;
+            } else {
+                // (A piece before this one holds the hit: it stays.)
+                result = carried;
+            }
+        }
+#endif
     }
     // BRICKED: ranks meet by their states (bricked::sort_last).
     imageStore(u_out, ivec2(px), BRICKED && P.piece_lo.w != 0u ? state : result);
@@ -223,4 +273,5 @@ void main() {
         imageStore(u_carry, ivec2(px), state);
     }
     count(px.y, taken);
+#endif
 }

@@ -80,7 +80,7 @@ fn the_phases_add_up_to_the_process() {
     // The head is pre-integrated by default: its table has a pass of its own.
     assert_eq!(
         shaders,
-        ["bricks", "gradient", "march", "preint"],
+        ["bricks", "gradient", "march_composite", "preint"],
         "{builds:?}"
     );
     let built: f64 = builds.iter().map(|b| b["ms"].as_f64().unwrap()).sum();

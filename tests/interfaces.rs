@@ -10,7 +10,8 @@ use std::path::Path;
 
 use voxray::render::passes::shaders::{
     bricks, classify, gradient, march, preint, shadow, voxels, Bricks, Classify, Gradient,
-    GradientF32, March, Preint, Shadow, Voxels,
+    GradientF32, March, MarchComposite, MarchExact, MarchReduce, MarchSurface, Preint, Shadow,
+    Voxels,
 };
 use voxray::render::passes::shared;
 use voxray::vk::{DescriptorType, Format, Shader, Specialization};
@@ -259,6 +260,10 @@ fn every_shader_interface_matches_its_source() {
     let f32 = ("gradient_f32", &["GRADIENT_F32"][..]);
     check_variant::<GradientF32>("gradient", f32, gradient::Push::FIELDS);
     check::<March>("march", &[]);
+    check_variant::<MarchComposite>("march", ("march_composite", &["MARCH_COMPOSITE"]), &[]);
+    check_variant::<MarchReduce>("march", ("march_reduce", &["MARCH_REDUCE"]), &[]);
+    check_variant::<MarchSurface>("march", ("march_surface", &["MARCH_SURFACE"]), &[]);
+    check_variant::<MarchExact>("march", ("march_exact", &["MARCH_EXACT"]), &[]);
     check::<Preint>("preint", preint::Push::FIELDS);
     check::<Shadow>("shadow", shadow::Push::FIELDS);
     check::<Voxels>("voxels", voxels::Push::FIELDS);

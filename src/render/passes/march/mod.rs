@@ -11,7 +11,7 @@ mod targets;
 
 pub use targets::Targets;
 
-use super::shaders::{march, March};
+use super::shaders::{march, MarchComposite, MarchExact, MarchReduce, MarchSurface};
 use super::shared;
 use crate::error::Result;
 use crate::render::camera::RayFrame;
@@ -328,17 +328,42 @@ pub struct Inputs<'a> {
     pub pixels: [u32; 2],
 }
 
+/// A march pipeline: the family of `march.comp` its specialisation runs,
+/// compiled alone (the variants of march.comp).
+enum Family {
+    Composite(ComputePipeline<MarchComposite>),
+    Reduce(ComputePipeline<MarchReduce>),
+    Surface(ComputePipeline<MarchSurface>),
+    Exact(ComputePipeline<MarchExact>),
+}
+
+impl Family {
+    /// Builds the family that `spec` runs.
+    fn new(device: &Arc<Device>, spec: &march::Spec) -> Result<Family> {
+        let mode = spec.mode;
+        Ok(if spec.exact == true.into() {
+            Family::Exact(ComputePipeline::new(device, spec)?)
+        } else if mode == shared::MODE_COMPOSITE {
+            Family::Composite(ComputePipeline::new(device, spec)?)
+        } else if [shared::MODE_DISTANCE, shared::MODE_ISO].contains(&mode) {
+            Family::Surface(ComputePipeline::new(device, spec)?)
+        } else {
+            Family::Reduce(ComputePipeline::new(device, spec)?)
+        })
+    }
+}
+
 /// The march pipelines, one per specialisation, built as scenes ask.
 #[derive(Default)]
 pub struct MarchPass {
-    pipelines: HashMap<march::Spec, ComputePipeline<March>>,
+    pipelines: HashMap<march::Spec, Family>,
 }
 
 impl MarchPass {
     /// Builds the pipeline for `spec` unless it exists.
     pub fn ensure(&mut self, device: &Arc<Device>, spec: march::Spec) -> Result<()> {
         if let Entry::Vacant(slot) = self.pipelines.entry(spec) {
-            slot.insert(ComputePipeline::new(device, &spec)?);
+            slot.insert(Family::new(device, &spec)?);
         }
         Ok(())
     }
@@ -369,7 +394,27 @@ impl MarchPass {
             table: i.table,
             carry: i.targets.carry.as_ref().unwrap_or(&i.targets.output),
         };
-        let set = rec.bind(pool, pipeline, bindings)?;
-        rec.dispatch(pipeline, set, &(), [i.pixels[0], i.pixels[1], 1])
+        let pixels = [i.pixels[0], i.pixels[1], 1];
+        match pipeline {
+            Family::Composite(p) => dispatch(rec, pool, p, bindings, pixels),
+            Family::Reduce(p) => dispatch(rec, pool, p, bindings, pixels),
+            Family::Surface(p) => dispatch(rec, pool, p, bindings, pixels),
+            Family::Exact(p) => dispatch(rec, pool, p, bindings, pixels),
+        }
     }
+}
+
+/// Binds and dispatches one family's pipeline over `pixels`.
+fn dispatch<'a, S>(
+    rec: &mut Recorder<'a>,
+    pool: &'a DescriptorPool,
+    pipeline: &'a ComputePipeline<S>,
+    bindings: march::Bindings<'a>,
+    pixels: [u32; 3],
+) -> Result<()>
+where
+    S: crate::vk::Shader<Push = (), Bindings<'a> = march::Bindings<'a>>,
+{
+    let set = rec.bind(pool, pipeline, bindings)?;
+    rec.dispatch(pipeline, set, &(), pixels)
 }
