@@ -47,7 +47,7 @@ fn scene(mode: Mode, integration: Integration, scale: f64, skip: bool) -> Scene 
     }
 }
 
-/// Every mode, over cells and over boxes, skipping or not: the integers'
+/// Every mode, over cells and over boxes, skipping or not (20 images): the integers'
 /// image is the halved volume's bit for bit, from half the bytes (13·9·7 =
 /// 819 texels, padded to 820: 1640 bytes of words against 3280 of R32F).
 #[test]
@@ -62,7 +62,13 @@ fn integer_words_read_as_the_r32f_texels() {
     };
     let mut by_words = Renderer::new(&gpu, &ints, Some(TexelFormat::R32F)).unwrap();
     let mut by_bits = Renderer::new(&gpu, &halves, Some(TexelFormat::R32F)).unwrap();
-    let modes = [Mode::Mip, Mode::Minip, Mode::Average, Mode::Distance];
+    let modes = [
+        Mode::Mip,
+        Mode::Minip,
+        Mode::Average,
+        Mode::Distance,
+        Mode::Iso,
+    ];
     let mut lit = 0;
     for integration in [Integration::Exact, Integration::Voxels] {
         for mode in modes {
@@ -80,9 +86,50 @@ fn integer_words_read_as_the_r32f_texels() {
             }
         }
     }
-    // Most of the 16 images' 480 pixels show the volume.
-    assert!(lit > 16 * 480 / 3, "only {lit} pixels lit");
+    // A third of the 20 images' 480 pixels show the volume at least.
+    assert!(lit > 20 * 480 / 3, "only {lit} pixels lit");
     drop((by_words, by_bits));
+    drop(gpu);
+    common::assert_clean(&log);
+}
+
+/// An R16 texture's texels are copied as they are (2 bytes each, padded to
+/// whole words), not rewritten as words of the values.
+#[test]
+fn an_r16_texture_is_copied_as_it_is() {
+    let (gpu, log) = common::gpu();
+    let mut renderer = Renderer::new(&gpu, &integers(), Some(TexelFormat::R16)).unwrap();
+    let camera = Camera::default();
+    let words = scene(Mode::Average, Integration::Voxels, 1.0, false);
+    let (frame, stats) = renderer.render(&words, &camera, 16, 12).unwrap();
+    assert_eq!(stats.memory.voxel_buffer, 1640);
+    assert!(frame.pixels.iter().any(|p| p[0] > 0.05), "nothing shows");
+    drop(renderer);
+    drop(gpu);
+    common::assert_clean(&log);
+}
+
+/// Words past one storage binding (lavapipe: 128 MiB, 2²⁶ R16 texels; the
+/// words pass writes them as one) are not made: 416×416×389 integers (67.3 M
+/// texels, 134.6 MB of words) are read from a copy of their R32F texels.
+#[test]
+fn words_past_one_storage_binding_are_a_copy() {
+    let dims = [416u32, 416, 389];
+    let data = (0..dims.iter().product::<u32>())
+        .map(|i| (i % 4096) as f32 - 1024.0)
+        .collect();
+    let v = Volume::new(dims, [1.0; 3], DType::I16, data).unwrap();
+    let (gpu, log) = common::gpu();
+    let texels = dims.iter().map(|&d| u64::from(d)).product::<u64>();
+    if 2 * texels <= gpu.limits().max_storage_buffer_range {
+        eprintln!("skipping: this device binds {} bytes of words", 2 * texels);
+        return;
+    }
+    let mut renderer = Renderer::new(&gpu, &v, Some(TexelFormat::R32F)).unwrap();
+    let scene = scene(Mode::Average, Integration::Voxels, 1.0, false);
+    let (_, stats) = renderer.render(&scene, &Camera::default(), 8, 6).unwrap();
+    assert_eq!(stats.memory.voxel_buffer, 4 * texels.next_multiple_of(2));
+    drop(renderer);
     drop(gpu);
     common::assert_clean(&log);
 }

@@ -19,13 +19,28 @@ vec3 g_face;        // 1 where the ray moves toward +axis, else 0
 ivec3 g_cell;       // the cell the walk is in
 ivec3 g_brick = ivec3(-1); // the brick last looked up (SKIP)
 
+float integer_texel(float k);
+
 float voxel(ivec3 c) {
     ivec3 v = clamp(c, ivec3(0), g_dims - 1);
     if (VOXEL_BUFFER == TEXELS_TEXTURE) {
         return texelFetch(u_value, v, 0).r;
     }
-    uint k = texelFetch(u_voxels, (v.z * g_dims.y + v.y) * g_dims.x + v.x).r;
-    return VOXEL_BUFFER == TEXELS_BITS ? uintBitsToFloat(k) : float(k) / P.texel_buffer.x;
+    uvec3 u = uvec3(v);
+    uint k = texelFetch(u_voxels, int((u.z * uint(g_dims.y) + u.y) * uint(g_dims.x) + u.x)).r;
+    return VOXEL_BUFFER == TEXELS_BITS ? uintBitsToFloat(k) : integer_texel(float(k));
+}
+
+// k / d correctly rounded, as the host rounds texels, where the device's
+// division may not be (Vulkan allows 2.5 ulp): one Markstein step from the
+// quotient with d's reciprocal rounded to nearest (texel_buffer.y). The
+// remainder k − q·d is exact in an fma; where the division was already
+// correctly rounded (lavapipe) the step leaves it (k / d, d < 2¹⁶, lies
+// nowhere near a tie: voxels.comp).
+float integer_texel(float k) {
+    float d = P.texel_buffer.x;
+    float q = k / d;
+    return fma(fma(-q, d, k), P.texel_buffer.y, q);
 }
 
 // s of the first cell face ahead of the walk, per axis.

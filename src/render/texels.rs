@@ -43,6 +43,10 @@ pub fn gradient_texels(gradients: Gradients) -> Option<(Format, u64)> {
     }
 }
 
+/// The largest 16-bit integer: R16 texels are k / R16_STEPS, and exact
+/// integration's words hold integers k = v − lo up to it.
+pub const R16_STEPS: f64 = 65535.0;
+
 /// Bytes per voxel of the default gradient texture (RGBA16F).
 pub const GRADIENT_TEXEL_BYTES: u64 = 8;
 
@@ -77,14 +81,14 @@ impl Normalization {
     }
 
     pub fn r16(&self, v: f32) -> u16 {
-        (self.to_unit(v as f64).clamp(0.0, 1.0) * 65535.0).round() as u16
+        (self.to_unit(v as f64).clamp(0.0, 1.0) * R16_STEPS).round() as u16
     }
 
     /// The value the device holds for `v`, as the sampler returns it.
     pub fn stored(&self, v: f32, format: TexelFormat) -> f64 {
         match format {
             TexelFormat::R32F => self.r32(v) as f64,
-            TexelFormat::R16 => self.r16(v) as f64 / 65535.0,
+            TexelFormat::R16 => self.r16(v) as f64 / R16_STEPS,
         }
     }
 }

@@ -211,9 +211,10 @@ pub struct ValueTexture {
     pub spacing: [f64; 3],
     pub norm: Normalization,
     pub format: TexelFormat,
-    /// Whether every texel is k / span for an integer k = v − lo ≤ 65535
-    /// (integer values, an integer minimum, a span ≤ 65535): what
-    /// exact integration can hold in R16 words exactly (voxels.rs).
+    /// Whether every texel is an R32F k / span for an integer k = v − lo
+    /// ≤ R16_STEPS (integer values, an integer minimum, a span within
+    /// R16_STEPS): what exact integration can hold in R16 words exactly
+    /// (voxels.rs). Not looked for in R16 textures.
     pub integer_steps: bool,
     pub upload_ms: f64,
     /// Staging memory the upload took (0 when written in place).
@@ -263,8 +264,9 @@ impl ValueTexture {
         Upload::record(&image, staging, &mut rec)?;
         one.stop(&mut rec)?;
         let upload_ms = one.finish(rec)?;
-        let integer_steps = norm.lo.fract() == 0.0
-            && norm.span() <= 65535.0
+        let integer_steps = format == TexelFormat::R32F
+            && norm.lo.fract() == 0.0
+            && norm.span() <= texels::R16_STEPS
             && volume.data.iter().all(|v| v.fract() == 0.0);
         Ok(ValueTexture {
             image,

@@ -9,12 +9,14 @@
 //! Made on the device the first time a scene integrates exactly, so no other
 //! scene holds a second copy. Where every value is an integer and the span
 //! at most 65535 (CT, most MRI), `shaders/voxels.comp` writes the integers
-//! k = v − lo as R16 words, read as R16_UNORM times 65535 / span: half the
-//! bytes, within 2 ulp of the texture's values, and on lavapipe the chest
-//! CT's DRR 53 → 32 ms. Otherwise the texture's texels are copied as they
-//! are. Texels past one view's reach, or a format a driver cannot read from
-//! a texel buffer, are read from the texture instead (march.comp's
-//! `VOXEL_BUFFER` false).
+//! k = v − lo as R16 words, read as R16_UINT and divided by the span,
+//! correctly rounded (cells.glsl's `integer_texel`): the R32F texel bit for
+//! bit in half the bytes (on lavapipe the chest CT's DRR 38–47 → 20–27 ms).
+//! Otherwise, or past one storage binding (the words pass writes them as
+//! one), the texture's texels are copied as they are (R32_UINT bits, R16
+//! integers over 65535). Texels past one view's reach, or a format a driver
+//! cannot read from a texel buffer, are read from the texture instead
+//! (march.comp's `VOXEL_BUFFER` = `TEXELS_TEXTURE`).
 
 use std::sync::Arc;
 
@@ -22,7 +24,7 @@ use super::shaders::{voxels, Voxels};
 use super::upload::ValueTexture;
 use super::{shared, OneOff};
 use crate::error::Result;
-use crate::render::texels::TexelFormat;
+use crate::render::texels::{TexelFormat, R16_STEPS};
 use crate::vk::{
     AccessFlags, BufferUsageFlags, ComputePipeline, Device, Format, FormatFeatureFlags,
     ImageLayout, PipelineStageFlags, Sampled, Sampler, TexelBuffer, Transition,
@@ -57,11 +59,8 @@ pub struct VoxelBuffer {
     pub copy_ms: f64,
 }
 
-/// The most steps of 1 that R16 words hold.
-const WORD_STEPS: f64 = 65535.0;
-
 /// How march.comp turns the buffer's integers into stored values
-/// (`VOXEL_BUFFER`, `texel_buffer.x`).
+/// (`VOXEL_BUFFER`, `texel_buffer.xy`).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 enum Read {
     /// No buffer: the texture.
@@ -71,6 +70,48 @@ enum Read {
     Bits,
     /// Integers divided by this.
     Integers(f32),
+}
+
+/// What the buffer holds: its view's format and bytes per texel, whether
+/// the words pass writes it (else a copy of the texture), and how it reads.
+struct Layout {
+    format: (Format, u64),
+    words: bool,
+    read: Read,
+}
+
+impl Layout {
+    /// The R16 words of an integer volume where they fit (the words pass
+    /// binds them whole as a storage buffer too), else a copy of the
+    /// texture's texels, else none.
+    fn of(device: &Device, value: &ValueTexture) -> Option<Layout> {
+        let words = Layout {
+            format: (Format::R16_UINT, 2),
+            words: true,
+            read: Read::Integers(value.norm.span() as f32),
+        };
+        let copy = match value.format {
+            TexelFormat::R32F => Layout {
+                format: (Format::R32_UINT, 4),
+                words: false,
+                read: Read::Bits,
+            },
+            TexelFormat::R16 => Layout {
+                format: (Format::R16_UINT, 2),
+                words: false,
+                read: Read::Integers(R16_STEPS as f32),
+            },
+        };
+        let padded_bytes = texel_count(value).next_multiple_of(2) * 2;
+        let words_fit = value.integer_steps
+            && value.format == TexelFormat::R32F
+            && padded_bytes <= device.limits.max_storage_buffer_range
+            && fits(device, value, words.format);
+        match words_fit {
+            true => Some(words),
+            false => fits(device, value, copy.format).then_some(copy),
+        }
+    }
 }
 
 impl VoxelBuffer {
@@ -84,28 +125,22 @@ impl VoxelBuffer {
         if self.texels.is_some() {
             return Ok(false);
         }
-        let integers = value.integer_steps && value.format == TexelFormat::R32F;
-        let format = match (integers, value.format) {
-            (false, TexelFormat::R32F) => (Format::R32_UINT, 4),
-            _ => (Format::R16_UINT, 2),
-        };
-        if !fits(device, value, format) {
+        let Some(layout) = Layout::of(device, value) else {
             return Ok(false);
-        }
-        let texels = texel_count(value);
-        let usage = BufferUsageFlags::TRANSFER_DST | BufferUsageFlags::STORAGE_BUFFER;
+        };
+        let usage = match layout.words {
+            true => BufferUsageFlags::STORAGE_BUFFER,
+            false => BufferUsageFlags::TRANSFER_DST,
+        };
         // An odd count ends in half a word, which the words pass writes whole.
-        let padded = texels.next_multiple_of(2);
-        let buffer = TexelBuffer::device_local(device, format, padded, usage, "voxel texels")?;
-        self.copy_ms = match integers {
+        let padded = texel_count(value).next_multiple_of(2);
+        let buffer =
+            TexelBuffer::device_local(device, layout.format, padded, usage, "voxel texels")?;
+        self.copy_ms = match layout.words {
             true => self.write_integers(device, (value, sampler), &buffer)?,
             false => copy_texels(device, value, &buffer)?,
         };
-        self.read = match (integers, value.format) {
-            (true, _) => Read::Integers(value.norm.span() as f32),
-            (false, TexelFormat::R32F) => Read::Bits,
-            (false, TexelFormat::R16) => Read::Integers(WORD_STEPS as f32),
-        };
+        self.read = layout.read;
         self.texels = Some(buffer);
         Ok(true)
     }
@@ -139,12 +174,13 @@ impl VoxelBuffer {
         self.texels.as_ref()
     }
 
-    /// march.comp's `VOXEL_BUFFER` and `texel_buffer.x` for the buffer as it is.
-    pub fn read(&self) -> (u32, f32) {
+    /// march.comp's `VOXEL_BUFFER` and `texel_buffer.xy` (the divisor and
+    /// its reciprocal rounded to f32) for the buffer as it is.
+    pub fn read(&self) -> (u32, [f32; 2]) {
         match self.read {
-            Read::Texture => (shared::TEXELS_TEXTURE, 1.0),
-            Read::Bits => (shared::TEXELS_BITS, 1.0),
-            Read::Integers(d) => (shared::TEXELS_INTEGERS, d),
+            Read::Texture => (shared::TEXELS_TEXTURE, [1.0, 1.0]),
+            Read::Bits => (shared::TEXELS_BITS, [1.0, 1.0]),
+            Read::Integers(d) => (shared::TEXELS_INTEGERS, [d, (1.0 / f64::from(d)) as f32]),
         }
     }
 
@@ -187,13 +223,14 @@ fn readable(device: &Device, format: Format) -> bool {
 }
 
 /// Whether one texel-buffer view of `format` (and its bytes per texel)
-/// spans the texels, and the heap holds them beside the texture.
+/// spans the texels (padded to whole words; march.comp indexes them as an
+/// `int`), and the heap holds them beside the texture.
 fn fits(device: &Device, value: &ValueTexture, (format, texel_bytes): (Format, u64)) -> bool {
-    let texels = texel_count(value);
-    let bytes = texels.next_multiple_of(2) * texel_bytes;
+    let padded = texel_count(value).next_multiple_of(2);
+    let bytes = padded * texel_bytes;
     let l = device.limits;
     readable(device, format)
-        && texels <= l.max_texel_buffer_elements
+        && padded <= l.max_texel_buffer_elements.min(i32::MAX as u64)
         && bytes <= l.max_allocation_bytes
         && value.image.allocated_bytes + bytes <= l.device_local_heap_bytes
 }
