@@ -133,3 +133,27 @@ fn words_past_one_storage_binding_are_a_copy() {
     drop(gpu);
     common::assert_clean(&log);
 }
+
+/// The words' claim on the host: for every span d ≤ 65535 and every k ≤ d,
+/// the f32 quotient k / d (what a correctly rounding device divides) is the
+/// host's texel, the f64 quotient rounded to f32, bit for bit (2.1 G pairs,
+/// ~3 s): the f64 quotient never lands on an f32 tie. A multiply by the
+/// rounded reciprocal instead misses a fifth of them or more.
+#[test]
+fn the_words_quotient_is_the_hosts_for_every_span() {
+    let (mut by_reciprocal, mut pairs) = (0u64, 0u64);
+    for d in 1u32..=65535 {
+        let (df, y) = (d as f32, (1.0 / f64::from(d)) as f32);
+        for k in 0..=d {
+            let host = (f64::from(k) / f64::from(d)) as f32;
+            let quotient = k as f32 / df;
+            assert_eq!(quotient.to_bits(), host.to_bits(), "k {k}, span {d}");
+            by_reciprocal += u64::from((k as f32 * y).to_bits() != host.to_bits());
+            pairs += 1;
+        }
+    }
+    assert!(
+        by_reciprocal * 20 > pairs,
+        "k·(1/d) missed only {by_reciprocal} of {pairs}"
+    );
+}

@@ -31,16 +31,15 @@ float voxel(ivec3 c) {
     return VOXEL_BUFFER == TEXELS_BITS ? uintBitsToFloat(k) : integer_texel(float(k));
 }
 
-// k / d correctly rounded, as the host rounds texels, where the device's
-// division may not be (Vulkan allows 2.5 ulp): one Markstein step from the
-// quotient with d's reciprocal rounded to nearest (texel_buffer.y). The
-// remainder k − q·d is exact in an fma; where the division was already
-// correctly rounded (lavapipe) the step leaves it (k / d, d < 2¹⁶, lies
-// nowhere near a tie: voxels.comp).
+// k / d as the host rounds texels (its f64 quotient to f32): the same where
+// the device divides correctly rounded, as lavapipe does (for d ≤ 65535 the
+// f64 quotient never rounds to an f32 tie: tests/texel_buffer.rs tries every
+// pair). Vulkan allows a division 2.5 ulp off; such a GPU reads the words
+// within that of the texels. (A multiply by 1/d and a Markstein step would
+// be exact, but only with a fused fma, which Vulkan does not promise and
+// lavapipe does not give: that version changed images here.)
 float integer_texel(float k) {
-    float d = P.texel_buffer.x;
-    float q = k / d;
-    return fma(fma(-q, d, k), P.texel_buffer.y, q);
+    return k / P.texel_buffer.x;
 }
 
 // s of the first cell face ahead of the walk, per axis.

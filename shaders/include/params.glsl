@@ -35,5 +35,5 @@ layout(std140, set = 0, binding = 5) uniform Params {
     uvec4 piece_lo;    // xyz: the piece's first brick-map brick; w: 1 when u_out takes the state
     uvec4 piece_hi;    // xyz: one past its last
     uvec4 piece_pixels; // xy: the first pixel of the piece's dispatch (the rays that can meet it)
-    vec4 texel_buffer; // TEXELS_INTEGERS: x: what u_voxels' integers are divided by, y: 1/x in f32 (render::passes::voxels)
+    vec4 texel_buffer; // x: TEXELS_INTEGERS: what u_voxels' integers are divided by (render::passes::voxels)
 } P;

@@ -281,7 +281,7 @@ impl Renderer {
         let buffered = self.scene_voxels(scene).is_some();
         let (texels, divisor) = match buffered {
             true => self.voxels.read(),
-            false => (shared::TEXELS_TEXTURE, [1.0, 1.0]),
+            false => (shared::TEXELS_TEXTURE, 1.0),
         };
         let spec = march::specialization(scene, texels, self.piece.is_some());
         self.march.ensure(&device, spec)?;
@@ -322,7 +322,7 @@ impl Renderer {
         }
         f.table.write(&tables.table)?;
         let mut gpu_params = params.to_gpu();
-        gpu_params.texel_buffer[..2].copy_from_slice(&divisor);
+        gpu_params.texel_buffer[0] = divisor;
         f.params.write(bytemuck::bytes_of(&gpu_params));
         f.descriptors.reset()?;
         Ok(Plan {

@@ -9,9 +9,9 @@
 //! Made on the device the first time a scene integrates exactly, so no other
 //! scene holds a second copy. Where every value is an integer and the span
 //! at most 65535 (CT, most MRI), `shaders/voxels.comp` writes the integers
-//! k = v − lo as R16 words, read as R16_UINT and divided by the span,
-//! correctly rounded (cells.glsl's `integer_texel`): the R32F texel bit for
-//! bit in half the bytes (on lavapipe the chest CT's DRR 38–47 → 20–27 ms).
+//! k = v − lo as R16 words, read as R16_UINT and divided by the span
+//! (cells.glsl's `integer_texel`): the R32F texel bit for bit where the
+//! device divides correctly rounded (lavapipe), in half the bytes (on lavapipe the chest CT's DRR 38–47 → 20–27 ms).
 //! Otherwise, or past one storage binding (the words pass writes them as
 //! one), the texture's texels are copied as they are (R32_UINT bits, R16
 //! integers over 65535). Texels past one view's reach, or a format a driver
@@ -60,7 +60,7 @@ pub struct VoxelBuffer {
 }
 
 /// How march.comp turns the buffer's integers into stored values
-/// (`VOXEL_BUFFER`, `texel_buffer.xy`).
+/// (`VOXEL_BUFFER`, `texel_buffer.x`).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 enum Read {
     /// No buffer: the texture.
@@ -174,13 +174,12 @@ impl VoxelBuffer {
         self.texels.as_ref()
     }
 
-    /// march.comp's `VOXEL_BUFFER` and `texel_buffer.xy` (the divisor and
-    /// its reciprocal rounded to f32) for the buffer as it is.
-    pub fn read(&self) -> (u32, [f32; 2]) {
+    /// march.comp's `VOXEL_BUFFER` and `texel_buffer.x` for the buffer as it is.
+    pub fn read(&self) -> (u32, f32) {
         match self.read {
-            Read::Texture => (shared::TEXELS_TEXTURE, [1.0, 1.0]),
-            Read::Bits => (shared::TEXELS_BITS, [1.0, 1.0]),
-            Read::Integers(d) => (shared::TEXELS_INTEGERS, [d, (1.0 / f64::from(d)) as f32]),
+            Read::Texture => (shared::TEXELS_TEXTURE, 1.0),
+            Read::Bits => (shared::TEXELS_BITS, 1.0),
+            Read::Integers(d) => (shared::TEXELS_INTEGERS, d),
         }
     }
 
