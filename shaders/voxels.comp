@@ -5,10 +5,10 @@
 // exactly as s·span rounded (s and the product each round by a relative
 // 2⁻²⁴: |s·span − k| ≤ 2·65535·2⁻²⁴ ≈ 0.008 ≪ ½), stored as
 // R16 words two a word, the lower first, x fastest. march.comp reads them
-// through an R16_UINT texel buffer as k / span correctly rounded, the R32F
-// texel bit for bit (the host's f64 quotient rounded to f32 is the same:
-// k / span has no run of 27 equal bits for span < 2¹⁶, so no double
-// rounding), in half the bytes of a copy.
+// through an R16_UINT texel buffer as k / span: the R32F texel bit for bit
+// where the device divides correctly rounded (the host's f64 quotient
+// rounded to f32 is the same: k / span has no run of 27 equal bits for
+// span < 2¹⁶, so no double rounding), in half the bytes of a copy.
 
 // One invocation per word whose first texel lies in row (y, z) of the
 // texels, x-pair g.x of it: no division (an odd row length makes a row's

@@ -93,18 +93,30 @@ fn integer_words_read_as_the_r32f_texels() {
     common::assert_clean(&log);
 }
 
+/// The mean over voxel boxes of `volume` held as `format`, at `size`, and
+/// the bytes of the texel buffer it read.
+fn mean_over_boxes(
+    gpu: &voxray::render::Gpu,
+    volume: &Volume,
+    format: TexelFormat,
+    size: (u32, u32),
+) -> (voxray::render::Frame, u64) {
+    let mut renderer = Renderer::new(gpu, volume, Some(format)).unwrap();
+    let scene = scene(Mode::Average, Integration::Voxels, 1.0, false);
+    let (frame, stats) = renderer
+        .render(&scene, &Camera::default(), size.0, size.1)
+        .unwrap();
+    (frame, stats.memory.voxel_buffer)
+}
+
 /// An R16 texture's texels are copied as they are (2 bytes each, padded to
 /// whole words), not rewritten as words of the values.
 #[test]
 fn an_r16_texture_is_copied_as_it_is() {
     let (gpu, log) = common::gpu();
-    let mut renderer = Renderer::new(&gpu, &integers(), Some(TexelFormat::R16)).unwrap();
-    let camera = Camera::default();
-    let words = scene(Mode::Average, Integration::Voxels, 1.0, false);
-    let (frame, stats) = renderer.render(&words, &camera, 16, 12).unwrap();
-    assert_eq!(stats.memory.voxel_buffer, 1640);
+    let (frame, bytes) = mean_over_boxes(&gpu, &integers(), TexelFormat::R16, (16, 12));
+    assert_eq!(bytes, 1640);
     assert!(frame.pixels.iter().any(|p| p[0] > 0.05), "nothing shows");
-    drop(renderer);
     drop(gpu);
     common::assert_clean(&log);
 }
@@ -125,11 +137,8 @@ fn words_past_one_storage_binding_are_a_copy() {
         eprintln!("skipping: this device binds {} bytes of words", 2 * texels);
         return;
     }
-    let mut renderer = Renderer::new(&gpu, &v, Some(TexelFormat::R32F)).unwrap();
-    let scene = scene(Mode::Average, Integration::Voxels, 1.0, false);
-    let (_, stats) = renderer.render(&scene, &Camera::default(), 8, 6).unwrap();
-    assert_eq!(stats.memory.voxel_buffer, 4 * texels.next_multiple_of(2));
-    drop(renderer);
+    let (_, bytes) = mean_over_boxes(&gpu, &v, TexelFormat::R32F, (8, 6));
+    assert_eq!(bytes, 4 * texels.next_multiple_of(2));
     drop(gpu);
     common::assert_clean(&log);
 }

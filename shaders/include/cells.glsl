@@ -19,8 +19,6 @@ vec3 g_face;        // 1 where the ray moves toward +axis, else 0
 ivec3 g_cell;       // the cell the walk is in
 ivec3 g_brick = ivec3(-1); // the brick last looked up (SKIP)
 
-float integer_texel(float k);
-
 float voxel(ivec3 c) {
     ivec3 v = clamp(c, ivec3(0), g_dims - 1);
     if (VOXEL_BUFFER == TEXELS_TEXTURE) {
@@ -28,18 +26,14 @@ float voxel(ivec3 c) {
     }
     uvec3 u = uvec3(v);
     uint k = texelFetch(u_voxels, int((u.z * uint(g_dims.y) + u.y) * uint(g_dims.x) + u.x)).r;
-    return VOXEL_BUFFER == TEXELS_BITS ? uintBitsToFloat(k) : integer_texel(float(k));
-}
-
-// k / d as the host rounds texels (its f64 quotient to f32): the same where
-// the device divides correctly rounded, as lavapipe does (for d ≤ 65535 the
-// f64 quotient never rounds to an f32 tie: tests/texel_buffer.rs tries every
-// pair). Vulkan allows a division 2.5 ulp off; such a GPU reads the words
-// within that of the texels. (A multiply by 1/d and a Markstein step would
-// be exact, but only with a fused fma, which Vulkan does not promise and
-// lavapipe does not give: that version changed images here.)
-float integer_texel(float k) {
-    return k / P.texel_buffer.x;
+    // TEXELS_INTEGERS: k / d as the host rounds texels (its f64 quotient to
+    // f32) where the device divides correctly rounded, as lavapipe does (for
+    // d ≤ 65535 the f64 quotient never rounds to an f32 tie:
+    // tests/texel_buffer.rs tries every pair). Vulkan allows a division 2.5
+    // ulp off; such a GPU reads the words within that of the texels. (A
+    // multiply by 1/d and a Markstein step would be exact only with a fused
+    // fma, which Vulkan does not promise and lavapipe does not give.)
+    return VOXEL_BUFFER == TEXELS_BITS ? uintBitsToFloat(k) : float(k) / P.texel_buffer.x;
 }
 
 // s of the first cell face ahead of the walk, per axis.

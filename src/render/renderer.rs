@@ -17,11 +17,11 @@ use super::passes::bricks::{BrickPass, PieceMap};
 use super::passes::classify::{self, ClassifyPass};
 use super::passes::gradient::{Cover, GradientPass};
 use super::passes::march::{self, MarchParams, MarchPass, Targets};
+use super::passes::shaders;
 use super::passes::shadow::{self, ShadowPass};
 use super::passes::upload::{self, TableImage, ValueTexture};
 use super::passes::voxels::VoxelBuffer;
 use super::passes::Tables;
-use super::passes::{shaders, shared};
 use super::scene::Scene;
 use super::stats::{FrameStats, Measured, MemoryUse, OneOffs};
 use super::texels::{gradient_texels, Normalization, TexelFormat};
@@ -278,11 +278,8 @@ impl Renderer {
         }
         let built_voxels = scene.integration.closed_form()
             && self.voxels.ensure(&device, (&self.value, &self.sampler))?;
-        let buffered = self.scene_voxels(scene).is_some();
-        let (texels, divisor) = match buffered {
-            true => self.voxels.read(),
-            false => (shared::TEXELS_TEXTURE, 1.0),
-        };
+        // (Read as the texture unless the buffer exists; only exact scenes use it.)
+        let (texels, divisor) = self.voxels.read();
         let spec = march::specialization(scene, texels, self.piece.is_some());
         self.march.ensure(&device, spec)?;
 

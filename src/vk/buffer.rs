@@ -125,10 +125,7 @@ impl Buffer {
 /// loop over the lanes.
 pub struct TexelBuffer {
     pub(crate) view: vk::BufferView,
-    pub format: vk::Format,
-    /// Texels the view spans.
-    pub texels: u64,
-    // Declared after `view`: destroyed after it (Drop runs first).
+    // Destroyed after `view` (Drop runs before the fields are dropped).
     pub buffer: Buffer,
 }
 
@@ -153,12 +150,7 @@ impl TexelBuffer {
         // SAFETY: a live buffer created with UNIFORM_TEXEL_BUFFER usage.
         let view = unsafe { device.raw.create_buffer_view(&info, None) }
             .map_err(Error::vk("vkCreateBufferView"))?;
-        Ok(TexelBuffer {
-            view,
-            format,
-            texels,
-            buffer,
-        })
+        Ok(TexelBuffer { view, buffer })
     }
 }
 

@@ -266,24 +266,21 @@ impl Device {
 
     /// The format features of `format` for optimally tiled images.
     pub fn format_features(&self, format: vk::Format) -> vk::FormatFeatureFlags {
-        // SAFETY: property query on a live physical device.
-        unsafe {
-            self.instance
-                .raw
-                .get_physical_device_format_properties(self.physical, format)
-        }
-        .optimal_tiling_features
+        self.format_properties(format).optimal_tiling_features
     }
 
     /// The format features of `format` in buffers (texel buffers).
     pub fn buffer_features(&self, format: vk::Format) -> vk::FormatFeatureFlags {
+        self.format_properties(format).buffer_features
+    }
+
+    fn format_properties(&self, format: vk::Format) -> vk::FormatProperties {
         // SAFETY: property query on a live physical device.
         unsafe {
             self.instance
                 .raw
                 .get_physical_device_format_properties(self.physical, format)
         }
-        .buffer_features
     }
 
     /// CPU drivers and integrated GPUs share memory with the host: writing

@@ -10,7 +10,7 @@
 //! scene holds a second copy. Where every value is an integer and the span
 //! at most 65535 (CT, most MRI), `shaders/voxels.comp` writes the integers
 //! k = v − lo as R16 words, read as R16_UINT and divided by the span
-//! (cells.glsl's `integer_texel`): the R32F texel bit for bit where the
+//! (cells.glsl's `voxel`): the R32F texel bit for bit where the
 //! device divides correctly rounded (lavapipe), in half the bytes (on lavapipe the chest CT's DRR 38–47 → 20–27 ms).
 //! Otherwise, or past one storage binding (the words pass writes them as
 //! one), the texture's texels are copied as they are (R32_UINT bits, R16
@@ -102,10 +102,9 @@ impl Layout {
                 read: Read::Integers(R16_STEPS as f32),
             },
         };
-        let padded_bytes = texel_count(value).next_multiple_of(2) * 2;
         let words_fit = value.integer_steps
             && value.format == TexelFormat::R32F
-            && padded_bytes <= device.limits.max_storage_buffer_range
+            && padded_texels(value) * 2 <= device.limits.max_storage_buffer_range
             && fits(device, value, words.format);
         match words_fit {
             true => Some(words),
@@ -132,8 +131,7 @@ impl VoxelBuffer {
             true => BufferUsageFlags::STORAGE_BUFFER,
             false => BufferUsageFlags::TRANSFER_DST,
         };
-        // An odd count ends in half a word, which the words pass writes whole.
-        let padded = texel_count(value).next_multiple_of(2);
+        let padded = padded_texels(value);
         let buffer =
             TexelBuffer::device_local(device, layout.format, padded, usage, "voxel texels")?;
         self.copy_ms = match layout.words {
@@ -205,14 +203,15 @@ fn copy_texels(device: &Arc<Device>, value: &ValueTexture, buffer: &TexelBuffer)
     one.finish(rec)
 }
 
-fn texel_count(value: &ValueTexture) -> u64 {
-    value
-        .image
-        .desc
-        .extent
+/// The texels rounded up to whole words: an odd count ends in half a word,
+/// which the words pass writes whole.
+fn padded_texels(value: &ValueTexture) -> u64 {
+    let extent = value.image.desc.extent;
+    extent
         .iter()
         .map(|&e| u64::from(e))
-        .product()
+        .product::<u64>()
+        .next_multiple_of(2)
 }
 
 fn readable(device: &Device, format: Format) -> bool {
@@ -225,7 +224,7 @@ fn readable(device: &Device, format: Format) -> bool {
 /// spans the texels (padded to whole words; march.comp indexes them as an
 /// `int`), and the heap holds them beside the texture.
 fn fits(device: &Device, value: &ValueTexture, (format, texel_bytes): (Format, u64)) -> bool {
-    let padded = texel_count(value).next_multiple_of(2);
+    let padded = padded_texels(value);
     let bytes = padded * texel_bytes;
     let l = device.limits;
     readable(device, format)
