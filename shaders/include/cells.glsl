@@ -17,6 +17,19 @@ vec3 g_dv;          // dv/ds: the ray direction in voxels per world unit
 vec3 g_inv_dv;      // 1 / g_dv, zeros nudged to 1e-30
 vec3 g_face;        // 1 where the ray moves toward +axis, else 0
 ivec3 g_cell;       // the cell the walk is in
+// VOXELS walks boxes by their faces ahead (whole numbers in v, per axis)
+// and their texel index, both stepped where the walk crosses: no index or
+// clamp rebuilt per box. Outside the volume a box reads the edge voxel, as
+// a clamped fetch would: an axis whose walk leaves the volume (or starts
+// outside it) stops stepping, its face ahead set to ±BOX_FROZEN, and the
+// span goes on in the edge boxes (a grazing ray's f32 span may end past
+// the f32 walk's exit).
+const float BOX_FROZEN = 1e30;
+vec3 g_box_face;
+vec3 g_box_end;     // the volume's face ahead per axis: N toward +, 0 toward −
+uint g_box;
+vec3 g_box_step;    // ±1 per axis
+ivec3 g_box_stride; // ±1, ±X, ±XY texels per axis
 ivec3 g_brick = ivec3(-1); // the brick last looked up (SKIP)
 
 float voxel(ivec3 c) {
@@ -36,6 +49,16 @@ float voxel(ivec3 c) {
     return VOXEL_BUFFER == TEXELS_BITS ? uintBitsToFloat(k) : float(k) / P.texel_buffer.x;
 }
 
+// VOXELS: the value of box b (`next_box`: its cell, then its texel index,
+// which never leaves the volume).
+float box_value(ivec4 b) {
+    if (VOXEL_BUFFER == TEXELS_TEXTURE) {
+        return texelFetch(u_value, b.xyz, 0).r;
+    }
+    uint k = texelFetch(u_voxels, b.w).r;
+    return VOXEL_BUFFER == TEXELS_BITS ? uintBitsToFloat(k) : float(k) / P.texel_buffer.x;
+}
+
 // s of the first cell face ahead of the walk, per axis.
 vec3 cell_exits() {
     return (vec3(g_cell) + g_face - g_v_entry) * g_inv_dv;
@@ -43,6 +66,15 @@ vec3 cell_exits() {
 
 void cell_walk_at(float s) {
     g_cell = ivec3(floor(g_v_entry + s * g_dv));
+    if (VOXELS) {
+        g_cell = clamp(g_cell, ivec3(0), g_dims - 1);
+        vec3 face = vec3(g_cell) + g_face;
+        bvec3 behind = lessThanEqual((face - g_v_entry) * g_inv_dv, vec3(s));
+        bvec3 left = bvec3(uvec3(behind) & uvec3(equal(face, g_box_end)));
+        g_box_face = mix(face, g_box_step * BOX_FROZEN, left);
+        uvec3 u = uvec3(g_cell);
+        g_box = (u.z * uint(g_dims.y) + u.y) * uint(g_dims.x) + u.x;
+    }
 }
 
 void cell_walk_begin(vec3 dir, float entry) {
@@ -53,6 +85,9 @@ void cell_walk_begin(vec3 dir, float entry) {
     vec3 safe = mix(g_dv, vec3(1e-30), equal(g_dv, vec3(0.0)));
     g_inv_dv = 1.0 / safe;
     g_face = step(0.0, safe);
+    g_box_step = sign(g_face - 0.5);
+    g_box_end = g_face * vec3(g_dims);
+    g_box_stride = ivec3(g_box_step) * ivec3(1, g_dims.x, g_dims.x * g_dims.y);
     cell_walk_at(0.0);
 }
 
@@ -224,23 +259,33 @@ bool reduce_cell(vec4 k, float len, inout float r) {
 }
 
 // VOXELS: the length of the walk's box up to `len`, whose walk then steps
-// into the next box (past `len`: lengths 0, the index clamped in range).
+// into the next box (past `len`: lengths 0).
 float box_step(inout float s, float len) {
-    vec3 exits = cell_exits();
+    vec3 exits = (g_box_face - g_v_entry) * g_inv_dv;
     float s_exit = min(min(min(exits.x, exits.y), exits.z), len);
     float box_len = max(s_exit - s, 0.0);
-    cell_step_all(exits, s_exit);
+    bvec3 crossed = lessThanEqual(exits, vec3(s_exit));
+    bvec3 leaves = equal(g_box_face, g_box_end);
+    bvec3 moves = bvec3(uvec3(crossed) & ~uvec3(leaves));
+    vec3 ahead = mix(g_box_face + g_box_step, g_box_step * BOX_FROZEN, leaves);
+    g_box_face = mix(g_box_face, ahead, crossed);
+    ivec3 moved = mix(ivec3(0), g_box_stride, moves);
+    g_box += uint(moved.x + moved.y + moved.z);
+    if (VOXEL_BUFFER == TEXELS_TEXTURE || SKIP) {
+        g_cell += mix(ivec3(0), ivec3(g_box_step), moves);
+    }
     s = s_exit;
     return box_len;
 }
 
-// VOXELS: the walk's box (returned), where the ray enters it and how long
-// it stays; the walk moves on to the next box.
-ivec3 next_box(inout float s, float len, out float start, out float box_len) {
-    ivec3 cell = g_cell;
+// VOXELS: the walk's box (returned: its cell where the texture is read,
+// and its texel index), where the ray enters it and how long it stays; the
+// walk moves on to the next box.
+ivec4 next_box(inout float s, float len, out float start, out float box_len) {
+    ivec4 box = ivec4(g_cell, int(g_box));
     start = s;
     box_len = box_step(s, len);
-    return cell;
+    return box;
 }
 
 // VOXELS: the ray's voxel boxes from its entry over a span of `len`, each
@@ -271,11 +316,11 @@ float walk_voxels(float len, out uint taken, out float hit_s) {
         }
         vec4 start;
         vec4 l;
-        ivec3 c0 = next_box(s, len, start.x, l.x);
-        ivec3 c1 = next_box(s, len, start.y, l.y);
-        ivec3 c2 = next_box(s, len, start.z, l.z);
-        ivec3 c3 = next_box(s, len, start.w, l.w);
-        vec4 v = vec4(voxel(c0), voxel(c1), voxel(c2), voxel(c3));
+        ivec4 b0 = next_box(s, len, start.x, l.x);
+        ivec4 b1 = next_box(s, len, start.y, l.y);
+        ivec4 b2 = next_box(s, len, start.z, l.z);
+        ivec4 b3 = next_box(s, len, start.w, l.w);
+        vec4 v = vec4(box_value(b0), box_value(b1), box_value(b2), box_value(b3));
         bvec4 crossed = greaterThan(l, vec4(0.0));
         vec4 counted = vec4(crossed);
         if (MODE == MODE_AVERAGE) {
