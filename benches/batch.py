@@ -15,7 +15,10 @@ one after another in this one run (never beside another job: 2 cores):
    `--integration voxels` (plastimatch's own model: nearest voxels, Siddon),
    36 `voxray render` calls, and
    `plastimatch drr -a 36 -N 10` (exact and uniform) when it is installed;
-3. N DRRs (`--calls`, 100): one Python Renderer against N CLI calls.
+3. N DRRs (`--calls`, 100): one Python Renderer against N CLI calls;
+4. `--rounds` (5) interleaved rounds of the 36 voxel-box DRRs: one CLI
+   call, one Python Renderer and plastimatch `-i exact` in turn, each
+   ratio from one round (the figure #16 asks for, on a noisy box).
 
 Prints a markdown table; writes batch.json to --out.
 """
@@ -139,10 +142,25 @@ def plastimatch(algorithm, tmp):
     if shutil.which("plastimatch") is None:
         return None
     out = Path(tmp) / f"pm_{algorithm}"
-    out.mkdir()
+    out.mkdir(exist_ok=True)
     centre = " ".join(f"{v:.3f}" for v in isocenter())
     cmd = ["plastimatch", "drr", "-t", "raw", "-r", "256 256", "-a", "36", "-N", "10", "-o", centre]
     return wall([*cmd, "-i", algorithm, "-O", str(out / "drr"), str(CT)])
+
+
+def rounds(n, tmp):
+    """#16's figure: `n` rounds, each one `--orbit 36 --integration voxels`
+    call, one Python Renderer (voxels) and one `plastimatch drr -i exact`
+    in turn, so that each ratio compares runs seconds apart."""
+    frames = Path(tmp) / "rounds"
+    frames.mkdir()
+    out = {"cli_s": [], "python_s": [], "plastimatch_s": []}
+    for i in range(n):
+        out["cli_s"].append(wall([VOXRAY, "render", CT, *SCENE, "--orbit", "36",
+                                  "--integration", "voxels", "-o", frames / "%03d.png"]))
+        out["python_s"].append(orbit_python(36, "voxels")["process_s"])
+        out["plastimatch_s"].append(plastimatch("exact", tmp))
+    return out
 
 
 def main():
@@ -150,7 +168,9 @@ def main():
     ap.add_argument("--calls", type=int, default=100)
     ap.add_argument("--repeat", type=int, default=15)
     ap.add_argument("--out", type=Path, default=Path(tempfile.gettempdir()) / "voxray-batch")
-    ap.add_argument("--only", choices=["overhead", "orbit", "plastimatch", "many"],
+    ap.add_argument("--rounds", type=int, default=5,
+                    help="interleaved rounds of the 36 voxel-box DRRs against plastimatch")
+    ap.add_argument("--only", choices=["overhead", "orbit", "plastimatch", "many", "rounds"],
                     help="re-measure one part, keeping the others from --out's batch.json")
     a = ap.parse_args()
     a.out.mkdir(parents=True, exist_ok=True)
@@ -176,6 +196,8 @@ def main():
         if wanted("plastimatch"):
             r["plastimatch_exact36_s"] = plastimatch("exact", tmp)
             r["plastimatch_uniform36_s"] = plastimatch("uniform", tmp)
+        if wanted("rounds") and shutil.which("plastimatch"):
+            r["rounds"] = rounds(a.rounds, tmp)
         if wanted("many"):
             r[f"python_{a.calls}"] = orbit_python(a.calls)
             r[f"cli_calls{a.calls}_s"] = cli_calls(a.calls, tmp)
@@ -224,6 +246,13 @@ def table(r, calls):
             ("36 DRRs over voxel boxes: one Python Renderer",
              f"{r['python_orbit36_voxels']['process_s']:.2f} s ({r['python_orbit36_voxels']['frames_s']:.2f} s of frames)",
              vs_pm(r["python_orbit36_voxels"]["process_s"])),
+        ],
+        "rounds": lambda o=r.get("rounds"): [
+            (f"36 DRRs over voxel boxes, {len(o['cli_s'])} interleaved rounds: `--orbit 36` / Python / plastimatch `-i exact`",
+             " / ".join(f"{min(o[k]):.2f}–{max(o[k]):.2f} s" for k in ("cli_s", "python_s", "plastimatch_s")),
+             "per round: CLI {} ×, Python {} × plastimatch's time".format(
+                 *(f"{min(v):.2f}–{max(v):.2f}" for v in (
+                     [c / p for c, p in zip(o[k], o["plastimatch_s"])] for k in ("cli_s", "python_s"))))),
         ],
         "plastimatch_exact36_s": lambda: [
             ("36 DRRs: `plastimatch drr -i exact`", f"{pm:.2f} s" if pm else "not installed", ""),

@@ -134,10 +134,13 @@ fn over(p: [f64; 4], background: Option<[f64; 3]>) -> [f64; 4] {
     [c(0), c(1), c(2), 1.0]
 }
 
-/// A frame's pixels, flat, as returned.
-fn pixels(frame: &Frame, background: Option<[f64; 3]>) -> Vec<f32> {
+/// Appends `frame`'s pixels (over `background`) to `out`, reserved first:
+/// a stack of frames grown by doubling would copy and first-touch its
+/// pages twice over (36 DRRs of 256²: 38 MB).
+fn push_pixels(out: &mut Vec<f32>, frame: &Frame, background: Option<[f64; 3]>) {
     let over = |p: &[f32; 4]| over(p.map(f64::from), background).map(|c| c as f32);
-    frame.pixels.iter().flat_map(over).collect()
+    out.reserve(4 * frame.pixels.len());
+    out.extend(frame.pixels.iter().flat_map(over));
 }
 
 #[pymethods]
@@ -410,7 +413,7 @@ impl State {
                 plan.record["tolerance"] = record.clone();
             }
         }
-        let mut out = Vec::new();
+        let mut out = Vec::with_capacity(plans.len() * 4 * (size.0 * size.1) as usize);
         self.stats.clear();
         for plan in plans {
             let (inner, gpu, data) = (&mut self.inner, &self.gpu, &*volume.inner);
@@ -421,7 +424,7 @@ impl State {
             if let Some(log) = &self.log {
                 Gpu::check_validation(log).map_err(from_voxray)?;
             }
-            out.extend(pixels(&frame, plan.background));
+            push_pixels(&mut out, &frame, plan.background);
             let json_error = |e: serde_json::Error| PyValueError::new_err(e.to_string());
             let mut stats = serde_json::to_value(&stats).map_err(json_error)?;
             stats["resolved"] = plan.record["resolved"].clone();
