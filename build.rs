@@ -220,7 +220,8 @@ fn write_bindings(m: &mut String, i: &Interface) {
         let rust = match s.kind {
             Kind::CombinedImageSampler => "crate::vk::Sampled<'a>",
             Kind::StorageImage => "&'a crate::vk::Image",
-            Kind::UniformBuffer | Kind::StorageBuffer => "&'a crate::vk::Buffer",
+            Kind::UniformBuffer => "&'a crate::vk::Buffer",
+            Kind::StorageBuffer => "crate::vk::BufferRange<'a>",
             Kind::UniformTexelBuffer => "&'a crate::vk::TexelBuffer",
         };
         let _ = writeln!(m, "        /// binding {}: `{}`", s.binding, s.glsl);

@@ -10,16 +10,19 @@
 // rounded to f32 is the same: k / span has no run of 27 equal bits for
 // span < 2¹⁶, so no double rounding), in half the bytes of a copy.
 
-// One invocation per word whose first texel lies in row (y, z) of the
-// texels, x-pair g.x of it: no division (an odd row length makes a row's
-// last word end in the next row).
+// One invocation per word whose first texel lies in row (y, z0 + g.z) of
+// the texels, x-pair g.x of it: no division (an odd row length makes a
+// row's last word end in the next row). A dispatch writes one slab of
+// layers from z0 (voxels.rs: one storage binding addresses a bounded number
+// of bytes), `words` bound from the slab's first word, which holds an even
+// texel.
 layout(local_size_x = 8, local_size_y = 8) in;
 
 layout(set = 0, binding = 0) uniform sampler3D u_value;
 layout(set = 0, binding = 1) writeonly buffer Words { uint words[]; };
 
 layout(push_constant) uniform Push {
-    ivec4 dims;  // xyz: voxels
+    ivec4 dims;  // xyz: voxels; w: the slab's first layer
     vec4 span;   // x: the volume's span (hi − lo)
 } C;
 
@@ -30,9 +33,11 @@ uint integer_at(ivec3 v) {
 void main() {
     ivec3 g = ivec3(gl_GlobalInvocationID);
     ivec3 d = C.dims.xyz;
-    if (any(greaterThanEqual(g, ivec3((d.x + 1) / 2, d.y, d.z)))) {
+    int z = C.dims.w + g.z;
+    if (any(greaterThanEqual(ivec3(g.xy, z), ivec3((d.x + 1) / 2, d.y, d.z)))) {
         return;
     }
+    // Texel and word indices from the slab's first.
     uint first = uint(g.z * d.y + g.y) * uint(d.x); // the row's first texel
     uint w = (first + 1u) / 2u + uint(g.x);
     uint i = 2u * w;
@@ -40,7 +45,7 @@ void main() {
         return;
     }
     int x = int(i - first);
-    ivec3 next = x + 1 < d.x ? ivec3(x + 1, g.yz) : (g.y + 1 < d.y ? ivec3(0, g.y + 1, g.z) : ivec3(0, 0, g.z + 1));
+    ivec3 next = x + 1 < d.x ? ivec3(x + 1, g.y, z) : (g.y + 1 < d.y ? ivec3(0, g.y + 1, z) : ivec3(0, 0, z + 1));
     uint high = next.z < d.z ? integer_at(next) : 0u;
-    words[w] = integer_at(ivec3(x, g.yz)) | (high << 16u);
+    words[w] = integer_at(ivec3(x, g.y, z)) | (high << 16u);
 }

@@ -93,16 +93,17 @@ fn integer_words_read_as_the_r32f_texels() {
     common::assert_clean(&log);
 }
 
-/// The mean over voxel boxes of `volume` held as `format`, at `size`, and
-/// the bytes of the texel buffer it read.
+/// The mean over voxel boxes of `volume` held as `format`, at `size`, its
+/// grey ramp over the values times `scale`, and the bytes of the texel
+/// buffer it read.
 fn mean_over_boxes(
     gpu: &voxray::render::Gpu,
     volume: &Volume,
     format: TexelFormat,
-    size: (u32, u32),
+    (size, scale): ((u32, u32), f64),
 ) -> (voxray::render::Frame, u64) {
     let mut renderer = Renderer::new(gpu, volume, Some(format)).unwrap();
-    let scene = scene(Mode::Average, Integration::Voxels, 1.0, false);
+    let scene = scene(Mode::Average, Integration::Voxels, scale, false);
     let (frame, stats) = renderer
         .render(&scene, &Camera::default(), size.0, size.1)
         .unwrap();
@@ -114,31 +115,46 @@ fn mean_over_boxes(
 #[test]
 fn an_r16_texture_is_copied_as_it_is() {
     let (gpu, log) = common::gpu();
-    let (frame, bytes) = mean_over_boxes(&gpu, &integers(), TexelFormat::R16, (16, 12));
+    let (frame, bytes) = mean_over_boxes(&gpu, &integers(), TexelFormat::R16, ((16, 12), 1.0));
     assert_eq!(bytes, 1640);
     assert!(frame.pixels.iter().any(|p| p[0] > 0.05), "nothing shows");
     drop(gpu);
     common::assert_clean(&log);
 }
 
-/// Words past one storage binding (lavapipe: 128 MiB, 2²⁶ R16 texels; the
-/// words pass writes them as one) are not made: 416×416×389 integers (67.3 M
-/// texels, 134.6 MB of words) are read from a copy of their R32F texels.
+/// Words past one storage binding (lavapipe: 128 MiB, 2²⁶ R16 texels) are
+/// written a slab of layers a dispatch, each bound from its own offset:
+/// 416×416×389 integers (67.3 M texels, 134.6 MB of words; 387 layers a
+/// slab here, so the last two layers are a slab of their own) read as R16
+/// words (2 bytes a texel, padded to a word), and their DRR is the one the
+/// same volume halved gives from a copy of its R32F texels (the same
+/// texels), bit for bit: a slab bound at the wrong offset, or a word
+/// written at the wrong place across a slab's edge, would show.
 #[test]
-fn words_past_one_storage_binding_are_a_copy() {
+fn words_past_one_storage_binding_go_in_slabs() {
     let dims = [416u32, 416, 389];
-    let data = (0..dims.iter().product::<u32>())
-        .map(|i| (i % 4096) as f32 - 1024.0)
-        .collect();
+    let value = |i: u32| ((i.wrapping_mul(2_654_435_761) >> 20) % 4096) as f32 - 1024.0;
+    let data: Vec<f32> = (0..dims.iter().product::<u32>()).map(value).collect();
+    let halved = data.iter().map(|v| v / 2.0).collect();
     let v = Volume::new(dims, [1.0; 3], DType::I16, data).unwrap();
     let (gpu, log) = common::gpu();
     let texels = dims.iter().map(|&d| u64::from(d)).product::<u64>();
     if 2 * texels <= gpu.limits().max_storage_buffer_range {
-        eprintln!("skipping: this device binds {} bytes of words", 2 * texels);
+        eprintln!(
+            "skipping: this device binds {} bytes of words at once",
+            2 * texels
+        );
         return;
     }
-    let (_, bytes) = mean_over_boxes(&gpu, &v, TexelFormat::R32F, (8, 6));
+    let (words, bytes) = mean_over_boxes(&gpu, &v, TexelFormat::R32F, ((12, 10), 1.0));
+    assert_eq!(bytes, 2 * texels.next_multiple_of(2));
+    drop(v);
+    let h = Volume::new(dims, [1.0; 3], DType::F32, halved).unwrap();
+    let (copied, bytes) = mean_over_boxes(&gpu, &h, TexelFormat::R32F, ((12, 10), 0.5));
     assert_eq!(bytes, 4 * texels.next_multiple_of(2));
+    let bits = |f: &[[f32; 4]]| f.iter().map(|p| p.map(f32::to_bits)).collect::<Vec<_>>();
+    assert_eq!(bits(&words.pixels), bits(&copied.pixels));
+    assert!(words.pixels.iter().any(|p| p[0] > 0.05), "nothing shows");
     drop(gpu);
     common::assert_clean(&log);
 }

@@ -9,6 +9,26 @@ use super::device::Device;
 use super::memory::Memory;
 use crate::error::{Error, Result};
 
+/// Bytes of a buffer one storage binding addresses: `offset` (a multiple
+/// of minStorageBufferOffsetAlignment) and `range` (None: to the end).
+#[derive(Clone, Copy)]
+pub struct BufferRange<'a> {
+    pub buffer: &'a Buffer,
+    pub offset: u64,
+    pub range: Option<u64>,
+}
+
+impl<'a> From<&'a Buffer> for BufferRange<'a> {
+    /// The whole buffer.
+    fn from(buffer: &'a Buffer) -> Self {
+        BufferRange {
+            buffer,
+            offset: 0,
+            range: None,
+        }
+    }
+}
+
 pub struct Buffer {
     device: Arc<Device>,
     pub(crate) raw: vk::Buffer,

@@ -181,13 +181,16 @@ fn write(device: &Device, set: vk::DescriptorSet, bindings: &[Binding]) {
     let buffer_infos: Vec<[vk::DescriptorBufferInfo; 1]> = bindings
         .iter()
         .map(|b| match b {
-            Binding::Uniform(buffer) | Binding::StorageBuffer(buffer) => {
-                [vk::DescriptorBufferInfo {
-                    buffer: buffer.raw,
-                    offset: 0,
-                    range: vk::WHOLE_SIZE,
-                }]
-            }
+            Binding::Uniform(buffer) => [vk::DescriptorBufferInfo {
+                buffer: buffer.raw,
+                offset: 0,
+                range: vk::WHOLE_SIZE,
+            }],
+            Binding::StorageBuffer(r) => [vk::DescriptorBufferInfo {
+                buffer: r.buffer.raw,
+                offset: r.offset,
+                range: r.range.unwrap_or(vk::WHOLE_SIZE),
+            }],
             _ => [vk::DescriptorBufferInfo::default()],
         })
         .collect();

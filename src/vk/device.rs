@@ -49,6 +49,8 @@ pub struct Limits {
     pub max_allocation_bytes: u64,
     /// maxStorageBufferRange: the most bytes one storage-buffer binding addresses.
     pub max_storage_buffer_range: u64,
+    /// minStorageBufferOffsetAlignment: what a storage binding's offset is a multiple of.
+    pub storage_offset_alignment: u64,
     /// maxTexelBufferElements: the most texels one texel-buffer view spans.
     pub max_texel_buffer_elements: u64,
     pub device_local_heap_bytes: u64,
@@ -204,6 +206,7 @@ impl Device {
             max_image_dimension_3d: l.max_image_dimension3_d,
             max_allocation_bytes,
             max_storage_buffer_range: l.max_storage_buffer_range as u64,
+            storage_offset_alignment: l.min_storage_buffer_offset_alignment.max(1),
             max_texel_buffer_elements: l.max_texel_buffer_elements as u64,
             device_local_heap_bytes: c.heap_bytes,
             max_push_constants_bytes: l.max_push_constants_size,

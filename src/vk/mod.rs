@@ -22,7 +22,7 @@ pub use ash::vk::{
     AccessFlags, BufferUsageFlags, DescriptorType, Format, FormatFeatureFlags, ImageLayout,
     ImageUsageFlags, PipelineStageFlags,
 };
-pub use buffer::{Buffer, TexelBuffer};
+pub use buffer::{Buffer, BufferRange, TexelBuffer};
 pub use commands::{Recorder, SetId, Transition};
 pub use descriptors::{DescriptorPool, DescriptorSet};
 pub use device::{list_devices, Device, DeviceInfo, Limits, PipelineBuild};

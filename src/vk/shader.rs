@@ -9,7 +9,7 @@ use std::hash::Hash;
 use ash::vk;
 use bytemuck::{Pod, Zeroable};
 
-use super::buffer::{Buffer, TexelBuffer};
+use super::buffer::{Buffer, BufferRange, TexelBuffer};
 use super::image::{Image, Sampler};
 
 /// One descriptor binding of set 0; binding `i` is `SLOTS[i]`.
@@ -99,7 +99,7 @@ pub enum Binding<'a> {
     /// A storage image, always in GENERAL layout.
     Storage(&'a Image),
     Uniform(&'a Buffer),
-    StorageBuffer(&'a Buffer),
+    StorageBuffer(BufferRange<'a>),
     /// A uniform texel buffer (`samplerBuffer`).
     TexelBuffer(&'a TexelBuffer),
 }

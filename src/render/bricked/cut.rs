@@ -275,6 +275,7 @@ mod tests {
             max_image_dimension_3d: 2048,
             max_allocation_bytes: 100 * mib,
             max_storage_buffer_range: 128 * mib,
+            storage_offset_alignment: 16,
             max_texel_buffer_elements: 128 * mib,
             device_local_heap_bytes: 100 * mib,
             max_push_constants_bytes: 128,

@@ -12,9 +12,10 @@
 //! k = v − lo as R16 words, read as R16_UINT and divided by the span
 //! (cells.glsl's `voxel`): the R32F texel bit for bit where the
 //! device divides correctly rounded (lavapipe), in half the bytes (on lavapipe the chest CT's DRR 38–47 → 20–27 ms).
-//! Otherwise, or past one storage binding (the words pass writes them as
-//! one), the texture's texels are copied as they are (R32_UINT bits, R16
-//! integers over 65535). Texels past one view's reach, or a format a driver
+//! The words pass writes a slab of layers a dispatch, each slab bound on its
+//! own (one storage binding addresses maxStorageBufferRange bytes: lavapipe
+//! 128 MiB, 2²⁶ words' texels). Otherwise the texture's texels are copied
+//! as they are (R32_UINT bits, R16 integers over 65535). Texels past one view's reach, or a format a driver
 //! cannot read from a texel buffer, are read from the texture instead
 //! (march.comp's `VOXEL_BUFFER` = `TEXELS_TEXTURE`).
 
@@ -26,8 +27,9 @@ use super::{shared, OneOff};
 use crate::error::Result;
 use crate::render::texels::{TexelFormat, R16_STEPS};
 use crate::vk::{
-    AccessFlags, BufferUsageFlags, ComputePipeline, Device, Format, FormatFeatureFlags,
-    ImageLayout, PipelineStageFlags, Sampled, Sampler, TexelBuffer, Transition,
+    AccessFlags, BufferRange, BufferUsageFlags, ComputePipeline, DescriptorPool, Device, Format,
+    FormatFeatureFlags, ImageLayout, Limits, PipelineStageFlags, Sampled, Sampler, TexelBuffer,
+    Transition,
 };
 
 const TO_TRANSFER_SRC: Transition = Transition {
@@ -104,7 +106,7 @@ impl Layout {
         };
         let words_fit = value.integer_steps
             && value.format == TexelFormat::R32F
-            && padded_texels(value) * 2 <= device.limits.max_storage_buffer_range
+            && slab_layers(value.dims(), &device.limits).is_some()
             && fits(device, value, words.format);
         match words_fit {
             true => Some(words),
@@ -143,7 +145,9 @@ impl VoxelBuffer {
         Ok(true)
     }
 
-    /// Runs `voxels.comp`: the integers v − lo as R16 words.
+    /// Runs `voxels.comp`: the integers v − lo as R16 words, a slab of
+    /// layers a dispatch, each slab's words bound on their own (one
+    /// storage binding addresses maxStorageBufferRange bytes).
     fn write_integers(
         &mut self,
         device: &Arc<Device>,
@@ -151,19 +155,33 @@ impl VoxelBuffer {
         buffer: &TexelBuffer,
     ) -> Result<f64> {
         let pipeline = super::built(&mut self.pipeline, || ComputePipeline::new(device, &()))?;
+        let [x, y, z] = value.dims();
+        let layers = slab_layers([x, y, z], &device.limits)
+            .ok_or_else(|| crate::Error::Internal("R16 words chosen past one binding".into()))?;
+        let slabs: Vec<u32> = (0..z).step_by(layers as usize).collect();
+        let pool = DescriptorPool::new(device, slabs.len() as u32, 2 * slabs.len() as u32)?;
         let one = OneOff::new(device)?;
         let mut rec = one.begin()?;
-        let bindings = voxels::Bindings {
-            value: Sampled::read_only(&value.image, sampler),
-            words: &buffer.buffer,
-        };
-        let set = rec.bind(&one.pool, pipeline, bindings)?;
-        let [x, y, z] = value.dims();
-        let push = voxels::Push {
-            dims: super::ivec4(value.dims(), 0),
-            span: [value.norm.span() as f32, 0.0, 0.0, 0.0],
-        };
-        one.dispatch(&mut rec, (pipeline, set), &push, [x.div_ceil(2), y, z])?;
+        one.start(&mut rec)?;
+        let layer = u64::from(x) * u64::from(y);
+        for &z0 in &slabs {
+            let texels = layer * u64::from(layers.min(z - z0));
+            let bindings = voxels::Bindings {
+                value: Sampled::read_only(&value.image, sampler),
+                words: BufferRange {
+                    buffer: &buffer.buffer,
+                    offset: 2 * layer * u64::from(z0),
+                    range: Some(4 * texels.div_ceil(2)),
+                },
+            };
+            let set = rec.bind(&pool, pipeline, bindings)?;
+            let push = voxels::Push {
+                dims: super::ivec4([x, y, z], z0 as i32),
+                span: [value.norm.span() as f32, 0.0, 0.0, 0.0],
+            };
+            rec.dispatch(pipeline, set, &push, [x.div_ceil(2), y, layers.min(z - z0)])?;
+        }
+        one.stop(&mut rec)?;
         super::after_compute_writes(&mut rec, false);
         one.finish(rec)
     }
@@ -201,6 +219,21 @@ fn copy_texels(device: &Arc<Device>, value: &ValueTexture, buffer: &TexelBuffer)
     );
     one.stop(&mut rec)?;
     one.finish(rec)
+}
+
+/// Layers per slab of the words pass (the last may hold fewer): as many as
+/// one storage binding addresses, a multiple of the layers that keep each
+/// slab's offset a multiple of minStorageBufferOffsetAlignment and its
+/// first texel even (a word never spans two slabs). None: not one such
+/// run fits (never with Vulkan's 128 MiB minimum range and a side ≤ 4096).
+fn slab_layers([x, y, z]: [u32; 3], limits: &Limits) -> Option<u32> {
+    let layer = u64::from(x) * u64::from(y);
+    let align = limits.storage_offset_alignment;
+    let unit = (1..=2 * align).find(|&n| (n * layer) % 2 == 0 && (2 * n * layer) % align == 0)?;
+    // Less a word: the last slab's odd texel count ends in a whole word.
+    let most = limits.max_storage_buffer_range.saturating_sub(4) / (2 * layer);
+    let layers = most / unit * unit;
+    (layers > 0).then(|| layers.min(u64::from(z).next_multiple_of(unit)) as u32)
 }
 
 /// The texels rounded up to whole words: an odd count ends in half a word,

@@ -222,7 +222,7 @@ impl BrickMap {
             pipeline,
             bricks::Bindings {
                 value: Sampled::read_only(value, sampler),
-                ranges: &ranges,
+                ranges: (&ranges).into(),
             },
         )?;
         let push = bricks::Push {

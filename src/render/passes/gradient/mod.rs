@@ -220,7 +220,7 @@ where
         gradient::Bindings {
             value: Sampled::read_only(value, sampler),
             gradient: image,
-            blocks: &list,
+            blocks: (&list).into(),
         },
     )?;
     let dims = value.desc.extent;
