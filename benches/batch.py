@@ -173,6 +173,8 @@ def main():
     ap.add_argument("--only", choices=["overhead", "orbit", "plastimatch", "many", "rounds"],
                     help="re-measure one part, keeping the others from --out's batch.json")
     a = ap.parse_args()
+    if a.rounds < 1:
+        ap.error("--rounds takes 1 or more")
     a.out.mkdir(parents=True, exist_ok=True)
     saved = a.out / "batch.json"
     r = json.loads(saved.read_text()) if a.only and saved.exists() else {}
@@ -196,7 +198,10 @@ def main():
         if wanted("plastimatch"):
             r["plastimatch_exact36_s"] = plastimatch("exact", tmp)
             r["plastimatch_uniform36_s"] = plastimatch("uniform", tmp)
-        if wanted("rounds") and shutil.which("plastimatch"):
+        if wanted("rounds") and shutil.which("plastimatch") is None:
+            print("rounds: plastimatch is not installed (apt-get install plastimatch); skipped",
+                  file=sys.stderr)
+        elif wanted("rounds"):
             r["rounds"] = rounds(a.rounds, tmp)
         if wanted("many"):
             r[f"python_{a.calls}"] = orbit_python(a.calls)

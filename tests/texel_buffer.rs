@@ -124,15 +124,16 @@ fn an_r16_texture_is_copied_as_it_is() {
 
 /// Words past one storage binding (lavapipe: 128 MiB, 2²⁶ R16 texels) are
 /// written a slab of layers a dispatch, each bound from its own offset:
-/// 416×416×389 integers (67.3 M texels, 134.6 MB of words; 387 layers a
-/// slab here, so the last two layers are a slab of their own) read as R16
-/// words (2 bytes a texel, padded to a word), and their DRR is the one the
-/// same volume halved gives from a copy of its R32F texels (the same
-/// texels), bit for bit: a slab bound at the wrong offset, or a word
-/// written at the wrong place across a slab's edge, would show.
+/// 415×415×391 integers (67.3 M texels, 134.7 MB of words) in slabs of
+/// 384 layers (a run of 8 or more keeps an odd layer's slabs on even
+/// texels and aligned offsets) and one of 7, with words across rows and
+/// layers and a last half-empty word, read as R16 words (2 bytes a texel,
+/// padded to a word). Their DRR is the one the same volume halved gives
+/// from a copy of its R32F texels (the same texels), bit for bit: binding
+/// every slab at offset 0 fails it.
 #[test]
 fn words_past_one_storage_binding_go_in_slabs() {
-    let dims = [416u32, 416, 389];
+    let dims = [415u32, 415, 391];
     let value = |i: u32| ((i.wrapping_mul(2_654_435_761) >> 20) % 4096) as f32 - 1024.0;
     let data: Vec<f32> = (0..dims.iter().product::<u32>()).map(value).collect();
     let halved = data.iter().map(|v| v / 2.0).collect();

@@ -5,7 +5,7 @@
 use std::sync::{Arc, Mutex, MutexGuard, TryLockError};
 
 use numpy::{PyArray1, PyArray3, PyArray4, PyArrayMethods};
-use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
+use pyo3::exceptions::{PyMemoryError, PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use voxray::cli::{host, tolerance};
@@ -413,7 +413,12 @@ impl State {
                 plan.record["tolerance"] = record.clone();
             }
         }
-        let mut out = Vec::with_capacity(plans.len() * 4 * (size.0 * size.1) as usize);
+        let pixels = size.0 as usize * size.1 as usize;
+        let mut out = Vec::new();
+        out.try_reserve_exact(plans.len() * 4 * pixels)
+            .map_err(|_| {
+                PyMemoryError::new_err(format!("{} frames of {pixels} pixels", plans.len()))
+            })?;
         self.stats.clear();
         for plan in plans {
             let (inner, gpu, data) = (&mut self.inner, &self.gpu, &*volume.inner);

@@ -97,6 +97,7 @@ impl<'a> DescriptorSet<'a> {
     ) -> Result<DescriptorSet<'a>> {
         check_bindings::<S>(bindings)?;
         let device = &pool.device;
+        check_ranges::<S>(&device.limits, bindings)?;
         let layouts = [pipeline.set_layout];
         let alloc = vk::DescriptorSetAllocateInfo::default()
             .descriptor_pool(pool.raw)
@@ -154,6 +155,34 @@ fn check_bindings<S: Shader>(bindings: &[Binding]) -> Result<()> {
                 slot.name,
                 slot.kind,
                 b.kind()
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Each storage binding's bytes lie in its buffer, start at a multiple of
+/// minStorageBufferOffsetAlignment and span at most maxStorageBufferRange
+/// (lavapipe would not refuse them).
+fn check_ranges<S: Shader>(limits: &super::Limits, bindings: &[Binding]) -> Result<()> {
+    for (i, b) in bindings.iter().enumerate() {
+        let Binding::StorageBuffer(r) = b else {
+            continue;
+        };
+        let size = r.buffer.size;
+        let range = r.range.unwrap_or(size.saturating_sub(r.offset));
+        let inside = r.offset.checked_add(range).is_some_and(|end| end <= size);
+        if !inside
+            || r.offset % limits.storage_offset_alignment != 0
+            || range > limits.max_storage_buffer_range
+        {
+            return Err(Error::Internal(format!(
+                "{} binding {i}: bytes {}+{range} of a {size}-byte buffer (offsets a multiple \
+                 of {}, ranges up to {})",
+                S::NAME,
+                r.offset,
+                limits.storage_offset_alignment,
+                limits.max_storage_buffer_range
             )));
         }
     }

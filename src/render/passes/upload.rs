@@ -282,14 +282,14 @@ fn write_texels(
     norm: &Normalization,
     format: TexelFormat,
 ) -> bool {
-    let (lo, span) = (norm.lo, norm.span());
+    let lo = norm.lo;
     match format {
         TexelFormat::R32F => {
             let mut whole = true;
             let mut put = |v: f32| {
                 let k = v as f64 - lo;
                 whole &= (k as i32) as f64 == k;
-                (k / span) as f32
+                norm.r32(v)
             };
             match bytemuck::try_cast_slice_mut::<u8, f32>(bytes) {
                 Ok(texels) => {

@@ -83,9 +83,9 @@ struct Layout {
 }
 
 impl Layout {
-    /// The R16 words of an integer volume where they fit (the words pass
-    /// binds them whole as a storage buffer too), else a copy of the
-    /// texture's texels, else none.
+    /// The R16 words of an integer volume where they fit (a texel view
+    /// spans them, and the words pass can bind them in slabs), else a copy
+    /// of the texture's texels, else none.
     fn of(device: &Device, value: &ValueTexture) -> Option<Layout> {
         let words = Layout {
             format: (Format::R16_UINT, 2),
@@ -159,7 +159,7 @@ impl VoxelBuffer {
         let layers = slab_layers([x, y, z], &device.limits)
             .ok_or_else(|| crate::Error::Internal("R16 words chosen past one binding".into()))?;
         let slabs: Vec<u32> = (0..z).step_by(layers as usize).collect();
-        let pool = DescriptorPool::new(device, slabs.len() as u32, 2 * slabs.len() as u32)?;
+        let pool = DescriptorPool::new(device, slabs.len() as u32, slabs.len() as u32)?;
         let one = OneOff::new(device)?;
         let mut rec = one.begin()?;
         one.start(&mut rec)?;
@@ -225,7 +225,9 @@ fn copy_texels(device: &Arc<Device>, value: &ValueTexture, buffer: &TexelBuffer)
 /// one storage binding addresses, a multiple of the layers that keep each
 /// slab's offset a multiple of minStorageBufferOffsetAlignment and its
 /// first texel even (a word never spans two slabs). None: not one such
-/// run fits (never with Vulkan's 128 MiB minimum range and a side ≤ 4096).
+/// run fits (an odd layer of many texels with a coarse alignment: at 16
+/// bytes a run is 8 layers, at 4095² texels 268 MB), and the texels are
+/// copied instead.
 fn slab_layers([x, y, z]: [u32; 3], limits: &Limits) -> Option<u32> {
     let layer = u64::from(x) * u64::from(y);
     let align = limits.storage_offset_alignment;
@@ -264,4 +266,76 @@ fn fits(device: &Device, value: &ValueTexture, (format, texel_bytes): (Format, u
         && padded <= l.max_texel_buffer_elements.min(i32::MAX as u64)
         && bytes <= l.max_allocation_bytes
         && value.image.allocated_bytes + bytes <= l.device_local_heap_bytes
+}
+
+#[cfg(test)]
+mod tests {
+    use super::slab_layers;
+    use crate::vk::Limits;
+
+    fn limits(range: u64, alignment: u64) -> Limits {
+        let mib = 1u64 << 20;
+        Limits {
+            max_image_dimension_1d: 4096,
+            max_image_dimension_2d: 4096,
+            max_image_dimension_3d: 4096,
+            max_allocation_bytes: 2048 * mib,
+            max_storage_buffer_range: range,
+            storage_offset_alignment: alignment,
+            max_texel_buffer_elements: 128 * mib,
+            device_local_heap_bytes: 2048 * mib,
+            max_push_constants_bytes: 128,
+            timestamp_period_ns: 1,
+            timestamps: true,
+        }
+    }
+
+    /// Each slab starts on an even texel at an aligned byte offset, and its
+    /// words (the last one's padded to a whole word) fit one binding.
+    #[test]
+    fn slabs_start_even_aligned_and_fit_one_binding() {
+        let cases = [
+            // (dims, range, alignment, layers a slab)
+            ([416, 416, 389], 128 << 20, 16, 387), // even layer: any run
+            ([415, 415, 391], 128 << 20, 16, 384), // odd layer: runs of 8
+            ([415, 415, 391], 128 << 20, 256, 384), // odd layer: runs of 128
+            ([3, 3, 10], 64, 4, 2),                // 9 texels a layer: runs of 2, 36 bytes
+            ([5, 1, 3], 1 << 20, 64, 32),          // past the volume: one slab
+        ];
+        for (dims, range, alignment, want) in cases {
+            let l = limits(range, alignment);
+            let layers = slab_layers(dims, &l);
+            assert_eq!(
+                layers,
+                Some(want),
+                "{dims:?}, range {range}, alignment {alignment}"
+            );
+            let layer = u64::from(dims[0]) * u64::from(dims[1]);
+            for z0 in (0..dims[2]).step_by(want as usize) {
+                let texels = layer * u64::from(want.min(dims[2] - z0));
+                assert_eq!(
+                    (layer * u64::from(z0)) % 2,
+                    0,
+                    "{dims:?}: slab {z0} starts odd"
+                );
+                assert_eq!(
+                    (2 * layer * u64::from(z0)) % alignment,
+                    0,
+                    "{dims:?}: slab {z0}"
+                );
+                assert!(
+                    4 * texels.div_ceil(2) <= range,
+                    "{dims:?}: slab {z0} too long"
+                );
+            }
+        }
+    }
+
+    /// No run of layers fits: an odd layer whose aligned run is past the
+    /// range.
+    #[test]
+    fn no_slab_when_no_aligned_run_fits() {
+        assert_eq!(slab_layers([4095, 4095, 10], &limits(128 << 20, 16)), None);
+        assert_eq!(slab_layers([1, 1, 10], &limits(2, 4)), None);
+    }
 }
