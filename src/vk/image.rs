@@ -286,6 +286,28 @@ impl Image {
     /// `row = z · height + y` as `width · texel_bytes` bytes. Returns false
     /// (writing nothing) for an image whose memory the host cannot see.
     pub fn write_rows(&mut self, mut fill: impl FnMut(usize, &mut [u8])) -> bool {
+        self.rows(|row, start, len| {
+            // SAFETY: the row lies inside the mapped allocation (`rows`
+            // checked), and `&mut self` makes this its only view.
+            fill(row, unsafe { std::slice::from_raw_parts_mut(start, len) })
+        })
+    }
+
+    /// Reads a host-written image row by row, as `write_rows` hands them
+    /// out; false where the host cannot see its memory. Only the host
+    /// writes such an image (shaders sample it), so what it reads is what
+    /// shaders read.
+    pub fn read_rows(&self, mut each: impl FnMut(usize, &[u8])) -> bool {
+        self.rows(|row, start, len| {
+            // SAFETY: as in `write_rows`; the shared borrow of `self` keeps
+            // `write_rows` out while these views live.
+            each(row, unsafe { std::slice::from_raw_parts(start, len) })
+        })
+    }
+
+    /// Each row's start in the mapping and its length, every row checked
+    /// inside the allocation before the first is handed out.
+    fn rows(&self, mut each: impl FnMut(usize, *mut u8, usize)) -> bool {
         let Some(base) = self.memory.mapped else {
             return false;
         };
@@ -296,19 +318,18 @@ impl Image {
         };
         // SAFETY: a linear image created by `new_host_written`.
         let layout = unsafe { self.device.raw.get_image_subresource_layout(self.raw, sub) };
-        let [w, h, d] = self.desc.extent.map(|e| e as usize);
-        let row_bytes = w * self.desc.texel_bytes() as usize;
+        let [w, h, d] = self.desc.extent.map(|e| e as u64);
+        let row_bytes = w * self.desc.texel_bytes();
+        let at = |z: u64, y: u64| layout.offset + z * layout.depth_pitch + y * layout.row_pitch;
+        if d * h == 0 || at(d - 1, h - 1) + row_bytes > self.memory.size {
+            return false;
+        }
         for z in 0..d {
             for y in 0..h {
-                let offset = layout.offset as usize
-                    + z * layout.depth_pitch as usize
-                    + y * layout.row_pitch as usize;
-                if offset + row_bytes > self.memory.size as usize {
-                    return false;
-                }
-                // SAFETY: the row lies inside the mapped allocation (checked above).
-                let row = unsafe { std::slice::from_raw_parts_mut(base.add(offset), row_bytes) };
-                fill(z * h + y, row);
+                // SAFETY: inside the mapping (the last row's end checked above;
+                // pitches are non-negative, so every earlier row ends before it).
+                let start = unsafe { base.add(at(z, y) as usize) };
+                each((z * h + y) as usize, start, row_bytes as usize);
             }
         }
         true

@@ -4,6 +4,7 @@
 
 use std::sync::Arc;
 
+mod host;
 mod occupancy;
 
 pub use occupancy::RangeMax;
@@ -164,6 +165,51 @@ pub fn brick_grid(dims: [u32; 3], edges: [u32; 3]) -> [u32; 3] {
     [0, 1, 2].map(|a| (dims[a].saturating_sub(1) / edges[a] + 1).max(1))
 }
 
+/// One dispatch of `bricks.comp`: the bricks `first` … `last` (one past)
+/// of a grid over `dims`, whose voxel `origin` is the texture's texel 0.
+struct Pass {
+    dims: [u32; 3],
+    edges: [u32; 3],
+    grid: [u32; 3],
+    first: [u32; 3],
+    last: [u32; 3],
+    origin: [u32; 3],
+}
+
+impl Pass {
+    /// Writes the bricks' ranges into `ranges`; the GPU milliseconds.
+    fn run(
+        &self,
+        device: &Arc<Device>,
+        pipeline: &ComputePipeline<Bricks>,
+        (value, sampler): (&Image, &Sampler),
+        ranges: &Buffer,
+    ) -> Result<f64> {
+        let one = OneOff::new(device)?;
+        let mut rec = one.begin()?;
+        let set = rec.bind(
+            &one.pool,
+            pipeline,
+            bricks::Bindings {
+                value: Sampled::read_only(value, sampler),
+                ranges: ranges.into(),
+            },
+        )?;
+        let push = bricks::Push {
+            dims: super::ivec4(self.dims, 0),
+            edges: super::ivec4(self.edges, 0),
+            grid: super::ivec4(self.grid, 0),
+            first: super::ivec4(self.first, 0),
+            last: super::ivec4(self.last, 0),
+            origin: super::ivec4(self.origin, 0),
+        };
+        let owned = [0, 1, 2].map(|a| self.last[a] - self.first[a]);
+        one.dispatch(&mut rec, (pipeline, set), &push, owned)?;
+        super::after_compute_writes(&mut rec, true);
+        one.finish(rec)
+    }
+}
+
 impl BrickMap {
     pub fn count(&self) -> usize {
         self.grid.iter().map(|&g| g as usize).product()
@@ -215,29 +261,31 @@ impl BrickMap {
                 });
             }
         }
-        let one = OneOff::new(device)?;
-        let mut rec = one.begin()?;
-        let set = rec.bind(
-            &one.pool,
-            pipeline,
-            bricks::Bindings {
-                value: Sampled::read_only(value, sampler),
-                ranges: (&ranges).into(),
-            },
-        )?;
-        let push = bricks::Push {
-            dims: super::ivec4(dims, 0),
-            edges: super::ivec4(edges, 0),
-            grid: super::ivec4(grid, 0),
-            first: super::ivec4(first, 0),
-            last: super::ivec4(last, 0),
-            origin: super::ivec4(origin, 0),
+        let on_host = match piece {
+            None if device.info.kind == "CPU" => {
+                let started = std::time::Instant::now();
+                host::ranges(value, edges, grid).map(|r| (r, started.elapsed()))
+            }
+            _ => None,
         };
-        let owned = [0, 1, 2].map(|a| last[a] - first[a]);
-        one.dispatch(&mut rec, (pipeline, set), &push, owned)?;
-        super::after_compute_writes(&mut rec, true);
-        let build_ms = one.finish(rec)?;
-        let host_ranges = bytemuck::pod_collect_to_vec::<u8, [f32; 2]>(ranges.read());
+        let (host_ranges, build_ms) = match on_host {
+            Some((r, took)) => {
+                ranges.write(bytemuck::cast_slice(&r));
+                (r, took.as_secs_f64() * 1e3)
+            }
+            None => {
+                let pass = Pass {
+                    dims,
+                    edges,
+                    grid,
+                    first,
+                    last,
+                    origin,
+                };
+                let ms = pass.run(device, pipeline, (value, sampler), &ranges)?;
+                (bytemuck::pod_collect_to_vec(ranges.read()), ms)
+            }
+        };
         Ok(BrickMap {
             dims,
             edges,
