@@ -72,6 +72,16 @@ layout(constant_id = 11) const bool VOXELS = false;
 // the brick map's bricks this piece owns (its occupancy), and each pixel's
 // state so far arrives in and leaves by u_carry.
 layout(constant_id = 12) const bool BRICKED = false;
+// Per-scene options as constants, not Params flags: lavapipe inlines the
+// uniforms an `if` tests alone and then recompiles the shader at every
+// dispatch whose Params differ (a new camera: ≈ 0.1 s on the chest CT's
+// DRR), so no condition may read Params alone. SLAB: --slab (ray.glsl);
+// JITTER: jittered sample phases; PLANES: samples on planes (--sampling);
+// REFINE: bisection steps of a surface hit (surface.glsl).
+layout(constant_id = 13) const bool SLAB = false;
+layout(constant_id = 14) const bool JITTER = false;
+layout(constant_id = 15) const bool PLANES = false;
+layout(constant_id = 16) const uint REFINE = 0u;
 
 layout(set = 0, binding = 0) uniform sampler3D u_value;
 // RGBA16F (gradient, value) when the scene needs normals; otherwise the value
@@ -207,7 +217,7 @@ void main() {
         brick_walk_begin(origin, dir);
     }
     float dt = P.box.w;
-    if (P.jitter.y != 0u) {
+    if (JITTER) {
         g_phase = jitter_phase(px, P.jitter.x);
     }
     // The lattice t_k = start + (k + phase)·dt: from the entry, or on the
@@ -215,7 +225,7 @@ void main() {
     // their normal crosses every h/|cos θ|. Once per ray: no fetch, no mask cost.
     float start = span.x;
     uint n = sample_count(span, dt, g_phase);
-    if (P.slice_axis.w != 0.0) {
+    if (PLANES) {
         float c = dot(dir, P.slice_axis.xyz);
         float h = P.slice_anchor.w;
         dt = h / max(abs(c), 1e-6);

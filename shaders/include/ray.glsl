@@ -28,7 +28,7 @@ vec2 clip_to_region(vec3 origin, vec3 dir, vec3 lo_corner, vec3 hi_corner) {
 // slab (--slab), the part between its two planes (MarchParams::span).
 vec2 ray_span(vec3 origin, vec3 dir) {
     vec2 span = clip_to_region(origin, dir, P.crop_lo.xyz, P.crop_hi.xyz);
-    if (P.slab.w > 0.0) {
+    if (SLAB) {
         float d = dot(dir, P.slab.xyz);
         float s = dot(origin - P.slab_centre.xyz, P.slab.xyz);
         float a = (-P.slab.w - s) / d;

@@ -30,7 +30,7 @@ float first_hit(vec3 origin, vec3 dir, float t0, float dt, uint n, float sigma, 
     if (value_at(lo) >= sigma) {
         return lo; // already inside at the entry point
     }
-    for (uint i = 0u; i < P.image.z; ++i) {
+    for (uint i = 0u; i < REFINE; ++i) {
         float mid = 0.5 * (lo + hi);
         bool inside = value_at(mid) >= sigma;
         lo = inside ? lo : mid;

@@ -42,6 +42,14 @@ pub fn specialization(scene: &Scene, texels: u32, bricked: bool) -> march::Spec 
         },
         voxels: (scene.integration == Integration::Voxels).into(),
         bricked: bricked.into(),
+        slab: scene.slab.is_some().into(),
+        jitter: scene.jitter.is_some().into(),
+        planes: (scene.sampling != Sampling::Ray).into(),
+        // Surface modes alone read it: others share one pipeline whatever the step.
+        refine: match scene.mode {
+            Mode::Distance | Mode::Iso if !exact => scene.refine_iterations(),
+            _ => 0,
+        },
     }
 }
 
@@ -250,19 +258,14 @@ impl MarchParams {
             material: f4(self.material),
             tf_map: f4(self.tf_map),
             surface: f4([self.surface[0], self.surface[1], 0.0, 0.0]),
-            image: [
-                self.width,
-                self.height,
-                self.refine_iterations,
-                self.tables.tf,
-            ],
+            image: [self.width, self.height, 0, self.tables.tf],
             voxel: super::vec4(self.to_voxel, self.gradient_unit),
             grid: [self.grid[0], self.grid[1], self.grid[2], 0],
             brick_edge: super::vec4(self.brick.map(f64::from), 0.0),
-            jitter: [self.jitter.unwrap_or(0), self.jitter.is_some() as u32, 0, 0],
+            jitter: [self.jitter.unwrap_or(0), 0, 0, 0],
             gradient_opacity: f4([self.gradient_opacity[0], self.gradient_opacity[1], 0.0, 0.0]),
             preint: f4([(n - 1.0) / n, 0.5 / n, n - 1.0, 0.0]),
-            slice_axis: v4(axis, self.slices.is_some() as u32 as f64),
+            slice_axis: v4(axis, 0.0),
             slice_anchor: v4(anchor, h),
             tf2d: f4(self.tf2d),
             crop_lo: v4(self.region[0], 0.0),
