@@ -314,3 +314,80 @@ fn shared_constants_are_the_enums() {
         "ray-function ids are distinct"
     );
 }
+
+/// The conditions of `if`s and loops in `src` that read the march's
+/// Params (`P.`) and nothing that varies per invocation: every name in
+/// them is `P.…`, an upper-case constant or a builtin below.
+fn params_only_conditions(src: &str) -> Vec<String> {
+    const NEUTRAL: [&str; 10] = [
+        "abs", "any", "all", "min", "max", "uint", "int", "float", "bool", "true",
+    ];
+    let mut found = Vec::new();
+    for keyword in ["if (", "for (", "while ("] {
+        for (at, _) in src.match_indices(keyword) {
+            let before = src[..at].chars().last();
+            if before.is_some_and(|c| c.is_alphanumeric() || c == '_') {
+                continue; // e.g. `elif (`
+            }
+            let open = at + keyword.len();
+            let mut depth = 1;
+            let end = src[open..]
+                .char_indices()
+                .find(|&(_, c)| {
+                    depth += i32::from(c == '(') - i32::from(c == ')');
+                    depth == 0
+                })
+                .map_or(src.len(), |(i, _)| open + i);
+            let inner = &src[open..end];
+            // A loop's condition: its middle clause, whose induction
+            // variable (declared in the first) counts as alone too.
+            let (condition, induction) = match keyword {
+                "for (" => {
+                    let init = inner.split(';').next().unwrap_or("");
+                    let var = init
+                        .split('=')
+                        .next()
+                        .and_then(|d| d.split_whitespace().last());
+                    (inner.split(';').nth(1).unwrap_or(""), var)
+                }
+                _ => (inner, None),
+            };
+            let names: Vec<&str> = condition
+                .split(|c: char| !(c.is_alphanumeric() || c == '_' || c == '.'))
+                .filter(|t| {
+                    t.chars()
+                        .next()
+                        .is_some_and(|c| c.is_alphabetic() || c == '_')
+                })
+                .collect();
+            let alone = |t: &&str| {
+                t.starts_with("P.")
+                    || NEUTRAL.contains(t)
+                    || Some(*t) == induction
+                    || t.chars()
+                        .all(|c| c.is_ascii_uppercase() || c.is_ascii_digit() || c == '_')
+            };
+            if names.iter().any(|t| t.starts_with("P.")) && names.iter().all(alone) {
+                found.push(condition.trim().to_string());
+            }
+        }
+    }
+    found
+}
+
+/// No `if` or loop condition of the march reads Params alone: lavapipe
+/// inlines such uniforms and recompiles the shader at every dispatch whose
+/// Params differ, a compile per new camera (docs/performance.md). Per-scene
+/// options are specialisation constants instead. The check itself finds
+/// what it looks for: `if (P.slab.w > 0.0)`, as ray.glsl once had.
+#[test]
+fn no_march_condition_reads_params_alone() {
+    let planted = "void f() { if (P.slab.w > 0.0) { } for (uint i = 0u; i < P.image.z; ++i) { } if (px.x >= P.image.x) { } }";
+    assert_eq!(
+        params_only_conditions(planted),
+        ["P.slab.w > 0.0", "i < P.image.z"].map(String::from),
+        "the check misses what it looks for"
+    );
+    let found = params_only_conditions(&source("march"));
+    assert!(found.is_empty(), "conditions on Params alone: {found:?}");
+}

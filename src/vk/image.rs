@@ -125,6 +125,9 @@ pub struct Image {
     /// Bytes the driver allocated for it (requirements, not texels).
     pub allocated_bytes: u64,
     memory: Memory,
+    /// Linear and mapped (`new_host_written`): the only image whose rows
+    /// `write_rows` / `read_rows` hand out.
+    host_written: bool,
 }
 
 impl Image {
@@ -184,7 +187,10 @@ impl Image {
             return Ok(None);
         }
         match Image::create(device, desc, what, vk::ImageTiling::LINEAR, mapped) {
-            Ok(image) => Ok(Some(image)),
+            Ok(mut image) => {
+                image.host_written = true;
+                Ok(Some(image))
+            }
             Err(Error::Unsupported(_)) => Ok(None),
             Err(e) => Err(e),
         }
@@ -279,6 +285,7 @@ impl Image {
             desc,
             allocated_bytes: memory.size,
             memory,
+            host_written: false,
         })
     }
 
@@ -293,11 +300,12 @@ impl Image {
         })
     }
 
-    /// Reads a host-written image row by row, as `write_rows` hands them
-    /// out; false where the host cannot see its memory. Only the host
-    /// writes such an image (shaders sample it), so what it reads is what
-    /// shaders read.
-    pub fn read_rows(&self, mut each: impl FnMut(usize, &[u8])) -> bool {
+    /// Reads a host-written image's rows as `write_rows` hands them out;
+    /// false for any other image. Vulkan promises a linear image's bytes
+    /// to the host in GENERAL and PREINITIALIZED only: past the move to
+    /// SHADER_READ_ONLY this relies on a CPU device (lavapipe's layouts
+    /// change nothing), the one kind that reads them (bricks/host.rs).
+    pub(crate) fn read_rows(&self, mut each: impl FnMut(usize, &[u8])) -> bool {
         self.rows(|row, start, len| {
             // SAFETY: as in `write_rows`; the shared borrow of `self` keeps
             // `write_rows` out while these views live.
@@ -308,15 +316,11 @@ impl Image {
     /// Each row's start in the mapping and its length, every row checked
     /// inside the allocation before the first is handed out.
     fn rows(&self, mut each: impl FnMut(usize, *mut u8, usize)) -> bool {
-        let Some(base) = self.memory.mapped else {
+        let Some(base) = self.memory.mapped.filter(|_| self.host_written) else {
             return false;
         };
-        let sub = vk::ImageSubresource {
-            aspect_mask: vk::ImageAspectFlags::COLOR,
-            mip_level: 0,
-            array_layer: 0,
-        };
-        // SAFETY: a linear image created by `new_host_written`.
+        let sub = vk::ImageSubresource::default().aspect_mask(vk::ImageAspectFlags::COLOR);
+        // SAFETY: a linear image created by `new_host_written` (host_written).
         let layout = unsafe { self.device.raw.get_image_subresource_layout(self.raw, sub) };
         let [w, h, d] = self.desc.extent.map(|e| e as u64);
         let row_bytes = w * self.desc.texel_bytes();

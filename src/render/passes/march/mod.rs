@@ -106,7 +106,10 @@ pub fn sample_lattice(
     )
 }
 
-/// Everything the march shader's `Params` block holds, in f64 for the CPU reference.
+/// A frame's march parameters, in f64 for the CPU reference: what the
+/// shader's `Params` block holds, plus what `specialization` turns into
+/// constants instead (whether a slab, jitter or planes apply; the bisection
+/// steps), which `to_gpu` leaves out.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MarchParams {
     pub frame: RayFrame,
