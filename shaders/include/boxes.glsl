@@ -12,6 +12,7 @@
 const float BOX_FROZEN = 1e30;
 vec3 g_box_face;
 vec3 g_box_end;     // the volume's face ahead per axis: N toward +, 0 toward −
+vec3 g_box_frozen;  // ±BOX_FROZEN per axis: a frozen axis's face ahead
 uint g_box;
 vec3 g_box_step;    // ±1 per axis
 ivec3 g_box_stride; // ±1, ±X, ±XY texels per axis
@@ -20,6 +21,7 @@ ivec3 g_box_stride; // ±1, ±X, ±XY texels per axis
 void box_walk_begin() {
     g_box_step = sign(g_face - 0.5);
     g_box_end = g_face * vec3(g_dims);
+    g_box_frozen = g_box_step * BOX_FROZEN;
     g_box_stride = ivec3(g_box_step) * ivec3(1, g_dims.x, g_dims.x * g_dims.y);
 }
 
@@ -31,7 +33,7 @@ void box_walk_at(float s) {
     vec3 face = vec3(g_cell) + g_face;
     bvec3 behind = lessThanEqual((face - g_v_entry) * g_inv_dv, vec3(s));
     bvec3 left = bvec3(uvec3(behind) & uvec3(equal(face, g_box_end)));
-    g_box_face = mix(face, g_box_step * BOX_FROZEN, left);
+    g_box_face = mix(face, g_box_frozen, left);
     uvec3 u = uvec3(g_cell);
     g_box = (u.z * uint(g_dims.y) + u.y) * uint(g_dims.x) + u.x;
 }
@@ -54,7 +56,7 @@ float box_step(inout float s, float len) {
     bvec3 crossed = lessThanEqual(exits, vec3(s_exit));
     bvec3 leaves = equal(g_box_face, g_box_end);
     bvec3 moves = bvec3(uvec3(crossed) & ~uvec3(leaves));
-    vec3 ahead = mix(g_box_face + g_box_step, g_box_step * BOX_FROZEN, leaves);
+    vec3 ahead = mix(g_box_face + g_box_step, g_box_frozen, leaves);
     g_box_face = mix(g_box_face, ahead, crossed);
     ivec3 moved = mix(ivec3(0), g_box_stride, moves);
     g_box += uint(moved.x + moved.y + moved.z);

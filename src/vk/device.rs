@@ -289,7 +289,12 @@ impl Device {
     /// CPU drivers and integrated GPUs share memory with the host: writing
     /// device images in place beats a staging copy there.
     pub fn unified_memory(&self) -> bool {
-        self.info.kind == "CPU" || self.info.kind == "integrated GPU"
+        self.is_cpu() || self.info.kind == "integrated GPU"
+    }
+
+    /// Whether the device is this CPU (lavapipe): its memory is the host's.
+    pub fn is_cpu(&self) -> bool {
+        self.info.kind == kind_name(vk::PhysicalDeviceType::CPU)
     }
 
     /// The device name, for messages and `--stats`.

@@ -108,7 +108,7 @@ mod tests {
             let count: u64 = grid.iter().map(|&g| u64::from(g)).product();
             let Some(host) = super::ranges(&value.image, edges, grid) else {
                 // Only a CPU's device maps its value texture for the host.
-                assert_ne!(device.info.kind, "CPU", "a CPU device's texture unread");
+                assert!(!device.is_cpu(), "a CPU device's texture unread");
                 eprintln!("skipping: the value texture is not host-readable here");
                 return;
             };

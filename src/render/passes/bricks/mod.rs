@@ -262,7 +262,7 @@ impl BrickMap {
             }
         }
         let on_host = match piece {
-            None if device.info.kind == "CPU" => {
+            None if device.is_cpu() => {
                 let started = std::time::Instant::now();
                 host::ranges(value, edges, grid).map(|r| (r, started.elapsed()))
             }
